@@ -1,0 +1,184 @@
+"""The `gallop` command line.
+
+    gallop run SCENARIO [--scheme NAME] [--cells-per-span N] [--cfl X | --dt SECONDS]
+                        [--t-end SECONDS] [--every N|Ts] [--csv PATH]
+    gallop scenarios
+
+Errors that the user can fix print one line `gallop: error: ...` and exit with status 2
+(bad input) or 1 (the run failed); nothing already written is lost.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from collections.abc import Sequence
+
+from solver import GallopError, InputError, Simulation, load_scenario, schemes, shipped_names
+from solver.errors import SimulationError, StabilityError
+
+from .progress import Progress
+from .sinks import CsvSink, Sink, run_to_sinks
+from .summary import SummarySink
+
+
+def parse_every(text: str) -> dict:
+    """'10' -> every 10 steps; '0.05s' -> every 0.05 s of simulated time."""
+    t = text.strip()
+    try:
+        if t.endswith("s"):
+            value = float(t[:-1])
+            if not value > 0:
+                raise ValueError
+            return {"every_s": value}
+        value = int(t)
+        if value < 1:
+            raise ValueError
+        return {"every_steps": value}
+    except ValueError:
+        raise InputError(
+            f"--every must be a step count >= 1 (e.g. 10) or seconds > 0 (e.g. 0.05s), got {text!r}"
+        ) from None
+
+
+def _positive(name: str):
+    def conv(text: str) -> float:
+        try:
+            x = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not (x > 0 and x < float("inf")):
+            raise argparse.ArgumentTypeError(f"{name} must be a finite number > 0, got {text!r}")
+        return x
+
+    return conv
+
+
+def _cells(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--cells-per-span must be an integer >= 4, got {text!r}") from None
+    if n < 4:
+        raise argparse.ArgumentTypeError(f"--cells-per-span must be an integer >= 4, got {n}")
+    return n
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with the project's one-line error format and exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        sys.stderr.write(f"gallop: error: {message}\n")
+        raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = Parser(
+        prog="gallop",
+        description="Simulate galloping of multi-span overhead transmission lines (the thesis's "
+        "reduced sagging-cable model). All user-facing numbers are SI: metres, newtons, seconds.",
+    )
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+    sub.required = True
+
+    r = sub.add_parser(
+        "run",
+        help="simulate a scenario and print a summary",
+        description="Simulate a scenario (a shipped name from `gallop scenarios` or a .toml path) "
+        "and print a summary: static and peak tension [N], displacements [m], string swing [deg], "
+        "slack time [s], energy drift [J] and wall time.",
+    )
+    r.add_argument("scenario", help="shipped scenario name (see `gallop scenarios`) or path to a .toml file")
+    r.add_argument("--scheme", choices=schemes.names(), help="numerical scheme (default: the scenario's)")
+    r.add_argument("--cells-per-span", type=_cells, metavar="N", help="grid cells per span (ds = 1/N)")
+    step = r.add_mutually_exclusive_group()
+    step.add_argument(
+        "--cfl",
+        type=_positive("--cfl"),
+        metavar="X",
+        help="time step as c dt/ds at the largest tension the energy allows",
+    )
+    step.add_argument("--dt", type=_positive("--dt"), metavar="SECONDS", help="explicit time step [s]")
+    r.add_argument("--t-end", type=_positive("--t-end"), metavar="SECONDS", help="simulated end time [s]")
+    r.add_argument("--every", metavar="N|Ts", help="output cadence: every N steps, or every T seconds (e.g. 0.05s)")
+    r.add_argument("--csv", metavar="PATH", help="write one row per frame (t_s,t_star,tension_N,energy,slack,...)")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    sub.add_parser(
+        "scenarios",
+        help="list the scenarios that ship with gallop",
+        description="List the shipped scenarios, one line each.",
+    )
+    return p
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    for name in shipped_names():
+        sc = load_scenario(name)
+        print(f"{name:16s} {sc.description}")
+    return 0
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    start = time.perf_counter()
+    scenario = load_scenario(args.scenario)
+    overrides = dict(
+        scheme=args.scheme,
+        cells_per_span=args.cells_per_span,
+        cfl=args.cfl,
+        dt_s=args.dt,
+        t_end_s=args.t_end,
+    )
+    if args.every is not None:
+        overrides.update(parse_every(args.every))
+    scenario = scenario.with_overrides(**overrides)
+    sim = Simulation(scenario)
+    info = sim.info()
+    summary = SummarySink()
+    sinks: list[Sink] = [summary]
+    if args.csv:
+        sinks.append(CsvSink(args.csv))
+    progress = Progress(sim.n_steps, enabled=not args.no_progress and sys.stderr.isatty())
+    failure: GallopError | None = None
+    interrupted = False
+    try:
+        for frame in run_to_sinks(info, sim.frames(), sinks, sim.stats):
+            progress.update(frame.step, frame.t_s, frame.tension_N)
+    except (SimulationError, StabilityError) as exc:
+        failure = exc
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        progress.close()
+    sim.stats.wall_s = time.perf_counter() - start
+    if summary.frames:
+        print("\n".join(summary.lines()))
+    if args.csv:
+        print(f"csv          {args.csv} ({summary.frames} rows)")
+    if failure is not None:
+        sys.stderr.write(f"gallop: error: {failure} (frames up to t = {summary.last.t_s:.4g} s were written)\n")
+        return 1
+    if interrupted:
+        sys.stderr.write("gallop: interrupted; frames written so far are kept\n")
+        return 130
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    # SIGTERM ends a run like Ctrl-C: sinks close their files properly.
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "run":
+            return cmd_run(args)
+        return cmd_scenarios(args)
+    except GallopError as exc:
+        sys.stderr.write(f"gallop: error: {exc}\n")
+        return 2 if isinstance(exc, InputError) or isinstance(exc, StabilityError) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

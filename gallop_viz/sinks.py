@@ -1,0 +1,124 @@
+"""Sinks consume a run: `begin(info)` once, `write(frame)` per frame, `end(stats)` once.
+
+One run feeds several sinks at once through `run_to_sinks`; the solver never knows who listens.
+A sink that fails or is interrupted still gets `end`, so what it wrote stays valid.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import IO
+
+import numpy as np
+
+from solver import Frame, RunInfo, RunStats
+from solver.errors import InputError
+
+
+class Sink:
+    """Base class; override what you need."""
+
+    def begin(self, info: RunInfo) -> None:
+        pass
+
+    def write(self, frame: Frame) -> None:
+        pass
+
+    def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
+        """Called once at the end; `error` is the exception that stopped the run, if any."""
+
+
+CSV_COLUMNS = (
+    "t_s",
+    "t_star",
+    "step",
+    "tension_N",
+    "tension_star",
+    "energy",
+    "energy_star",
+    "slack",
+    "z_min_m",
+    "z_max_m",
+    "max_swing_deg",
+    "min_support_pull_N",
+    "y_drift_star",
+)
+
+
+def frame_row(f: Frame) -> list[str]:
+    z = f.cable_xyz[..., 2]
+    swing = float(np.max(np.abs(f.string_swing_deg))) if f.string_swing_deg.size else 0.0
+    pull = float(np.min(f.support_pull_N)) if f.support_pull_N.size else math.nan
+    return [
+        f"{f.t_s:.9g}",
+        f"{f.t_star:.9g}",
+        str(f.step),
+        f"{f.tension_N:.9g}",
+        f"{f.tension_star:.12g}",
+        f"{f.energy_J:.12g}",
+        f"{f.energy_star:.12g}",
+        str(int(f.slack)),
+        f"{float(z.min()):.6g}",
+        f"{float(z.max()):.6g}",
+        f"{swing:.6g}",
+        f"{pull:.6g}",
+        f"{f.y_drift_star:.3g}",
+    ]
+
+
+class CsvSink(Sink):
+    """One row per frame; columns CSV_COLUMNS (energy in J, slack as 0/1). Rows are flushed every
+    `flush_every` frames and at the end, so an interrupted run keeps what it computed."""
+
+    def __init__(self, path: str | Path, flush_every: int = 50) -> None:
+        self.path = Path(path)
+        if self.path.is_dir():
+            raise InputError(f"--csv {self.path} is a directory, give a file name")
+        if not self.path.parent.exists():
+            raise InputError(f"--csv {self.path}: folder {self.path.parent} does not exist")
+        self.flush_every = flush_every
+        self._fh: IO[str] | None = None
+        self._n = 0
+
+    def begin(self, info: RunInfo) -> None:
+        self._fh = open(self.path, "w", newline="")
+        self._writer = csv.writer(self._fh)
+        self._writer.writerow(CSV_COLUMNS)
+
+    def write(self, frame: Frame) -> None:
+        self._writer.writerow(frame_row(frame))
+        self._n += 1
+        if self._n % self.flush_every == 0:
+            self._fh.flush()
+
+    def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+
+def run_to_sinks(
+    info: RunInfo, frames: Iterable[Frame], sinks: list[Sink], stats: RunStats | None = None
+) -> Iterator[Frame]:
+    """Feed every frame to every sink; yields each frame after the sinks saw it (for progress).
+
+    `end` is called on every sink however the loop stops (exhausted, exception, Ctrl-C, or the
+    caller closing the generator); the stopping exception is passed on and re-raised.
+    """
+    for s in sinks:
+        s.begin(info)
+    error: BaseException | None = None
+    try:
+        for f in frames:
+            for s in sinks:
+                s.write(f)
+            yield f
+    except BaseException as exc:
+        error = exc
+        raise
+    finally:
+        for s in sinks:
+            s.end(stats, error)

@@ -1,0 +1,97 @@
+"""The end-of-run summary: a Sink that watches frames plus the solver's step-resolved stats."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from solver import Frame, RunInfo, RunStats
+from solver.line import static_Y
+
+from .sinks import Sink
+
+
+class SummarySink(Sink):
+    """Collects geometric extremes from the frames; tension extremes and slack come from the
+    solver's per-step statistics."""
+
+    def begin(self, info: RunInfo) -> None:
+        self.info = info
+        n = info.cells_per_span
+        s = np.linspace(0.0, 1.0, n + 1)
+        self.z_static = info.sag_m * static_Y(s)  # static shape [m] (Y0* times eps L = D)
+        self.z_min = math.inf
+        self.z_max = -math.inf
+        self.up = 0.0  # largest displacement above the static shape [m]
+        self.down = 0.0
+        self.swing = 0.0
+        self.first: Frame | None = None
+        self.last: Frame | None = None
+        self.frames = 0
+
+    def write(self, f: Frame) -> None:
+        z = f.cable_xyz[..., 2]
+        self.z_min = min(self.z_min, float(z.min()))
+        self.z_max = max(self.z_max, float(z.max()))
+        d = z - self.z_static[None, :]
+        self.up = max(self.up, float(d.max()))
+        self.down = max(self.down, float(-d.min()))
+        if f.string_swing_deg.size:
+            self.swing = max(self.swing, float(np.abs(f.string_swing_deg).max()))
+        if self.first is None:
+            self.first = f
+        self.last = f
+        self.frames += 1
+
+    def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
+        self.stats = stats
+        self.error = error
+
+    def energy_drift(self) -> tuple[float, float]:
+        """(E_end - E_0 [J], same as a fraction of the motion's energy E_0 - E_static; nan when
+        the run starts at rest in the static state)."""
+        d = self.last.energy_J - self.first.energy_J
+        motion = self.first.energy_J - self.info.static_energy_J
+        rel = d / motion if abs(motion) > 1e-9 * abs(self.info.static_energy_J) else math.nan
+        return d, rel
+
+    def lines(self) -> list[str]:
+        info, st = self.info, self.stats
+        T_ref = info.T_ref_N
+        to_s = 1.0 / info.omega_ref
+        out = [
+            f"scenario     {info.scenario_name}: {info.description}",
+            f"numerics     {info.scheme}, {info.cells_per_span} cells/span, dt = {info.dt_s:.4g} s "
+            f"(dt* = {info.dt_star:.3g}), {st.steps} steps to t = {st.t_star * to_s:.4g} s, "
+            f"c dt/ds <= {info.cfl_max:.3f}",
+            f"tension      static {info.static_tension_N:.1f} N, min {max(st.tension_min_star, 0) * T_ref:.1f} N, "
+            f"peak {st.tension_max_star * T_ref:.1f} N ({st.tension_max_star / info.mu:.3f} x static)",
+            f"displacement largest up {self.up:.3f} m, down {self.down:.3f} m from the static shape; "
+            f"cable between z = {self.z_min:.3f} m and {self.z_max:.3f} m",
+        ]
+        if info.n_spans > 1:
+            out.append(f"strings      largest swing {self.swing:.3f} deg (string length {info.string_length_m:g} m)")
+        n_sl = len(st.slack_intervals_star)
+        if n_sl:
+            first = st.slack_intervals_star[0][0] * to_s
+            out.append(
+                f"slack        {st.slack_time_star * to_s:.3f} s in {n_sl} interval(s), first at t = {first:.3f} s"
+            )
+        else:
+            out.append("slack        none")
+        d, rel = self.energy_drift()
+        rel_txt = "" if math.isnan(rel) else f" ({100 * rel:+.2f}% of the motion's energy)"
+        out.append(f"energy       drift {d:+.4g} J{rel_txt}, E0 = {self.first.energy_J:.6g} J")
+        warn = []
+        if st.unloaded_events:
+            ev = ", ".join(f"support {k} at t = {t * to_s:.3f} s" for t, k in st.unloaded_events)
+            warn.append(f"suspension string unloaded (cable pushes the clamp up): {ev}")
+        if self.z_max > 1e-6:
+            warn.append(f"cable rises {self.z_max:.2f} m above its supports (large amplitude, first-order model)")
+        if self.swing >= 90.0 - 1e-9:
+            warn.append("string swing reached the string length (|delta| >= a)")
+        for w in warn:
+            out.append(f"outside model {w}")
+        out.append(f"wall time    {st.wall_s:.2f} s (solver {st.solver_wall_s:.2f} s), {self.frames} frames")
+        return out

@@ -1,0 +1,106 @@
+"""What the solver hands out: static line geometry once, then a Frame on every output step.
+
+All values are SI (metres, newtons, seconds, joules) in the drawing frame of MODEL.md section 7:
+right-handed, z up, x along the line, y across it (0 in the 2-D model), z = 0 at the attachment
+level. Towers stand at x = k S; the end towers hold the cable directly at z = 0, the inner ones
+through a suspension string hanging from a cross-arm pivot at z = a.
+Scaled quantities are carried alongside with a `_star` suffix.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Drawing choice: ground level below the attachment level [m].
+GROUND_DEPTH_M = 30.0
+#: Drawing choice: half-length of the cross-arms [m].
+CROSS_ARM_HALF_M = 4.0
+
+
+@dataclass(frozen=True)
+class LineGeometry:
+    """What never moves. tower_base/tower_top: (N + 1, 3); the end towers' tops are the cable's
+    end attachment points, the inner towers' tops the string pivots. cross_arms: (N + 1, 2, 3)
+    segment end points. ground_z: height of the ground [m]."""
+
+    n_spans: int
+    span_m: float
+    string_length_m: float
+    tower_base: np.ndarray
+    tower_top: np.ndarray
+    cross_arms: np.ndarray
+    ground_z: float
+
+    @staticmethod
+    def build(n_spans: int, span_m: float, string_length_m: float) -> LineGeometry:
+        x = np.arange(n_spans + 1) * span_m
+        top_z = np.where((np.arange(n_spans + 1) == 0) | (np.arange(n_spans + 1) == n_spans), 0.0, string_length_m)
+        base = np.stack([x, np.zeros_like(x), np.full_like(x, -GROUND_DEPTH_M)], axis=1)
+        top = np.stack([x, np.zeros_like(x), top_z], axis=1)
+        arms = np.stack([top + [0.0, -CROSS_ARM_HALF_M, 0.0], top + [0.0, CROSS_ARM_HALF_M, 0.0]], axis=1)
+        return LineGeometry(n_spans, span_m, string_length_m, base, top, arms, -GROUND_DEPTH_M)
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One output instant.
+
+    cable_xyz: (N, M + 1, 3) each span's cable polyline [m];
+    string_pivot_xyz, string_end_xyz: (N - 1, 3) suspension strings (pivot on the cross-arm,
+    lower end holding the cable) [m]; string_swing_deg: (N - 1,) swing from vertical, positive
+    towards +x; support_pull_N: (N - 1,) net downward pull of the cable on each string [N]
+    (negative: the string is unloaded, outside the model);
+    tension_N: horizontal tension, uniform along the line [N]; energy_J: the model's energy
+    invariant (MODEL.md section 3) in joules; slack: T* <= 0 at this instant;
+    y_drift_star: largest |integral_0^1 w| over the spans (the scheme's error in Y*(1) = 0).
+    """
+
+    step: int
+    t_s: float
+    t_star: float
+    tension_N: float
+    tension_star: float
+    energy_J: float
+    energy_star: float
+    slack: bool
+    cable_xyz: np.ndarray
+    string_pivot_xyz: np.ndarray
+    string_end_xyz: np.ndarray
+    string_swing_deg: np.ndarray
+    support_pull_N: np.ndarray
+    y_drift_star: float
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """The header of a run: what a sink needs to know before the first frame (and what a
+    recording stores to describe and re-run it). Numbers in SI, scaled ones with `_star`."""
+
+    scenario_name: str
+    description: str
+    scenario_source: str
+    scheme: str
+    cells_per_span: int
+    dt_s: float
+    dt_star: float
+    t_end_s: float
+    n_steps: int
+    every_steps: int
+    n_spans: int
+    span_m: float
+    sag_m: float
+    string_length_m: float
+    unstretched_length_m: float
+    eps: float
+    mu: float
+    S0: float
+    T_ref_N: float
+    omega_ref: float
+    static_tension_N: float
+    static_energy_J: float
+    initial_energy_J: float
+    tension_bound_N: float
+    cfl_max: float
+    geometry: LineGeometry

@@ -1,0 +1,44 @@
+"""The interface every cable scheme implements.
+
+A scheme owns its representation of (v, w) on each span's grid (node values, cell averages, ...)
+and exposes what the simulation needs: the tension integral, a step, and node values for output.
+It never names towers, strings or frames; the model (tension law, boundary data v = 8 mu t at every
+span end) enters through the arguments.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+
+class CableScheme(ABC):
+    name: str = ""
+    #: Largest stable c dt / ds.
+    cfl_limit: float = 1.0
+    #: One-line description for help texts.
+    summary: str = ""
+
+    def __init__(self, n_spans: int, cells: int, mu: float) -> None:
+        self.n_spans = n_spans
+        self.cells = cells
+        self.ds = 1.0 / cells
+        self.mu = mu
+
+    @abstractmethod
+    def init_state(self, Y0: np.ndarray, v0: np.ndarray) -> None:
+        """Set the state from node values Y*(s_j) and v(s_j) at t* = 0, s_j = j / cells, shape
+        (n_spans, cells + 1). Y0 is zero at both ends of every span."""
+
+    @abstractmethod
+    def w2_per_span(self) -> np.ndarray:
+        """integral_0^1 w^2 ds per span, shape (n_spans,), as the scheme represents w."""
+
+    @abstractmethod
+    def step(self, T: float, t_star: float, dt_star: float) -> None:
+        """Advance from t* to t* + dt* with the tension T* = T*(t*) of the current state."""
+
+    @abstractmethod
+    def nodes(self) -> tuple[np.ndarray, np.ndarray]:
+        """(v, w) at the nodes s_j = j / cells, shape (n_spans, cells + 1) each."""

@@ -1,0 +1,77 @@
+"""The thesis's first-order upwind scheme on nodes (eqs 4.9, 4.10) with characteristic boundaries.
+
+Interior nodes, with c = sqrt(T*+), nu = c dt / ds (eq 4.10 with the 1/c of 4.10b folded into
+gamma / c = dt / ds, so the update stays regular when the cable is slack and c = 0):
+
+    v_j += nu/2 (v_{j+1} - 2 v_j + v_{j-1}) + c nu/2 (w_{j+1} - w_{j-1})
+    w_j += dt/(2 ds) (v_{j+1} - v_{j-1})   + nu/2   (w_{j+1} - 2 w_j + w_{j-1})
+
+Span ends (eqs 4.46-4.62, one rule at every end): v = 8 mu t is prescribed, and the outgoing
+characteristic variable (q+ = v + c w at s = 0, q- = -v + c w at s = 1) is updated by upwind
+(eq 4.50: linear interpolation at the foot of the characteristic). Solving for w (eq 4.51) gives
+
+    w_0^{n+1} = w_0 + nu (w_1 - w_0) + dt/ds (v_1 - v_0) - (v_b^{n+1} - v_b^n) / c
+
+and the mirror image at s = 1. The last term carries the 1/c that the thesis's rule has: it is the
+slope jump of the wave that the moving end emits, and it balances c^2 w_s = 8 mu at the wall.
+It is exact for the steady state. As c -> 0 the continuous model has a boundary layer narrower
+than any grid; the scheme replaces 1/c by c / max(c, c_reg)^2 with c_reg^2 = 2 mu ds, which is the
+thesis's rule whenever the wall slope 8 mu / T* changes w by at most 4 across one cell (so
+for T* >= 2% of the static tension at ds = 0.01, and never as ds -> 0), vanishes at c = 0 (slack:
+free fall, w_t = v_s) and is continuous in between. Stable for c dt / ds <= 1 (eq 4.11).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..model import w2_segments, wave_speed
+from .base import CableScheme
+
+
+class Upwind(CableScheme):
+    name = "upwind"
+    cfl_limit = 1.0
+    summary = "thesis first-order upwind on nodes (eqs 4.9/4.10), characteristic span ends"
+
+    def __init__(self, n_spans: int, cells: int, mu: float) -> None:
+        super().__init__(n_spans, cells, mu)
+        shape = (n_spans, cells + 1)
+        self.v = np.zeros(shape)
+        self.w = np.zeros(shape)
+        self.c_reg = math.sqrt(2.0 * mu * self.ds)
+
+    def init_state(self, Y0: np.ndarray, v0: np.ndarray) -> None:
+        # Node slopes from the node shape: centred differences inside, second-order one-sided at
+        # the ends; exact for the quadratic static shape.
+        self.w[:] = np.gradient(Y0, self.ds, axis=1, edge_order=2)
+        self.v[:] = v0
+
+    def w2_per_span(self) -> np.ndarray:
+        return w2_segments(self.w, self.ds).sum(axis=1)
+
+    def nodes(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.v, self.w
+
+    def step(self, T: float, t_star: float, dt_star: float) -> None:
+        v, w, ds, dt = self.v, self.w, self.ds, dt_star
+        c = wave_speed(T)
+        nu = c * dt / ds
+        r = dt / ds
+        vn, wn = v.copy(), w.copy()
+        # interior nodes (eq 4.10)
+        dv2 = vn[:, 2:] - 2.0 * vn[:, 1:-1] + vn[:, :-2]
+        dw2 = wn[:, 2:] - 2.0 * wn[:, 1:-1] + wn[:, :-2]
+        v[:, 1:-1] += 0.5 * nu * dv2 + 0.5 * c * nu * (wn[:, 2:] - wn[:, :-2])
+        w[:, 1:-1] += 0.5 * r * (vn[:, 2:] - vn[:, :-2]) + 0.5 * nu * dw2
+        # span ends (eqs 4.46-4.51, regularised 1/c)
+        vb_old = 8.0 * self.mu * t_star
+        vb_new = 8.0 * self.mu * (t_star + dt)
+        inv_c = c / max(c, self.c_reg) ** 2
+        jump = (vb_new - vb_old) * inv_c
+        w[:, 0] += nu * (wn[:, 1] - wn[:, 0]) + r * (vn[:, 1] - vn[:, 0]) - jump
+        w[:, -1] += nu * (wn[:, -2] - wn[:, -1]) - r * (vn[:, -2] - vn[:, -1]) + jump
+        v[:, 0] = vb_new
+        v[:, -1] = vb_new

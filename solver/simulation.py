@@ -1,0 +1,247 @@
+"""A run composed from its parts: line and statics, initial shape, scheme, time step, schedule.
+
+    sim = Simulation(load_scenario("thesis-8m"))
+    for frame in sim.frames():      # a generator: a long run streams, nothing is kept
+        ...
+    sim.stats                        # step-resolved extremes, slack intervals, wall time
+
+Algorithm 1 of the thesis: statics (step 1), initial (v, w) (steps 2-3), then per step the
+tension from the current w (eq 3.18 generalised to N spans), the scheme's update of every span
+(step 4-5), and at output times Y*, X* and the suspension strings (steps 6-8).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from . import model, schemes
+from .errors import InputError, SimulationError, StabilityError
+from .frames import Frame, LineGeometry, RunInfo
+from .line import Statics, solve_statics, static_Y
+from .scenario import InitialShape, Scenario
+
+#: Default output cadence when a scenario gives none [s of simulated time].
+DEFAULT_EVERY_S = 0.02
+
+
+@dataclass
+class RunStats:
+    """Quantities tracked at every step (not only at frames)."""
+
+    steps: int = 0
+    t_star: float = 0.0
+    tension_min_star: float = math.inf
+    tension_max_star: float = -math.inf
+    slack_intervals_star: list[list[float]] = field(default_factory=list)
+    unloaded_events: list[tuple[float, int]] = field(default_factory=list)  # (t*, support k)
+    wall_s: float = 0.0
+    solver_wall_s: float = 0.0
+
+    @property
+    def slack_time_star(self) -> float:
+        return sum(b - a for a, b in self.slack_intervals_star)
+
+
+def initial_Y(shape: InitialShape, s: np.ndarray, statics: Statics) -> np.ndarray:
+    """Scaled initial shape Y*(s) of one span from its description."""
+    if shape.kind == "factor":
+        return shape.value * static_Y(s)
+    if shape.kind == "min_sag":
+        return (shape.value / statics.params.sag) * static_Y(s)
+    spline = CubicSpline(np.asarray(shape.x_m) / statics.params.span, np.asarray(shape.z_m) / statics.y_scale_m)
+    Y = spline(s)
+    Y[0] = Y[-1] = 0.0
+    return Y
+
+
+class Simulation:
+    """One run of a scenario. Build it, then iterate `frames()` once."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        p = scenario.line
+        self.statics = st = solve_statics(p)
+        self.geometry = LineGeometry.build(p.n_spans, p.span, p.string_length)
+        num = scenario.numerics
+        self.scheme = schemes.get(num.scheme)(p.n_spans, num.cells_per_span, st.mu)
+        self.ds = 1.0 / num.cells_per_span
+        self.s = np.linspace(0.0, 1.0, num.cells_per_span + 1)
+        Y0 = np.stack([initial_Y(sh, self.s, st) for sh in scenario.initial])
+        self.scheme.init_state(Y0, np.zeros_like(Y0))
+        self.T0 = model.tension_star(st.S0, self.scheme.w2_per_span())
+        v, w = self.scheme.nodes()
+        Y, _ = model.reconstruct_Y(w, self.ds)
+        self.E0 = model.energy_star(v, Y, self.T0, st.mu, 0.0, self.ds)
+        self.tension_bound_star = model.tension_bound_star(self.E0, self.T0, p.n_spans, st.mu, st.S0)
+        self.dt_star = self._time_step()
+        self.t_end_star = self._t_end()
+        self.n_steps = max(1, math.ceil(self.t_end_star / self.dt_star - 1e-9))
+        self.every_steps = self._every()
+        self.stats = RunStats()
+
+    # -- set-up ---------------------------------------------------------------------------------
+    def _time_step(self) -> float:
+        num, st = self.scenario.numerics, self.statics
+        c_max = math.sqrt(max(self.tension_bound_star, 0.0))
+        limit = self.scheme.cfl_limit
+        if num.cfl is not None:
+            if num.cfl > limit:
+                raise InputError(f"cfl must be <= {limit:g} for scheme {num.scheme}, got {num.cfl:g}")
+            return num.cfl * self.ds / max(c_max, 1e-12)
+        dt = num.dt_star if num.dt_star is not None else st.t_star(num.dt_s)
+        cfl = c_max * dt / self.ds
+        if cfl > limit:
+            dt_ok = limit * self.ds / c_max
+            raise StabilityError(
+                f"time step {st.seconds(dt):.4g} s (dt* = {dt:.4g}) breaks the {num.scheme} stability limit: "
+                f"c dt/ds = {cfl:.3g} > {limit:g} at the largest tension the energy allows "
+                f"({self.tension_bound_star * st.T_ref:.5g} N); use dt <= {st.seconds(dt_ok):.4g} s or --cfl"
+            )
+        return dt
+
+    def _t_end(self) -> float:
+        out = self.scenario.output
+        return out.t_end_star if out.t_end_star is not None else self.statics.t_star(out.t_end_s)
+
+    def _every(self) -> int:
+        out = self.scenario.output
+        if out.every_steps is not None:
+            return out.every_steps
+        every_s = out.every_s if out.every_s is not None else DEFAULT_EVERY_S
+        return max(1, round(self.statics.t_star(every_s) / self.dt_star))
+
+    @property
+    def dt_s(self) -> float:
+        return self.statics.seconds(self.dt_star)
+
+    @property
+    def cfl_max(self) -> float:
+        """c dt / ds at the largest tension the energy allows."""
+        return math.sqrt(max(self.tension_bound_star, 0.0)) * self.dt_star / self.ds
+
+    def info(self) -> RunInfo:
+        """The run's header for sinks and recordings."""
+        st, sc, p = self.statics, self.scenario, self.scenario.line
+        e_static = p.n_spans * (-(16.0 / 3.0) * st.mu + 0.5 * st.mu**2)
+        return RunInfo(
+            scenario_name=sc.name,
+            description=sc.description,
+            scenario_source=sc.source,
+            scheme=sc.numerics.scheme,
+            cells_per_span=sc.numerics.cells_per_span,
+            dt_s=self.dt_s,
+            dt_star=self.dt_star,
+            t_end_s=st.seconds(self.n_steps * self.dt_star),
+            n_steps=self.n_steps,
+            every_steps=self.every_steps,
+            n_spans=p.n_spans,
+            span_m=p.span,
+            sag_m=p.sag,
+            string_length_m=p.string_length,
+            unstretched_length_m=st.L,
+            eps=st.eps,
+            mu=st.mu,
+            S0=st.S0,
+            T_ref_N=st.T_ref,
+            omega_ref=st.omega_ref,
+            static_tension_N=st.static_tension_N,
+            static_energy_J=e_static * st.energy_scale_J,
+            initial_energy_J=self.E0 * st.energy_scale_J,
+            tension_bound_N=self.tension_bound_star * st.T_ref,
+            cfl_max=self.cfl_max,
+            geometry=self.geometry,
+        )
+
+    # -- output ---------------------------------------------------------------------------------
+    def frame(self, step: int, t_star: float, T: float) -> Frame:
+        """Build the output frame of the current state (Algorithm 1 steps 6-8), in SI units."""
+        st, p, g = self.statics, self.scenario.line, self.geometry
+        v, w = self.scheme.nodes()
+        Y, drift = model.reconstruct_Y(w, self.ds)
+        X = model.reconstruct_X(w, self.ds, T, st.S0)
+        N = p.n_spans
+        a = p.string_length
+        delta = st.x_scale_m * X[1:, 0]  # attachment offset of string k along the line [m]
+        lift = a - np.sqrt(np.maximum(a * a - delta * delta, 0.0))
+        end_z = np.concatenate([[0.0], lift, [0.0]])
+        x = (np.arange(N)[:, None] * p.span) + st.L * self.s[None, :] + st.x_scale_m * X
+        z = st.y_scale_m * Y + end_z[:-1, None] * (1.0 - self.s) + end_z[1:, None] * self.s
+        cable = np.stack([x, np.zeros_like(x), z], axis=-1)
+        pivots = g.tower_top[1:-1]
+        ends = np.stack([pivots[:, 0] + delta, np.zeros(N - 1), lift], axis=1)
+        swing = np.degrees(np.arcsin(np.clip(delta / a, -1.0, 1.0)))
+        pull = model.support_pull_star(w, T) * st.T_ref
+        E = model.energy_star(v, Y, T, st.mu, t_star, self.ds)
+        return Frame(
+            step=step,
+            t_s=st.seconds(t_star),
+            t_star=t_star,
+            tension_N=max(T, 0.0) * st.T_ref,
+            tension_star=T,
+            energy_J=E * st.energy_scale_J,
+            energy_star=E,
+            slack=T <= 0.0,
+            cable_xyz=cable,
+            string_pivot_xyz=pivots.copy(),
+            string_end_xyz=ends,
+            string_swing_deg=swing,
+            support_pull_N=pull,
+            y_drift_star=float(np.max(np.abs(drift))),
+        )
+
+    # -- the run --------------------------------------------------------------------------------
+    def frames(self) -> Iterator[Frame]:
+        """Step to the end time, yielding a frame at step 0, every `every_steps` steps and at the
+        last step. Raises SimulationError (after the last good frame) on non-finite values."""
+        st, stats, scheme = self.statics, self.stats, self.scheme
+        S0, dt, limit = st.S0, self.dt_star, scheme.cfl_limit
+        start = time.perf_counter()
+        solver_wall = 0.0
+        slack_since: float | None = None
+        unloaded = np.zeros(self.scenario.line.n_spans - 1, dtype=bool)
+        T = self.T0
+        for n in range(self.n_steps + 1):
+            t = n * dt
+            stats.steps, stats.t_star = n, t
+            stats.tension_min_star = min(stats.tension_min_star, T)
+            stats.tension_max_star = max(stats.tension_max_star, T)
+            if T <= 0.0 and slack_since is None:
+                slack_since = t
+            elif T > 0.0 and slack_since is not None:
+                stats.slack_intervals_star.append([slack_since, t])
+                slack_since = None
+            if n % self.every_steps == 0 or n == self.n_steps:
+                solver_wall += time.perf_counter() - start
+                if slack_since is not None:  # report the open interval up to now
+                    stats.slack_intervals_star.append([slack_since, t])
+                yield self.frame(n, t, T)
+                if slack_since is not None:
+                    stats.slack_intervals_star.pop()
+                start = time.perf_counter()
+            if n == self.n_steps:
+                break
+            c = model.wave_speed(T)
+            if c * dt / self.ds > limit * (1.0 + 1e-12):
+                raise StabilityError(
+                    f"tension {T * st.T_ref:.5g} N at t = {st.seconds(t):.4g} s makes c dt/ds = "
+                    f"{c * dt / self.ds:.3g} > {limit:g}: reduce the time step"
+                )
+            scheme.step(T, t, dt)
+            T = model.tension_star(S0, scheme.w2_per_span())
+            if not math.isfinite(T):
+                raise SimulationError(f"non-finite tension at t = {st.seconds(t + dt):.4g} s (step {n + 1})")
+            if self.scenario.line.n_spans > 1:
+                pull = model.support_pull_star(scheme.nodes()[1], T)
+                new = (pull < 0.0) & ~unloaded
+                for k in np.flatnonzero(new):
+                    stats.unloaded_events.append((t + dt, int(k) + 1))
+                unloaded |= new
+        if slack_since is not None:
+            stats.slack_intervals_star.append([slack_since, self.n_steps * dt])
+        stats.solver_wall_s = solver_wall + (time.perf_counter() - start)
