@@ -11,6 +11,7 @@ Errors that the user can fix print one line `gallop: error: ...` and exit with s
 from __future__ import annotations
 
 import argparse
+import importlib
 import signal
 import sys
 import time
@@ -105,13 +106,31 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--every", metavar="N|Ts", help="output cadence: every N steps, or every T seconds (e.g. 0.05s)")
     r.add_argument("--csv", metavar="PATH", help="write one row per frame (t_s,t_star,tension_N,energy,slack,...)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.set_defaults(func=cmd_run)
+    for mod in _plugins(RUN_OPTION_MODULES):
+        mod.add_run_arguments(r)
 
-    sub.add_parser(
+    sc = sub.add_parser(
         "scenarios",
         help="list the scenarios that ship with gallop",
         description="List the shipped scenarios, one line each.",
     )
+    sc.set_defaults(func=cmd_scenarios)
+    for mod in _plugins(COMMAND_MODULES):
+        mod.register(sub)
     return p
+
+
+#: Modules that add options to `gallop run` and turn them into sinks: each has
+#: `add_run_arguments(parser)` and `make_sinks(args, info) -> list[Sink]`.
+RUN_OPTION_MODULES: list[str] = []
+#: Modules that add subcommands: each has `register(subparsers)`, setting `func` on its parser
+#: (a function `(args) -> int` exit status).
+COMMAND_MODULES: list[str] = []
+
+
+def _plugins(names: list[str]):
+    return [importlib.import_module(n) for n in names]
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
@@ -140,6 +159,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     sinks: list[Sink] = [summary]
     if args.csv:
         sinks.append(CsvSink(args.csv))
+    for mod in _plugins(RUN_OPTION_MODULES):
+        sinks.extend(mod.make_sinks(args, info))
     progress = Progress(sim.n_steps, enabled=not args.no_progress and sys.stderr.isatty())
     failure: GallopError | None = None
     interrupted = False
@@ -166,15 +187,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sigterm(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     # SIGTERM ends a run like Ctrl-C: sinks close their files properly.
-    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    signal.signal(signal.SIGTERM, _sigterm)
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        if args.command == "run":
-            return cmd_run(args)
-        return cmd_scenarios(args)
+        return args.func(args)
     except GallopError as exc:
         sys.stderr.write(f"gallop: error: {exc}\n")
         return 2 if isinstance(exc, InputError) or isinstance(exc, StabilityError) else 1

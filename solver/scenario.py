@@ -202,7 +202,7 @@ def _shape(table: dict, section: str, span: float) -> InitialShape:
         raise InputError(f"{section}: profile_x_m and profile_z_m must hold numbers") from None
     if not all(math.isfinite(v) for v in x + z):
         raise InputError(f"{section}: profile values must be finite")
-    if any(b <= a for a, b in zip(x, x[1:])):
+    if any(b <= a for a, b in zip(x[:-1], x[1:], strict=True)):
         raise InputError(f"{section}.profile_x_m must increase strictly")
     if abs(x[0]) > 1e-9 or abs(x[-1] - span) > 1e-6 * span:
         raise InputError(f"{section}.profile_x_m must run from 0 to the span {span:g} m, got {x[0]:g}..{x[-1]:g}")
