@@ -48,13 +48,13 @@ class SummarySink(Sink):
         self.stats = stats
         self.error = error
 
-    def energy_drift(self) -> tuple[float, float]:
-        """(E_end - E_0 [J], same as a fraction of the motion's energy E_0 - E_static; nan when
-        the run starts at rest in the static state)."""
+    def energy_drift(self) -> tuple[float, float, float]:
+        """(E_end - E_0 [J], the same relative to |E_0|, and as a fraction of the motion's energy
+        E_0 - E_static - nan when the run starts at rest in the static state)."""
         d = self.last.energy_J - self.first.energy_J
         motion = self.first.energy_J - self.info.static_energy_J
-        rel = d / motion if abs(motion) > 1e-9 * abs(self.info.static_energy_J) else math.nan
-        return d, rel
+        rel_motion = d / motion if abs(motion) > 1e-9 * abs(self.info.static_energy_J) else math.nan
+        return d, d / abs(self.first.energy_J), rel_motion
 
     def lines(self) -> list[str]:
         info, st = self.info, self.stats
@@ -80,9 +80,11 @@ class SummarySink(Sink):
             )
         else:
             out.append("slack        none")
-        d, rel = self.energy_drift()
-        rel_txt = "" if math.isnan(rel) else f" ({100 * rel:+.2f}% of the motion's energy)"
-        out.append(f"energy       drift {d:+.4g} J{rel_txt}, E0 = {self.first.energy_J:.6g} J")
+        d, rel, rel_motion = self.energy_drift()
+        motion_txt = "" if math.isnan(rel_motion) else f", {100 * rel_motion:+.1f}% of the motion's energy"
+        out.append(
+            f"energy       drift {d:+.4g} J ({rel:+.3e} of |E0| = {abs(self.first.energy_J):.6g} J{motion_txt})"
+        )
         warn = []
         if st.unloaded_events:
             ev = ", ".join(f"support {k} at t = {t * to_s:.3f} s" for t, k in st.unloaded_events)

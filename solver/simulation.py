@@ -128,7 +128,9 @@ class Simulation:
     def info(self) -> RunInfo:
         """The run's header for sinks and recordings."""
         st, sc, p = self.statics, self.scenario, self.scenario.line
-        e_static = p.n_spans * (-(16.0 / 3.0) * st.mu + 0.5 * st.mu**2)
+        # the static state's energy with the same quadrature as the frames' (exact: -16/3 mu + mu^2/2 per span)
+        Ys = np.tile(static_Y(self.s), (p.n_spans, 1))
+        e_static = model.energy_star(np.zeros_like(Ys), Ys, st.mu, st.mu, 0.0, self.ds)
         return RunInfo(
             scenario_name=sc.name,
             description=sc.description,

@@ -1,0 +1,26 @@
+"""Shared helpers for the tests."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from solver import Simulation, load_scenario
+
+
+def run_frames(name_or_scenario, **overrides):
+    """Run a scenario (name or Scenario) with overrides; return (sim, list of frames)."""
+    sc = load_scenario(name_or_scenario) if isinstance(name_or_scenario, str) else name_or_scenario
+    if overrides:
+        sc = sc.with_overrides(**overrides)
+    sim = Simulation(sc)
+    return sim, list(sim.frames())
+
+
+def series(frames, attr: str) -> np.ndarray:
+    return np.array([getattr(f, attr) for f in frames])
+
+
+@pytest.fixture
+def thesis_names() -> list[str]:
+    return ["thesis-steady", "thesis-8m", "thesis-6m", "thesis-15m", "thesis-asym"]
