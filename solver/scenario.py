@@ -291,3 +291,65 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise InputError(f"scenario {source} is not valid TOML: {exc}") from None
     return parse_scenario(data, name, source)
+
+
+# -- writing a scenario back (recordings store the scenario they ran, enough to re-run it) -------
+
+
+def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
+    """The TOML document (as a dict) that `parse_scenario` turns back into an equal Scenario."""
+    line = {key: getattr(sc.line, attr) for key, attr in LINE_KEYS.items()}
+
+    def shape(s: InitialShape) -> dict[str, Any]:
+        if s.kind == "factor":
+            return {"factor": s.value}
+        if s.kind == "min_sag":
+            return {"min_sag_m": s.value}
+        return {"profile_x_m": list(s.x_m), "profile_z_m": list(s.z_m)}
+
+    if all(s == sc.initial[0] for s in sc.initial):
+        initial: dict[str, Any] = shape(sc.initial[0])
+    else:
+        initial = {"span": [shape(s) for s in sc.initial]}
+    num = {"scheme": sc.numerics.scheme, "cells_per_span": sc.numerics.cells_per_span}
+    num.update({k: v for k in ("dt_s", "dt_star", "cfl") if (v := getattr(sc.numerics, k)) is not None})
+    run = {k: v for k, v in vars(sc.output).items() if v is not None}
+    doc = {"name": sc.name, "description": sc.description, "line": line, "initial": initial}
+    return doc | {"numerics": num, "run": run}
+
+
+def _toml_value(v: Any) -> str:
+    import json
+
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v)  # shortest repr: reads back to the same double
+    if isinstance(v, str):
+        return json.dumps(v)  # a JSON string is a valid TOML basic string
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def scenario_to_toml(sc: Scenario) -> str:
+    """TOML text of a scenario; `gallop run` on this text reproduces the run bit for bit."""
+    d = scenario_to_dict(sc)
+    out = [f"name = {_toml_value(d['name'])}", f"description = {_toml_value(d['description'])}", ""]
+
+    def table(header: str, t: dict[str, Any]) -> None:
+        out.append(header)
+        out.extend(f"{k} = {_toml_value(v)}" for k, v in t.items())
+        out.append("")
+
+    table("[line]", d["line"])
+    if "span" in d["initial"]:
+        for s in d["initial"]["span"]:
+            table("[[initial.span]]", s)
+    else:
+        table("[initial]", d["initial"])
+    table("[numerics]", d["numerics"])
+    table("[run]", d["run"])
+    return "\n".join(out)

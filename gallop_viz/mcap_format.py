@@ -1,0 +1,115 @@
+"""The gallop MCAP recording format (version 1): topics, schemas, metadata records.
+
+Shared by the writer (`mcap_sink`) and the reader (`mcap_reader`); documented for users in
+`recordings/README.md`. Log times are *simulated* time in nanoseconds (t = 0 at the start of the
+run); the wall-clock creation time is in the `gallop.recording` metadata.
+
+Topics
+    /gallop/static    foxglove.SceneUpdate (protobuf), once at t = 0: towers, cross-arms, ground
+    /gallop/geometry  foxglove.SceneUpdate (protobuf), every `geometry_every`-th frame: one
+                      LineStrip entity per span `cable/span_K`, and `strings` (a LineList of
+                      pivot -> lower end pairs) when the line has inner supports
+    /gallop/scalars   JSON, schema `gallop.Scalars.v1` (SCALARS_SCHEMA), every frame
+Metadata records (all values are strings; JSON where noted)
+    gallop.recording  format, format_version, created_utc, versions (JSON), command (JSON)
+    gallop.run        run_info (JSON RunInfo without geometry), geometry (JSON LineGeometry),
+                      scenario_toml (the effective scenario: `gallop run` on it re-runs the case),
+                      scenario (JSON of the same), overrides (JSON), geometry_every
+    gallop.end        status (complete | interrupted | failed), error, frames, last_t_s,
+                      stats (JSON RunStats in SI) -- written when the run ends; a file without
+                      it (and without MCAP footer) was cut off by a kill or a crash
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import platform
+import sys
+from importlib import metadata as importlib_metadata
+from typing import Any
+
+import numpy as np
+
+from solver import LineGeometry, RunInfo
+
+FORMAT = "gallop-mcap"
+#: Bump when a reader of the previous version would misread a file; readers refuse newer files.
+FORMAT_VERSION = 1
+PROFILE = "gallop"
+
+TOPIC_STATIC = "/gallop/static"
+TOPIC_GEOMETRY = "/gallop/geometry"
+TOPIC_SCALARS = "/gallop/scalars"
+
+META_RECORDING = "gallop.recording"
+META_RUN = "gallop.run"
+META_END = "gallop.end"
+
+SCALARS_SCHEMA_NAME = f"gallop.Scalars.v{FORMAT_VERSION}"
+#: The JSON schema of one /gallop/scalars message (SI units; `_star`: the thesis's scaled values).
+SCALARS_SCHEMA: dict[str, Any] = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "title": SCALARS_SCHEMA_NAME,
+    "description": "One output frame of a gallop run: tension, energy, slack and support values",
+    "type": "object",
+    "properties": {
+        "step": {"type": "integer", "description": "solver step number"},
+        "t_s": {"type": "number", "description": "simulated time [s]"},
+        "t_star": {"type": "number", "description": "scaled time t* (thesis)"},
+        "tension_N": {"type": "number", "description": "horizontal cable tension, 0 when slack [N]"},
+        "tension_star": {"type": "number", "description": "scaled tension T* (negative when slack)"},
+        "energy_J": {"type": "number", "description": "the model's energy invariant [J]"},
+        "energy_star": {"type": "number"},
+        "slack": {"type": "boolean", "description": "T* <= 0 at this instant"},
+        "y_drift_star": {"type": "number", "description": "largest |integral of w| over the spans"},
+        "string_swing_deg": {"type": "array", "items": {"type": "number"}, "description": "[deg], +x positive"},
+        "support_pull_N": {"type": "array", "items": {"type": "number"}, "description": "pull on strings [N]"},
+    },
+    "required": ["step", "t_s", "t_star", "tension_N", "tension_star", "energy_J", "energy_star", "slack"],
+}
+
+#: Frame/LineGeometry array fields (stored as nested lists in JSON).
+GEOMETRY_ARRAYS = ("tower_base", "tower_top", "cross_arms")
+
+
+def t_ns(t_s: float) -> int:
+    """Log time of a frame: simulated time in integer nanoseconds."""
+    return int(round(t_s * 1e9))
+
+
+def versions() -> dict[str, str]:
+    """Versions of the packages that shaped a recording."""
+    out = {"python": platform.python_version()}
+    for pkg in ("gallop", "numpy", "scipy", "foxglove-sdk", "mcap", "protobuf"):
+        try:
+            out[pkg] = importlib_metadata.version(pkg)
+        except importlib_metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    out["platform"] = f"{sys.platform}-{platform.machine()}"
+    return out
+
+
+def run_info_to_json(info: RunInfo) -> tuple[str, str]:
+    """(RunInfo without geometry, LineGeometry) as JSON texts; floats round-trip exactly."""
+    fields = {f.name: getattr(info, f.name) for f in dataclasses.fields(info) if f.name != "geometry"}
+    g = info.geometry
+    geo = {f.name: getattr(g, f.name) for f in dataclasses.fields(g)}
+    for k in GEOMETRY_ARRAYS:
+        geo[k] = np.asarray(geo[k]).tolist()
+    return json.dumps(fields), json.dumps(geo)
+
+
+def run_info_from_json(info_text: str, geometry_text: str) -> RunInfo:
+    """Inverse of run_info_to_json. Unknown keys (from a later minor addition) are ignored."""
+    geo = json.loads(geometry_text)
+    kw = {f.name: geo[f.name] for f in dataclasses.fields(LineGeometry)}
+    for k in GEOMETRY_ARRAYS:
+        kw[k] = np.asarray(kw[k], dtype=float)
+    geometry = LineGeometry(**kw)
+    raw = json.loads(info_text)
+    names = [f.name for f in dataclasses.fields(RunInfo) if f.name != "geometry"]
+    missing = [n for n in names if n not in raw]
+    if missing:
+        raise KeyError(", ".join(missing))
+    return RunInfo(**{n: raw[n] for n in names}, geometry=geometry)

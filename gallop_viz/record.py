@@ -1,0 +1,96 @@
+"""`gallop run ... --mcap [PATH]`: record the run to MCAP (a RUN_OPTION_MODULES plugin of cli.py).
+
+Without PATH the recording goes to recordings/runs/SCENARIO-YYYYmmdd-HHMMSS.mcap under the
+current directory (the folder is created; recordings/runs/ is ignored by git).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from solver import RunInfo, load_scenario
+from solver.errors import InputError
+
+from .mcap_sink import McapSink
+from .sinks import Sink
+
+DEFAULT_FOLDER = Path("recordings") / "runs"
+
+
+def _geometry_every(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--mcap-geometry-every must be an integer >= 1, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"--mcap-geometry-every must be an integer >= 1, got {n}")
+    return n
+
+
+def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--mcap",
+        nargs="?",
+        const="",
+        metavar="PATH",
+        help=f"record the run to MCAP (default path: {DEFAULT_FOLDER}/SCENARIO-TIME.mcap); "
+        "replay with `gallop replay`, inspect with `gallop info`, open in Foxglove",
+    )
+    parser.add_argument(
+        "--mcap-geometry-every",
+        type=_geometry_every,
+        default=1,
+        metavar="N",
+        help="write the cable geometry every N-th frame (scalars go out every frame; default 1)",
+    )
+
+
+def default_path(scenario_name: str, folder: Path = DEFAULT_FOLDER) -> Path:
+    """A new file name in `folder` (created) from the scenario name and the local time."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--mcap: cannot create folder {folder}: {exc.strerror}") from None
+    stem = f"{Path(scenario_name).stem}-{time.strftime('%Y%m%d-%H%M%S')}"
+    path, k = folder / f"{stem}.mcap", 1
+    while path.exists():
+        k += 1
+        path = folder / f"{stem}-{k}.mcap"
+    return path
+
+
+def run_overrides(args: argparse.Namespace) -> dict:
+    """The overrides `gallop run` applied to the scenario (mirrors cli.cmd_run)."""
+    from .cli import parse_every
+
+    out = dict(
+        scheme=args.scheme,
+        cells_per_span=args.cells_per_span,
+        cfl=args.cfl,
+        dt_s=args.dt,
+        t_end_s=args.t_end,
+    )
+    if args.every is not None:
+        out.update(parse_every(args.every))
+    return {k: v for k, v in out.items() if v is not None}
+
+
+def make_sinks(args: argparse.Namespace, info: RunInfo) -> list[Sink]:
+    if args.mcap is None:
+        return []
+    overrides = run_overrides(args)
+    scenario = load_scenario(args.scenario).with_overrides(**overrides)
+    path = Path(args.mcap) if args.mcap else default_path(info.scenario_name)
+    return [
+        McapSink(
+            path,
+            scenario=scenario,
+            overrides=overrides,
+            command=list(sys.argv),
+            geometry_every=args.mcap_geometry_every,
+            announce=True,
+        )
+    ]
