@@ -1,0 +1,122 @@
+"""What the viewers draw, shared by the Rerun and Viser sinks: colours, tower shapes, the ground,
+a camera that shows the whole line, and the exaggeration of small motions for display.
+
+Everything is in the drawing frame of MODEL.md section 7 (metres, z up, x along the line).
+Only `LineGeometry` and `Frame` are read, so a replayed recording draws exactly like a live run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from solver import Frame, LineGeometry
+
+CABLE_RGB = (25, 70, 170)
+SLACK_RGB = (225, 45, 30)  # the cable while it is slack (T <= 0)
+STRING_RGB = (20, 140, 60)
+TOWER_RGB = (110, 110, 120)
+ARM_RGB = (70, 70, 80)
+GROUND_RGB = (150, 175, 120)
+
+#: Drawing choices [m]: half-width of a tower's footprint and its peak above the cross-arm.
+TOWER_FOOT_HALF_M = 3.0
+TOWER_PEAK_M = 3.0
+
+
+def tower_segments(g: LineGeometry) -> np.ndarray:
+    """Line segments (K, 2, 3) of lattice-like towers: four legs from a square footprint on the
+    ground to a peak above the cross-arm, a mast to the arm, and two horizontal braces."""
+    segs = []
+    h = TOWER_FOOT_HALF_M
+    for base, top in zip(g.tower_base, g.tower_top, strict=True):
+        peak = top + [0.0, 0.0, TOWER_PEAK_M]
+        for dx in (-h, h):
+            for dy in (-h, h):
+                segs.append((base + [dx, dy, 0.0], peak))
+        for frac in (0.35, 0.7):
+            z = base[2] + frac * (peak[2] - base[2])
+            r = h * (1.0 - frac)
+            ring = [top * [1, 1, 0] + [sx * r, sy * r, z] for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+            segs.extend((ring[i], ring[(i + 1) % 4]) for i in range(4))
+    return np.asarray(segs, dtype=np.float64)
+
+
+def arm_segments(g: LineGeometry) -> np.ndarray:
+    """Cross-arm segments (N + 1, 2, 3)."""
+    return np.asarray(g.cross_arms, dtype=np.float64)
+
+
+def ground_rect(g: LineGeometry, margin_m: float = 40.0) -> tuple[np.ndarray, np.ndarray]:
+    """The ground as a strip under the line: (4, 3) corners and (2, 3) triangle indices."""
+    x0, x1 = -margin_m, g.n_spans * g.span_m + margin_m
+    y = margin_m
+    z = g.ground_z
+    verts = np.array([[x0, -y, z], [x1, -y, z], [x1, y, z], [x0, y, z]], dtype=np.float64)
+    return verts, np.array([[0, 1, 2], [0, 2, 3]], dtype=np.uint32)
+
+
+def home_camera(g: LineGeometry, distance: float = 0.9) -> tuple[np.ndarray, np.ndarray]:
+    """(eye position, look-at point) from which the whole line is in view: from the side and a
+    little above, looking slightly along the line so the near span shows its sag. `distance` is
+    in units of the line's length (0.9 fits a 3:2 view with a 45-degree field of view)."""
+    length = g.n_spans * g.span_m
+    centre = np.array([0.5 * length, 0.0, 0.4 * g.ground_z])
+    direction = np.array([-0.3, -1.0, 0.12])
+    eye = centre + distance * length * direction / np.linalg.norm(direction)
+    return eye, centre
+
+
+def tower_close_up(g: LineGeometry, k: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(eye, look-at) close to tower k (default: the middle one), showing its string and the
+    cable ends either side."""
+    k = g.n_spans // 2 if k is None else k
+    target = g.tower_top[k] - [0.0, 0.0, 0.5 * g.string_length_m + 2.0]
+    return target + [-14.0, -38.0, 6.0], target
+
+
+def strings_segments(frame: Frame) -> np.ndarray:
+    """Suspension strings (N - 1, 2, 3): pivot on the cross-arm to the clamp holding the cable."""
+    return np.stack([frame.string_pivot_xyz, frame.string_end_xyz], axis=1)
+
+
+def chord_x(g: LineGeometry, n_points: int) -> np.ndarray:
+    """x of the straight chords between the attachment points, (N, n_points) [m]: the reference
+    for exaggerating the cable's motion along the line."""
+    s = np.linspace(0.0, 1.0, n_points)
+    return (np.arange(g.n_spans)[:, None] + s[None, :]) * g.span_m
+
+
+def exaggerate_cable(cable_xyz: np.ndarray, x_ref: np.ndarray, horizontal: float) -> np.ndarray:
+    """Cable points with the along-line displacement from the chord multiplied by `horizontal`
+    (the 2-D model's x-motion is centimetres on a 320 m span). Vertical scaling is applied to the
+    whole scene by the viewer, not here."""
+    if horizontal == 1.0:
+        return cable_xyz
+    out = cable_xyz.copy()
+    out[..., 0] = x_ref + horizontal * (cable_xyz[..., 0] - x_ref)
+    return out
+
+
+def exaggerate_strings(frame: Frame, horizontal: float) -> np.ndarray:
+    """String segments with the clamp's offset along the line multiplied by `horizontal`."""
+    segs = strings_segments(frame)
+    if horizontal == 1.0 or segs.size == 0:
+        return segs
+    segs = segs.copy()
+    segs[:, 1, 0] = segs[:, 0, 0] + horizontal * (segs[:, 1, 0] - segs[:, 0, 0])
+    return segs
+
+
+def scenario_lines(info) -> list[tuple[str, str]]:
+    """The scenario's key numbers as (label, value) pairs, SI units."""
+    return [
+        ("scenario", info.scenario_name),
+        ("spans", f"{info.n_spans} x {info.span_m:g} m"),
+        ("sag", f"{info.sag_m:g} m"),
+        ("string length", f"{info.string_length_m:g} m"),
+        ("static tension", f"{info.static_tension_N:.1f} N"),
+        ("tension bound", f"{info.tension_bound_N:.1f} N"),
+        ("scheme", f"{info.scheme}, {info.cells_per_span} cells/span"),
+        ("time step", f"{info.dt_s * 1e3:.4g} ms (c dt/ds <= {info.cfl_max:.3f})"),
+        ("simulated", f"{info.t_end_s:.4g} s, a frame every {info.every_steps} steps"),
+    ]
