@@ -82,9 +82,7 @@ class SummarySink(Sink):
             out.append("slack        none")
         d, rel, rel_motion = self.energy_drift()
         motion_txt = "" if math.isnan(rel_motion) else f", {100 * rel_motion:+.1f}% of the motion's energy"
-        out.append(
-            f"energy       drift {d:+.4g} J ({rel:+.3e} of |E0| = {abs(self.first.energy_J):.6g} J{motion_txt})"
-        )
+        out.append(f"energy       drift {d:+.4g} J ({rel:+.3e} of |E0| = {abs(self.first.energy_J):.6g} J{motion_txt})")
         warn = []
         if st.unloaded_events:
             ev = ", ".join(f"support {k} at t = {t * to_s:.3f} s" for t, k in st.unloaded_events)
