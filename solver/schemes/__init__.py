@@ -7,10 +7,14 @@ the class and `names()` lists them, so tests can loop over every scheme.
 from __future__ import annotations
 
 from ..errors import InputError
+from .ader import registered as ader_registered
 from .base import CableScheme
+from .modal import Modal
 from .upwind import Upwind
 
 _REGISTRY: dict[str, type[CableScheme]] = {Upwind.name: Upwind}
+_REGISTRY.update({cls.name: cls for cls in ader_registered()})
+_REGISTRY[Modal.name] = Modal
 
 
 def names() -> list[str]:
