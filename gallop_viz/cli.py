@@ -122,11 +122,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 #: Modules that add options to `gallop run` and turn them into sinks: each has
-#: `add_run_arguments(parser)` and `make_sinks(args, info) -> list[Sink]`.
-RUN_OPTION_MODULES: list[str] = []
+#: `add_run_arguments(parser)` and `make_sinks(args, info) -> list[Sink]`, and may have
+#: `after_run(args)`, called once the summary is printed (live viewers wait there for Ctrl-C).
+RUN_OPTION_MODULES: list[str] = ["gallop_viz.record", "gallop_viz.live", "gallop_viz.galloping"]
 #: Modules that add subcommands: each has `register(subparsers)`, setting `func` on its parser
 #: (a function `(args) -> int` exit status).
-COMMAND_MODULES: list[str] = []
+COMMAND_MODULES: list[str] = [
+    "gallop_viz.replay_cmd",
+    "gallop_viz.info_cmd",
+    "gallop_viz.compare_cmd",
+    "gallop_viz.verify_cmd",
+]
 
 
 def _plugins(names: list[str]):
@@ -174,10 +180,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     finally:
         progress.close()
     sim.stats.wall_s = time.perf_counter() - start
-    if summary.frames:
-        print("\n".join(summary.lines()))
-    if args.csv:
-        print(f"csv          {args.csv} ({summary.frames} rows)")
+    try:
+        if summary.frames:
+            print("\n".join(summary.lines()))
+        if args.csv:
+            print(f"csv          {args.csv} ({summary.frames} rows)")
+    finally:
+        for mod in _plugins(RUN_OPTION_MODULES):
+            if hasattr(mod, "after_run"):
+                mod.after_run(args)
     if failure is not None:
         sys.stderr.write(f"gallop: error: {failure} (frames up to t = {summary.last.t_s:.4g} s were written)\n")
         return 1

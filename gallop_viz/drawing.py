@@ -107,9 +107,23 @@ def exaggerate_strings(frame: Frame, horizontal: float) -> np.ndarray:
     return segs
 
 
+TRAIL_RGB = (235, 120, 20)  # the galloping-ellipse trail of each span's worst point
+WIND_RGB = (40, 150, 210)
+
+
+def exaggerate_y(xyz: np.ndarray, factor: float) -> np.ndarray:
+    """Points with their out-of-plane displacement y (from the towers' plane y = 0) multiplied by
+    `factor` (galloping's sideways motion and the wind's blow-out, made visible on a long line)."""
+    if factor == 1.0:
+        return xyz
+    out = np.array(xyz, dtype=float, copy=True)
+    out[..., 1] *= factor
+    return out
+
+
 def scenario_lines(info) -> list[tuple[str, str]]:
-    """The scenario's key numbers as (label, value) pairs, SI units."""
-    return [
+    """The scenario's key numbers as (label, value) pairs, SI units (and the wind, if any)."""
+    rows = [
         ("scenario", info.scenario_name),
         ("spans", f"{info.n_spans} x {info.span_m:g} m"),
         ("sag", f"{info.sag_m:g} m"),
@@ -120,3 +134,10 @@ def scenario_lines(info) -> list[tuple[str, str]]:
         ("time step", f"{info.dt_s * 1e3:.4g} ms (c dt/ds <= {info.cfl_max:.3f})"),
         ("simulated", f"{info.t_end_s:.4g} s, a frame every {info.every_steps} steps"),
     ]
+    u = float(getattr(info, "wind_speed_m_s", 0.0))
+    if u > 0:
+        rows.append(("wind", f"{u:g} m/s across the line (+y)"))
+        name = getattr(info, "conductor", "")
+        if name:
+            rows.append(("conductor", name))
+    return rows

@@ -65,6 +65,9 @@ SCALARS_SCHEMA: dict[str, Any] = {
         "y_drift_star": {"type": "number", "description": "largest |integral of w| over the spans"},
         "string_swing_deg": {"type": "array", "items": {"type": "number"}, "description": "[deg], +x positive"},
         "support_pull_N": {"type": "array", "items": {"type": "number"}, "description": "pull on strings [N]"},
+        # optional (added with the wind forces; absent in older v1 files, read as 0):
+        "work_in_J": {"type": "number", "description": "cumulative work of the wind forces since t = 0 [J]"},
+        "damping_loss_J": {"type": "number", "description": "cumulative energy taken by damping since t = 0 [J]"},
     },
     "required": ["step", "t_s", "t_star", "tension_N", "tension_star", "energy_J", "energy_star", "slack"],
 }
@@ -101,15 +104,16 @@ def run_info_to_json(info: RunInfo) -> tuple[str, str]:
 
 
 def run_info_from_json(info_text: str, geometry_text: str) -> RunInfo:
-    """Inverse of run_info_to_json. Unknown keys (from a later minor addition) are ignored."""
+    """Inverse of run_info_to_json. Unknown keys (from a later minor addition) are ignored; fields
+    with a default (added later, e.g. the wind fields) take it when an older file lacks them."""
     geo = json.loads(geometry_text)
     kw = {f.name: geo[f.name] for f in dataclasses.fields(LineGeometry)}
     for k in GEOMETRY_ARRAYS:
         kw[k] = np.asarray(kw[k], dtype=float)
     geometry = LineGeometry(**kw)
     raw = json.loads(info_text)
-    names = [f.name for f in dataclasses.fields(RunInfo) if f.name != "geometry"]
-    missing = [n for n in names if n not in raw]
+    fields = [f for f in dataclasses.fields(RunInfo) if f.name != "geometry"]
+    missing = [f.name for f in fields if f.name not in raw and f.default is dataclasses.MISSING]
     if missing:
         raise KeyError(", ".join(missing))
-    return RunInfo(**{n: raw[n] for n in names}, geometry=geometry)
+    return RunInfo(**{f.name: raw[f.name] for f in fields if f.name in raw}, geometry=geometry)

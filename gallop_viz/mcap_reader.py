@@ -145,8 +145,14 @@ class Recording:
 
 
 # -- reading ------------------------------------------------------------------------------------
+#: Frame fields a recording may lack (older files, or a Frame without them): read as 0.
+OPTIONAL_SCALARS = ("work_in_J", "damping_loss_J")
+
+
 def _frame(m: dict[str, Any], geo: tuple[np.ndarray, np.ndarray, np.ndarray]) -> Frame:
     cable, pivots, ends = geo
+    names = Frame.__dataclass_fields__
+    extra = {k: float(m.get(k, 0.0)) for k in OPTIONAL_SCALARS if k in names}
     return Frame(
         step=int(m["step"]),
         t_s=float(m["t_s"]),
@@ -162,6 +168,7 @@ def _frame(m: dict[str, Any], geo: tuple[np.ndarray, np.ndarray, np.ndarray]) ->
         string_swing_deg=np.asarray(m.get("string_swing_deg", []), dtype=float),
         support_pull_N=np.asarray(m.get("support_pull_N", []), dtype=float),
         y_drift_star=float(m.get("y_drift_star", math.nan)),
+        **extra,
     )
 
 

@@ -128,6 +128,8 @@ def scalars_message(f: Frame) -> dict:
         "y_drift_star": float(f.y_drift_star),
         "string_swing_deg": np.asarray(f.string_swing_deg, dtype=float).tolist(),
         "support_pull_N": np.asarray(f.support_pull_N, dtype=float).tolist(),
+        "work_in_J": float(getattr(f, "work_in_J", 0.0)),
+        "damping_loss_J": float(getattr(f, "damping_loss_J", 0.0)),
     }
 
 

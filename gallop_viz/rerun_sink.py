@@ -14,6 +14,11 @@ solver step on `step`):
     tension/slack              Scalars at 0 N, drawn as markers at the instants the cable is slack
     energy/total               Scalars [J], the model's energy invariant (MODEL.md section 3)
     strings/swing_deg          Scalars [deg], one series per string
+    world/wind                 Arrows3D at the line's start pointing +y, labelled with the speed
+                               (static; only when the run has wind)
+    world/span_01/ellipse ...  LineStrips3D, the last TRAIL_S seconds of the path of the span's
+                               worst point (galloping.Trails; with wind or out-of-plane motion)
+    galloping/span_01 ...      Scalars [m], the span's largest peak-to-peak amplitude so far
     scenario                   TextDocument with the scenario's key numbers (static)
 
 Style (colours, radii, names) is logged once as static; per frame only the data goes out, in
@@ -34,6 +39,7 @@ from rerun_bindings import finalize_deferred_sinks
 from solver import Frame, RunInfo, RunStats
 
 from . import drawing
+from .galloping import Trails, wind_arrow, wind_of
 from .sinks import Sink
 
 # Negative radii are UI points in Rerun: a line 600 m away stays visible at any zoom.
@@ -60,6 +66,8 @@ def make_blueprint(info: RunInfo, camera: tuple | None = None) -> rrb.Blueprint:
     below = [rrb.TimeSeriesView(origin="/energy", name="energy [J]")]
     if info.n_spans > 1:
         below.append(rrb.TimeSeriesView(origin="/strings", name="string swing [deg]"))
+    if wind_of(info)["wind_speed_m_s"] > 0:
+        below.insert(0, rrb.TimeSeriesView(origin="/galloping", name="galloping amplitude [m p-p]"))
     below.append(rrb.TextDocumentView(origin="/scenario", name="scenario"))
     return rrb.Blueprint(
         rrb.Horizontal(
@@ -107,6 +115,8 @@ class RerunSink(Sink):
         self._buf_since = 0.0
         self._seen = 0
         self._skipped: Frame | None = None  # the newest frame not logged (logged at the end)
+        self._trail_buf: list[list[np.ndarray]] = []
+        self._skipped_trail: list[np.ndarray] | None = None
 
     # -- static part ----------------------------------------------------------------------------
     def begin(self, info: RunInfo) -> None:
@@ -151,18 +161,46 @@ class RerunSink(Sink):
             static=True,
         )
         rec.log("energy/total", rr.SeriesLines(colors=[120, 60, 160, 255], names="energy [J]"), static=True)
+        self.trails = Trails(info)
+        self._trails_on = False
+        arrow = wind_arrow(info)
+        if arrow is not None:
+            origin, vector, label = arrow
+            rec.log(
+                "world/wind",
+                rr.Arrows3D(
+                    origins=[origin], vectors=[vector], labels=[label], colors=_rgb(drawing.WIND_RGB), radii=1.2
+                ),
+                static=True,
+            )
+            self._start_trails()
         text = "\n".join(f"- **{k}**: {v}" for k, v in drawing.scenario_lines(info))
         text = f"### {info.scenario_name}\n\n{info.description}\n\n{text}\n"
         rec.log("scenario", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True)
 
+    def _start_trails(self) -> None:
+        self._trails_on = True
+        for k in range(1, self.info.n_spans + 1):
+            self.rec.log(
+                f"world/span_{k:02d}/ellipse",
+                rr.LineStrips3D.from_fields(radii=[CABLE_RADIUS], colors=_rgb(drawing.TRAIL_RGB)),
+                static=True,
+            )
+            self.rec.log(f"galloping/span_{k:02d}", rr.SeriesLines(names=f"span {k} [m p-p]"), static=True)
+
     # -- per frame ------------------------------------------------------------------------------
     def write(self, frame: Frame) -> None:
+        self.trails.update(frame)
+        if not self._trails_on and self.trails.moving:
+            self._start_trails()
+        trail = [*self.trails.points(), self.trails.amplitude_m()] if self._trails_on else []
         keep = self._seen % self.every == 0
         self._seen += 1
         if not keep:
-            self._skipped = frame
+            self._skipped, self._skipped_trail = frame, trail
             return
         self._skipped = None
+        self._trail_buf.append(trail)
         if not self._buf:
             self._buf_since = time.monotonic()
             if self.logged == 0:
@@ -181,6 +219,7 @@ class RerunSink(Sink):
     def flush(self) -> None:
         """Send the buffered frames as one batch of columns."""
         frames, self._buf = self._buf, []
+        trails, self._trail_buf = self._trail_buf, []
         if not frames:
             return
         rec, n = self.rec, len(frames)
@@ -211,12 +250,23 @@ class RerunSink(Sink):
                 indexes=[rr.TimeColumn("sim_time", duration=t[slack])],
                 columns=rr.Scalars.columns(scalars=np.zeros(int(slack.sum()))),
             )
+        have = [j for j, tr in enumerate(trails) if tr]
+        if have:
+            tidx = [rr.TimeColumn("sim_time", duration=t[have])]
+            for k in range(cables.shape[1]):
+                cols = rr.LineStrips3D.columns(strips=[trails[j][k] for j in have])
+                rec.send_columns(
+                    f"world/span_{k + 1:02d}/ellipse", indexes=tidx, columns=cols.partition([1] * len(have))
+                )
+                amp = np.array([trails[j][-1][k] for j in have])
+                rec.send_columns(f"galloping/span_{k + 1:02d}", indexes=tidx, columns=rr.Scalars.columns(scalars=amp))
         self.logged += n
         self._last_t = float(t[-1])
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         if self._skipped is not None:
             self._buf.append(self._skipped)
+            self._trail_buf.append(self._skipped_trail or [])
             self._skipped = None
         self.flush()
         if self.logged:

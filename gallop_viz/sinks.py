@@ -45,10 +45,24 @@ CSV_COLUMNS = (
     "max_swing_deg",
     "min_support_pull_N",
     "y_drift_star",
+    # added with the out-of-plane motion and the wind (0 in a 2-D run without wind):
+    "y_min_m",
+    "y_max_m",
+    "work_in_J",
+    "damping_loss_J",
+    "energy_balance_J",
 )
 
 
-def frame_row(f: Frame) -> list[str]:
+def frame_row(f: Frame, first: Frame | None = None) -> list[str]:
+    """One CSV row. energy_balance_J = E - E0 - W_in + D_loss (work of the wind, damping loss since
+    the `first` frame; the balance's residual, i.e. the scheme's error), E0 from `first` (default f)."""
+    first = f if first is None else first
+    work = float(getattr(f, "work_in_J", 0.0))
+    loss = float(getattr(f, "damping_loss_J", 0.0))
+    balance = f.energy_J - first.energy_J - (work - getattr(first, "work_in_J", 0.0))
+    balance += loss - getattr(first, "damping_loss_J", 0.0)
+    y = f.cable_xyz[..., 1]
     z = f.cable_xyz[..., 2]
     swing = float(np.max(np.abs(f.string_swing_deg))) if f.string_swing_deg.size else 0.0
     pull = float(np.min(f.support_pull_N)) if f.support_pull_N.size else math.nan
@@ -66,6 +80,11 @@ def frame_row(f: Frame) -> list[str]:
         f"{swing:.6g}",
         f"{pull:.6g}",
         f"{f.y_drift_star:.3g}",
+        f"{float(y.min()):.6g}",
+        f"{float(y.max()):.6g}",
+        f"{work:.12g}",
+        f"{loss:.12g}",
+        f"{balance:.6g}",
     ]
 
 
@@ -89,7 +108,9 @@ class CsvSink(Sink):
         self._writer.writerow(CSV_COLUMNS)
 
     def write(self, frame: Frame) -> None:
-        self._writer.writerow(frame_row(frame))
+        if self._n == 0:
+            self._first = frame
+        self._writer.writerow(frame_row(frame, self._first))
         self._n += 1
         if self._n % self.flush_every == 0:
             self._fh.flush()

@@ -9,6 +9,7 @@ import numpy as np
 from solver import Frame, RunInfo, RunStats
 from solver.line import static_Y
 
+from .galloping import GallopingSink
 from .sinks import Sink
 
 
@@ -29,6 +30,8 @@ class SummarySink(Sink):
         self.first: Frame | None = None
         self.last: Frame | None = None
         self.frames = 0
+        self.galloping = GallopingSink()
+        self.galloping.begin(info)
 
     def write(self, f: Frame) -> None:
         z = f.cable_xyz[..., 2]
@@ -43,18 +46,26 @@ class SummarySink(Sink):
             self.first = f
         self.last = f
         self.frames += 1
+        self.galloping.write(f)
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         self.stats = stats
         self.error = error
 
     def energy_drift(self) -> tuple[float, float, float]:
-        """(E_end - E_0 [J], the same relative to |E_0|, and as a fraction of the motion's energy
-        E_0 - E_static - nan when the run starts at rest in the static state)."""
-        d = self.last.energy_J - self.first.energy_J
+        """(the energy balance's residual E_end - E_0 - W_in + D_loss [J] (W_in: work of the wind,
+        D_loss: energy taken by damping; both 0 without them), the same relative to |E_0|, and as a
+        fraction of the motion's energy E_0 - E_static - nan when the run starts at rest)."""
+        d = self.last.energy_J - self.first.energy_J - self.work_in_J() + self.damping_loss_J()
         motion = self.first.energy_J - self.info.static_energy_J
         rel_motion = d / motion if abs(motion) > 1e-9 * abs(self.info.static_energy_J) else math.nan
         return d, d / abs(self.first.energy_J), rel_motion
+
+    def work_in_J(self) -> float:
+        return float(getattr(self.last, "work_in_J", 0.0)) - float(getattr(self.first, "work_in_J", 0.0))
+
+    def damping_loss_J(self) -> float:
+        return float(getattr(self.last, "damping_loss_J", 0.0)) - float(getattr(self.first, "damping_loss_J", 0.0))
 
     def lines(self) -> list[str]:
         info, st = self.info, self.stats
@@ -82,7 +93,11 @@ class SummarySink(Sink):
             out.append("slack        none")
         d, rel, rel_motion = self.energy_drift()
         motion_txt = "" if math.isnan(rel_motion) else f", {100 * rel_motion:+.1f}% of the motion's energy"
-        out.append(f"energy       drift {d:+.4g} J ({rel:+.3e} of |E0| = {abs(self.first.energy_J):.6g} J{motion_txt})")
+        work, loss = self.work_in_J(), self.damping_loss_J()
+        balance = "" if work == 0 and loss == 0 else f"; E - E0 - work in {work:.6g} J + damping loss {loss:.6g} J"
+        e0 = abs(self.first.energy_J)
+        out.append(f"energy       drift {d:+.4g} J ({rel:+.3e} of |E0| = {e0:.6g} J{motion_txt}){balance}")
+        out[4:4] = self.galloping.lines(st)
         warn = []
         if st.unloaded_events:
             ev = ", ".join(f"support {k} at t = {t * to_s:.3f} s" for t, k in st.unloaded_events)

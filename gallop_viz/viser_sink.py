@@ -7,6 +7,10 @@ vertical exaggeration:
     /line/towers, /line/cross_arms   static line segments
     /line/cable/span_01 ...          one polyline per span; red while the cable is slack
     /line/strings                    the N - 1 suspension strings (they swing)
+    /line/wind, /line/wind/label     an arrow at the line's start pointing +y, with the wind speed
+                                     (only when the run has wind)
+    /line/ellipse/span_01 ...        the last TRAIL_S seconds of the path of each span's worst point
+                                     (galloping.Trails; hidden until there is out-of-plane motion)
 
 GUI: pause/play and simulation speed (they drive the shared `Pacer`, so pausing holds the run),
 time readout and progress, tension readout and a uPlot of tension [N] against time [s], the
@@ -32,6 +36,7 @@ import viser.uplot
 from solver import Frame, RunInfo, RunStats
 
 from . import drawing
+from .galloping import Trails, wind_arrow
 from .pacing import Pacer, speed_label
 from .sinks import Sink
 
@@ -150,6 +155,30 @@ class ViserSink(Sink):
             self._strings = scene.add_line_segments(
                 "/line/strings", segs, drawing.STRING_RGB, thickness=4.0, thickness_units="screen"
             )
+        arrow = wind_arrow(info)
+        if arrow is not None:
+            origin, vector, label = arrow
+            scene.add_arrows(
+                "/line/wind",
+                np.stack([origin, origin + vector])[None],
+                drawing.WIND_RGB,
+                shaft_radius=0.6,
+                head_radius=1.6,
+                head_length=5.0,
+            )
+            scene.add_label("/line/wind/label", label, position=tuple(origin + vector + [0.0, 2.0, 2.0]))
+        self.trails = Trails(info)
+        self._trail_lines = [
+            scene.add_line_segments(
+                f"/line/ellipse/span_{k + 1:02d}",
+                np.zeros((1, 2, 3)),
+                drawing.TRAIL_RGB,
+                thickness=2.0,
+                thickness_units="screen",
+                visible=False,
+            )
+            for k in range(g.n_spans)
+        ]
         self._build_gui(info)
         if self.record_path is not None:
             self._serializer = server.get_scene_serializer()
@@ -191,6 +220,9 @@ class ViserSink(Sink):
         with gui.add_folder("View"):
             self._vscale = gui.add_slider("Vertical x", 1.0, 20.0, 0.5, 1.0, hint="exaggerate heights")
             self._hscale = gui.add_slider("Along-line motion x", 1.0, 200.0, 1.0, 1.0, hint="exaggerate x-motion")
+            self._yscale = gui.add_slider(
+                "Out-of-plane x", 1.0, 20.0, 0.5, 1.0, hint="exaggerate the motion across the line (y)"
+            )
         with gui.add_folder("Scenario", expand_by_default=False):
             rows = "\n".join(f"| {k} | {v} |" for k, v in drawing.scenario_lines(info))
             gui.add_markdown(f"{info.description}\n\n| | |\n|---|---|\n{rows}")
@@ -198,6 +230,7 @@ class ViserSink(Sink):
         self._speed.on_update(lambda _: self._set_speed())
         self._vscale.on_update(lambda _: self._set_vscale())
         self._hscale.on_update(lambda _: self._redraw())
+        self._yscale.on_update(lambda _: self._redraw())
         self._scrub.on_update(lambda _: self._scrub_to(self._scrub.value))
 
     # -- GUI callbacks (viser's threads) ----------------------------------------------------------
@@ -235,7 +268,8 @@ class ViserSink(Sink):
     # -- drawing ------------------------------------------------------------------------------------
     def _draw(self, f: Frame) -> None:
         h = float(self._hscale.value)
-        cable = drawing.exaggerate_cable(f.cable_xyz, self._x_ref, h)
+        y = float(self._yscale.value)
+        cable = drawing.exaggerate_y(drawing.exaggerate_cable(f.cable_xyz, self._x_ref, h), y)
         recolor = f.slack != self._slack_drawn
         if recolor:  # one RGB for the whole polyline (viser takes (3,) or (N, 2, 3))
             colors = np.array(drawing.SLACK_RGB if f.slack else drawing.CABLE_RGB, dtype=np.uint8)
@@ -245,7 +279,13 @@ class ViserSink(Sink):
                 if recolor:
                     handle.colors = colors
             if self._strings is not None:
-                self._strings.points = drawing.exaggerate_strings(f, h)
+                self._strings.points = drawing.exaggerate_y(drawing.exaggerate_strings(f, h), y)
+            if self.trails.moving:
+                for handle, pts in zip(self._trail_lines, self.trails.points(), strict=True):
+                    if len(pts) > 1:
+                        handle.points = polyline_segments(drawing.exaggerate_y(pts, y))
+                        if not handle.visible:
+                            handle.visible = True
             self._time.value = f"{f.t_s:.3f} s of {self.info.t_end_s:.2f} s"
             self._tension.value = round(f.tension_N, 1)
             self._state.value = "SLACK (T = 0)" if f.slack else "taut"
@@ -266,6 +306,7 @@ class ViserSink(Sink):
         self._plot.append((frame.t_s, frame.tension_N))
         now = time.monotonic()
         with self._lock:
+            self.trails.update(frame)
             self._latest = frame
             if self._serializer is not None:
                 self._draw(frame)

@@ -1,0 +1,410 @@
+"""Galloping engineering outputs from the frames: amplitudes, the galloping ellipse, loops, onset.
+
+A `GallopingSink` watches a run (live or replayed) and reports what a line engineer asks of a
+galloping study. Everything is measured in the cross-section plane (y across the line, +y
+downwind; z up) of MODEL.md section 7, from `Frame.cable_xyz`:
+
+- **Peak-to-peak amplitude** of a point: the extent of its trajectory in a direction theta,
+  max_t p - min_t p with p = y cos(theta) + z sin(theta), tracked for N_DIRECTIONS directions in
+  [0, pi) at every frame. Vertical = theta 90 deg, horizontal = theta 0; the *total* amplitude is
+  the largest extent over all directions (the major axis of the galloping ellipse; with 36
+  directions it is under-estimated by at most 1 - cos(2.5 deg) = 0.1 %). Per span: the largest of
+  each over the span's points and where it occurs, as distance along the chord from the span's
+  first tower [m].
+- **Worst point** of a span: its point of largest total amplitude; its (y, z) trajectory is the
+  **galloping ellipse** (drawn as a trail in the viewers, saved as a PNG by `--ellipse-png`).
+- **Windows**: "final" = the last FINAL_FRACTION of the run's time, "early" = the first
+  EARLY_FRACTION.
+- **Loops**: the dominant number of half-waves of the motion in the final window: the
+  displacement relative to its mean shape over the window, d(t, s), is projected on
+  sin(n pi s), n = 1..MAX_LOOPS (s in [0, 1] along the span); the n with the largest
+  sum_t |a_n(t)|^2 wins, reported with its share of the motion's mean square (Parseval).
+- **Onset time** (only when the motion grows, final amplitude > GROWTH_RATIO x early amplitude):
+  the first time the worst point is ONSET_FRACTION x (final amplitude / 2) away from its mean
+  position over the final window, i.e. the first time it reaches half of the final
+  semi-amplitude.
+- **Peak tension**: the largest horizontal tension, its ratio to the static tension, and the
+  largest conductor tension at the clamps H |dr/dx| (end segments of each span), which is what
+  the rated tensile strength is compared with.
+- **String swing** from the strings' geometry: the largest angle from vertical, and its
+  components along (x) and across (y) the line.
+
+The trajectories are kept (float32, thinned by two whenever HISTORY_MAX frames are held), so a
+long run costs bounded memory; the extents and tension/swing peaks see every frame.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from solver import Frame, RunInfo, RunStats
+from solver.errors import InputError
+
+from .sinks import Sink
+
+N_DIRECTIONS = 36
+HISTORY_MAX = 2000
+FINAL_FRACTION = 0.25
+EARLY_FRACTION = 0.1
+GROWTH_RATIO = 2.0
+ONSET_FRACTION = 0.5
+MAX_LOOPS = 12
+#: Motion below this peak-to-peak amplitude [m] counts as none (no loops, no onset).
+TINY_M = 1e-6
+
+
+def wind_of(info: RunInfo) -> dict:
+    """The wind/conductor fields of a RunInfo (defaults where a solver does not set them)."""
+    return {
+        "wind_speed_m_s": float(getattr(info, "wind_speed_m_s", 0.0)),
+        "air_density_kg_m3": float(getattr(info, "air_density_kg_m3", 1.225)),
+        "conductor_diameter_m": float(getattr(info, "conductor_diameter_m", 0.0)),
+        "rated_strength_N": float(getattr(info, "rated_strength_N", 0.0)),
+        "conductor": str(getattr(info, "conductor", "")),
+        "aero_set": str(getattr(info, "aero_set", "")),
+        "damping_ratio": float(getattr(info, "damping_ratio", 0.0)),
+    }
+
+
+def directions(n: int = N_DIRECTIONS) -> np.ndarray:
+    """(n, 2) unit vectors (cos, sin) of theta = k pi / n in the (y, z) plane."""
+    theta = np.arange(n) * math.pi / n
+    return np.stack([np.cos(theta), np.sin(theta)], axis=1)
+
+
+def extent(traj: np.ndarray, dirs: np.ndarray | None = None) -> tuple[float, float, float]:
+    """(vertical, horizontal, total) peak-to-peak extent of a (T, 2) trajectory in (y, z) [m]."""
+    dirs = directions() if dirs is None else dirs
+    if len(traj) == 0:
+        return 0.0, 0.0, 0.0
+    p = traj @ dirs.T  # (T, D)
+    ext = p.max(axis=0) - p.min(axis=0)
+    return float(ext[len(dirs) // 2]), float(ext[0]), float(ext.max())
+
+
+def dominant_loops(d: np.ndarray, max_loops: int = MAX_LOOPS) -> tuple[int, float]:
+    """Dominant sine mode of a span's displacement d (T, P, 2) about its mean shape, points
+    uniform in s in [0, 1]: (n, share of the mean square in that mode); (0, 0) without motion."""
+    n_pts = d.shape[1]
+    s = np.linspace(0.0, 1.0, n_pts)
+    n_max = max(1, min(max_loops, (n_pts - 1) // 4))
+    total = float(np.trapezoid(np.sum(d * d, axis=(0, 2)), s))
+    if not total > 0.0:
+        return 0, 0.0
+    power = []
+    for n in range(1, n_max + 1):
+        a = 2.0 * np.trapezoid(d * np.sin(n * math.pi * s)[None, :, None], s, axis=1)  # (T, 2)
+        power.append(0.5 * float(np.sum(a * a)))
+    k = int(np.argmax(power))
+    return k + 1, power[k] / total
+
+
+@dataclass(frozen=True)
+class SpanGalloping:
+    """One span's results (amplitudes peak-to-peak [m], positions [m] from the span's first tower)."""
+
+    span: int
+    vertical_m: float
+    vertical_at_m: float
+    horizontal_m: float
+    horizontal_at_m: float
+    total_m: float
+    total_at_m: float
+    worst_index: int
+    early_m: float
+    final_m: float
+    loops: int
+    loops_share: float
+    onset_s: float | None
+
+    @property
+    def trend(self) -> str:
+        if self.final_m < TINY_M:
+            return "none"
+        if self.final_m > GROWTH_RATIO * self.early_m:
+            return "grows"
+        if self.final_m * GROWTH_RATIO < self.early_m:
+            return "decays"
+        return "steady"
+
+
+class _History:
+    """Thinned (t, yz) history: at most `cap` entries, every other one dropped when full."""
+
+    def __init__(self, cap: int) -> None:
+        self.cap, self.stride, self._n = cap, 1, 0
+        self.t: list[float] = []
+        self.yz: list[np.ndarray] = []
+
+    def append(self, t: float, yz: np.ndarray) -> None:
+        if self._n % self.stride == 0:
+            self.t.append(t)
+            self.yz.append(yz.astype(np.float32))
+            if len(self.t) > self.cap:
+                self.t, self.yz = self.t[::2], self.yz[::2]
+                self.stride *= 2
+        self._n += 1
+
+
+class GallopingSink(Sink):
+    """Collects the galloping outputs of a run; `results()` and `lines()` after (or during) it.
+    `png_path`: save the galloping-ellipse figure there at the end of the run."""
+
+    def __init__(self, png_path: str | Path | None = None, announce: bool = False) -> None:
+        self.png_path = Path(png_path) if png_path else None
+        if self.png_path is not None:
+            if self.png_path.is_dir():
+                raise InputError(f"--ellipse-png {self.png_path} is a directory, give a file name")
+            if not self.png_path.parent.exists():
+                raise InputError(f"--ellipse-png {self.png_path}: folder {self.png_path.parent} does not exist")
+        self.announce = announce
+        self.frames = 0
+
+    def begin(self, info: RunInfo) -> None:
+        self.info = info
+        self.wind = wind_of(info)
+        self._dirs = directions()
+        self._pmin: np.ndarray | None = None
+        self._pmax: np.ndarray | None = None
+        self.history = _History(HISTORY_MAX)
+        self.frames = 0
+        self.peak_tension_N = 0.0
+        self.peak_tension_t_s = 0.0
+        self.peak_clamp_N = 0.0
+        self.swing_deg = self.swing_along_deg = self.swing_across_deg = 0.0
+        self.first: Frame | None = None
+        self.last: Frame | None = None
+        self.saved: Path | None = None
+
+    def write(self, f: Frame) -> None:
+        yz = np.asarray(f.cable_xyz[..., 1:3], dtype=float)  # (N, P, 2)
+        p = np.einsum("dc,npc->dnp", self._dirs, yz)
+        if self._pmin is None:
+            self._pmin, self._pmax = p.copy(), p.copy()
+        else:
+            np.minimum(self._pmin, p, out=self._pmin)
+            np.maximum(self._pmax, p, out=self._pmax)
+        self.history.append(f.t_s, yz)
+        if f.tension_N > self.peak_tension_N:
+            self.peak_tension_N, self.peak_tension_t_s = float(f.tension_N), float(f.t_s)
+        seg = np.concatenate([f.cable_xyz[:, 1] - f.cable_xyz[:, 0], f.cable_xyz[:, -1] - f.cable_xyz[:, -2]])
+        dx = np.abs(seg[:, 0])
+        if np.all(dx > 0):
+            stretch = float(np.max(np.linalg.norm(seg, axis=1) / dx))
+            self.peak_clamp_N = max(self.peak_clamp_N, float(f.tension_N) * stretch)
+        if len(f.string_pivot_xyz):
+            r = np.asarray(f.string_end_xyz) - np.asarray(f.string_pivot_xyz)
+            down = np.maximum(-r[:, 2], 1e-12)
+            self.swing_deg = max(self.swing_deg, float(np.degrees(np.arctan2(np.hypot(r[:, 0], r[:, 1]), down)).max()))
+            self.swing_along_deg = max(self.swing_along_deg, float(np.degrees(np.arctan2(np.abs(r[:, 0]), down)).max()))
+            self.swing_across_deg = max(
+                self.swing_across_deg, float(np.degrees(np.arctan2(np.abs(r[:, 1]), down)).max())
+            )
+        if self.first is None:
+            self.first = f
+        self.last = f
+        self.frames += 1
+
+    def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
+        self.stats = stats
+        if self.png_path is not None and self.frames:
+            from .galloping_plot import save_ellipse_png
+
+            save_ellipse_png(self, self.png_path)
+            self.saved = self.png_path
+            if self.announce:
+                print(f"ellipse      {self.png_path} (galloping ellipse of each span's worst point)")
+
+    # -- results ------------------------------------------------------------------------------------
+    @property
+    def moves_out_of_plane(self) -> bool:
+        return self._pmin is not None and float(np.max(self._pmax[0] - self._pmin[0])) > TINY_M
+
+    def span_points(self) -> np.ndarray:
+        """Distance of each output point from its span's first tower along the chord [m]."""
+        n_pts = self._pmin.shape[2]
+        return np.linspace(0.0, self.info.span_m, n_pts)
+
+    def trajectories(self) -> tuple[np.ndarray, np.ndarray]:
+        """(times (T,) [s], kept (y, z) of every point (T, N, P, 2) [m])."""
+        return np.array(self.history.t), np.array(self.history.yz, dtype=float)
+
+    def windows(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Boolean masks of the early and final windows over times t."""
+        t0, t1 = float(t[0]), float(t[-1])
+        early = t <= t0 + EARLY_FRACTION * (t1 - t0)
+        final = t >= t1 - FINAL_FRACTION * (t1 - t0)
+        return early, final
+
+    def results(self) -> list[SpanGalloping]:
+        """Per-span results; empty before the first frame."""
+        if self._pmin is None:
+            return []
+        ext = self._pmax - self._pmin  # (D, N, P)
+        total = ext.max(axis=0)
+        vert, horiz = ext[len(self._dirs) // 2], ext[0]
+        x = self.span_points()
+        t, yz = self.trajectories()
+        early, final = self.windows(t)
+        out = []
+        for k in range(total.shape[0]):
+            i = int(np.argmax(total[k]))
+            iv, ih = int(np.argmax(vert[k])), int(np.argmax(horiz[k]))
+            traj = yz[:, k, i]
+            early_m, final_m = extent(traj[early], self._dirs)[2], extent(traj[final], self._dirs)[2]
+            loops, share = (0, 0.0)
+            if final_m > TINY_M and final.sum() > 2:
+                d = yz[final, k] - yz[final, k].mean(axis=0)
+                loops, share = dominant_loops(d)
+            onset = None
+            if final_m > TINY_M and final_m > GROWTH_RATIO * early_m:
+                centre = traj[final].mean(axis=0)
+                far = np.linalg.norm(traj - centre, axis=1) >= ONSET_FRACTION * 0.5 * final_m
+                onset = float(t[int(np.argmax(far))]) if far.any() else None
+            out.append(
+                SpanGalloping(
+                    span=k + 1,
+                    vertical_m=float(vert[k, iv]),
+                    vertical_at_m=float(x[iv]),
+                    horizontal_m=float(horiz[k, ih]),
+                    horizontal_at_m=float(x[ih]),
+                    total_m=float(total[k, i]),
+                    total_at_m=float(x[i]),
+                    worst_index=i,
+                    early_m=early_m,
+                    final_m=final_m,
+                    loops=loops,
+                    loops_share=share,
+                    onset_s=onset,
+                )
+            )
+        return out
+
+    def lines(self, stats: RunStats | None = None) -> list[str]:
+        """Summary lines (the summary's 13-character labels): wind, per-span galloping, peak
+        tension ratios, string swing from vertical."""
+        if not self.frames:
+            return []
+        info, w = self.info, self.wind
+        out = []
+        if w["wind_speed_m_s"] > 0:
+            parts = [f"{w['wind_speed_m_s']:g} m/s across the line (+y), air {w['air_density_kg_m3']:g} kg/m3"]
+            if w["conductor"]:
+                parts.append(f"conductor {w['conductor']}")
+            if w["conductor_diameter_m"] > 0:
+                parts.append(f"d = {1e3 * w['conductor_diameter_m']:.1f} mm")
+            if w["aero_set"]:
+                parts.append(f"aerodynamics {w['aero_set']}")
+            parts.append(f"damping ratio {100 * w['damping_ratio']:.2f} %")
+            out.append("wind         " + ", ".join(parts))
+        for r in self.results():
+            txt = f"span {r.span}: {r.total_m:.3f} m peak-to-peak at {r.total_at_m:.1f} m"
+            if r.horizontal_m > TINY_M:
+                txt += (
+                    f" (vertical {r.vertical_m:.3f} m at {r.vertical_at_m:.1f} m, "
+                    f"horizontal {r.horizontal_m:.3f} m at {r.horizontal_at_m:.1f} m)"
+                )
+            if r.loops:
+                txt += f", {r.loops} loop{'s' if r.loops > 1 else ''} ({100 * r.loops_share:.0f} %)"
+            trend = r.trend
+            if trend == "grows":
+                txt += f", grows: onset t = {r.onset_s:.2f} s" if r.onset_s is not None else ", grows"
+            elif trend == "decays":
+                txt += f", decays ({r.early_m:.3g} -> {r.final_m:.3g} m)"
+            out.append("galloping    " + txt)
+        peak = self.peak_tension_N
+        if stats is not None and stats.tension_max_star * info.T_ref_N > peak:
+            peak = stats.tension_max_star * info.T_ref_N
+        clamp = max(self.peak_clamp_N, peak)
+        txt = f"{peak:.1f} N horizontal = {peak / info.static_tension_N:.3f} x static; at the clamps {clamp:.1f} N"
+        if w["rated_strength_N"] > 0:
+            txt += f" = {100 * clamp / w['rated_strength_N']:.1f} % of the rated strength {w['rated_strength_N']:.0f} N"
+        out.append("peak tension " + txt)
+        if info.n_spans > 1 and self.swing_across_deg > 0:
+            out.append(
+                f"string swing {self.swing_deg:.2f} deg from vertical at most "
+                f"(along the line {self.swing_along_deg:.2f} deg, across {self.swing_across_deg:.2f} deg)"
+            )
+        return out
+
+
+# -- `gallop run --ellipse-png PATH` (a RUN_OPTION_MODULES plugin of cli.py) -----------------------
+def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--ellipse-png",
+        metavar="PATH",
+        help="save a PNG of each span's galloping ellipse (the (y, z) trajectory of its point of "
+        "largest peak-to-peak amplitude) and of that point's motion against time",
+    )
+
+
+def make_sinks(args: argparse.Namespace, info: RunInfo) -> list[Sink]:
+    if not getattr(args, "ellipse_png", None):
+        return []
+    return [GallopingSink(args.ellipse_png, announce=True)]
+
+
+# -- trails for the viewers -----------------------------------------------------------------------
+#: Simulated seconds of motion a viewer's trail shows.
+TRAIL_S = 10.0
+
+
+class Trails:
+    """The recent (y, z) path of each span's worst point so far (the point with the largest running
+    total peak-to-peak amplitude), for the viewers' galloping-ellipse trails. `update(frame)` at
+    every frame; `points()` the trails as (K, 3) arrays [m], one per span (x at the worst point)."""
+
+    def __init__(self, info: RunInfo, trail_s: float = TRAIL_S) -> None:
+        dt = max(info.dt_s * info.every_steps, 1e-9)
+        self.capacity = int(min(1000, max(16, math.ceil(trail_s / dt))))
+        self._dirs = directions()
+        self._pmin: np.ndarray | None = None
+        self._pmax: np.ndarray | None = None
+        self._ring: np.ndarray | None = None
+        self._n = 0
+        self.moving = False  # any out-of-plane motion seen
+
+    def update(self, f: Frame) -> None:
+        xyz = np.asarray(f.cable_xyz, dtype=float)
+        p = np.einsum("dc,npc->dnp", self._dirs, xyz[..., 1:3])
+        if self._pmin is None:
+            self._pmin, self._pmax = p.copy(), p.copy()
+            self._ring = np.zeros((self.capacity, *xyz.shape))
+        else:
+            np.minimum(self._pmin, p, out=self._pmin)
+            np.maximum(self._pmax, p, out=self._pmax)
+        self._ring[self._n % self.capacity] = xyz
+        self._n += 1
+        self.moving = self.moving or bool(np.any(np.abs(xyz[..., 1]) > TINY_M))
+
+    def worst(self) -> np.ndarray:
+        """Index of each span's worst point so far, (N,)."""
+        return np.argmax((self._pmax - self._pmin).max(axis=0), axis=1)
+
+    def amplitude_m(self) -> np.ndarray:
+        """Each span's largest total peak-to-peak amplitude so far [m], (N,)."""
+        return (self._pmax - self._pmin).max(axis=0).max(axis=1)
+
+    def points(self) -> list[np.ndarray]:
+        if self._ring is None:
+            return []
+        k = min(self._n, self.capacity)
+        order = (np.arange(self._n - k, self._n)) % self.capacity
+        idx = self.worst()
+        return [self._ring[order, j, i] for j, i in enumerate(idx)]
+
+
+def wind_arrow(info: RunInfo) -> tuple[np.ndarray, np.ndarray, str] | None:
+    """(origin, vector, label) of the wind arrow drawn at the line's start, pointing +y with a
+    length of 5 m per m/s (upwind of the line, at the attachment level); None without wind."""
+    u = wind_of(info)["wind_speed_m_s"]
+    if not u > 0:
+        return None
+    length = 5.0 * u
+    origin = np.array([-20.0, -length - 10.0, 5.0])
+    return origin, np.array([0.0, length, 0.0]), f"wind {u:g} m/s"
