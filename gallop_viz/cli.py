@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from solver import GallopError, InputError, Simulation, load_scenario, schemes, shipped_names
 from solver.errors import SimulationError, StabilityError
 
+from .argtypes import finite_float, int_at_least
 from .progress import Progress
 from .sinks import CsvSink, Sink, run_to_sinks
 from .summary import SummarySink
@@ -42,29 +43,6 @@ def parse_every(text: str) -> dict:
         raise InputError(
             f"--every must be a step count >= 1 (e.g. 10) or seconds > 0 (e.g. 0.05s), got {text!r}"
         ) from None
-
-
-def _positive(name: str):
-    def conv(text: str) -> float:
-        try:
-            x = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not (x > 0 and x < float("inf")):
-            raise argparse.ArgumentTypeError(f"{name} must be a finite number > 0, got {text!r}")
-        return x
-
-    return conv
-
-
-def _cells(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--cells-per-span must be an integer >= 4, got {text!r}") from None
-    if n < 4:
-        raise argparse.ArgumentTypeError(f"--cells-per-span must be an integer >= 4, got {n}")
-    return n
 
 
 class Parser(argparse.ArgumentParser):
@@ -93,16 +71,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument("scenario", help="shipped scenario name (see `gallop scenarios`) or path to a .toml file")
     r.add_argument("--scheme", choices=schemes.names(), help="numerical scheme (default: the scenario's)")
-    r.add_argument("--cells-per-span", type=_cells, metavar="N", help="grid cells per span (ds = 1/N)")
+    r.add_argument(
+        "--cells-per-span", type=int_at_least("--cells-per-span", 4), metavar="N", help="grid cells per span (ds = 1/N)"
+    )
     step = r.add_mutually_exclusive_group()
     step.add_argument(
         "--cfl",
-        type=_positive("--cfl"),
+        type=finite_float("--cfl"),
         metavar="X",
         help="time step as c dt/ds at the largest tension the energy allows",
     )
-    step.add_argument("--dt", type=_positive("--dt"), metavar="SECONDS", help="explicit time step [s]")
-    r.add_argument("--t-end", type=_positive("--t-end"), metavar="SECONDS", help="simulated end time [s]")
+    step.add_argument("--dt", type=finite_float("--dt"), metavar="SECONDS", help="explicit time step [s]")
+    r.add_argument("--t-end", type=finite_float("--t-end"), metavar="SECONDS", help="simulated end time [s]")
     r.add_argument("--every", metavar="N|Ts", help="output cadence: every N steps, or every T seconds (e.g. 0.05s)")
     r.add_argument("--csv", metavar="PATH", help="write one row per frame (t_s,t_star,tension_N,energy,slack,...)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -132,6 +112,7 @@ COMMAND_MODULES: list[str] = [
     "gallop_viz.info_cmd",
     "gallop_viz.compare_cmd",
     "gallop_viz.verify_cmd",
+    "gallop_viz.sweep_cmd",
 ]
 
 
@@ -146,19 +127,17 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_overrides(args: argparse.Namespace) -> dict:
+    """The scenario overrides that `gallop run`'s options ask for (None values left out)."""
+    out = dict(scheme=args.scheme, cells_per_span=args.cells_per_span, cfl=args.cfl, dt_s=args.dt, t_end_s=args.t_end)
+    if args.every is not None:
+        out.update(parse_every(args.every))
+    return {k: v for k, v in out.items() if v is not None}
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
-    scenario = load_scenario(args.scenario)
-    overrides = dict(
-        scheme=args.scheme,
-        cells_per_span=args.cells_per_span,
-        cfl=args.cfl,
-        dt_s=args.dt,
-        t_end_s=args.t_end,
-    )
-    if args.every is not None:
-        overrides.update(parse_every(args.every))
-    scenario = scenario.with_overrides(**overrides)
+    scenario = load_scenario(args.scenario).with_overrides(**run_overrides(args))
     sim = Simulation(scenario)
     info = sim.info()
     summary = SummarySink()

@@ -10,20 +10,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from .argtypes import finite_float
 from .compare import compare, failures, load_series, plot, report_lines
-
-
-def _nonneg(name: str):
-    def conv(text: str) -> float:
-        try:
-            x = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number >= 0, got {text!r}") from None
-        if not (x >= 0 and x < float("inf")):
-            raise argparse.ArgumentTypeError(f"{name} must be a finite number >= 0, got {text!r}")
-        return x
-
-    return conv
 
 
 def register(subparsers) -> None:
@@ -39,13 +27,20 @@ def register(subparsers) -> None:
     p.add_argument("b", help="recording B compared against A")
     p.add_argument(
         "--tol",
-        type=_nonneg("--tol"),
+        type=finite_float("--tol", allow_zero=True),
         default=1e-6,
         metavar="REL",
         help="largest |T_B - T_A| as a fraction of A's peak tension (default 1e-6)",
     )
-    p.add_argument("--tol-abs", type=_nonneg("--tol-abs"), metavar="N", help="largest |T_B - T_A| in newtons")
-    p.add_argument("--tol-disp", type=_nonneg("--tol-disp"), metavar="M", help="largest cable position difference [m]")
+    p.add_argument(
+        "--tol-abs", type=finite_float("--tol-abs", allow_zero=True), metavar="N", help="largest |T_B - T_A| in newtons"
+    )
+    p.add_argument(
+        "--tol-disp",
+        type=finite_float("--tol-disp", allow_zero=True),
+        metavar="M",
+        help="largest cable position difference [m]",
+    )
     p.add_argument("--allow-partial", action="store_true", help="do not fail when the time ranges differ")
     p.add_argument("--plot", metavar="PNG", help="plot path (default: A_vs_B.png in the current folder)")
     p.add_argument("--no-plot", action="store_true", help="write no plot")

@@ -28,6 +28,7 @@ from pathlib import Path
 from solver import RunInfo, RunStats
 from solver.errors import InputError
 
+from .argtypes import int_at_least
 from .pacing import Pacer, PacingSink, parse_speed, speed_label
 from .sinks import Sink
 
@@ -43,18 +44,12 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--rrd", metavar="PATH", help="save a Rerun recording (.rrd); open it with `rerun PATH`")
     g.add_argument("--viser-record", metavar="PATH", help="save a .viser playback file of the 3-D scene")
     g.add_argument(
-        "--rerun-every", type=_every, metavar="K", default=1, help="send every K-th frame to Rerun (default 1: all)"
+        "--rerun-every",
+        type=int_at_least("--rerun-every", 1),
+        metavar="K",
+        default=1,
+        help="send every K-th frame to Rerun (default 1: all)",
     )
-
-
-def _every(text: str) -> int:
-    try:
-        k = int(text)
-    except ValueError:
-        k = 0
-    if k < 1:
-        raise argparse.ArgumentTypeError(f"--rerun-every must be an integer >= 1, got {text!r}")
-    return k
 
 
 def add_viewer_arguments(parser: argparse.ArgumentParser) -> None:

@@ -14,20 +14,12 @@ from pathlib import Path
 from solver import RunInfo, load_scenario
 from solver.errors import InputError
 
+from .argtypes import int_at_least
+from .cli import run_overrides
 from .mcap_sink import McapSink
 from .sinks import Sink
 
 DEFAULT_FOLDER = Path("recordings") / "runs"
-
-
-def _geometry_every(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--mcap-geometry-every must be an integer >= 1, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"--mcap-geometry-every must be an integer >= 1, got {n}")
-    return n
 
 
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
@@ -41,7 +33,7 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--mcap-geometry-every",
-        type=_geometry_every,
+        type=int_at_least("--mcap-geometry-every", 1),
         default=1,
         metavar="N",
         help="write the cable geometry every N-th frame (scalars go out every frame; default 1)",
@@ -60,22 +52,6 @@ def default_path(scenario_name: str, folder: Path = DEFAULT_FOLDER) -> Path:
         k += 1
         path = folder / f"{stem}-{k}.mcap"
     return path
-
-
-def run_overrides(args: argparse.Namespace) -> dict:
-    """The overrides `gallop run` applied to the scenario (mirrors cli.cmd_run)."""
-    from .cli import parse_every
-
-    out = dict(
-        scheme=args.scheme,
-        cells_per_span=args.cells_per_span,
-        cfl=args.cfl,
-        dt_s=args.dt,
-        t_end_s=args.t_end,
-    )
-    if args.every is not None:
-        out.update(parse_every(args.every))
-    return {k: v for k, v in out.items() if v is not None}
 
 
 def make_sinks(args: argparse.Namespace, info: RunInfo) -> list[Sink]:

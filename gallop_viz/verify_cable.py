@@ -43,6 +43,8 @@ from solver import GallopError, InputError, Simulation, load_scenario, schemes
 from solver.reference import DEFAULT_MODES, ReferenceResult, reference_run
 from solver.scenario import Scenario
 
+from .argtypes import int_at_least
+
 #: Output (and comparison) interval in scaled time.
 DT_OUT_STAR = 0.01
 #: The thesis's cable numerics (section 5.2): upwind, ds = 0.01, dt* = 1e-3.
@@ -323,16 +325,6 @@ def cmd_verify_cable(args: argparse.Namespace) -> int:
     return 0
 
 
-def _modes(text: str) -> int:
-    try:
-        k = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--modes must be an integer >= 4, got {text!r}") from None
-    if k < 4:
-        raise argparse.ArgumentTypeError(f"--modes must be an integer >= 4, got {k}")
-    return k
-
-
 def register(verify_subparsers) -> None:
     """Add `cable` to the `gallop verify` sub-commands."""
     p = verify_subparsers.add_parser(
@@ -346,6 +338,9 @@ def register(verify_subparsers) -> None:
     p.add_argument("--png", metavar="PATH", help="write the error-against-wall-time plot here")
     p.add_argument("--scenario", default="thesis-8m", help="shipped scenario name or .toml path (default thesis-8m)")
     p.add_argument(
-        "--modes", type=_modes, metavar="K", help=f"reference sine modes per span (default {FULL.ref_modes})"
+        "--modes",
+        type=int_at_least("--modes", 4),
+        metavar="K",
+        help=f"reference sine modes per span (default {FULL.ref_modes})",
     )
     p.set_defaults(func=cmd_verify_cable)

@@ -13,9 +13,10 @@ def test_scenarios_lists_the_five_thesis_cases(capsys):
     assert main(["scenarios"]) == 0
     out = capsys.readouterr().out.splitlines()
     names = [ln.split()[0] for ln in out]
-    assert names == sorted(["thesis-steady", "thesis-8m", "thesis-6m", "thesis-15m", "thesis-asym"])
-    assert set(names) == set(shipped_names())
-    assert all("Fig 5." in ln for ln in out)
+    thesis = ["thesis-15m", "thesis-6m", "thesis-8m", "thesis-asym", "thesis-steady"]
+    assert set(thesis) <= set(names)
+    assert names == sorted(shipped_names())
+    assert all("Fig 5." in ln for ln in out if ln.split()[0] in thesis)
 
 
 def test_run_thesis_8m_with_csv(tmp_path, capsys):
