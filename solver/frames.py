@@ -1,7 +1,7 @@
 """What the solver hands out: static line geometry once, then a Frame on every output step.
 
 All values are SI (metres, newtons, seconds, joules) in the drawing frame of MODEL.md section 7:
-right-handed, z up, x along the line, y across it (0 in the 2-D model), z = 0 at the attachment
+right-handed, z up, x along the line, y across it (downwind; 0 without wind), z = 0 at the attachment
 level. Towers stand at x = k S; the end towers hold the cable directly at z = 0, the inner ones
 through a suspension string hanging from a cross-arm pivot at z = a.
 Scaled quantities are carried alongside with a `_star` suffix.
@@ -71,6 +71,10 @@ class Frame:
     string_swing_deg: np.ndarray
     support_pull_N: np.ndarray
     y_drift_star: float
+    #: Cumulative work of the aerodynamic forces since t = 0 [J] and energy removed by structural
+    #: damping [J]: energy_J - energy_J(t = 0) = work_in_J - damping_loss_J up to the scheme's error.
+    work_in_J: float = 0.0
+    damping_loss_J: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -104,3 +108,15 @@ class RunInfo:
     tension_bound_N: float
     cfl_max: float
     geometry: LineGeometry
+    # -- wind and damping (issue 6); defaults describe a free-vibration run ------------------------
+    wind_speed_m_s: float = 0.0
+    air_density_kg_m3: float = 1.225
+    #: Diameter the wind sees (iced when ice is given) [m]; 0 = not given.
+    conductor_diameter_m: float = 0.0
+    #: Rated tensile strength [N]; 0 = unknown.
+    rated_strength_N: float = 0.0
+    conductor: str = ""
+    aero_set: str = ""
+    #: Structural damping as a ratio at the line's lowest in-plane antisymmetric frequency
+    #: (2 pi sqrt(T0*) omega_ref): c / (2 m omega); 0 = none.
+    damping_ratio: float = 0.0

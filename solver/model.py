@@ -53,14 +53,16 @@ def reconstruct_Y(w: np.ndarray, ds: float) -> tuple[np.ndarray, np.ndarray]:
     return Y, drift
 
 
-def reconstruct_X(w: np.ndarray, ds: float, T: float, S0: float) -> np.ndarray:
+def reconstruct_X(w: np.ndarray, ds: float, T: float, S0: float, w_across: np.ndarray | None = None) -> np.ndarray:
     """X*(s; n) from X*_s + w^2/2 = T* (Algorithm 1 step 8) with X*(0; 1) = 0 and the coupling
     X*(1; n) = X*(0; n + 1) + S0. With the tension law this gives X*(1; N) = S0, the fixed far end.
+    With out-of-plane motion (`solver.forcing`) w^2 is Y*_s^2 + Z*_s^2, w_across = Z*_s.
     """
     n_spans, n_nodes = w.shape
     s = np.linspace(0.0, 1.0, n_nodes)
     half_w2 = np.zeros_like(w)
-    half_w2[:, 1:] = 0.5 * np.cumsum(w2_segments(w, ds), axis=-1)
+    segs = w2_segments(w, ds) if w_across is None else w2_segments(w, ds) + w2_segments(w_across, ds)
+    half_w2[:, 1:] = 0.5 * np.cumsum(segs, axis=-1)
     X = T * s[None, :] - half_w2
     start = 0.0
     for n in range(n_spans):

@@ -27,6 +27,10 @@ LINE_KEYS = {
     "string_length_m": "string_length",
 }
 SHAPE_KEYS = ("factor", "min_sag_m", "profile_x_m")
+PERTURB_KEYS = ("perturb_z_m", "perturb_y_m", "perturb_loops")
+SECTION_KEYS = ("conductor", "diameter_m", "ice_thickness_m", "ice_density_kg_m3", "rated_strength_N")
+WIND_KEYS = ("speed_m_s", "air_density_kg_m3", "aero", "alpha0_deg")
+DAMPING_KEYS = ("ratio", "frequency_hz", "coefficient_N_s_per_m2")
 
 
 @dataclass(frozen=True)
@@ -37,15 +41,29 @@ class InitialShape:
     kind "min_sag": the static shape scaled so its lowest point is `value` metres below the
     supports (the thesis's "minimum at X m"), i.e. factor = value / D;
     kind "profile": z [m] (negative down) given at distances x [m] from the span's first tower,
-    interpolated by a cubic spline; it must start and end at 0 m.
+    interpolated by a cubic spline; it must start and end at 0 m;
+    kind "equilibrium": the static state under the mean wind load (the static shape without wind).
+    A perturbation perturb_z_m sin(k pi s) (vertical) and perturb_y_m sin(k pi s) (across, +y
+    downwind), k = perturb_loops, is added to any of them [m].
     """
 
     kind: str
     value: float = 1.0
     x_m: tuple[float, ...] = ()
     z_m: tuple[float, ...] = ()
+    perturb_z_m: float = 0.0
+    perturb_y_m: float = 0.0
+    perturb_loops: int = 1
 
     def describe(self) -> str:
+        extra = ""
+        if self.perturb_z_m or self.perturb_y_m:
+            extra = f" + ({self.perturb_y_m:g}, {self.perturb_z_m:g}) m x sin({self.perturb_loops} pi s)"
+        return self._describe() + extra
+
+    def _describe(self) -> str:
+        if self.kind == "equilibrium":
+            return "static state under the mean wind"
         if self.kind == "factor":
             return f"{self.value:g} x static shape"
         if self.kind == "min_sag":
@@ -76,6 +94,50 @@ class Output:
 
 
 @dataclass(frozen=True)
+class Section:
+    """The conductor's cross-section (what the wind sees) and strength. conductor: name in the table
+    (`solver.conductors`), "" if none; diameter_m and bare_mass_kg_per_m: bare values after the table
+    and explicit keys (0: not given); ice: radial thickness [m] and density; rated_strength_N: 0 = unknown."""
+
+    conductor: str = ""
+    diameter_m: float = 0.0
+    bare_mass_kg_per_m: float = 0.0
+    ice_thickness_m: float = 0.0
+    ice_density_kg_m3: float = 900.0
+    rated_strength_N: float = 0.0
+
+    @property
+    def iced_diameter_m(self) -> float:
+        return self.diameter_m + 2.0 * self.ice_thickness_m if self.diameter_m > 0 else 0.0
+
+
+@dataclass(frozen=True)
+class Wind:
+    """A steady wind across the line (+y). aero: a coefficient set's name or a .toml path
+    (`solver.aero`); alpha0_deg: the mean angle of attack on the (iced) section."""
+
+    speed_m_s: float
+    air_density_kg_m3: float = 1.225
+    aero: str = "iced-crescent-illustrative"
+    alpha0_deg: float = 0.0
+
+
+@dataclass(frozen=True)
+class Damping:
+    """Structural (viscous) damping: either a ratio at a frequency, c = 4 pi m ratio frequency_hz,
+    or the coefficient c per length directly [N s / m^2]; force -c (y_dot, z_dot) per length."""
+
+    ratio: float | None = None
+    frequency_hz: float | None = None
+    coefficient_N_s_per_m2: float | None = None
+
+    def coefficient(self, mass_kg_per_m: float) -> float:
+        if self.coefficient_N_s_per_m2 is not None:
+            return self.coefficient_N_s_per_m2
+        return 4.0 * math.pi * mass_kg_per_m * self.ratio * self.frequency_hz
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     description: str
@@ -84,6 +146,14 @@ class Scenario:
     numerics: Numerics = field(default_factory=Numerics)
     output: Output = field(default_factory=Output)
     source: str = ""
+    section: Section = field(default_factory=Section)
+    wind: Wind | None = None
+    damping: Damping | None = None
+
+    @property
+    def forced(self) -> bool:
+        """True when the run needs the 3-D state with sources (a [wind] or [damping] table)."""
+        return self.wind is not None or self.damping is not None
 
     def with_overrides(self, **kw: Any) -> Scenario:
         """Copy with numerics/output fields replaced (None values are ignored). Setting one of the
@@ -179,8 +249,18 @@ def _validate_output(o: Output) -> None:
 
 
 def _shape(table: dict, section: str, span: float) -> InitialShape:
-    _unknown(table, (*SHAPE_KEYS, "profile_z_m"), section)
+    _unknown(table, (*SHAPE_KEYS, "profile_z_m", *PERTURB_KEYS), section)
+    pz = _number(table, "perturb_z_m", section, positive=False) or 0.0
+    py = _number(table, "perturb_y_m", section, positive=False) or 0.0
+    loops = _integer(table, "perturb_loops", section, 1) or 1
+    shape = _base_shape(table, section, span)
+    return replace(shape, perturb_z_m=pz, perturb_y_m=py, perturb_loops=loops)
+
+
+def _base_shape(table: dict, section: str, span: float) -> InitialShape:
     given = [k for k in SHAPE_KEYS if k in table]
+    if not given and ("profile_z_m" not in table):
+        return InitialShape("equilibrium")
     if len(given) != 1:
         raise InputError(f"[{section}] needs exactly one of factor, min_sag_m, profile_x_m")
     key = given[0]
@@ -214,14 +294,19 @@ def _shape(table: dict, section: str, span: float) -> InitialShape:
 def parse_scenario(data: dict, name: str, source: str = "") -> Scenario:
     """Validate a parsed TOML document and build a Scenario."""
     where = source or name
-    _unknown(data, ("name", "description", "line", "initial", "numerics", "run"), "top level")
+    _unknown(data, ("name", "description", "line", "initial", "numerics", "run", "wind", "damping"), "top level")
     line_t = _table(data, "line", where)
-    _unknown(line_t, tuple(LINE_KEYS), "line")
+    _unknown(line_t, (*LINE_KEYS, *SECTION_KEYS), "line")
     kwargs: dict[str, Any] = {}
     for key, attr in LINE_KEYS.items():
         if key in line_t:
             kwargs[attr] = line_t[key]
+    section, kwargs = _section(line_t, kwargs)
     line = LineParams(**kwargs)
+    wind = _wind(data["wind"]) if "wind" in data else None
+    damping = _damping(data["damping"]) if "damping" in data else None
+    if wind is not None and section.diameter_m <= 0.0:
+        raise InputError("[wind] needs the conductor diameter: give [line] diameter_m or conductor")
 
     init_t = _table(data, "initial", where)
     spans = init_t.get("span")
@@ -233,7 +318,7 @@ def parse_scenario(data: dict, name: str, source: str = "") -> Scenario:
             raise InputError(f"[[initial.span]] must have one entry per span ({line.n_spans}), got {got}")
         shapes = tuple(_shape(t, f"initial.span[{i + 1}]", line.span) for i, t in enumerate(spans))
     else:
-        shape = _shape(init_t or {"factor": 1.0}, "initial", line.span)
+        shape = _shape(init_t or ({} if wind is not None else {"factor": 1.0}), "initial", line.span)
         shapes = (shape,) * line.n_spans
 
     num_t = _table(data, "numerics", where)
@@ -263,7 +348,78 @@ def parse_scenario(data: dict, name: str, source: str = "") -> Scenario:
     )
     _validate_output(output)
     desc = data.get("description", "")
-    return Scenario(str(data.get("name", name)), str(desc), line, shapes, numerics, output, source)
+    sc = Scenario(str(data.get("name", name)), str(desc), line, shapes, numerics, output, source)
+    return replace(sc, section=section, wind=wind, damping=damping)
+
+
+def _section(line_t: dict, kwargs: dict[str, Any]) -> tuple[Section, dict[str, Any]]:
+    """Fill m and EA from [line] conductor (explicit keys win) and apply the ice."""
+    from . import conductors
+
+    name = line_t.get("conductor", "")
+    if not isinstance(name, str):
+        raise InputError(f"line.conductor must be a string, got {name!r}")
+    d = _number(line_t, "diameter_m", "line")
+    rated = _number(line_t, "rated_strength_N", "line")
+    ice = _number(line_t, "ice_thickness_m", "line", positive=False) or 0.0
+    if ice < 0.0:
+        raise InputError(f"line.ice_thickness_m must be >= 0, got {ice!r}")
+    rho_ice = _number(line_t, "ice_density_kg_m3", "line") or conductors.GLAZE_ICE_DENSITY
+    if name:
+        c = conductors.get(name)
+        kwargs.setdefault("m", c.mass_kg_per_m)
+        kwargs.setdefault("EA", c.EA_N)
+        d = c.diameter_m if d is None else d
+        rated = c.rated_strength_N if rated is None else rated
+    if ice > 0.0 and d is None:
+        raise InputError("line.ice_thickness_m needs the bare diameter: give [line] diameter_m or conductor")
+    bare_m = kwargs.get("m", LineParams.m)
+    if ice > 0.0:
+        if isinstance(bare_m, bool) or not isinstance(bare_m, int | float):
+            raise InputError(f"line.mass_kg_per_m must be a number, got {bare_m!r}")
+        kwargs["m"] = conductors.iced(d, float(bare_m), ice, rho_ice)[1]
+    sec = Section(name.lower(), d or 0.0, bare_m, ice, rho_ice, rated or 0.0)
+    return sec, kwargs
+
+
+def _wind(t: Any) -> Wind:
+    if not isinstance(t, dict):
+        raise InputError("[wind] must be a table")
+    _unknown(t, WIND_KEYS, "wind")
+    if "speed_m_s" not in t:
+        raise InputError("[wind] needs speed_m_s (m/s, >= 0)")
+    speed = _number(t, "speed_m_s", "wind", positive=False)
+    if speed < 0.0:
+        raise InputError(f"wind.speed_m_s must be >= 0 (the wind blows along +y), got {speed!r}")
+    aero = t.get("aero", Wind.aero)
+    if not isinstance(aero, str) or not aero:
+        raise InputError(f"wind.aero must be the name of a coefficient set or a .toml path, got {aero!r}")
+    from .aero import load_aero
+
+    load_aero(aero)  # fail at parse time, with the set's own message
+    rho = _number(t, "air_density_kg_m3", "wind")
+    alpha0 = _number(t, "alpha0_deg", "wind", positive=False)
+    return Wind(speed, Wind.air_density_kg_m3 if rho is None else rho, aero, 0.0 if alpha0 is None else alpha0)
+
+
+def _damping(t: Any) -> Damping:
+    if not isinstance(t, dict):
+        raise InputError("[damping] must be a table")
+    _unknown(t, DAMPING_KEYS, "damping")
+    ratio = _number(t, "ratio", "damping", positive=False)
+    freq = _number(t, "frequency_hz", "damping")
+    coef = _number(t, "coefficient_N_s_per_m2", "damping", positive=False)
+    if coef is not None:
+        if ratio is not None or freq is not None:
+            raise InputError("[damping] takes either ratio and frequency_hz or coefficient_N_s_per_m2, not both")
+        if coef < 0.0:
+            raise InputError(f"damping.coefficient_N_s_per_m2 must be >= 0, got {coef!r}")
+        return Damping(coefficient_N_s_per_m2=coef)
+    if ratio is None or freq is None:
+        raise InputError("[damping] needs ratio and frequency_hz (or coefficient_N_s_per_m2)")
+    if not 0.0 <= ratio < 1.0:
+        raise InputError(f"damping.ratio must be in [0, 1), got {ratio!r}")
+    return Damping(ratio=ratio, frequency_hz=freq)
 
 
 def shipped_names() -> list[str]:
@@ -300,12 +456,30 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
     """The TOML document (as a dict) that `parse_scenario` turns back into an equal Scenario."""
     line = {key: getattr(sc.line, attr) for key, attr in LINE_KEYS.items()}
 
+    sec = sc.section
+    if sec.conductor:
+        line["conductor"] = sec.conductor
+    if sec.diameter_m > 0.0:
+        line["diameter_m"] = sec.diameter_m
+    if sec.ice_thickness_m > 0.0:
+        line["mass_kg_per_m"] = sec.bare_mass_kg_per_m
+        line["ice_thickness_m"] = sec.ice_thickness_m
+        line["ice_density_kg_m3"] = sec.ice_density_kg_m3
+    if sec.rated_strength_N > 0.0:
+        line["rated_strength_N"] = sec.rated_strength_N
+
     def shape(s: InitialShape) -> dict[str, Any]:
+        out: dict[str, Any] = {}
         if s.kind == "factor":
-            return {"factor": s.value}
-        if s.kind == "min_sag":
-            return {"min_sag_m": s.value}
-        return {"profile_x_m": list(s.x_m), "profile_z_m": list(s.z_m)}
+            out = {"factor": s.value}
+        elif s.kind == "min_sag":
+            out = {"min_sag_m": s.value}
+        elif s.kind == "profile":
+            out = {"profile_x_m": list(s.x_m), "profile_z_m": list(s.z_m)}
+        for key in PERTURB_KEYS:
+            if getattr(s, key) != InitialShape.__dataclass_fields__[key].default:
+                out[key] = getattr(s, key)
+        return out
 
     if all(s == sc.initial[0] for s in sc.initial):
         initial: dict[str, Any] = shape(sc.initial[0])
@@ -315,7 +489,12 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
     num.update({k: v for k in ("dt_s", "dt_star", "cfl") if (v := getattr(sc.numerics, k)) is not None})
     run = {k: v for k, v in vars(sc.output).items() if v is not None}
     doc = {"name": sc.name, "description": sc.description, "line": line, "initial": initial}
-    return doc | {"numerics": num, "run": run}
+    doc |= {"numerics": num, "run": run}
+    if sc.wind is not None:
+        doc["wind"] = dict(vars(sc.wind))
+    if sc.damping is not None:
+        doc["damping"] = {k: v for k, v in vars(sc.damping).items() if v is not None}
+    return doc
 
 
 def _toml_value(v: Any) -> str:
@@ -352,4 +531,7 @@ def scenario_to_toml(sc: Scenario) -> str:
         table("[initial]", d["initial"])
     table("[numerics]", d["numerics"])
     table("[run]", d["run"])
+    for key in ("wind", "damping"):
+        if key in d:
+            table(f"[{key}]", d[key])
     return "\n".join(out)

@@ -22,12 +22,16 @@ from scipy.interpolate import CubicSpline
 
 from . import model, schemes
 from .errors import InputError, SimulationError, StabilityError
+from .forcing import Forcing, energy_star_3d
 from .frames import Frame, LineGeometry, RunInfo
 from .line import Statics, solve_statics, static_Y
 from .scenario import InitialShape, Scenario
 
 #: Default output cadence when a scenario gives none [s of simulated time].
 DEFAULT_EVERY_S = 0.02
+#: Forced runs (wind) gain energy, so the energy bound on the tension does not hold: their time step
+#: is taken at this multiple of the static tension under wind (or at the energy bound if larger).
+FORCED_TENSION_HEADROOM = 2.0
 
 
 @dataclass
@@ -49,7 +53,9 @@ class RunStats:
 
 
 def initial_Y(shape: InitialShape, s: np.ndarray, statics: Statics) -> np.ndarray:
-    """Scaled initial shape Y*(s) of one span from its description."""
+    """Scaled initial shape Y*(s) of one span from its description (without its perturbation)."""
+    if shape.kind == "equilibrium":  # without wind: the static shape (with wind: `solver.forcing`)
+        return static_Y(s)
     if shape.kind == "factor":
         return shape.value * static_Y(s)
     if shape.kind == "min_sag":
@@ -69,16 +75,39 @@ class Simulation:
         self.statics = st = solve_statics(p)
         self.geometry = LineGeometry.build(p.n_spans, p.span, p.string_length)
         num = scenario.numerics
-        self.scheme = schemes.get(num.scheme)(p.n_spans, num.cells_per_span, st.mu)
+        cls = schemes.get(num.scheme)
+        self.forcing: Forcing | None = None
         self.ds = 1.0 / num.cells_per_span
         self.s = np.linspace(0.0, 1.0, num.cells_per_span + 1)
-        Y0 = np.stack([initial_Y(sh, self.s, st) for sh in scenario.initial])
-        self.scheme.init_state(Y0, np.zeros_like(Y0))
-        self.T0 = model.tension_star(st.S0, self.scheme.w2_per_span())
+        if scenario.forced:
+            if not cls.supports_forcing:
+                raise InputError(
+                    f"scheme {num.scheme} does not carry wind or damping sources; use one of "
+                    + ", ".join(n for n in schemes.names() if schemes.get(n).supports_forcing)
+                )
+            self.forcing = Forcing.build(scenario, st)
+            self.scheme = cls(2 * p.n_spans, num.cells_per_span, st.mu)
+            self.scheme.tension_spans = p.n_spans
+            self.scheme.vb_rate = self.forcing.vb_rate
+            Y0, Z0 = self._initial_3d()
+            self.scheme.init_state(np.concatenate([Y0, Z0]), np.zeros((2 * p.n_spans, self.s.size)))
+        else:
+            self.scheme = cls(p.n_spans, num.cells_per_span, st.mu)
+            Y0 = np.stack([initial_Y(sh, self.s, st) for sh in scenario.initial])
+            self.scheme.init_state(Y0, np.zeros_like(Y0))
+        self.work_star = 0.0  # dynamic aerodynamic work since t = 0 (scaled)
+        self.loss_star = 0.0  # damping loss since t = 0 (scaled)
+        self.T0 = self._tension()
         v, w = self.scheme.nodes()
-        Y, _ = model.reconstruct_Y(w, self.ds)
-        self.E0 = model.energy_star(v, Y, self.T0, st.mu, 0.0, self.ds)
+        if self.forcing is None:
+            Y, _ = model.reconstruct_Y(w, self.ds)
+            self.E0 = model.energy_star(v, Y, self.T0, st.mu, 0.0, self.ds)
+        else:
+            self.E0, self._YZ0 = self._energy_3d(0.0, self.T0)
         self.tension_bound_star = model.tension_bound_star(self.E0, self.T0, p.n_spans, st.mu, st.S0)
+        if self.forcing is not None and self.forcing.U > 0.0:
+            headroom = FORCED_TENSION_HEADROOM * self.forcing.equilibrium_tension()
+            self.tension_bound_star = max(self.tension_bound_star, headroom)
         self.dt_star = self._time_step()
         self.t_end_star = self._t_end()
         self.n_steps = max(1, math.ceil(self.t_end_star / self.dt_star - 1e-9))
@@ -86,6 +115,37 @@ class Simulation:
         self.stats = RunStats()
 
     # -- set-up ---------------------------------------------------------------------------------
+    def _initial_3d(self) -> tuple[np.ndarray, np.ndarray]:
+        """(Y*, Z*) at the nodes of every span: the shape (the static state under wind for kind
+        "equilibrium", else the given vertical shape with Z* = 0) plus the perturbations."""
+        st, f, s = self.statics, self.forcing, self.s
+        Ye, Ze = f.equilibrium(s)
+        Ys, Zs = [], []
+        for sh in self.scenario.initial:
+            if sh.kind == "equilibrium":
+                Y, Z = Ye.copy(), Ze.copy()
+            else:
+                Y, Z = initial_Y(sh, s, st), np.zeros_like(s)
+            mode = np.sin(sh.perturb_loops * math.pi * s)
+            mode[[0, -1]] = 0.0
+            Ys.append(Y + sh.perturb_z_m / st.y_scale_m * mode)
+            Zs.append(Z + sh.perturb_y_m / st.y_scale_m * mode)
+        return np.stack(Ys), np.stack(Zs)
+
+    def _tension(self) -> float:
+        if self.forcing is None:
+            return model.tension_star(self.statics.S0, self.scheme.w2_per_span())
+        return float(self.statics.S0 + np.sum(self.scheme.w2_per_span()) / (2.0 * self.scheme.tension_spans))
+
+    def _energy_3d(self, t_star: float, T: float) -> tuple[float, tuple[np.ndarray, np.ndarray]]:
+        """The 3-D energy of the current state and its (Y*, Z*) (drift-corrected, as drawn)."""
+        N = self.scenario.line.n_spans
+        v, w = self.scheme.nodes()
+        YZ, _ = model.reconstruct_Y(w, self.ds)
+        vel = v - self.forcing.vb_rate[:, None] * t_star
+        E = energy_star_3d(vel[:N], vel[N:], YZ[:N], T, self.statics.mu, self.ds)
+        return E, (YZ[:N], YZ[N:])
+
     def _time_step(self) -> float:
         num, st = self.scenario.numerics, self.statics
         c_max = math.sqrt(max(self.tension_bound_star, 0.0))
@@ -158,28 +218,58 @@ class Simulation:
             tension_bound_N=self.tension_bound_star * st.T_ref,
             cfl_max=self.cfl_max,
             geometry=self.geometry,
+            **self._wind_info(),
         )
+
+    def _wind_info(self) -> dict:
+        sc, f = self.scenario, self.forcing
+        out: dict = {
+            "conductor": sc.section.conductor,
+            "conductor_diameter_m": sc.section.iced_diameter_m,
+            "rated_strength_N": sc.section.rated_strength_N,
+        }
+        if sc.wind is not None:
+            out |= {"wind_speed_m_s": sc.wind.speed_m_s, "air_density_kg_m3": sc.wind.air_density_kg_m3}
+            out["aero_set"] = sc.wind.aero
+        if f is not None and f.c_star > 0.0:
+            dmp = sc.damping
+            if dmp.ratio is not None:
+                out["damping_ratio"] = dmp.ratio
+            else:  # at the lowest antisymmetric in-plane mode of a span, omega* = 2 pi sqrt(T0*)
+                out["damping_ratio"] = f.c_star / (2.0 * 2.0 * math.pi * math.sqrt(max(self.T0, 1e-300)))
+        return out
 
     # -- output ---------------------------------------------------------------------------------
     def frame(self, step: int, t_star: float, T: float) -> Frame:
         """Build the output frame of the current state (Algorithm 1 steps 6-8), in SI units."""
         st, p, g = self.statics, self.scenario.line, self.geometry
+        N = p.n_spans
         v, w = self.scheme.nodes()
         Y, drift = model.reconstruct_Y(w, self.ds)
-        X = model.reconstruct_X(w, self.ds, T, st.S0)
-        N = p.n_spans
+        if self.forcing is not None:
+            Z, (v, w), Y = Y[N:], (v[:N], w[:N]), Y[:N]
+            X = model.reconstruct_X(w, self.ds, T, st.S0, self.scheme.nodes()[1][N:])
+        else:
+            X = model.reconstruct_X(w, self.ds, T, st.S0)
         a = p.string_length
         delta = st.x_scale_m * X[1:, 0]  # attachment offset of string k along the line [m]
         lift = a - np.sqrt(np.maximum(a * a - delta * delta, 0.0))
         end_z = np.concatenate([[0.0], lift, [0.0]])
         x = (np.arange(N)[:, None] * p.span) + st.L * self.s[None, :] + st.x_scale_m * X
         z = st.y_scale_m * Y + end_z[:-1, None] * (1.0 - self.s) + end_z[1:, None] * self.s
-        cable = np.stack([x, np.zeros_like(x), z], axis=-1)
+        y = np.zeros_like(x) if self.forcing is None else st.y_scale_m * Z
+        cable = np.stack([x, y, z], axis=-1)
         pivots = g.tower_top[1:-1]
         ends = np.stack([pivots[:, 0] + delta, np.zeros(N - 1), lift], axis=1)
         swing = np.degrees(np.arcsin(np.clip(delta / a, -1.0, 1.0)))
         pull = model.support_pull_star(w, T) * st.T_ref
-        E = model.energy_star(v, Y, T, st.mu, t_star, self.ds)
+        extra = {}
+        if self.forcing is None:
+            E = model.energy_star(v, Y, T, st.mu, t_star, self.ds)
+        else:
+            E, (Yn, Zn) = self._energy_3d(t_star, T)
+            work = self.work_star + self.forcing.static_work(Yn, Zn, *self._YZ0, self.ds)
+            extra = {"work_in_J": work * st.energy_scale_J, "damping_loss_J": self.loss_star * st.energy_scale_J}
         return Frame(
             step=step,
             t_s=st.seconds(t_star),
@@ -195,7 +285,13 @@ class Simulation:
             string_swing_deg=swing,
             support_pull_N=pull,
             y_drift_star=float(np.max(np.abs(drift))),
+            **extra,
         )
+
+    def _kick(self, t_star: float, tau: float) -> None:
+        work, loss = self.forcing.kick(self.scheme, t_star, tau)
+        self.work_star += work
+        self.loss_star += loss
 
     # -- the run --------------------------------------------------------------------------------
     def frames(self) -> Iterator[Frame]:
@@ -234,12 +330,18 @@ class Simulation:
                     f"tension {T * st.T_ref:.5g} N at t = {st.seconds(t):.4g} s makes c dt/ds = "
                     f"{c * dt / self.ds:.3g} > {limit:g}: reduce the time step"
                 )
-            scheme.step(T, t, dt)
-            T = model.tension_star(S0, scheme.w2_per_span())
+            if self.forcing is None:
+                scheme.step(T, t, dt)
+                T = model.tension_star(S0, scheme.w2_per_span())
+            else:  # Strang splitting (solver.forcing): half source, transport, half source
+                self._kick(t, 0.5 * dt)
+                scheme.step(T, t, dt)
+                self._kick(t + dt, 0.5 * dt)
+                T = self._tension()
             if not math.isfinite(T):
                 raise SimulationError(f"non-finite tension at t = {st.seconds(t + dt):.4g} s (step {n + 1})")
             if self.scenario.line.n_spans > 1:
-                pull = model.support_pull_star(scheme.nodes()[1], T)
+                pull = model.support_pull_star(scheme.nodes()[1][: self.scenario.line.n_spans], T)
                 new = (pull < 0.0) & ~unloaded
                 for k in np.flatnonzero(new):
                     stats.unloaded_events.append((t + dt, int(k) + 1))

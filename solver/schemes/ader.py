@@ -31,6 +31,7 @@ class Ader(CableScheme):
     order: int = 3
     shift: int | None = 1
     cfl_limit = 1.0
+    supports_forcing = True
     #: True: T*(t) follows the tension law, and the predictor carries its time derivatives. False: the
     #: T* passed to `step` is a given constant (for linear tests of the scheme with span ends).
     tension_law: bool = True
@@ -79,8 +80,21 @@ class Ader(CableScheme):
             nodes[:, 1:-1] = 0.5 * (right[:, :-1] + left[:, 1:])
             nodes[:, 0], nodes[:, -1] = left[:, 0], right[:, -1]
             out.append(nodes)
-        out[0][:, [0, -1]] = 8.0 * self.mu * self.t_star
+        out[0][:, [0, -1]] = np.reshape(self.vb_rate * self.t_star, (-1, 1))
         return out[0], out[1]
+
+    # -- sources ----------------------------------------------------------------------------------
+    def source_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """v of the reconstruction at the m Gauss points of every cell, flattened cell by cell; the
+        cell averages of the pointwise source step are then exact to degree 2m - 1 (spatial order m)."""
+        xq, wq = ader_core.gauss(self.order)
+        vq = evaluate(self._coefficients()[0], xq - 0.5)  # (rows, cells, m)
+        return vq.reshape(vq.shape[0], -1), np.tile(self.ds * wq, self.cells)
+
+    def add_at_points(self, dv: np.ndarray) -> None:
+        wq = ader_core.gauss(self.order)[1]
+        self.v += dv.reshape(dv.shape[0], self.cells, self.order) @ wq
+        self._coef = None
 
     # -- the step -------------------------------------------------------------------------------
     def _tension_rate(self, W: list[np.ndarray], k: int) -> float:
@@ -92,17 +106,20 @@ class Ader(CableScheme):
             if 2 * a != k:
                 weight *= 2  # the terms a and k - a are equal
             total += weight * float(np.sum(ader_core.cell_integral(vals[a], vals[k - a], self.ds)))
-        return total / (2.0 * self.n_spans)
+        return total / (2.0 * self.tension_spans)
 
     def step(self, T: float, t_star: float, dt_star: float) -> None:
         cv, cw = self._coefficients()
-        vb0 = 8.0 * self.mu * t_star
+        rate = self.vb_rate
+        vb0 = rate * t_star
 
         def vb(taus: np.ndarray) -> np.ndarray:
-            return vb0 + 8.0 * self.mu * taus
+            if np.ndim(rate):  # one boundary rate per row (3-D runs): (rows, g)
+                return vb0[:, None] + rate[:, None] * taus[None, :]
+            return vb0 + rate * taus
 
-        rate = self._tension_rate if self.tension_law else None
-        ader_core.step(self.v, self.w, cv, cw, T, dt_star, self.ds, False, vb, rate)
+        trate = self._tension_rate if self.tension_law else None
+        ader_core.step(self.v, self.w, cv, cw, T, dt_star, self.ds, False, vb, trate)
         self.t_star = t_star + dt_star
         self._coef = None
 

@@ -130,8 +130,8 @@ def step(
     vl1, wl1 = vR_face[..., -1, :], wR_face[..., -1, :]  # interior trace at s = 1
     Fv0 = (-Tg * wr0 - cg * (vr0 - b)) @ wt
     Fv1 = (-Tg * wl1 - cg * (b - vl1)) @ wt
-    Fwb = -(b @ wt)
+    Fwb = np.broadcast_to(np.reshape(-(b @ wt), np.shape(b)[:-1] + (1,)), Fv0.shape + (1,))  # b: (g,) or (rows, g)
     Fv_all = np.concatenate([Fv0[..., None], Fv, Fv1[..., None]], axis=-1)
-    Fw_all = np.concatenate([np.full(Fv0.shape + (1,), Fwb), Fw, np.full(Fv1.shape + (1,), Fwb)], axis=-1)
+    Fw_all = np.concatenate([Fwb, Fw, Fwb], axis=-1)
     v -= lam * np.diff(Fv_all, axis=-1)
     w -= lam * np.diff(Fw_all, axis=-1)

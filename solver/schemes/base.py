@@ -20,11 +20,21 @@ class CableScheme(ABC):
     #: One-line description for help texts.
     summary: str = ""
 
+    #: True: the scheme can carry the wind's and damping's sources (`source_points`/`add_at_points`)
+    #: and rows with their own boundary data (`vb_rate`, `tension_spans`).
+    supports_forcing: bool = False
+
     def __init__(self, n_spans: int, cells: int, mu: float) -> None:
         self.n_spans = n_spans
         self.cells = cells
         self.ds = 1.0 / cells
         self.mu = mu
+        #: Rows of the state are spans; a 3-D run has 2 N rows (N vertical, then N across the line) and
+        #: sets tension_spans = N, the N of the tension law T* = S0 + (1/(2N)) sum int w^2.
+        self.tension_spans = n_spans
+        #: Boundary data v = vb_rate t* at every span end: 8 mu for the vertical (gravity); a 3-D run
+        #: gives one value per row (shape (rows,)), see `solver.forcing`.
+        self.vb_rate: float | np.ndarray = 8.0 * mu
 
     @abstractmethod
     def init_state(self, Y0: np.ndarray, v0: np.ndarray) -> None:
@@ -42,3 +52,12 @@ class CableScheme(ABC):
     @abstractmethod
     def nodes(self) -> tuple[np.ndarray, np.ndarray]:
         """(v, w) at the nodes s_j = j / cells, shape (n_spans, cells + 1) each."""
+
+    # -- sources (wind, damping), applied by operator splitting in `solver.forcing` ----------------
+    def source_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """(v at the scheme's source points, shape (rows, P); weights (P,) of integral_0^1 ds)."""
+        raise NotImplementedError(f"scheme {self.name} does not carry sources")
+
+    def add_at_points(self, dv: np.ndarray) -> None:
+        """Add increments of v given at the source points (shape (rows, P))."""
+        raise NotImplementedError(f"scheme {self.name} does not carry sources")

@@ -35,6 +35,7 @@ class Upwind(CableScheme):
     name = "upwind"
     cfl_limit = 1.0
     summary = "thesis first-order upwind on nodes (eqs 4.9/4.10), characteristic span ends"
+    supports_forcing = True
 
     def __init__(self, n_spans: int, cells: int, mu: float) -> None:
         super().__init__(n_spans, cells, mu)
@@ -55,6 +56,16 @@ class Upwind(CableScheme):
     def nodes(self) -> tuple[np.ndarray, np.ndarray]:
         return self.v, self.w
 
+    def source_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """The nodes, trapezoid weights. The span ends keep v = vb: the sources vanish there (the
+        section is at rest), so adding them at the inner nodes only is the same."""
+        wq = np.full(self.cells + 1, self.ds)
+        wq[[0, -1]] *= 0.5
+        return self.v, wq
+
+    def add_at_points(self, dv: np.ndarray) -> None:
+        self.v[:, 1:-1] += dv[:, 1:-1]
+
     def step(self, T: float, t_star: float, dt_star: float) -> None:
         v, w, ds, dt = self.v, self.w, self.ds, dt_star
         c = wave_speed(T)
@@ -67,8 +78,8 @@ class Upwind(CableScheme):
         v[:, 1:-1] += 0.5 * nu * dv2 + 0.5 * c * nu * (wn[:, 2:] - wn[:, :-2])
         w[:, 1:-1] += 0.5 * r * (vn[:, 2:] - vn[:, :-2]) + 0.5 * nu * dw2
         # span ends (eqs 4.46-4.51, regularised 1/c)
-        vb_old = 8.0 * self.mu * t_star
-        vb_new = 8.0 * self.mu * (t_star + dt)
+        vb_old = self.vb_rate * t_star
+        vb_new = self.vb_rate * (t_star + dt)
         inv_c = c / max(c, self.c_reg) ** 2
         jump = (vb_new - vb_old) * inv_c
         w[:, 0] += nu * (wn[:, 1] - wn[:, 0]) + r * (vn[:, 1] - vn[:, 0]) - jump
