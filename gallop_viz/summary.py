@@ -67,6 +67,10 @@ class SummarySink(Sink):
     def damping_loss_J(self) -> float:
         return float(getattr(self.last, "damping_loss_J", 0.0)) - float(getattr(self.first, "damping_loss_J", 0.0))
 
+    def _wind_static(self) -> str:
+        t = getattr(self.info, "static_tension_wind_N", 0.0)
+        return f" (under the mean wind {t:.1f} N)" if t > 0.0 else ""
+
     def lines(self) -> list[str]:
         info, st = self.info, self.stats
         T_ref = info.T_ref_N
@@ -76,7 +80,7 @@ class SummarySink(Sink):
             f"numerics     {info.scheme}, {info.cells_per_span} cells/span, dt = {info.dt_s:.4g} s "
             f"(dt* = {info.dt_star:.3g}), {st.steps} steps to t = {st.t_star * to_s:.4g} s, "
             f"c dt/ds <= {info.cfl_max:.3f}",
-            f"tension      static {info.static_tension_N:.1f} N, min {max(st.tension_min_star, 0) * T_ref:.1f} N, "
+            f"tension      static {info.static_tension_N:.1f} N{self._wind_static()}, min {max(st.tension_min_star, 0) * T_ref:.1f} N, "
             f"peak {st.tension_max_star * T_ref:.1f} N ({st.tension_max_star / info.mu:.3f} x static)",
             f"displacement largest up {self.up:.3f} m, down {self.down:.3f} m from the static shape; "
             f"cable between z = {self.z_min:.3f} m and {self.z_max:.3f} m",

@@ -120,3 +120,5 @@ class RunInfo:
     #: Structural damping as a ratio at the line's lowest in-plane antisymmetric frequency
     #: (2 pi sqrt(T0*) omega_ref): c / (2 m omega); 0 = none.
     damping_ratio: float = 0.0
+    #: Tension of the static state under the mean wind [N]; 0 = no wind (then static_tension_N).
+    static_tension_wind_N: float = 0.0

@@ -231,6 +231,8 @@ class Simulation:
         if sc.wind is not None:
             out |= {"wind_speed_m_s": sc.wind.speed_m_s, "air_density_kg_m3": sc.wind.air_density_kg_m3}
             out["aero_set"] = sc.wind.aero
+            if f is not None:
+                out["static_tension_wind_N"] = f.equilibrium_tension() * self.statics.T_ref
         if f is not None and f.c_star > 0.0:
             dmp = sc.damping
             if dmp.ratio is not None:
