@@ -80,7 +80,8 @@ class SummarySink(Sink):
             f"numerics     {info.scheme}, {info.cells_per_span} cells/span, dt = {info.dt_s:.4g} s "
             f"(dt* = {info.dt_star:.3g}), {st.steps} steps to t = {st.t_star * to_s:.4g} s, "
             f"c dt/ds <= {info.cfl_max:.3f}",
-            f"tension      static {info.static_tension_N:.1f} N{self._wind_static()}, min {max(st.tension_min_star, 0) * T_ref:.1f} N, "
+            f"tension      static {info.static_tension_N:.1f} N{self._wind_static()}, "
+            f"min {max(st.tension_min_star, 0) * T_ref:.1f} N, "
             f"peak {st.tension_max_star * T_ref:.1f} N ({st.tension_max_star / info.mu:.3f} x static)",
             f"displacement largest up {self.up:.3f} m, down {self.down:.3f} m from the static shape; "
             f"cable between z = {self.z_min:.3f} m and {self.z_max:.3f} m",
