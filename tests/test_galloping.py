@@ -21,34 +21,14 @@ OMEGA = 2.0  # rad/s of the synthetic motion
 DT = math.pi / OMEGA / 20  # 20 frames per half period: the peaks of cos(OMEGA t) are sampled exactly
 
 
-@dataclasses.dataclass(frozen=True)
-class WindFrame(Frame):
-    """A Frame with the wind fields the solver adds (defaults as agreed)."""
-
-    work_in_J: float = 0.0
-    damping_loss_J: float = 0.0
-
-
-@dataclasses.dataclass(frozen=True)
-class WindInfo(RunInfo):
-    wind_speed_m_s: float = 0.0
-    air_density_kg_m3: float = 1.225
-    conductor_diameter_m: float = 0.0
-    rated_strength_N: float = 0.0
-    conductor: str = ""
-    aero_set: str = ""
-    damping_ratio: float = 0.0
-
-
 @pytest.fixture(scope="module")
 def base_info() -> RunInfo:
     sim = Simulation(load_scenario("thesis-asym").with_overrides(cells_per_span=40, t_end_s=1.0))
     return sim.info()
 
 
-def wind_info(info: RunInfo, **kw) -> WindInfo:
-    fields = {f.name: getattr(info, f.name) for f in dataclasses.fields(RunInfo)}
-    return WindInfo(**{**fields, **kw})
+def wind_info(info: RunInfo, **kw) -> RunInfo:
+    return dataclasses.replace(info, **kw)
 
 
 def synthetic_frames(info, n_loops=1, amp_z=1.0, amp_y=0.4, tilt=False, growth=None, t_end=40.0, **extra):
@@ -71,7 +51,7 @@ def synthetic_frames(info, n_loops=1, amp_z=1.0, amp_y=0.4, tilt=False, growth=N
             cable[k, :, 2] = z0 + A * amp_z * cz * shape
         pivots = g.tower_top[1:-1].copy()
         ends = pivots - [0.0, 0.0, a]
-        yield WindFrame(
+        yield Frame(
             step=j,
             t_s=float(t),
             t_star=float(t) * info.omega_ref,
