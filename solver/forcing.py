@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.optimize import brentq
@@ -130,9 +131,16 @@ class Forcing:
     def kick(self, scheme, t_star: float, tau: float) -> tuple[float, float]:
         """Advance the velocities at the scheme's source points by the source ODE over tau (RK4).
         The clock is t_star (v = Y*_t + b t*). Returns (work of the dynamic aerodynamic force,
-        damping loss) over tau, scaled, summed over the spans."""
+        damping loss) over tau, scaled, summed over the spans. With the scheme's numba kernels the
+        ODE runs compiled (`solver.forcing_nb`, same arithmetic)."""
         v, wq = scheme.source_points()
         N = self.n_spans
+        if scheme.kernels == "numba":
+            from . import forcing_nb
+
+            dv, work, loss = forcing_nb.kick(np.ascontiguousarray(v), wq, self.vb_rate * t_star, N, tau, *self._nb_args)
+            scheme.add_at_points(dv)
+            return work, loss
         b = self.vb_rate[:, None] * t_star
         zt0, yt0 = v[:N] - b[:N], v[N:] - b[N:]
 
@@ -153,6 +161,26 @@ class Forcing:
         loss = c * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
         scheme.add_at_points(np.concatenate([dzt, dyt]))
         return work, loss
+
+    @cached_property
+    def _nb_args(self) -> tuple[tuple, tuple]:
+        """The aero set and the parameters as the compiled kick takes them (`forcing_nb.kick`)."""
+        from . import forcing_nb
+
+        a, none1, none2 = self.aero, np.zeros(1), np.zeros((4, 1))
+        if a is None:
+            aero = (forcing_nb.NONE, none1, none2, none2, none1, none1)
+        elif a.kind == "polynomial":
+            aero = (forcing_nb.POLYNOMIAL, none1, none2, none2, np.asarray(a.cl, float), np.asarray(a.cd, float))
+        else:
+            sp = a._splines
+            aero = (forcing_nb.TABLE, np.asarray(sp["cl"].x, float), np.ascontiguousarray(sp["cl"].c),
+                    np.ascontiguousarray(sp["cd"].c), none1, none1)  # fmt: skip
+            assert np.array_equal(sp["cl"].x, sp["cd"].x)
+        ref = a.alpha_ref_rad if a is not None else 0.0
+        prm = (ref, self.U, self.rho, self.d, self.alpha0, self.c_star, self.vel_scale, self.force_scale, self.fy0,
+               self.fz0)  # fmt: skip
+        return aero, tuple(float(x) for x in prm)
 
     def static_work(self, Y: np.ndarray, Z: np.ndarray, Y0: np.ndarray, Z0: np.ndarray, ds: float) -> float:
         """Work of the constant force F0 since t = 0: sum_n int (f_z0 (Y - Y0) + f_y0 (Z - Z0)) ds."""

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from . import model, schemes
+from . import compiled_loop, model, schemes
 from .errors import InputError, SimulationError, StabilityError
 from .forcing import Forcing, energy_star_3d
 from .frames import Frame, LineGeometry, RunInfo
@@ -299,6 +299,9 @@ class Simulation:
     def frames(self) -> Iterator[Frame]:
         """Step to the end time, yielding a frame at step 0, every `every_steps` steps and at the
         last step. Raises SimulationError (after the last good frame) on non-finite values."""
+        if self.forcing is None and self.scheme.has_compiled_loop():  # steps between frames in compiled code
+            yield from compiled_loop.frames(self)
+            return
         st, stats, scheme = self.statics, self.stats, self.scheme
         S0, dt, limit = st.S0, self.dt_star, scheme.cfl_limit
         start = time.perf_counter()
@@ -343,7 +346,8 @@ class Simulation:
             if not math.isfinite(T):
                 raise SimulationError(f"non-finite tension at t = {st.seconds(t + dt):.4g} s (step {n + 1})")
             if self.scenario.line.n_spans > 1:
-                pull = model.support_pull_star(scheme.nodes()[1][: self.scenario.line.n_spans], T)
+                w0, w1 = scheme.end_slopes()
+                pull = max(T, 0.0) * (w1[: self.scenario.line.n_spans - 1] - w0[1 : self.scenario.line.n_spans])
                 new = (pull < 0.0) & ~unloaded
                 for k in np.flatnonzero(new):
                     stats.unloaded_events.append((t + dt, int(k) + 1))

@@ -15,14 +15,14 @@ Conversions at the interface (`base.CableScheme`):
 
 from __future__ import annotations
 
-from math import comb
+from math import comb, factorial
 
 import numpy as np
 
 from ..errors import InputError
-from . import ader_core
+from . import ader_core, kernels
 from .base import CableScheme
-from .reconstruct import coefficients, eno_starts, evaluate, fixed_starts
+from .reconstruct import coefficients, eno_starts, evaluate, fixed_starts, stencil_matrices
 
 
 class Ader(CableScheme):
@@ -47,11 +47,21 @@ class Ader(CableScheme):
         self._starts = None if self.shift is None else fixed_starts(cells, m, self.shift, periodic=False)
         self._coef: tuple[np.ndarray, np.ndarray] | None = None
         self._xq = ader_core.gauss(m)[0] - 0.5  # Gauss points in the local coordinate
+        self.kernels = kernels.choice()
+        if self.kernels == "numba":
+            from . import ader_nb
+
+            self._nb = ader_nb
+            self._tabs_dt: tuple[float, tuple] | None = None
+            self._PQ = self._xq[..., None] ** np.arange(self.order)
 
     # -- representation -------------------------------------------------------------------------
     def _coefficients(self) -> tuple[np.ndarray, np.ndarray]:
         if self._coef is None:
             m = self.order
+            if self.kernels == "numba":
+                self._coef = self._nb_coefficients()
+                return self._coef
             if self._starts is None:
                 cv = coefficients(self.v, eno_starts(self.v, m, periodic=False), m)
                 cw = coefficients(self.w, eno_starts(self.w, m, periodic=False), m)
@@ -68,6 +78,10 @@ class Ader(CableScheme):
         self._coef = None
 
     def w2_per_span(self) -> np.ndarray:
+        if self.kernels == "numba":
+            wq = ader_core.gauss(self.order)[1]
+            out = np.empty(self.v.shape[0])
+            return self._nb.w2_per_span(self._coefficients()[1], self._PQ, wq, self.ds, out)
         wq = evaluate(self._coefficients()[1], self._xq)
         return ader_core.cell_integral(wq, wq, self.ds)
 
@@ -110,6 +124,13 @@ class Ader(CableScheme):
 
     def step(self, T: float, t_star: float, dt_star: float) -> None:
         cv, cw = self._coefficients()
+        if self.kernels == "numba":
+            rates, tabs = self._rates(), self._tabs(dt_star)
+            self._nb.step(self.v, self.w, cv, cw, T, t_star, dt_star, self.ds, rates, self.tension_law,
+                          self.tension_spans, tabs)  # fmt: skip
+            self.t_star = t_star + dt_star
+            self._coef = None
+            return
         rate = self.vb_rate
         vb0 = rate * t_star
 
@@ -122,6 +143,67 @@ class Ader(CableScheme):
         ader_core.step(self.v, self.w, cv, cw, T, dt_star, self.ds, False, vb, trate)
         self.t_star = t_star + dt_star
         self._coef = None
+
+    # -- compiled kernels (`ader_nb.py`) ------------------------------------------------------------
+    def _rates(self) -> np.ndarray:
+        """vb_rate as one float per row, cached while vb_rate is the same object (assign a new value or
+        array to change it; an array changed in place is not seen)."""
+        cached = getattr(self, "_rates_of", None)
+        if cached is None or cached[0] is not self.vb_rate:
+            arr = np.broadcast_to(np.asarray(self.vb_rate, dtype=float), (self.v.shape[0],)).copy()
+            self._rates_of = cached = (self.vb_rate, arr)
+        return cached[1]
+
+    def _stencil(self) -> tuple[np.ndarray, bool]:
+        if self._starts is None:
+            return np.zeros(self.cells, dtype=np.int64), True
+        return self._starts.astype(np.int64), False
+
+    def _nb_coefficients(self) -> tuple[np.ndarray, np.ndarray]:
+        starts, eno = self._stencil()
+        C = stencil_matrices(self.order)
+        out = []
+        for u in (self.v, self.w):
+            out.append(self._nb.coefficients(u, starts, eno, C, np.empty(u.shape + (self.order,))))
+        return out[0], out[1]
+
+    def _tabs(self, dt: float) -> tuple:
+        """The tables of the compiled step for time step dt, computed by the same numpy expressions
+        as `ader_core` and `reconstruct` use."""
+        if self._tabs_dt is not None and self._tabs_dt[0] == dt:
+            return self._tabs_dt[1]
+        m = self.order
+        x, wq = ader_core.gauss(m)
+        taus = x * dt
+        k = np.arange(m)
+        combs = np.array([[float(comb(a, b)) for b in range(m)] for a in range(m)])
+        PQ = self._xq[..., None] ** np.arange(m)
+        tpk = np.stack([taus**j for j in range(m)])
+        fact = np.array([float(factorial(j)) for j in range(m)])
+        tpow = taus[None, :] ** k[:, None] / np.array([factorial(int(j)) for j in k])[:, None]
+        pR, pL = np.asarray(0.5) ** np.arange(m), np.asarray(-0.5) ** np.arange(m)
+        tabs = (combs, PQ, wq.copy(), taus, tpk, fact, tpow, wq.copy(), pR, pL)
+        self._tabs_dt = (dt, tabs)
+        return tabs
+
+    def end_slopes(self) -> tuple[np.ndarray, np.ndarray]:
+        cw = self._coefficients()[1]
+        return evaluate(cw[:, 0], -0.5), evaluate(cw[:, -1], 0.5)
+
+    def advance(self, T: float, n0: int, n: int, dt_star: float, S0: float, limit: float, n_pull: int):
+        """Compiled steps n0 -> n0 + n with the tension law (see `base.CableScheme.advance`)."""
+        cv, cw = (c.copy() for c in self._coefficients())
+        starts, eno = self._stencil()
+        Ts, first = np.empty(n), np.full(max(n_pull - 1, 0), -1, dtype=np.int64)
+        done, status = self._nb.advance(
+            self.v, self.w, cv, cw, starts, eno, stencil_matrices(self.order), T, n0, n, dt_star, self.ds,
+            self._rates(), S0, self.tension_spans, limit, n_pull, self._tabs(dt_star), Ts, first,
+        )  # fmt: skip
+        steps = done + (status == 2)
+        if steps:
+            self.t_star = (n0 + steps - 1) * dt_star + dt_star
+        self._coef = (cv, cw) if steps else self._coef
+        return Ts[:steps], first, status
 
 
 def make(order: int, shift: int | None, name: str, summary: str) -> type[Ader]:

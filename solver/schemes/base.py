@@ -61,3 +61,32 @@ class CableScheme(ABC):
     def add_at_points(self, dv: np.ndarray) -> None:
         """Add increments of v given at the source points (shape (rows, P))."""
         raise NotImplementedError(f"scheme {self.name} does not carry sources")
+
+    # -- output and the compiled run loop ---------------------------------------------------------
+    #: "numpy" or "numba": the kernels this scheme runs (`solver.schemes.kernels.choice()`).
+    kernels: str = "numpy"
+
+    def end_slopes(self) -> tuple[np.ndarray, np.ndarray]:
+        """w at s = 0 and s = 1 of every row (shape (rows,) each), as `nodes()` gives them."""
+        w = self.nodes()[1]
+        return w[:, 0], w[:, -1]
+
+    def advance(
+        self, T: float, n0: int, n: int, dt_star: float, S0: float, limit: float, n_pull: int
+    ) -> tuple[np.ndarray, np.ndarray, int]:
+        """Run steps n0 -> n0 + n (t* = step dt*) in compiled code with the tension law of an unforced
+        run, T* = S0 + (1/(2N)) sum int w^2. Returns (T* after each step done, first step index at which
+        the pull on each inner support of the first n_pull rows is negative or -1, status): status 1 stops
+        before a step whose c dt*/ds > limit, status 2 after a step whose T* is not finite (its T* is the
+        last entry). Only schemes with `kernels == "numba"` implement it."""
+        raise NotImplementedError(f"scheme {self.name} has no compiled run loop")
+
+    def has_compiled_loop(self) -> bool:
+        """True when the compiled `advance` is this scheme's own: numba kernels, and `step` not
+        changed by a subclass of the class that defines `advance` (such a subclass steps one by one)."""
+        if self.kernels != "numba":
+            return False
+        for klass in type(self).__mro__:
+            if "advance" in vars(klass):
+                return klass is not CableScheme and type(self).step is vars(klass).get("step")
+        return False

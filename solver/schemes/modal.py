@@ -22,6 +22,7 @@ from scipy.fft import dct, dst
 from scipy.interpolate import CubicSpline
 
 from ..reference import ModalCable
+from . import kernels
 from .base import CableScheme
 
 #: Gauss-Legendre points per cell for projecting node data on the sines.
@@ -52,6 +53,11 @@ class Modal(CableScheme):
         self._g8 = 8.0 * self._g
         self._w2_static = n_spans * 16.0 / 3.0
         self._nodes: tuple[np.ndarray, np.ndarray] | None = None
+        self.kernels = kernels.choice()
+        if self.kernels == "numba":
+            from . import modal_nb
+
+            self._nb = modal_nb
 
     def _project(self, values: np.ndarray) -> np.ndarray:
         """Sine coefficients 2 integral f sin(k pi s) of the spline through node values (n_spans, M + 1)."""
@@ -84,6 +90,13 @@ class Modal(CableScheme):
 
     def step(self, T: float, t_star: float, dt_star: float) -> None:
         h = dt_star
+        if self.kernels == "numba":
+            self.z, self.zt = np.ascontiguousarray(self.z), np.ascontiguousarray(self.zt)
+            z, zt = self.z.ravel(), self.zt.ravel()  # views: the kernel updates the state in place
+            self._nb.step(z, zt, h, self._k2, self._g, self._g8, self._w2_static, self.system.S0, self.n_spans, self.mu)
+            self.t_star = t_star + h
+            self._nodes = None
+            return
         z, zt = self.z.ravel(), self.zt.ravel()
         a1 = self._accel(z)
         v2 = zt + 0.5 * h * a1
@@ -125,3 +138,31 @@ class Modal(CableScheme):
         x[:, 1:M] = 0.5 * self.z[:, : M - 1] * kp[: M - 1]
         x[:, M] = self.z[:, M - 1] * kp[M - 1]
         return v, dct(x, type=1, axis=1)
+
+    # -- compiled kernels (`modal_nb.py`) -----------------------------------------------------------
+    def _end_weights(self) -> tuple[np.ndarray, np.ndarray]:
+        """w(0) = -4 + z . kc0 and w(1) = 4 + z . kc1 per span."""
+        if self.cells <= _DIRECT_MAX:
+            return self._kcos[:, 0].copy(), self._kcos[:, -1].copy()
+        kp = self.system.k_pi
+        return kp.copy(), kp * np.cos(kp)
+
+    def end_slopes(self) -> tuple[np.ndarray, np.ndarray]:
+        kc0, kc1 = self._end_weights()
+        return -4.0 + self.z @ kc0, 4.0 + self.z @ kc1
+
+    def advance(self, T: float, n0: int, n: int, dt_star: float, S0: float, limit: float, n_pull: int):
+        """Compiled steps n0 -> n0 + n (see `base.CableScheme.advance`); the tension law is the modes' own."""
+        self.z, self.zt = np.ascontiguousarray(self.z), np.ascontiguousarray(self.zt)
+        z, zt = self.z.ravel(), self.zt.ravel()  # views: the kernel updates the state in place
+        Ts, first = np.empty(n), np.full(max(n_pull - 1, 0), -1, dtype=np.int64)
+        sys_ = self.system
+        done, status = self._nb.advance(
+            z, zt, T, n, dt_star, self._k2, self._g, self._g8, self._w2_static, sys_.S0, self.n_spans, self.mu,
+            self.ds, limit, *self._end_weights(), Ts, first,
+        )  # fmt: skip
+        steps = done + (status == 2)
+        if steps:
+            self.t_star = (n0 + steps - 1) * dt_star + dt_star
+            self._nodes = None
+        return Ts[:steps], first, status

@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from ..model import w2_segments, wave_speed
+from . import kernels
 from .base import CableScheme
 
 
@@ -43,6 +44,12 @@ class Upwind(CableScheme):
         self.v = np.zeros(shape)
         self.w = np.zeros(shape)
         self.c_reg = math.sqrt(2.0 * mu * self.ds)
+        self.kernels = kernels.choice()
+        if self.kernels == "numba":
+            from . import upwind_nb
+
+            self._nb = upwind_nb
+            self._w2 = np.empty(n_spans)
 
     def init_state(self, Y0: np.ndarray, v0: np.ndarray) -> None:
         # Node slopes from the node shape: centred differences inside, second-order one-sided at
@@ -51,7 +58,28 @@ class Upwind(CableScheme):
         self.v[:] = v0
 
     def w2_per_span(self) -> np.ndarray:
+        if self.kernels == "numba":
+            return self._nb.w2_per_span(self.w, self.ds, self._w2).copy()
         return w2_segments(self.w, self.ds).sum(axis=1)
+
+    def end_slopes(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.w[:, 0], self.w[:, -1]
+
+    def _rates(self) -> np.ndarray:
+        """vb_rate as one float per row, cached while vb_rate is the same object (assign a new value or
+        array to change it; an array changed in place is not seen)."""
+        cached = getattr(self, "_rates_of", None)
+        if cached is None or cached[0] is not self.vb_rate:
+            arr = np.broadcast_to(np.asarray(self.vb_rate, dtype=float), (self.v.shape[0],)).copy()
+            self._rates_of = cached = (self.vb_rate, arr)
+        return cached[1]
+
+    def advance(self, T: float, n0: int, n: int, dt_star: float, S0: float, limit: float, n_pull: int):
+        """Compiled steps n0 -> n0 + n with the tension law (see `base.CableScheme.advance`)."""
+        Ts, first = np.empty(n), np.full(max(n_pull - 1, 0), -1, dtype=np.int64)
+        rest = (self._rates(), self.c_reg, S0, self.tension_spans, limit, n_pull, Ts, first)
+        done, status = self._nb.advance(self.v, self.w, T, n0, n, dt_star, self.ds, *rest)
+        return Ts[: done + (status == 2)], first, status
 
     def nodes(self) -> tuple[np.ndarray, np.ndarray]:
         return self.v, self.w
@@ -67,6 +95,9 @@ class Upwind(CableScheme):
         self.v[:, 1:-1] += dv[:, 1:-1]
 
     def step(self, T: float, t_star: float, dt_star: float) -> None:
+        if self.kernels == "numba":
+            self._nb.step(self.v, self.w, T, t_star, dt_star, self.ds, self._rates(), self.c_reg)
+            return
         v, w, ds, dt = self.v, self.w, self.ds, dt_star
         c = wave_speed(T)
         nu = c * dt / ds

@@ -1,0 +1,64 @@
+"""Peak memory of a 1-hour simulated run recorded to MCAP: flat or not.
+
+    python bench/memory_bench.py [--scenario gallop-thesis-10ms] [--hours 1]
+
+Runs the scenario to the given simulated time through `run_to_sinks` with an McapSink at its default
+cadence (geometry at every frame, frames at the scenario's cadence), and samples the resident set size
+(/proc/self/statm) at every 5 % of the run; prints the samples, the peak (getrusage ru_maxrss) and the
+file size. Memory is flat when the RSS after the first 5 % stays within a few MB. Takes ~2 minutes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from gallop_viz.mcap_sink import McapSink  # noqa: E402
+from gallop_viz.sinks import run_to_sinks  # noqa: E402
+from solver import Simulation, load_scenario  # noqa: E402
+
+
+def rss_mb() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", default="gallop-thesis-10ms")
+    ap.add_argument("--hours", type=float, default=1.0)
+    a = ap.parse_args()
+    sc = load_scenario(a.scenario).with_overrides(t_end_s=3600.0 * a.hours)
+    sim = Simulation(sc)
+    n_frames = sim.n_steps // sim.every_steps + 1
+    print(f"{a.scenario}: {sim.n_steps} steps, ~{n_frames} frames, kernels {sim.scheme.kernels}, RSS {rss_mb():.1f} MB")
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "run.mcap"
+        sink = McapSink(path, scenario=sc)
+        t0 = time.perf_counter()
+        samples = []
+        for i, f in enumerate(run_to_sinks(sim.info(), sim.frames(), [sink], sim.stats)):
+            if i % max(1, n_frames // 20) == 0:
+                samples.append((f.t_s, rss_mb()))
+        wall = time.perf_counter() - t0
+        size = path.stat().st_size / 2**20
+    samples.append((sim.stats.t_star and sim.statics.seconds(sim.stats.t_star), rss_mb()))
+    print("| simulated [s] | RSS [MB] |\n|---|---|")
+    for t, r in samples:
+        print(f"| {t:.0f} | {r:.1f} |")
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    after = [r for t, r in samples[1:]]
+    print(f"\nwall {wall:.1f} s (solver {sim.stats.solver_wall_s:.1f} s), MCAP file {size:.0f} MB, "
+          f"peak RSS {peak:.1f} MB, "
+          f"RSS from 5 % to the end: {min(after):.1f} .. {max(after):.1f} MB")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,80 @@
+"""Overhead of each sink at its default cadence, as a ratio to the bare solver in the same run.
+
+    python bench/sinks_bench.py [--scenario thesis-8m] [--repeat 3]
+
+Four ways, each the median of --repeat runs, in one process: the bare solver (frames built at the
+scenario's cadence, no sink), CsvSink, the Rerun file sink (RerunSink on an rr.FileSink, every frame)
+and McapSink (geometry at every frame) - the defaults of `gallop run --csv / --rrd / --mcap`. Also the
+solver's compute alone (`RunStats.solver_wall_s`: no frames). Ratio = (wall with sink) / (bare wall).
+Takes ~30 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import rerun as rr  # noqa: E402
+
+from gallop_viz.mcap_sink import McapSink  # noqa: E402
+from gallop_viz.rerun_sink import RerunSink  # noqa: E402
+from gallop_viz.sinks import CsvSink, run_to_sinks  # noqa: E402
+from solver import Simulation, load_scenario  # noqa: E402
+
+
+def make(kind: str, tmp: Path, sc) -> list:
+    if kind == "csv":
+        return [CsvSink(tmp / "run.csv")]
+    if kind == "rerun":
+        rec = rr.RecordingStream("gallop-bench", recording_id=f"bench-{time.time_ns()}")
+        rec.set_sinks(rr.FileSink(str(tmp / "run.rrd")))
+        return [RerunSink(rec, every=1)]
+    if kind == "mcap":
+        return [McapSink(tmp / "run.mcap", scenario=sc)]
+    return []
+
+
+def timed(sc, kind: str, tmp: Path) -> tuple[float, float, int]:
+    sim = Simulation(sc)
+    sinks = make(kind, tmp, sc)
+    t0 = time.perf_counter()
+    n = sum(1 for _ in run_to_sinks(sim.info(), sim.frames(), sinks, sim.stats))
+    return time.perf_counter() - t0, sim.stats.solver_wall_s, n
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", default="thesis-8m")
+    ap.add_argument("--repeat", type=int, default=3)
+    a = ap.parse_args()
+    sc = load_scenario(a.scenario)
+    kinds = ("bare", "csv", "rerun", "mcap")
+    walls: dict[str, list[float]] = {k: [] for k in kinds}
+    compute: list[float] = []
+    with tempfile.TemporaryDirectory() as t:
+        tmp = Path(t)
+        timed(sc, "bare", tmp)  # warm-up (kernels, imports)
+        for _ in range(a.repeat):
+            for k in kinds:  # interleaved, so drifts of the shared machine hit every sink alike
+                w, c, n = timed(sc, k, tmp)
+                walls[k].append(w)
+                if k == "bare":
+                    compute.append(c)
+    bare = statistics.median(walls["bare"])
+    sim = Simulation(sc)
+    print(f"{a.scenario}: {n} frames, {sim.n_steps} steps, {sim.scheme.name} ({sim.scheme.kernels} kernels)")
+    print(f"solver compute of the bare run (frame building excluded): {statistics.median(compute) * 1e3:.1f} ms\n")
+    print("| run | wall [ms] | ratio to bare |\n|---|---|---|")
+    for k in kinds:
+        m = statistics.median(walls[k])
+        print(f"| {k} | {m * 1e3:.0f} | {m / bare:.2f} |")
+
+
+if __name__ == "__main__":
+    main()
