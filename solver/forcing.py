@@ -22,24 +22,30 @@ span ends hold v = b t. A 3-D run stacks 2 N rows (N vertical, N across) with on
 `vb_rate`); the dynamic source f - f0 vanishes for a section at rest, so the span ends need no
 source and the static state under wind is as steady as the still-air one is.
 
-Sources in the schemes: Strang splitting, a half step of the source ODE, the scheme's step, a half
-step (Strang 1968), with the clock advanced in the transport step only (the source ODE is autonomous in
-the velocities Y*_t = v - b t). The source ODE is pointwise (no derivatives in s): it is integrated by
-classical RK4 at the scheme's own source points (upwind: nodes; ADER: the m Gauss points of each
-cell, so the cell averages keep the reconstruction's order m in space). The splitting error is second
-order in time: upwind stays first order; every ADER scheme becomes second order in time in forced runs
-(spatial order m). tests/test_wind_energy.py measures both. The aerodynamic time scale
-1/|sigma| (10 .. 100 s) is long against dt, so the splitting constant is small.
+Sources in the schemes, two methods (scheme attribute `source_method`):
+- "predictor" (every ADER scheme, the default): the sources sit inside the ADER step. The local
+  space-time predictor solves v_t = T* w_s + S by a Picard iteration of its time series, and the
+  finite-volume update adds the space-time Gauss average of S (`schemes/ader_source.py`, `point_source`
+  below). Order m is kept in forced runs: bench/forced_orders.py, tests/test_wind_orders.py.
+- "strang" (upwind; ADER on request): Strang splitting, a half step of the source ODE, the scheme's
+  step, a half step (Strang 1968), with the clock advanced in the transport step only (the source ODE
+  is autonomous in the velocities Y*_t = v - b t). The source ODE is pointwise (no derivatives in s):
+  it is integrated by classical RK4 at the scheme's own source points (upwind: nodes; ADER: the m Gauss
+  points of each cell). The splitting error is second order in time: upwind stays first order, an ADER
+  scheme run this way becomes second order in forced runs. The aerodynamic time scale 1/|sigma|
+  (10 .. 100 s) is long against dt, so the splitting constant is small unless the damping is strong.
 
 Energy balance. E = sum_n int ((1/2)(Y*_t^2 + Z*_t^2) + 8 mu Y*) ds + (N/2) T+^2 (MODEL.md section 3 with
 Z*) changes by the work of the forces: dE/dt = sum_n int (f_z Y*_t + f_y Z*_t) ds. The work of the
-dynamic part and the damping loss are integrated with the same RK4 stages as the velocities; the work
-of the constant F0 is F0 times the displacement, sum_n int (f_z0 (Y* - Y*(0)) + f_y0 (Z* - Z*(0))) ds.
+dynamic part and the damping loss are integrated with the same quadrature as the velocities (the RK4
+stages; the predictor's space-time Gauss rule); the work of the constant F0 is F0 times the
+displacement, sum_n int (f_z0 (Y* - Y*(0)) + f_y0 (Z* - Z*(0))) ds.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -127,6 +133,21 @@ class Forcing:
         else:
             ay, az = np.zeros_like(yt), np.zeros_like(zt)
         return ay, az, -self.c_star * yt, -self.c_star * zt
+
+    def point_source(self, t_star: float) -> Callable[[np.ndarray, np.ndarray], tuple]:
+        """The sources as `solver.schemes.ader_source` takes them: v at points (2N rows first, any
+        trailing shape) at times t_star + tau (tau broadcast against v's last axis) -> (S of every row,
+        power density of the dynamic aerodynamic force, damping loss density; N rows each)."""
+        N = self.n_spans
+
+        def source(v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            b = self.vb_rate.reshape((-1,) + (1,) * (v.ndim - 1))
+            vel = v - b * (t_star + tau)
+            zt, yt = vel[:N], vel[N:]
+            ay, az, dy, dz = self.accelerations(yt, zt)
+            return np.concatenate([az + dz, ay + dy]), ay * yt + az * zt, -(dy * yt + dz * zt)
+
+        return source
 
     def kick(self, scheme, t_star: float, tau: float) -> tuple[float, float]:
         """Advance the velocities at the scheme's source points by the source ODE over tau (RK4).

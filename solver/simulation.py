@@ -338,6 +338,11 @@ class Simulation:
             if self.forcing is None:
                 scheme.step(T, t, dt)
                 T = model.tension_star(S0, scheme.w2_per_span())
+            elif scheme.source_method == "predictor":  # sources inside the step (schemes/ader_source.py)
+                work, loss = scheme.step_forced(T, t, dt, self.forcing)
+                self.work_star += work
+                self.loss_star += loss
+                T = self._tension()
             else:  # Strang splitting (solver.forcing): half source, transport, half source
                 self._kick(t, 0.5 * dt)
                 scheme.step(T, t, dt)

@@ -117,8 +117,8 @@ def final_shape(scheme: str, cells: int) -> np.ndarray:
 
 @pytest.mark.slow
 def test_forced_runs_converge_at_the_splitting_order():
-    """Strang splitting keeps second order: ader3/ader4 show >= 1.8 in a forced run (their free-vibration
-    order m is not kept in time; solver/forcing.py says so), upwind tends to 1."""
+    """Forced runs converge: ader3/ader4 show >= 1.8 on the frames' positions (the frames' Y* is the
+    trapezoid rule on the nodes, second order; tests/test_wind_orders.py measures order m), upwind tends to 1."""
     ref = final_shape("ader4", 256)
     for scheme, order in (("upwind", 0.6), ("ader3", 1.8), ("ader4", 1.8)):
         e = [np.max(np.abs(final_shape(scheme, n) - ref)) for n in (16, 32, 64)]

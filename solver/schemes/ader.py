@@ -20,7 +20,7 @@ from math import comb, factorial
 import numpy as np
 
 from ..errors import InputError
-from . import ader_core, kernels
+from . import ader_core, ader_source, kernels
 from .base import CableScheme
 from .reconstruct import coefficients, eno_starts, evaluate, fixed_starts, stencil_matrices
 
@@ -32,6 +32,9 @@ class Ader(CableScheme):
     shift: int | None = 1
     cfl_limit = 1.0
     supports_forcing = True
+    #: Forced runs: sources in the space-time predictor (`ader_source`, order m); "strang" for the
+    #: splitting of `solver.forcing` (second order in time), kept for comparison.
+    source_method = "predictor"
     #: True: T*(t) follows the tension law, and the predictor carries its time derivatives. False: the
     #: T* passed to `step` is a given constant (for linear tests of the scheme with span ends).
     tension_law: bool = True
@@ -143,6 +146,23 @@ class Ader(CableScheme):
         ader_core.step(self.v, self.w, cv, cw, T, dt_star, self.ds, False, vb, trate)
         self.t_star = t_star + dt_star
         self._coef = None
+
+    def step_forced(self, T: float, t_star: float, dt_star: float, forcing) -> tuple[float, float]:
+        """One step with the wind and damping sources in the predictor (`ader_source`). Runs the numpy
+        step also with numba kernels (the reconstruction and the tension integral stay compiled)."""
+        cv, cw = self._coefficients()
+        rate = np.asarray(self.vb_rate, dtype=float)
+        vb0 = rate * t_star
+
+        def vb(taus: np.ndarray) -> np.ndarray:
+            return vb0[:, None] + rate[:, None] * taus[None, :]
+
+        src = ader_source.SourcePredictor(forcing.point_source(t_star))
+        trate = self._tension_rate if self.tension_law else None
+        ader_core.step(self.v, self.w, cv, cw, T, dt_star, self.ds, False, vb, trate, src)
+        self.t_star = t_star + dt_star
+        self._coef = None
+        return src.work, src.loss
 
     # -- compiled kernels (`ader_nb.py`) ------------------------------------------------------------
     def _rates(self) -> np.ndarray:

@@ -64,9 +64,12 @@ def predictor(
     T: float,
     ds: float,
     tension_rate: Callable[[list[np.ndarray], int], float] | None,
+    source_k: list[np.ndarray] | None = None,
 ) -> tuple[list[np.ndarray], list[np.ndarray], list[float]]:
     """Cauchy-Kovalevskaya time derivatives (k = 0..m-1) of v and w as polynomial coefficients, and
-    T^(k). `tension_rate(W, k)` returns T^(k) from the w-derivatives W[0..k]; None: constant T."""
+    T^(k). `tension_rate(W, k)` returns T^(k) from the w-derivatives W[0..k]; None: constant T.
+    `source_k[k]`: the k-th time derivative of a source of the v equation, v_t = T w_s + S, as
+    polynomial coefficients (`ader_source`); None: no source."""
     m = coef_v.shape[-1]
     Tp = max(T, 0.0)
     V, W, Tk = [coef_v], [coef_w], [Tp]
@@ -74,6 +77,8 @@ def predictor(
         if k >= 1:
             Tk.append(tension_rate(W, k) if (tension_rate is not None and T > 0.0) else 0.0)
         dv = sum(comb(k, j) * Tk[j] * derivative(W[k - j], ds) for j in range(k + 1) if Tk[j] != 0.0)
+        if source_k is not None:
+            dv = dv + source_k[k]
         V.append(dv if isinstance(dv, np.ndarray) else np.zeros_like(coef_v))
         W.append(derivative(V[k], ds))
     if m >= 2:
@@ -100,11 +105,18 @@ def step(
     periodic: bool,
     vb: Callable[[np.ndarray], np.ndarray] | None = None,
     tension_rate: Callable[[list[np.ndarray], int], float] | None = None,
+    source_predictor: Callable | None = None,
 ) -> None:
     """Advance cell averages v, w (rows x cells, in place) by one ADER step of order m (the number
-    of polynomial coefficients). `vb(tau)` is the end value of v at times t^n + tau (bounded grids)."""
+    of polynomial coefficients). `vb(tau)` is the end value of v at times t^n + tau (bounded grids).
+    `source_predictor(coef_v, coef_w, T, ds, dt, tension_rate)`: a predictor with a source of the v
+    equation, returning (V, W, T^(k), space-time average of the source per cell) (`ader_source`)."""
     m = coef_v.shape[-1]
-    V, W, Tk = predictor(coef_v, coef_w, T, ds, tension_rate)
+    S_bar = None
+    if source_predictor is None:
+        V, W, Tk = predictor(coef_v, coef_w, T, ds, tension_rate)
+    else:
+        V, W, Tk, S_bar = source_predictor(coef_v, coef_w, T, ds, dt, tension_rate)
     taus, wt = gauss(m)
     taus = taus * dt
     Tg = np.maximum(sum(Tk[k] * taus**k / factorial(k) for k in range(len(Tk))), 0.0)  # (g,)
@@ -121,6 +133,8 @@ def step(
     fw = -0.5 * (vl + vr) - 0.5 * cg * (wr - wl)
     Fv, Fw = fv @ wt, fw @ wt  # time averages over the step
     lam = dt / ds
+    if S_bar is not None:
+        v += dt * S_bar
     if periodic:
         v -= lam * (Fv - np.roll(Fv, 1, axis=-1))
         w -= lam * (Fw - np.roll(Fw, 1, axis=-1))

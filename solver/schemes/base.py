@@ -23,6 +23,9 @@ class CableScheme(ABC):
     #: True: the scheme can carry the wind's and damping's sources (`source_points`/`add_at_points`)
     #: and rows with their own boundary data (`vb_rate`, `tension_spans`).
     supports_forcing: bool = False
+    #: How a forced run applies the sources: "strang" (operator splitting, `solver.forcing.kick`;
+    #: second order in time) or "predictor" (inside the scheme's step, `step_forced`).
+    source_method: str = "strang"
 
     def __init__(self, n_spans: int, cells: int, mu: float) -> None:
         self.n_spans = n_spans
@@ -61,6 +64,11 @@ class CableScheme(ABC):
     def add_at_points(self, dv: np.ndarray) -> None:
         """Add increments of v given at the source points (shape (rows, P))."""
         raise NotImplementedError(f"scheme {self.name} does not carry sources")
+
+    def step_forced(self, T: float, t_star: float, dt_star: float, forcing) -> tuple[float, float]:
+        """A step with the sources of `forcing` (a `solver.forcing.Forcing`) inside it (source_method
+        "predictor"); returns (work of the dynamic aerodynamic force, damping loss) over the step."""
+        raise NotImplementedError(f"scheme {self.name} has no source-coupled step")
 
     # -- output and the compiled run loop ---------------------------------------------------------
     #: "numpy" or "numba": the kernels this scheme runs (`solver.schemes.kernels.choice()`).
