@@ -165,15 +165,6 @@ class Ader(CableScheme):
         return src.work, src.loss
 
     # -- compiled kernels (`ader_nb.py`) ------------------------------------------------------------
-    def _rates(self) -> np.ndarray:
-        """vb_rate as one float per row, cached while vb_rate is the same object (assign a new value or
-        array to change it; an array changed in place is not seen)."""
-        cached = getattr(self, "_rates_of", None)
-        if cached is None or cached[0] is not self.vb_rate:
-            arr = np.broadcast_to(np.asarray(self.vb_rate, dtype=float), (self.v.shape[0],)).copy()
-            self._rates_of = cached = (self.vb_rate, arr)
-        return cached[1]
-
     def _stencil(self) -> tuple[np.ndarray, bool]:
         if self._starts is None:
             return np.zeros(self.cells, dtype=np.int64), True

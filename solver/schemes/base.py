@@ -39,6 +39,16 @@ class CableScheme(ABC):
         #: gives one value per row (shape (rows,)), see `solver.forcing`.
         self.vb_rate: float | np.ndarray = 8.0 * mu
 
+    def _rates(self) -> np.ndarray:
+        """vb_rate as one float per row, cached while vb_rate is the same object (assign a new value or
+        array to change it; an array changed in place is not seen)."""
+        # shared by the compiled kernels of upwind and ADER (rows are self.v's first axis)
+        cached = getattr(self, "_rates_of", None)
+        if cached is None or cached[0] is not self.vb_rate:
+            arr = np.broadcast_to(np.asarray(self.vb_rate, dtype=float), (self.v.shape[0],)).copy()
+            self._rates_of = cached = (self.vb_rate, arr)
+        return cached[1]
+
     @abstractmethod
     def init_state(self, Y0: np.ndarray, v0: np.ndarray) -> None:
         """Set the state from node values Y*(s_j) and v(s_j) at t* = 0, s_j = j / cells, shape

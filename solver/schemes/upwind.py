@@ -65,15 +65,6 @@ class Upwind(CableScheme):
     def end_slopes(self) -> tuple[np.ndarray, np.ndarray]:
         return self.w[:, 0], self.w[:, -1]
 
-    def _rates(self) -> np.ndarray:
-        """vb_rate as one float per row, cached while vb_rate is the same object (assign a new value or
-        array to change it; an array changed in place is not seen)."""
-        cached = getattr(self, "_rates_of", None)
-        if cached is None or cached[0] is not self.vb_rate:
-            arr = np.broadcast_to(np.asarray(self.vb_rate, dtype=float), (self.v.shape[0],)).copy()
-            self._rates_of = cached = (self.vb_rate, arr)
-        return cached[1]
-
     def advance(self, T: float, n0: int, n: int, dt_star: float, S0: float, limit: float, n_pull: int):
         """Compiled steps n0 -> n0 + n with the tension law (see `base.CableScheme.advance`)."""
         Ts, first = np.empty(n), np.full(max(n_pull - 1, 0), -1, dtype=np.int64)
