@@ -167,8 +167,8 @@ class Forcing:
 
         def rhs(yt: np.ndarray, zt: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
             ay, az, dy, dz = self.accelerations(yt, zt)
-            power = float(np.sum((ay * yt + az * zt) @ wq))
-            loss = float(np.sum(-(dy * yt + dz * zt) @ wq))
+            power = float(np.sum((ay * yt + az * zt) * wq[:N]))
+            loss = float(np.sum(-(dy * yt + dz * zt) * wq[:N]))
             return ay + dy, az + dz, power, loss
 
         k1 = rhs(yt0, zt0)

@@ -68,8 +68,8 @@ def _rhs(yt, zt, wq, aero, prm, ay, az):  # pragma: no cover - compiled
                 fy = q * (cd * vry - cl * vrz) * force_scale - fy0
                 fz = q * (cd * vrz + cl * vry) * force_scale - fz0
             dy, dz = -c_star * y, -c_star * z
-            pw += (fy * y + fz * z) * wq[j]
-            ls += -(dy * y + dz * z) * wq[j]
+            pw += (fy * y + fz * z) * wq[i, j]
+            ls += -(dy * y + dz * z) * wq[i, j]
             ay[i, j], az[i, j] = fy + dy, fz + dz
         power += pw
         loss += ls
@@ -79,7 +79,8 @@ def _rhs(yt, zt, wq, aero, prm, ay, az):  # pragma: no cover - compiled
 @njit(cache=True)
 def kick(v, wq, b, N, tau, aero, prm):  # pragma: no cover - compiled
     """RK4 of the source ODE over tau from v at the source points (rows 0..N-1 vertical, N..2N-1
-    across; b = vb_rate t* per row). Returns (dv, work, loss) as `Forcing.kick` computes them."""
+    across; b = vb_rate t* per row; wq: weights per span and point, (N, P) or more rows).
+    Returns (dv, work, loss) as `Forcing.kick` computes them."""
     rows, P = v.shape
     zt0, yt0 = np.empty((N, P)), np.empty((N, P))
     for i in range(N):

@@ -75,7 +75,7 @@ class Ader(CableScheme):
         return self._coef
 
     def init_state(self, Y0: np.ndarray, v0: np.ndarray) -> None:
-        self.w[:] = np.diff(Y0, axis=1) / self.ds
+        self.w[:] = np.diff(Y0, axis=1) / self.ds_col
         self.v[:] = 0.5 * (v0[:, 1:] + v0[:, :-1])
         self.t_star = 0.0
         self._coef = None
@@ -84,9 +84,9 @@ class Ader(CableScheme):
         if self.kernels == "numba":
             wq = ader_core.gauss(self.order)[1]
             out = np.empty(self.v.shape[0])
-            return self._nb.w2_per_span(self._coefficients()[1], self._PQ, wq, self.ds, out)
+            return self._nb.w2_per_span(self._coefficients()[1], self._PQ, wq, self.ds_rows, out)
         wq = evaluate(self._coefficients()[1], self._xq)
-        return ader_core.cell_integral(wq, wq, self.ds)
+        return ader_core.cell_integral(wq, wq, self.ds_rows)
 
     def nodes(self) -> tuple[np.ndarray, np.ndarray]:
         cv, cw = self._coefficients()
@@ -106,7 +106,7 @@ class Ader(CableScheme):
         cell averages of the pointwise source step are then exact to degree 2m - 1 (spatial order m)."""
         xq, wq = ader_core.gauss(self.order)
         vq = evaluate(self._coefficients()[0], xq - 0.5)  # (rows, cells, m)
-        return vq.reshape(vq.shape[0], -1), np.tile(self.ds * wq, self.cells)
+        return vq.reshape(vq.shape[0], -1), np.tile(self.ds_col * wq, self.cells)
 
     def add_at_points(self, dv: np.ndarray) -> None:
         wq = ader_core.gauss(self.order)[1]
@@ -122,14 +122,14 @@ class Ader(CableScheme):
             weight = comb(k, a)
             if 2 * a != k:
                 weight *= 2  # the terms a and k - a are equal
-            total += weight * float(np.sum(ader_core.cell_integral(vals[a], vals[k - a], self.ds)))
+            total += weight * float(np.sum(ader_core.cell_integral(vals[a], vals[k - a], self.ds_rows)))
         return total / (2.0 * self.tension_spans)
 
     def step(self, T: float, t_star: float, dt_star: float) -> None:
         cv, cw = self._coefficients()
         if self.kernels == "numba":
             rates, tabs = self._rates(), self._tabs(dt_star)
-            self._nb.step(self.v, self.w, cv, cw, T, t_star, dt_star, self.ds, rates, self.tension_law,
+            self._nb.step(self.v, self.w, cv, cw, T, t_star, dt_star, self.ds_rows, rates, self.tension_law,
                           self.tension_spans, tabs)  # fmt: skip
             self.t_star = t_star + dt_star
             self._coef = None
@@ -143,7 +143,7 @@ class Ader(CableScheme):
             return vb0 + rate * taus
 
         trate = self._tension_rate if self.tension_law else None
-        ader_core.step(self.v, self.w, cv, cw, T, dt_star, self.ds, False, vb, trate)
+        ader_core.step(self.v, self.w, cv, cw, T, dt_star, self.ds_rows, False, vb, trate)
         self.t_star = t_star + dt_star
         self._coef = None
 
@@ -159,7 +159,7 @@ class Ader(CableScheme):
 
         src = ader_source.SourcePredictor(forcing.point_source(t_star))
         trate = self._tension_rate if self.tension_law else None
-        ader_core.step(self.v, self.w, cv, cw, T, dt_star, self.ds, False, vb, trate, src)
+        ader_core.step(self.v, self.w, cv, cw, T, dt_star, self.ds_rows, False, vb, trate, src)
         self.t_star = t_star + dt_star
         self._coef = None
         return src.work, src.loss
@@ -207,7 +207,7 @@ class Ader(CableScheme):
         starts, eno = self._stencil()
         Ts, first = np.empty(n), np.full(max(n_pull - 1, 0), -1, dtype=np.int64)
         done, status = self._nb.advance(
-            self.v, self.w, cv, cw, starts, eno, stencil_matrices(self.order), T, n0, n, dt_star, self.ds,
+            self.v, self.w, cv, cw, starts, eno, stencil_matrices(self.order), T, n0, n, dt_star, self.ds_rows,
             self._rates(), S0, self.tension_spans, limit, n_pull, self._tabs(dt_star), Ts, first,
         )  # fmt: skip
         steps = done + (status == 2)

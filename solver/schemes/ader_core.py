@@ -41,7 +41,7 @@ from math import comb, factorial
 
 import numpy as np
 
-from .reconstruct import derivative, evaluate
+from .reconstruct import derivative, evaluate, per_row
 
 
 @cache
@@ -51,9 +51,9 @@ def gauss(n: int) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * (x + 1.0), 0.5 * w
 
 
-def cell_integral(f: np.ndarray, g: np.ndarray, ds: float) -> np.ndarray:
+def cell_integral(f: np.ndarray, g: np.ndarray, ds: float | np.ndarray) -> np.ndarray:
     """int over every cell of f g for values at the cells' m Gauss points (last axis), summed over
-    cells (second-to-last axis): one value per row."""
+    cells (second-to-last axis): one value per row (ds a scalar or one cell size per row)."""
     _, wq = gauss(f.shape[-1])
     return ds * np.einsum("...ig,...ig,g->...", f, g, wq)
 
@@ -62,7 +62,7 @@ def predictor(
     coef_v: np.ndarray,
     coef_w: np.ndarray,
     T: float,
-    ds: float,
+    ds: float | np.ndarray,
     tension_rate: Callable[[list[np.ndarray], int], float] | None,
     source_k: list[np.ndarray] | None = None,
 ) -> tuple[list[np.ndarray], list[np.ndarray], list[float]]:
@@ -101,7 +101,7 @@ def step(
     coef_w: np.ndarray,
     T: float,
     dt: float,
-    ds: float,
+    ds: float | np.ndarray,
     periodic: bool,
     vb: Callable[[np.ndarray], np.ndarray] | None = None,
     tension_rate: Callable[[list[np.ndarray], int], float] | None = None,
@@ -132,7 +132,7 @@ def step(
     fv = -Tg * 0.5 * (wl + wr) - 0.5 * cg * (vr - vl)
     fw = -0.5 * (vl + vr) - 0.5 * cg * (wr - wl)
     Fv, Fw = fv @ wt, fw @ wt  # time averages over the step
-    lam = dt / ds
+    lam = dt / per_row(ds, v.ndim)
     if S_bar is not None:
         v += dt * S_bar
     if periodic:

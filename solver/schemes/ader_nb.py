@@ -76,7 +76,7 @@ def _at_gauss(a, PQ, out):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _pair_integral(f, h, wq, ds):  # pragma: no cover - compiled
-    """sum over rows of ds * sum over cells and Gauss points of f h wq (ader_core.cell_integral)."""
+    """sum over rows of ds[row] * sum over cells and Gauss points of f h wq (ader_core.cell_integral)."""
     rows, n, ng = f.shape
     total = 0.0
     for i in range(rows):
@@ -84,7 +84,7 @@ def _pair_integral(f, h, wq, ds):  # pragma: no cover - compiled
         for c in range(n):
             for g in range(ng):
                 acc += f[i, c, g] * h[i, c, g] * wq[g]
-        total += ds * acc
+        total += ds[i] * acc
     return total
 
 
@@ -99,7 +99,7 @@ def w2_per_span(cw, PQ, wq, ds, out):  # pragma: no cover - compiled
                 for d in range(m):
                     x += cw[i, c, d] * PQ[g, d]
                 acc += x * x * wq[g]
-        out[i] = ds * acc
+        out[i] = ds[i] * acc
     return out
 
 
@@ -122,9 +122,10 @@ def step_into(v, w, cv, cw, T, t_star, dt, ds, rate, law, n_tension, tabs, V, W,
     combs, PQ, wq, taus, tpk, fact, tpow, wt, pR, pL = tabs
     rows, n, m = cv.shape
     Tk = np.zeros(m)
-    dd = np.empty(m)  # (d + 1) / ds, the derivative's factors (reconstruct.derivative), divided once
-    for d in range(m):
-        dd[d] = (d + 1) / ds
+    dd = np.empty((rows, m))  # (d + 1) / ds, the derivative's factors (reconstruct.derivative), divided once
+    for i in range(rows):
+        for d in range(m):
+            dd[i, d] = (d + 1) / ds[i]
     V[0], W[0] = cv, cw
     Tk[0] = max(T, 0.0)
     _at_gauss(W[0], PQ, Wq[0])
@@ -145,9 +146,9 @@ def step_into(v, w, cv, cw, T, t_star, dt, ds, rate, law, n_tension, tabs, V, W,
                     acc = 0.0
                     for j in range(k + 1):
                         if Tk[j] != 0.0:
-                            acc += combs[k, j] * Tk[j] * (W[k - j, i, c, d + 1] * dd[d])
+                            acc += combs[k, j] * Tk[j] * (W[k - j, i, c, d + 1] * dd[i, d])
                     V[k + 1, i, c, d] = acc
-                    W[k + 1, i, c, d] = V[k, i, c, d + 1] * dd[d]
+                    W[k + 1, i, c, d] = V[k, i, c, d + 1] * dd[i, d]
                 V[k + 1, i, c, m - 1] = 0.0
                 W[k + 1, i, c, m - 1] = 0.0
     ng = taus.shape[0]
@@ -159,13 +160,13 @@ def step_into(v, w, cv, cw, T, t_star, dt, ds, rate, law, n_tension, tabs, V, W,
             acc += Tk[k] * tpk[k, g] / fact[k]
         Tg[g] = max(acc, 0.0)
         cg[g] = math.sqrt(Tg[g])
-    lam = dt / ds
     xs = np.empty((4, m))
     # tr: v right, w right, v left, w left traces of every cell at the Gauss times
     Fv = np.empty(n + 1)
     Fw = np.empty(n + 1)
     b = np.empty(ng)
     for i in range(rows):
+        lam = dt / ds[i]
         for c in range(n):
             for k in range(m):  # the four face values of d^k u / dt^k
                 x0 = x1 = x2 = x3 = 0.0
@@ -216,9 +217,10 @@ def advance(v, w, cv, cw, starts, eno, C, T, n0, n, dt, ds, rate, S0, n_tension,
     buf = np.empty(v.shape[0])
     m = cv.shape[2]
     V, W, Wq, tr = scratch(v.shape[0], v.shape[1], m)
+    ds_min = ds.min()
     for i in range(n):
         c = math.sqrt(T) if T > 0.0 else 0.0
-        if c * dt / ds > limit * (1.0 + 1e-12):
+        if c * dt / ds_min > limit * (1.0 + 1e-12):
             return i, UNSTABLE
         step_into(v, w, cv, cw, T, (n0 + i) * dt, dt, ds, rate, True, n_tension, tabs, V, W, Wq, tr)
         coefficients(v, starts, eno, C, cv)

@@ -30,7 +30,7 @@ from math import factorial
 import numpy as np
 
 from . import ader_core
-from .reconstruct import evaluate
+from .reconstruct import evaluate, per_row
 
 #: source(v, tau) at the Gauss grid: v (rows, cells, q, j), tau (j,) -> (S, power density, loss density),
 #: S of v's shape, the densities summed over rows later.
@@ -72,6 +72,7 @@ class SourcePredictor:
                 C = np.einsum("dq,...qj,kj->...dk", fit_x, S, fit_t)  # S = sum C[d, k] x^d (tau/dt)^k / k!
                 Sk = [C[..., j] / dt**j for j in range(m)]
         rule = wq[:, None] * wq[None, :]  # (q, j)
-        self.work = float(dt * ds * np.sum(power * rule))
-        self.loss = float(dt * ds * np.sum(loss * rule))
+        dsr = per_row(ds if np.ndim(ds) == 0 else ds[: power.shape[0]], power.ndim)  # the spans' cell sizes
+        self.work = float(dt * np.sum(dsr * power * rule))
+        self.loss = float(dt * np.sum(dsr * loss * rule))
         return V, W, Tk, np.einsum("...qj,qj->...", S, rule)

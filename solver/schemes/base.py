@@ -33,11 +33,35 @@ class CableScheme(ABC):
         self.ds = 1.0 / cells
         self.mu = mu
         #: Rows of the state are spans; a 3-D run has 2 N rows (N vertical, then N across the line) and
-        #: sets tension_spans = N, the N of the tension law T* = S0 + (1/(2N)) sum int w^2.
-        self.tension_spans = n_spans
+        #: sets tension_spans = N, the N of the tension law T* = S0 + (1/(2N)) sum int w^2; with spans
+        #: of different lengths it is Lambda, the sum of the tension rows' lengths (a float).
+        self.tension_spans: float = n_spans
         #: Boundary data v = vb_rate t* at every span end: 8 mu for the vertical (gravity); a 3-D run
         #: gives one value per row (shape (rows,)), see `solver.forcing`.
         self.vb_rate: float | np.ndarray = 8.0 * mu
+        #: Length of every row's span in reference units (span / reference span; 1 for equal spans)
+        #: and its cell size; `set_lengths` changes them. A section of unequal spans (MODEL.md
+        #: section 8) solves every span in the reference coordinate x* in [0, length].
+        self.lengths = np.ones(n_spans)
+        self.ds_rows = self.lengths / cells
+
+    def set_lengths(self, lengths: np.ndarray) -> None:
+        """Span lengths per row in reference units (shape (rows,)); call before `init_state`."""
+        lengths = np.asarray(lengths, dtype=float)
+        if lengths.shape != (self.n_spans,) or not np.all(lengths > 0.0):
+            raise ValueError(f"lengths must be {self.n_spans} positive numbers")
+        self.lengths = lengths.copy()
+        self.ds_rows = self.lengths / self.cells
+
+    @property
+    def ds_col(self) -> np.ndarray:
+        """ds_rows as a column (rows, 1), for numpy expressions over (rows, points)."""
+        return self.ds_rows[:, None]
+
+    @property
+    def ds_min(self) -> float:
+        """The smallest cell size: the one that limits the time step."""
+        return float(self.ds_rows.min())
 
     def _rates(self) -> np.ndarray:
         """vb_rate as one float per row, cached while vb_rate is the same object (assign a new value or
@@ -56,7 +80,8 @@ class CableScheme(ABC):
 
     @abstractmethod
     def w2_per_span(self) -> np.ndarray:
-        """integral_0^1 w^2 ds per span, shape (n_spans,), as the scheme represents w."""
+        """integral w^2 over each row's span (x* in [0, length]), shape (n_spans,), as the scheme
+        represents w."""
 
     @abstractmethod
     def step(self, T: float, t_star: float, dt_star: float) -> None:

@@ -21,6 +21,7 @@ import numpy as np
 from scipy.fft import dct, dst
 from scipy.interpolate import CubicSpline
 
+from ..errors import InputError
 from ..reference import ModalCable
 from . import kernels
 from .base import CableScheme
@@ -70,6 +71,11 @@ class Modal(CableScheme):
         for a in range(0, len(sq), 4096):  # blocks keep the sine table small on fine grids
             out += fq[:, a : a + 4096] @ (2.0 * np.sin(np.outer(sq[a : a + 4096], self.system.k_pi)))
         return out
+
+    def set_lengths(self, lengths: np.ndarray) -> None:
+        if not np.allclose(lengths, 1.0, rtol=0.0, atol=1e-12):
+            raise InputError("scheme modal needs spans of equal length; use upwind or an ADER scheme")
+        super().set_lengths(lengths)
 
     def init_state(self, Y0: np.ndarray, v0: np.ndarray) -> None:
         P = 4.0 * self._s * (self._s - 1.0)

@@ -84,11 +84,20 @@ def coefficients(ubar: np.ndarray, starts: np.ndarray, m: int) -> np.ndarray:
     return np.einsum("...ido,...io->...id", C, vals)
 
 
-def derivative(a: np.ndarray, ds: float) -> np.ndarray:
-    """Coefficients of d/ds of the polynomials a (same degree slot count, top slot zero)."""
+def per_row(ds: float | np.ndarray, ndim: int) -> float | np.ndarray:
+    """A cell size per row (shape (rows,)) shaped to broadcast against arrays of ndim dimensions whose
+    first axis is the row; a scalar stays a scalar."""
+    if np.ndim(ds) == 0:
+        return ds
+    return np.reshape(ds, (-1,) + (1,) * (ndim - 1))
+
+
+def derivative(a: np.ndarray, ds: float | np.ndarray) -> np.ndarray:
+    """Coefficients of d/ds of the polynomials a (same degree slot count, top slot zero); ds a scalar
+    or one cell size per row (a's first axis)."""
     out = np.zeros_like(a)
     m = a.shape[-1]
-    out[..., :-1] = a[..., 1:] * (np.arange(1, m) / ds)
+    out[..., :-1] = a[..., 1:] * (np.arange(1, m) / per_row(ds, a.ndim))
     return out
 
 

@@ -23,8 +23,6 @@ free fall, w_t = v_s) and is continuous in between. Stable for c dt / ds <= 1 (e
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..model import w2_segments, wave_speed
@@ -43,7 +41,7 @@ class Upwind(CableScheme):
         shape = (n_spans, cells + 1)
         self.v = np.zeros(shape)
         self.w = np.zeros(shape)
-        self.c_reg = math.sqrt(2.0 * mu * self.ds)
+        self.c_reg = np.sqrt(2.0 * mu * self.ds_rows)
         self.kernels = kernels.choice()
         if self.kernels == "numba":
             from . import upwind_nb
@@ -51,16 +49,21 @@ class Upwind(CableScheme):
             self._nb = upwind_nb
             self._w2 = np.empty(n_spans)
 
+    def set_lengths(self, lengths: np.ndarray) -> None:
+        super().set_lengths(lengths)
+        self.c_reg = np.sqrt(2.0 * self.mu * self.ds_rows)
+
     def init_state(self, Y0: np.ndarray, v0: np.ndarray) -> None:
         # Node slopes from the node shape: centred differences inside, second-order one-sided at
         # the ends; exact for the quadratic static shape.
-        self.w[:] = np.gradient(Y0, self.ds, axis=1, edge_order=2)
+        for i, h in enumerate(self.ds_rows):
+            self.w[i] = np.gradient(Y0[i], h, edge_order=2)
         self.v[:] = v0
 
     def w2_per_span(self) -> np.ndarray:
         if self.kernels == "numba":
-            return self._nb.w2_per_span(self.w, self.ds, self._w2).copy()
-        return w2_segments(self.w, self.ds).sum(axis=1)
+            return self._nb.w2_per_span(self.w, self.ds_rows, self._w2).copy()
+        return w2_segments(self.w, self.ds_col).sum(axis=1)
 
     def end_slopes(self) -> tuple[np.ndarray, np.ndarray]:
         return self.w[:, 0], self.w[:, -1]
@@ -69,7 +72,7 @@ class Upwind(CableScheme):
         """Compiled steps n0 -> n0 + n with the tension law (see `base.CableScheme.advance`)."""
         Ts, first = np.empty(n), np.full(max(n_pull - 1, 0), -1, dtype=np.int64)
         rest = (self._rates(), self.c_reg, S0, self.tension_spans, limit, n_pull, Ts, first)
-        done, status = self._nb.advance(self.v, self.w, T, n0, n, dt_star, self.ds, *rest)
+        done, status = self._nb.advance(self.v, self.w, T, n0, n, dt_star, self.ds_rows, *rest)
         return Ts[: done + (status == 2)], first, status
 
     def nodes(self) -> tuple[np.ndarray, np.ndarray]:
@@ -78,8 +81,8 @@ class Upwind(CableScheme):
     def source_points(self) -> tuple[np.ndarray, np.ndarray]:
         """The nodes, trapezoid weights. The span ends keep v = vb: the sources vanish there (the
         section is at rest), so adding them at the inner nodes only is the same."""
-        wq = np.full(self.cells + 1, self.ds)
-        wq[[0, -1]] *= 0.5
+        wq = np.repeat(self.ds_col, self.cells + 1, axis=1)
+        wq[:, [0, -1]] *= 0.5
         return self.v, wq
 
     def add_at_points(self, dv: np.ndarray) -> None:
@@ -87,9 +90,9 @@ class Upwind(CableScheme):
 
     def step(self, T: float, t_star: float, dt_star: float) -> None:
         if self.kernels == "numba":
-            self._nb.step(self.v, self.w, T, t_star, dt_star, self.ds, self._rates(), self.c_reg)
+            self._nb.step(self.v, self.w, T, t_star, dt_star, self.ds_rows, self._rates(), self.c_reg)
             return
-        v, w, ds, dt = self.v, self.w, self.ds, dt_star
+        v, w, ds, dt = self.v, self.w, self.ds_col, dt_star
         c = wave_speed(T)
         nu = c * dt / ds
         r = dt / ds
@@ -102,8 +105,9 @@ class Upwind(CableScheme):
         # span ends (eqs 4.46-4.51, regularised 1/c)
         vb_old = self.vb_rate * t_star
         vb_new = self.vb_rate * (t_star + dt)
-        inv_c = c / max(c, self.c_reg) ** 2
+        inv_c = c / np.maximum(c, self.c_reg) ** 2
         jump = (vb_new - vb_old) * inv_c
+        nu, r = nu[:, 0], r[:, 0]
         w[:, 0] += nu * (wn[:, 1] - wn[:, 0]) + r * (vn[:, 1] - vn[:, 0]) - jump
         w[:, -1] += nu * (wn[:, -2] - wn[:, -1]) - r * (vn[:, -2] - vn[:, -1]) + jump
         v[:, 0] = vb_new

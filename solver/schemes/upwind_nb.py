@@ -19,14 +19,14 @@ OK, UNSTABLE, NONFINITE = 0, 1, 2
 
 @njit(cache=True)
 def step(v, w, T, t_star, dt, ds, rate, c_reg):  # pragma: no cover - compiled
-    """One step in place; rate: boundary rate of v per row (rows,)."""
+    """One step in place; ds, rate, c_reg: cell size, boundary rate of v and regularising speed per row."""
     c = math.sqrt(T) if T > 0.0 else 0.0
-    nu = c * dt / ds
-    r = dt / ds
-    cm = max(c, c_reg)
-    inv_c = c / (cm * cm)
     rows, n1 = v.shape
     for i in range(rows):
+        nu = c * dt / ds[i]
+        r = dt / ds[i]
+        cm = max(c, c_reg[i])
+        inv_c = c / (cm * cm)
         v0, w0, v1, w1 = v[i, 0], w[i, 0], v[i, 1], w[i, 1]
         va, wa = v[i, n1 - 1], w[i, n1 - 1]
         vb_, wb_ = v[i, n1 - 2], w[i, n1 - 2]
@@ -47,20 +47,21 @@ def step(v, w, T, t_star, dt, ds, rate, c_reg):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def w2_per_span(w, ds, out):  # pragma: no cover - compiled
-    """integral w^2 per row of the piecewise-linear interpolant (`model.w2_segments`)."""
+    """integral w^2 per row of the piecewise-linear interpolant (`model.w2_segments`); ds per row."""
     rows, n1 = w.shape
     for i in range(rows):
         acc = 0.0
+        h = ds[i]
         for j in range(n1 - 1):
             a, b = w[i, j], w[i, j + 1]
-            acc += ds * (a * a + a * b + b * b) / 3.0
+            acc += h * (a * a + a * b + b * b) / 3.0
         out[i] = acc
     return out
 
 
 @njit(cache=True)
 def tension(w, ds, S0, n_tension, buf):  # pragma: no cover - compiled
-    """T* = S0 + (1/(2N)) sum over rows of integral w^2."""
+    """T* = S0 + (1/(2 Lambda)) sum over rows of integral w^2 (Lambda = N for equal spans)."""
     w2_per_span(w, ds, buf)
     return S0 + buf.sum() / (2.0 * n_tension)
 
@@ -71,9 +72,10 @@ def advance(v, w, T, n0, n, dt, ds, rate, c_reg, S0, n_tension, limit, n_pull, T
     pull on inner support k + 1 of the first n_pull rows is negative (-1: never).
     Returns (steps done, status): UNSTABLE before a step whose c dt/ds > limit, NONFINITE after one."""
     buf = np.empty(v.shape[0])
+    ds_min = ds.min()
     for i in range(n):
         c = math.sqrt(T) if T > 0.0 else 0.0
-        if c * dt / ds > limit * (1.0 + 1e-12):
+        if c * dt / ds_min > limit * (1.0 + 1e-12):
             return i, UNSTABLE
         step(v, w, T, (n0 + i) * dt, dt, ds, rate, c_reg)
         T = tension(w, ds, S0, n_tension, buf)
