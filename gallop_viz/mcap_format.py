@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from solver import LineGeometry, RunInfo
+from solver.frames import SectionInfo
 
 FORMAT = "gallop-mcap"
 #: Bump when a reader of the previous version would misread a file; readers refuse newer files.
@@ -74,6 +75,8 @@ SCALARS_SCHEMA: dict[str, Any] = {
 
 #: Frame/LineGeometry array fields (stored as nested lists in JSON).
 GEOMETRY_ARRAYS = ("tower_base", "tower_top", "cross_arms")
+#: ... and those that may be None (lines of several tension sections; absent in older recordings).
+OPTIONAL_GEOMETRY_ARRAYS = ("span_lengths_m", "strain")
 
 
 def t_ns(t_s: float) -> int:
@@ -98,8 +101,9 @@ def run_info_to_json(info: RunInfo) -> tuple[str, str]:
     fields = {f.name: getattr(info, f.name) for f in dataclasses.fields(info) if f.name != "geometry"}
     g = info.geometry
     geo = {f.name: getattr(g, f.name) for f in dataclasses.fields(g)}
-    for k in GEOMETRY_ARRAYS:
-        geo[k] = np.asarray(geo[k]).tolist()
+    for k in GEOMETRY_ARRAYS + OPTIONAL_GEOMETRY_ARRAYS:
+        geo[k] = None if geo[k] is None else np.asarray(geo[k]).tolist()
+    fields["sections"] = [dataclasses.asdict(sec) for sec in info.sections]
     return json.dumps(fields), json.dumps(geo)
 
 
@@ -107,11 +111,20 @@ def run_info_from_json(info_text: str, geometry_text: str) -> RunInfo:
     """Inverse of run_info_to_json. Unknown keys (from a later minor addition) are ignored; fields
     with a default (added later, e.g. the wind fields) take it when an older file lacks them."""
     geo = json.loads(geometry_text)
-    kw = {f.name: geo[f.name] for f in dataclasses.fields(LineGeometry)}
+    kw = {
+        f.name: geo[f.name]
+        for f in dataclasses.fields(LineGeometry)
+        if f.name in geo or f.default is dataclasses.MISSING
+    }
     for k in GEOMETRY_ARRAYS:
         kw[k] = np.asarray(kw[k], dtype=float)
+    if kw.get("span_lengths_m") is not None:
+        kw["span_lengths_m"] = np.asarray(kw["span_lengths_m"], dtype=float)
+    if kw.get("strain") is not None:
+        kw["strain"] = np.asarray(kw["strain"], dtype=bool)
     geometry = LineGeometry(**kw)
     raw = json.loads(info_text)
+    raw["sections"] = tuple(SectionInfo(**{**sec, "spans_m": tuple(sec["spans_m"])}) for sec in raw.get("sections", ()))
     fields = [f for f in dataclasses.fields(RunInfo) if f.name != "geometry"]
     missing = [f.name for f in fields if f.name not in raw and f.default is dataclasses.MISSING]
     if missing:

@@ -54,6 +54,7 @@ from scipy.optimize import brentq
 
 from .aero import AeroSet, forces, load_aero
 from .line import Statics
+from .model import trapezoid_total
 from .scenario import Scenario
 
 
@@ -74,6 +75,8 @@ class Forcing:
     force_scale: float  # scaled acceleration per N/m: 8 mu / (m g)
     fy0: float  # static aerodynamic acceleration across the line (scaled)
     fz0: float  # ... and vertical
+    #: sum lambda^3 / Lambda over the section's span lengths (MODEL.md section 8); 1 for equal spans.
+    r3: float = 1.0
 
     @staticmethod
     def build(sc: Scenario, st: Statics) -> Forcing:
@@ -89,8 +92,9 @@ class Forcing:
         if aero is not None and U > 0.0:
             Fy, Fz = forces(aero, U, rho, d, alpha0, np.zeros(1), np.zeros(1))
             fy0, fz0 = float(Fy[0]) * force_scale, float(Fz[0]) * force_scale
+        r3 = 1.0 if st.equal_spans else float(np.sum(st.lengths**3) / st.Lambda)
         return Forcing(p.n_spans, st.mu, st.S0, aero, U, rho, d, alpha0, c / (p.m * st.omega_ref), vel_scale,
-                       force_scale, fy0, fz0)  # fmt: skip
+                       force_scale, fy0, fz0, r3)  # fmt: skip
 
     # -- statics ---------------------------------------------------------------------------------
     @property
@@ -105,9 +109,10 @@ class Forcing:
         return np.repeat([8.0 * qz, 8.0 * qy], self.n_spans)
 
     def equilibrium_tension(self) -> float:
-        """Root of T^2 (T - S0) = (8/3)(q_z^2 + q_y^2): the tension of the static state under wind."""
+        """Root of T^2 (T - S0) = (8/3)(q_z^2 + q_y^2): the tension of the static state under wind
+        (times sum lambda^3 / Lambda on a section of unequal spans)."""
         qz, qy = self.q
-        rhs = (8.0 / 3.0) * (qz * qz + qy * qy)
+        rhs = (8.0 / 3.0) * (qz * qz + qy * qy) * self.r3
         if qy == 0.0 and qz == self.mu:
             return self.mu
         lo = max(self.S0, 0.0)
@@ -116,11 +121,11 @@ class Forcing:
             hi *= 2.0
         return float(brentq(lambda T: T * T * (T - self.S0) - rhs, lo, hi, xtol=1e-14, rtol=1e-15))
 
-    def equilibrium(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(Y*, Z*) of the static state under wind at s (one span)."""
+    def equilibrium(self, s: np.ndarray, length: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+        """(Y*, Z*) of the static state under wind at s (one span of `length` reference units)."""
         T = self.equilibrium_tension()
         qz, qy = self.q
-        base = s * (s - 1.0)
+        base = s * (s - 1.0) if length == 1.0 else length * length * s * (s - 1.0)
         return 4.0 * qz / T * base, 4.0 * qy / T * base
 
     # -- the source ODE --------------------------------------------------------------------------
@@ -203,18 +208,22 @@ class Forcing:
                self.fz0)  # fmt: skip
         return aero, tuple(float(x) for x in prm)
 
-    def static_work(self, Y: np.ndarray, Z: np.ndarray, Y0: np.ndarray, Z0: np.ndarray, ds: float) -> float:
+    def static_work(self, Y: np.ndarray, Z: np.ndarray, Y0: np.ndarray, Z0: np.ndarray, ds) -> float:
         """Work of the constant force F0 since t = 0: sum_n int (f_z0 (Y - Y0) + f_y0 (Z - Z0)) ds."""
         dens = self.fz0 * (Y - Y0) + self.fy0 * (Z - Z0)
-        return float(ds * (np.sum(dens) - 0.5 * np.sum(dens[:, 0] + dens[:, -1])))
+        return trapezoid_total(dens, ds)
 
 
-def energy_star_3d(Yt: np.ndarray, Zt: np.ndarray, Y: np.ndarray, T: float, mu: float, ds: float) -> float:
-    """E = sum_n int ((1/2)(Y*_t^2 + Z*_t^2) + 8 mu Y*) ds + (N/2) T+^2, trapezoid rule on the nodes."""
+def energy_star_3d(
+    Yt: np.ndarray, Zt: np.ndarray, Y: np.ndarray, T: float, mu: float, ds, Lambda: float | None = None
+) -> float:
+    """E = sum_n int ((1/2)(Y*_t^2 + Z*_t^2) + 8 mu Y*) ds + (N/2) T+^2, trapezoid rule on the nodes
+    (ds per row and N -> Lambda for spans of different lengths, MODEL.md section 8)."""
     dens = 0.5 * (Yt * Yt + Zt * Zt) + 8.0 * mu * Y
-    integral = ds * (np.sum(dens) - 0.5 * np.sum(dens[:, 0] + dens[:, -1]))
+    integral = trapezoid_total(dens, ds)
     Tp = max(T, 0.0)
-    return float(integral + 0.5 * Y.shape[0] * Tp * Tp)
+    n = Y.shape[0] if Lambda is None else Lambda
+    return float(integral + 0.5 * n * Tp * Tp)
 
 
 def den_hartog(aero: AeroSet, alpha0_deg: float) -> float:

@@ -21,9 +21,12 @@ CROSS_ARM_HALF_M = 4.0
 
 @dataclass(frozen=True)
 class LineGeometry:
-    """What never moves. tower_base/tower_top: (N + 1, 3); the end towers' tops are the cable's
-    end attachment points, the inner towers' tops the string pivots. cross_arms: (N + 1, 2, 3)
-    segment end points. ground_z: height of the ground [m]."""
+    """What never moves. tower_base/tower_top: (N + 1, 3); the tops of the end and strain (dead-end)
+    towers are the cable's attachment points, the suspension towers' tops the string pivots.
+    cross_arms: (N + 1, 2, 3) segment end points. ground_z: height of the ground [m].
+    span_m: the (first) span; span_lengths_m: every span's length (N,) [m]; strain: (N + 1,) True at
+    the towers that hold the cable directly (the two ends and the strain towers between tension
+    sections), False at suspension towers (None in recordings made before sections: ends only)."""
 
     n_spans: int
     span_m: float
@@ -32,15 +35,49 @@ class LineGeometry:
     tower_top: np.ndarray
     cross_arms: np.ndarray
     ground_z: float
+    span_lengths_m: np.ndarray | None = None
+    strain: np.ndarray | None = None
+
+    @property
+    def length_m(self) -> float:
+        """Length of the line from the first to the last tower [m]."""
+        return float(self.tower_top[-1, 0] - self.tower_top[0, 0])
+
+    @property
+    def strain_towers(self) -> np.ndarray:
+        """(N + 1,) bool: towers holding the cable directly (ends and strain towers)."""
+        if self.strain is not None:
+            return np.asarray(self.strain, dtype=bool)
+        out = np.zeros(self.n_spans + 1, dtype=bool)
+        out[[0, -1]] = True
+        return out
+
+    @property
+    def string_towers(self) -> np.ndarray:
+        """Indices of the suspension towers, in the order of a frame's strings."""
+        return np.flatnonzero(~self.strain_towers)
 
     @staticmethod
     def build(n_spans: int, span_m: float, string_length_m: float) -> LineGeometry:
-        x = np.arange(n_spans + 1) * span_m
-        top_z = np.where((np.arange(n_spans + 1) == 0) | (np.arange(n_spans + 1) == n_spans), 0.0, string_length_m)
+        return LineGeometry.from_spans(np.full(n_spans, float(span_m)), string_length_m)
+
+    @staticmethod
+    def from_spans(spans_m: np.ndarray, string_length_m: float, strain: np.ndarray | None = None) -> LineGeometry:
+        """Towers at the cumulative span lengths; `strain` (N + 1,) marks dead-end towers (default: the
+        two ends only, a single tension section)."""
+        spans = np.asarray(spans_m, dtype=float)
+        n_spans = spans.size
+        x = np.concatenate([[0.0], np.cumsum(spans)])
+        if np.all(spans == spans[0]):
+            x = np.arange(n_spans + 1) * spans[0]  # the same numbers as before sections existed
+        if strain is None:
+            strain = (np.arange(n_spans + 1) == 0) | (np.arange(n_spans + 1) == n_spans)
+        strain = np.asarray(strain, dtype=bool)
+        top_z = np.where(strain, 0.0, string_length_m)
         base = np.stack([x, np.zeros_like(x), np.full_like(x, -GROUND_DEPTH_M)], axis=1)
         top = np.stack([x, np.zeros_like(x), top_z], axis=1)
         arms = np.stack([top + [0.0, -CROSS_ARM_HALF_M, 0.0], top + [0.0, CROSS_ARM_HALF_M, 0.0]], axis=1)
-        return LineGeometry(n_spans, span_m, string_length_m, base, top, arms, -GROUND_DEPTH_M)
+        return LineGeometry(n_spans, float(spans[0]), string_length_m, base, top, arms, -GROUND_DEPTH_M, spans, strain)
 
 
 @dataclass(frozen=True)
@@ -48,10 +85,11 @@ class Frame:
     """One output instant.
 
     cable_xyz: (N, M + 1, 3) each span's cable polyline [m];
-    string_pivot_xyz, string_end_xyz: (N - 1, 3) suspension strings (pivot on the cross-arm,
-    lower end holding the cable) [m]; string_swing_deg: (N - 1,) swing from vertical, positive
-    towards +x; support_pull_N: (N - 1,) net downward pull of the cable on each string [N]
-    (negative: the string is unloaded, outside the model);
+    string_pivot_xyz, string_end_xyz: (K, 3) suspension strings (pivot on the cross-arm, lower end
+    holding the cable) [m], one per suspension tower (`LineGeometry.string_towers`; K = N - 1 on a
+    line of one tension section); string_swing_deg: (K,) swing from vertical, positive towards +x;
+    support_pull_N: (K,) net downward pull of the cable on each string [N] (negative: the string is
+    unloaded, outside the model);
     tension_N: horizontal tension, uniform along the line [N]; energy_J: the model's energy
     invariant (MODEL.md section 3) in joules; slack: T* <= 0 at this instant;
     y_drift_star: largest |integral_0^1 w| over the spans (the scheme's error in Y*(1) = 0).
@@ -75,6 +113,29 @@ class Frame:
     #: damping [J]: energy_J - energy_J(t = 0) = work_in_J - damping_loss_J up to the scheme's error.
     work_in_J: float = 0.0
     damping_loss_J: float = 0.0
+    #: A line of several tension sections (MODEL.md section 8): each section's horizontal tension [N]
+    #: and T* (its own scales); tension_N above is then the largest of them. None for one section.
+    section_tension_N: np.ndarray | None = None
+    section_tension_star: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class SectionInfo:
+    """One tension section of a line of several (MODEL.md section 8): spans first_span ..
+    first_span + n_spans - 1 between two strain towers, with their lengths [m], the ruling span and its
+    static sag [m], the static horizontal tension [N] and the section's own scales (T* = T / T_ref_N,
+    t* = omega_ref t, dt_star its time step in t*)."""
+
+    first_span: int
+    n_spans: int
+    spans_m: tuple[float, ...]
+    ruling_span_m: float
+    sag_m: float
+    static_tension_N: float
+    T_ref_N: float
+    omega_ref: float
+    dt_star: float
+    static_tension_wind_N: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -122,3 +183,6 @@ class RunInfo:
     damping_ratio: float = 0.0
     #: Tension of the static state under the mean wind [N]; 0 = no wind (then static_tension_N).
     static_tension_wind_N: float = 0.0
+    #: Lines of several tension sections: one entry per section (the scalar fields above then describe
+    #: the first section, static tensions the largest); empty for a line of one section.
+    sections: tuple[SectionInfo, ...] = ()

@@ -27,13 +27,24 @@ def _check_positive(name: str, value: float, unit: str) -> float:
     return x
 
 
+def ruling_span(spans: tuple[float, ...] | np.ndarray) -> float:
+    """The ruling span sqrt(sum S^3 / sum S) of a tension section (MODEL.md section 8): the one span
+    whose tension-sag behaviour stands for the section's. Exactly S for equal spans."""
+    S = np.asarray(spans, dtype=float)
+    if np.all(S == S[0]):
+        return float(S[0])
+    return float(math.sqrt(np.sum(S**3) / np.sum(S)))
+
+
 @dataclass(frozen=True)
 class LineParams:
-    """A line of `n_spans` equal spans in dimensional (SI) units.
+    """One tension section of a line in dimensional (SI) units: `n_spans` spans between two strain
+    (dead-end) towers, with one horizontal tension.
 
-    m: mass per length [kg/m]; g: gravity [m/s^2]; EA: axial stiffness [N]; span: tower spacing S [m];
-    sag: static mid-span sag D [m]; n_spans: N >= 1; string_length: suspension-string length a [m]
-    (the inner towers hold the cable through a string; unused when N = 1).
+    m: mass per length [kg/m]; g: gravity [m/s^2]; EA: axial stiffness [N]; span: tower spacing S [m]
+    (with `spans_m`: the ruling span); sag: static mid-span sag D [m] of that span; n_spans: N >= 1;
+    string_length: suspension-string length a [m] (the inner towers hold the cable through a string;
+    unused when N = 1); spans_m: the spans' lengths when they differ (empty: N spans of `span`).
     """
 
     m: float = 1.0
@@ -43,8 +54,19 @@ class LineParams:
     sag: float = 9.0
     n_spans: int = 2
     string_length: float = 3.0
+    spans_m: tuple[float, ...] = ()
+
+    @property
+    def span_lengths_m(self) -> np.ndarray:
+        """Every span's length [m], shape (N,)."""
+        return np.asarray(self.spans_m, dtype=float) if self.spans_m else np.full(self.n_spans, self.span)
 
     def __post_init__(self) -> None:
+        if self.spans_m:
+            spans = tuple(_check_positive("spans_m entries", x, "m") for x in self.spans_m)
+            object.__setattr__(self, "spans_m", spans)
+            object.__setattr__(self, "n_spans", len(spans))
+            object.__setattr__(self, "span", ruling_span(spans))
         for name, unit in (("m", "kg/m"), ("g", "m/s^2"), ("EA", "N"), ("span", "m"), ("sag", "m")):
             object.__setattr__(self, name, _check_positive(name, getattr(self, name), unit))
         n = self.n_spans
@@ -67,6 +89,9 @@ class Statics:
 
     L: unstretched length per span [m]; eps = D/L; mu = alpha L^4 / D^2 (the static scaled tension T0*);
     S0 = mu - 8/3; T_ref = eps^2 EA [N]; omega_ref = eps sqrt(EA/m) / L [1/s], so t = t_star / omega_ref.
+    With spans of different lengths (MODEL.md section 8) the scales are the reference (ruling) span's:
+    lengths = L_n / L per span, sigma = the per-span offsets of the string coupling
+    X*(end; n) = X*(0; n + 1) + sigma_n, S0 = sum(sigma) / sum(lengths); equal spans: lengths 1, sigma S0.
     """
 
     params: LineParams
@@ -76,6 +101,24 @@ class Statics:
     S0: float
     T_ref: float
     omega_ref: float
+    lengths: np.ndarray | None = None
+    sigma: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        n = self.params.n_spans
+        if self.lengths is None:
+            object.__setattr__(self, "lengths", np.ones(n))
+        if self.sigma is None:
+            object.__setattr__(self, "sigma", np.full(n, self.S0))
+
+    @property
+    def Lambda(self) -> float:
+        """Sum of the spans' lengths in reference units (N for equal spans)."""
+        return float(np.sum(self.lengths))
+
+    @property
+    def equal_spans(self) -> bool:
+        return bool(np.all(self.lengths == 1.0))
 
     @property
     def static_tension_N(self) -> float:
@@ -136,7 +179,28 @@ def solve_statics(p: LineParams) -> Statics:
     S0 = mu - 8.0 / 3.0
     T_ref = eps**2 * p.EA
     omega_ref = eps * math.sqrt(p.EA / p.m) / L
-    return Statics(p, L, eps, mu, S0, T_ref, omega_ref)
+    if not p.spans_m or np.all(p.span_lengths_m == p.span):
+        return Statics(p, L, eps, mu, S0, T_ref, omega_ref)
+    lam = section_lengths(p.span_lengths_m / L, eps, mu)
+    sigma = lam * mu - (8.0 / 3.0) * lam**3
+    return Statics(p, L, eps, mu, float(np.sum(sigma) / np.sum(lam)), T_ref, omega_ref, lam, sigma)
+
+
+def section_lengths(spans_over_L: np.ndarray, eps: float, mu: float) -> np.ndarray:
+    """Unstretched span lengths lambda_n = L_n / L of a section strung so that every suspension string
+    hangs plumb in the static state at T0* = mu (MODEL.md section 8): the roots near S_n / S of
+    lambda (1 + eps^2 mu) - (8/3) eps^2 lambda^3 = S_n / L (lambda = 1 for the reference span itself)."""
+    e2 = eps * eps
+    lam = spans_over_L / (1.0 + e2 * (mu - 8.0 / 3.0))
+    for _ in range(30):
+        f = lam * (1.0 + e2 * mu) - (8.0 / 3.0) * e2 * lam**3 - spans_over_L
+        step = f / (1.0 + e2 * mu - 8.0 * e2 * lam**2)
+        lam = lam - step
+        if np.all(np.abs(step) <= 1e-15 * lam):
+            break
+    if not np.all(1.0 + e2 * mu - 8.0 * e2 * lam**2 > 0.0):
+        raise InputError("a span is too long against the section's ruling span for the shallow-cable model")
+    return lam
 
 
 def static_Y(s: np.ndarray) -> np.ndarray:

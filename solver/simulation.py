@@ -52,15 +52,19 @@ class RunStats:
         return sum(b - a for a, b in self.slack_intervals_star)
 
 
-def initial_Y(shape: InitialShape, s: np.ndarray, statics: Statics) -> np.ndarray:
-    """Scaled initial shape Y*(s) of one span from its description (without its perturbation)."""
+def initial_Y(shape: InitialShape, s: np.ndarray, statics: Statics, span: int = 0) -> np.ndarray:
+    """Scaled initial shape Y*(s) of span `span` from its description (without its perturbation).
+    A span of length lambda (reference units, MODEL.md section 8) hangs in lambda^2 Y0*(s)."""
+    lam = float(statics.lengths[span])
+    static = static_Y(s) if lam == 1.0 else lam * lam * static_Y(s)
     if shape.kind == "equilibrium":  # without wind: the static shape (with wind: `solver.forcing`)
-        return static_Y(s)
+        return static
     if shape.kind == "factor":
-        return shape.value * static_Y(s)
+        return shape.value * static
     if shape.kind == "min_sag":
         return (shape.value / statics.params.sag) * static_Y(s)
-    spline = CubicSpline(np.asarray(shape.x_m) / statics.params.span, np.asarray(shape.z_m) / statics.y_scale_m)
+    span_m = float(statics.params.span_lengths_m[span])
+    spline = CubicSpline(np.asarray(shape.x_m) / span_m, np.asarray(shape.z_m) / statics.y_scale_m)
     Y = spline(s)
     Y[0] = Y[-1] = 0.0
     return Y
@@ -73,12 +77,18 @@ class Simulation:
         self.scenario = scenario
         p = scenario.line
         self.statics = st = solve_statics(p)
-        self.geometry = LineGeometry.build(p.n_spans, p.span, p.string_length)
+        self.geometry = LineGeometry.from_spans(p.span_lengths_m, p.string_length)
         num = scenario.numerics
         cls = schemes.get(num.scheme)
         self.forcing: Forcing | None = None
         self.ds = 1.0 / num.cells_per_span
         self.s = np.linspace(0.0, 1.0, num.cells_per_span + 1)
+        #: Spans of different lengths (MODEL.md section 8): each solved on x* in [0, lambda_n] with
+        #: cell size lambda_n ds; dsr is that per span as a column (the scalar ds for equal spans).
+        self.lengths = st.lengths
+        self.Lambda = st.Lambda if not st.equal_spans else p.n_spans
+        self.dsr = self.ds if st.equal_spans else (self.lengths * self.ds)[:, None]
+        self._sec = {} if st.equal_spans else {"lengths": st.lengths, "sigma": st.sigma}
         if scenario.forced:
             if not cls.supports_forcing:
                 raise InputError(
@@ -87,24 +97,30 @@ class Simulation:
                 )
             self.forcing = Forcing.build(scenario, st)
             self.scheme = cls(2 * p.n_spans, num.cells_per_span, st.mu)
-            self.scheme.tension_spans = p.n_spans
+            self.scheme.tension_spans = self.Lambda
+            if not st.equal_spans:
+                self.scheme.set_lengths(np.tile(self.lengths, 2))
             self.scheme.vb_rate = self.forcing.vb_rate
             Y0, Z0 = self._initial_3d()
             self.scheme.init_state(np.concatenate([Y0, Z0]), np.zeros((2 * p.n_spans, self.s.size)))
         else:
             self.scheme = cls(p.n_spans, num.cells_per_span, st.mu)
-            Y0 = np.stack([initial_Y(sh, self.s, st) for sh in scenario.initial])
+            if not st.equal_spans:
+                self.scheme.set_lengths(self.lengths)
+                self.scheme.tension_spans = self.Lambda
+            Y0 = np.stack([initial_Y(sh, self.s, st, n) for n, sh in enumerate(scenario.initial)])
             self.scheme.init_state(Y0, np.zeros_like(Y0))
         self.work_star = 0.0  # dynamic aerodynamic work since t = 0 (scaled)
         self.loss_star = 0.0  # damping loss since t = 0 (scaled)
         self.T0 = self._tension()
         v, w = self.scheme.nodes()
         if self.forcing is None:
-            Y, _ = model.reconstruct_Y(w, self.ds)
-            self.E0 = model.energy_star(v, Y, self.T0, st.mu, 0.0, self.ds)
+            Y, _ = model.reconstruct_Y(w, self.dsr)
+            self.E0 = model.energy_star(v, Y, self.T0, st.mu, 0.0, self.dsr, self.Lambda)
         else:
             self.E0, self._YZ0 = self._energy_3d(0.0, self.T0)
-        self.tension_bound_star = model.tension_bound_star(self.E0, self.T0, p.n_spans, st.mu, st.S0)
+        lengths = None if st.equal_spans else self.lengths
+        self.tension_bound_star = model.tension_bound_star(self.E0, self.T0, p.n_spans, st.mu, st.S0, lengths)
         if self.forcing is not None and self.forcing.U > 0.0:
             headroom = FORCED_TENSION_HEADROOM * self.forcing.equilibrium_tension()
             self.tension_bound_star = max(self.tension_bound_star, headroom)
@@ -119,13 +135,12 @@ class Simulation:
         """(Y*, Z*) at the nodes of every span: the shape (the static state under wind for kind
         "equilibrium", else the given vertical shape with Z* = 0) plus the perturbations."""
         st, f, s = self.statics, self.forcing, self.s
-        Ye, Ze = f.equilibrium(s)
         Ys, Zs = [], []
-        for sh in self.scenario.initial:
+        for n, sh in enumerate(self.scenario.initial):
             if sh.kind == "equilibrium":
-                Y, Z = Ye.copy(), Ze.copy()
+                Y, Z = f.equilibrium(s, float(self.lengths[n]))
             else:
-                Y, Z = initial_Y(sh, s, st), np.zeros_like(s)
+                Y, Z = initial_Y(sh, s, st, n), np.zeros_like(s)
             mode = np.sin(sh.perturb_loops * math.pi * s)
             mode[[0, -1]] = 0.0
             Ys.append(Y + sh.perturb_z_m / st.y_scale_m * mode)
@@ -134,16 +149,17 @@ class Simulation:
 
     def _tension(self) -> float:
         if self.forcing is None:
-            return model.tension_star(self.statics.S0, self.scheme.w2_per_span())
+            return model.tension_star(self.statics.S0, self.scheme.w2_per_span(), self.Lambda)
         return float(self.statics.S0 + np.sum(self.scheme.w2_per_span()) / (2.0 * self.scheme.tension_spans))
 
     def _energy_3d(self, t_star: float, T: float) -> tuple[float, tuple[np.ndarray, np.ndarray]]:
         """The 3-D energy of the current state and its (Y*, Z*) (drift-corrected, as drawn)."""
         N = self.scenario.line.n_spans
         v, w = self.scheme.nodes()
-        YZ, _ = model.reconstruct_Y(w, self.ds)
+        dsr = self.dsr if np.ndim(self.dsr) == 0 else np.tile(self.dsr, (2, 1))
+        YZ, _ = model.reconstruct_Y(w, dsr)
         vel = v - self.forcing.vb_rate[:, None] * t_star
-        E = energy_star_3d(vel[:N], vel[N:], YZ[:N], T, self.statics.mu, self.ds)
+        E = energy_star_3d(vel[:N], vel[N:], YZ[:N], T, self.statics.mu, self.dsr, self.Lambda)
         return E, (YZ[:N], YZ[N:])
 
     def _time_step(self) -> float:
@@ -153,11 +169,11 @@ class Simulation:
         if num.cfl is not None:
             if num.cfl > limit:
                 raise InputError(f"cfl must be <= {limit:g} for scheme {num.scheme}, got {num.cfl:g}")
-            return num.cfl * self.ds / max(c_max, 1e-12)
+            return num.cfl * self.scheme.ds_min / max(c_max, 1e-12)
         dt = num.dt_star if num.dt_star is not None else st.t_star(num.dt_s)
-        cfl = c_max * dt / self.ds
+        cfl = c_max * dt / self.scheme.ds_min
         if cfl > limit:
-            dt_ok = limit * self.ds / c_max
+            dt_ok = limit * self.scheme.ds_min / c_max
             raise StabilityError(
                 f"time step {st.seconds(dt):.4g} s (dt* = {dt:.4g}) breaks the {num.scheme} stability limit: "
                 f"c dt/ds = {cfl:.3g} > {limit:g} at the largest tension the energy allows "
@@ -183,14 +199,14 @@ class Simulation:
     @property
     def cfl_max(self) -> float:
         """c dt / ds at the largest tension the energy allows."""
-        return math.sqrt(max(self.tension_bound_star, 0.0)) * self.dt_star / self.ds
+        return math.sqrt(max(self.tension_bound_star, 0.0)) * self.dt_star / self.scheme.ds_min
 
     def info(self) -> RunInfo:
         """The run's header for sinks and recordings."""
         st, sc, p = self.statics, self.scenario, self.scenario.line
         # the static state's energy with the same quadrature as the frames' (exact: -16/3 mu + mu^2/2 per span)
-        Ys = np.tile(static_Y(self.s), (p.n_spans, 1))
-        e_static = model.energy_star(np.zeros_like(Ys), Ys, st.mu, st.mu, 0.0, self.ds)
+        Ys = np.tile(static_Y(self.s), (p.n_spans, 1)) * (self.lengths**2)[:, None]
+        e_static = model.energy_star(np.zeros_like(Ys), Ys, st.mu, st.mu, 0.0, self.dsr, self.Lambda)
         return RunInfo(
             scenario_name=sc.name,
             description=sc.description,
@@ -247,17 +263,18 @@ class Simulation:
         st, p, g = self.statics, self.scenario.line, self.geometry
         N = p.n_spans
         v, w = self.scheme.nodes()
-        Y, drift = model.reconstruct_Y(w, self.ds)
+        dsr = self.dsr if np.ndim(self.dsr) == 0 or self.forcing is None else np.tile(self.dsr, (2, 1))
+        Y, drift = model.reconstruct_Y(w, dsr)
         if self.forcing is not None:
             Z, (v, w), Y = Y[N:], (v[:N], w[:N]), Y[:N]
-            X = model.reconstruct_X(w, self.ds, T, st.S0, self.scheme.nodes()[1][N:])
+            X = model.reconstruct_X(w, self.dsr, T, st.S0, self.scheme.nodes()[1][N:], **self._sec)
         else:
-            X = model.reconstruct_X(w, self.ds, T, st.S0)
+            X = model.reconstruct_X(w, self.dsr, T, st.S0, **self._sec)
         a = p.string_length
         delta = st.x_scale_m * X[1:, 0]  # attachment offset of string k along the line [m]
         lift = a - np.sqrt(np.maximum(a * a - delta * delta, 0.0))
         end_z = np.concatenate([[0.0], lift, [0.0]])
-        x = (np.arange(N)[:, None] * p.span) + st.L * self.s[None, :] + st.x_scale_m * X
+        x = g.tower_top[:-1, 0][:, None] + st.L * self.lengths[:, None] * self.s[None, :] + st.x_scale_m * X
         z = st.y_scale_m * Y + end_z[:-1, None] * (1.0 - self.s) + end_z[1:, None] * self.s
         y = np.zeros_like(x) if self.forcing is None else st.y_scale_m * Z
         cable = np.stack([x, y, z], axis=-1)
@@ -267,10 +284,10 @@ class Simulation:
         pull = model.support_pull_star(w, T) * st.T_ref
         extra = {}
         if self.forcing is None:
-            E = model.energy_star(v, Y, T, st.mu, t_star, self.ds)
+            E = model.energy_star(v, Y, T, st.mu, t_star, self.dsr, self.Lambda)
         else:
             E, (Yn, Zn) = self._energy_3d(t_star, T)
-            work = self.work_star + self.forcing.static_work(Yn, Zn, *self._YZ0, self.ds)
+            work = self.work_star + self.forcing.static_work(Yn, Zn, *self._YZ0, self.dsr)
             extra = {"work_in_J": work * st.energy_scale_J, "damping_loss_J": self.loss_star * st.energy_scale_J}
         return Frame(
             step=step,
@@ -330,14 +347,14 @@ class Simulation:
             if n == self.n_steps:
                 break
             c = model.wave_speed(T)
-            if c * dt / self.ds > limit * (1.0 + 1e-12):
+            if c * dt / scheme.ds_min > limit * (1.0 + 1e-12):
                 raise StabilityError(
                     f"tension {T * st.T_ref:.5g} N at t = {st.seconds(t):.4g} s makes c dt/ds = "
-                    f"{c * dt / self.ds:.3g} > {limit:g}: reduce the time step"
+                    f"{c * dt / scheme.ds_min:.3g} > {limit:g}: reduce the time step"
                 )
             if self.forcing is None:
                 scheme.step(T, t, dt)
-                T = model.tension_star(S0, scheme.w2_per_span())
+                T = model.tension_star(S0, scheme.w2_per_span(), self.Lambda)
             elif scheme.source_method == "predictor":  # sources inside the step (schemes/ader_source.py)
                 work, loss = scheme.step_forced(T, t, dt, self.forcing)
                 self.work_star += work
