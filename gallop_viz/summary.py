@@ -21,7 +21,8 @@ class SummarySink(Sink):
         self.info = info
         n = info.cells_per_span
         s = np.linspace(0.0, 1.0, n + 1)
-        self.z_static = info.sag_m * static_Y(s)  # static shape [m] (Y0* times eps L = D)
+        sags = np.asarray(info.span_sags_m or (info.sag_m,) * info.n_spans, dtype=float)
+        self.z_static = sags[:, None] * static_Y(s)[None, :]  # static shape of every span [m] (Y0* eps L = D)
         self.z_min = math.inf
         self.z_max = -math.inf
         self.up = 0.0  # largest displacement above the static shape [m]
@@ -37,7 +38,7 @@ class SummarySink(Sink):
         z = f.cable_xyz[..., 2]
         self.z_min = min(self.z_min, float(z.min()))
         self.z_max = max(self.z_max, float(z.max()))
-        d = z - self.z_static[None, :]
+        d = z - self.z_static
         self.up = max(self.up, float(d.max()))
         self.down = max(self.down, float(-d.min()))
         if f.string_swing_deg.size:
@@ -67,22 +68,40 @@ class SummarySink(Sink):
     def damping_loss_J(self) -> float:
         return float(getattr(self.last, "damping_loss_J", 0.0)) - float(getattr(self.first, "damping_loss_J", 0.0))
 
+    def _tension_lines(self) -> list[str]:
+        info, st = self.info, self.stats
+        if not info.sections:
+            T_ref = info.T_ref_N
+            return [
+                f"tension      static {info.static_tension_N:.1f} N{self._wind_static()}, "
+                f"min {max(st.tension_min_star, 0) * T_ref:.1f} N, "
+                f"peak {st.tension_max_star * T_ref:.1f} N ({st.tension_max_star / info.mu:.3f} x static)"
+            ]
+        out = []
+        for k, sec in enumerate(info.sections):
+            lo, hi = st.section_tension_min_N[k], st.section_tension_max_N[k]
+            wind = f" (under the mean wind {sec.static_tension_wind_N:.1f} N)" if sec.static_tension_wind_N else ""
+            spans = ", ".join(f"{x:g}" for x in sec.spans_m)
+            out.append(
+                f"section {k + 1:<4d} spans {sec.first_span + 1}-{sec.first_span + sec.n_spans} ({spans} m, ruling "
+                f"{sec.ruling_span_m:.1f} m): static {sec.static_tension_N:.1f} N{wind}, min {max(lo, 0.0):.1f} N, "
+                f"peak {hi:.1f} N ({hi / sec.static_tension_N:.3f} x static)"
+            )
+        return out
+
     def _wind_static(self) -> str:
         t = getattr(self.info, "static_tension_wind_N", 0.0)
         return f" (under the mean wind {t:.1f} N)" if t > 0.0 else ""
 
     def lines(self) -> list[str]:
         info, st = self.info, self.stats
-        T_ref = info.T_ref_N
         to_s = 1.0 / info.omega_ref
         out = [
             f"scenario     {info.scenario_name}: {info.description}",
             f"numerics     {info.scheme}, {info.cells_per_span} cells/span, dt = {info.dt_s:.4g} s "
             f"(dt* = {info.dt_star:.3g}), {st.steps} steps to t = {st.t_star * to_s:.4g} s, "
             f"c dt/ds <= {info.cfl_max:.3f}",
-            f"tension      static {info.static_tension_N:.1f} N{self._wind_static()}, "
-            f"min {max(st.tension_min_star, 0) * T_ref:.1f} N, "
-            f"peak {st.tension_max_star * T_ref:.1f} N ({st.tension_max_star / info.mu:.3f} x static)",
+            *self._tension_lines(),
             f"displacement largest up {self.up:.3f} m, down {self.down:.3f} m from the static shape; "
             f"cable between z = {self.z_min:.3f} m and {self.z_max:.3f} m",
         ]

@@ -186,3 +186,6 @@ class RunInfo:
     #: Lines of several tension sections: one entry per section (the scalar fields above then describe
     #: the first section, static tensions the largest); empty for a line of one section.
     sections: tuple[SectionInfo, ...] = ()
+    #: Static mid-span sag of every span [m] (spans of different lengths sag differently); empty in
+    #: recordings made before sections existed: then every span sags sag_m.
+    span_sags_m: tuple[float, ...] = ()

@@ -7,7 +7,7 @@ Everything here is dimensional (SI) on the way in; the scaled quantities of the 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -201,6 +201,27 @@ def section_lengths(spans_over_L: np.ndarray, eps: float, mu: float) -> np.ndarr
     if not np.all(1.0 + e2 * mu - 8.0 * e2 * lam**2 > 0.0):
         raise InputError("a span is too long against the section's ruling span for the shallow-cable model")
     return lam
+
+
+def sag_for_tension(p: LineParams, tension_N: float) -> float:
+    """The static sag D [m] of the (ruling) span of p at which the static horizontal tension
+    mu T_ref = m g L^2 / (8 D) equals tension_N (the other way of giving a section's stringing)."""
+    from scipy.optimize import brentq
+
+    def excess(D: float) -> float:
+        return solve_statics(replace(p, sag=D)).static_tension_N - tension_N
+
+    lo, hi = 1e-4 * p.span, 0.999 * MAX_SAG_RATIO * p.span
+    try:
+        f_lo, f_hi = excess(lo), excess(hi)
+    except InputError:
+        f_lo = f_hi = math.nan
+    if not (f_lo > 0.0 > f_hi):
+        raise InputError(
+            f"tension_N {tension_N:g} N is outside what a {p.span:g} m span of this conductor can hang at in the "
+            f"shallow-cable model (sag between {lo:g} m and {hi:g} m)"
+        )
+    return float(brentq(excess, lo, hi, xtol=1e-12, rtol=1e-14))
 
 
 def static_Y(s: np.ndarray) -> np.ndarray:

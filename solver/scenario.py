@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError
-from .line import LineParams
+from .line import LineParams, sag_for_tension
 
 LINE_KEYS = {
     "mass_kg_per_m": "m",
@@ -28,6 +28,8 @@ LINE_KEYS = {
 }
 SHAPE_KEYS = ("factor", "min_sag_m", "profile_x_m")
 PERTURB_KEYS = ("perturb_z_m", "perturb_y_m", "perturb_loops")
+#: [line] (or [[line.section]]) keys of a section of unequal spans and of a section strung to a tension.
+SPAN_KEYS = ("spans_m", "tension_N")
 SECTION_KEYS = ("conductor", "diameter_m", "ice_thickness_m", "ice_density_kg_m3", "rated_strength_N")
 WIND_KEYS = ("speed_m_s", "air_density_kg_m3", "aero", "alpha0_deg")
 DAMPING_KEYS = ("ratio", "frequency_hz", "coefficient_N_s_per_m2")
@@ -149,6 +151,23 @@ class Scenario:
     section: Section = field(default_factory=Section)
     wind: Wind | None = None
     damping: Damping | None = None
+    #: Tension sections after the first (`line`), each between two strain towers (MODEL.md section 8).
+    more_sections: tuple[LineParams, ...] = ()
+
+    @property
+    def sections(self) -> tuple[LineParams, ...]:
+        """Every tension section of the line, in order along it."""
+        return (self.line, *self.more_sections)
+
+    @property
+    def n_spans_total(self) -> int:
+        return sum(p.n_spans for p in self.sections)
+
+    def section_scenario(self, k: int) -> Scenario:
+        """The scenario of tension section k alone (its spans' initial shapes, the same everything else)."""
+        first = sum(p.n_spans for p in self.sections[:k])
+        p = self.sections[k]
+        return replace(self, line=p, more_sections=(), initial=self.initial[first : first + p.n_spans])
 
     @property
     def forced(self) -> bool:
@@ -296,13 +315,16 @@ def parse_scenario(data: dict, name: str, source: str = "") -> Scenario:
     where = source or name
     _unknown(data, ("name", "description", "line", "initial", "numerics", "run", "wind", "damping"), "top level")
     line_t = _table(data, "line", where)
-    _unknown(line_t, (*LINE_KEYS, *SECTION_KEYS), "line")
+    _unknown(line_t, (*LINE_KEYS, *SECTION_KEYS, *SPAN_KEYS, "section"), "line")
     kwargs: dict[str, Any] = {}
     for key, attr in LINE_KEYS.items():
         if key in line_t:
             kwargs[attr] = line_t[key]
     section, kwargs = _section(line_t, kwargs)
-    line = LineParams(**kwargs)
+    sections = _tension_sections(line_t, kwargs)
+    line = sections[0]
+    n_total = sum(p.n_spans for p in sections)
+    span_lengths = [float(x) for p in sections for x in p.span_lengths_m]
     wind = _wind(data["wind"]) if "wind" in data else None
     damping = _damping(data["damping"]) if "damping" in data else None
     if wind is not None and section.diameter_m <= 0.0:
@@ -313,13 +335,16 @@ def parse_scenario(data: dict, name: str, source: str = "") -> Scenario:
     if spans is not None:
         if set(init_t) != {"span"}:
             raise InputError("[initial] takes either one shape for all spans or [[initial.span]] entries, not both")
-        if not isinstance(spans, list) or len(spans) != line.n_spans:
+        if not isinstance(spans, list) or len(spans) != n_total:
             got = len(spans) if isinstance(spans, list) else spans
-            raise InputError(f"[[initial.span]] must have one entry per span ({line.n_spans}), got {got}")
-        shapes = tuple(_shape(t, f"initial.span[{i + 1}]", line.span) for i, t in enumerate(spans))
+            raise InputError(f"[[initial.span]] must have one entry per span ({n_total}), got {got}")
+        shapes = tuple(_shape(t, f"initial.span[{i + 1}]", span_lengths[i]) for i, t in enumerate(spans))
     else:
-        shape = _shape(init_t or ({} if wind is not None else {"factor": 1.0}), "initial", line.span)
-        shapes = (shape,) * line.n_spans
+        table = init_t or ({} if wind is not None else {"factor": 1.0})
+        if "profile_x_m" in table and len(set(span_lengths)) > 1:
+            raise InputError("[initial] profile_x_m needs spans of one length; give [[initial.span]] per span")
+        shape = _shape(table, "initial", span_lengths[0])
+        shapes = (shape,) * n_total
 
     num_t = _table(data, "numerics", where)
     _unknown(num_t, ("scheme", "cells_per_span", "dt_s", "dt_star", "cfl"), "numerics")
@@ -349,7 +374,63 @@ def parse_scenario(data: dict, name: str, source: str = "") -> Scenario:
     _validate_output(output)
     desc = data.get("description", "")
     sc = Scenario(str(data.get("name", name)), str(desc), line, shapes, numerics, output, source)
-    return replace(sc, section=section, wind=wind, damping=damping)
+    return replace(sc, section=section, wind=wind, damping=damping, more_sections=sections[1:])
+
+
+def _span_list(t: dict, where: str) -> tuple[float, ...] | None:
+    spans = t.get("spans_m")
+    if spans is None:
+        return None
+    if "span_m" in t or "n_spans" in t:
+        raise InputError(f"[{where}] takes spans_m or span_m with n_spans, not both")
+    numbers = isinstance(spans, list) and all(isinstance(x, int | float) and not isinstance(x, bool) for x in spans)
+    ok = numbers and len(spans) > 0
+    if not ok or not all(math.isfinite(x) and x > 0 for x in spans):
+        raise InputError(f"{where}.spans_m must be a non-empty list of span lengths > 0 in m, got {spans!r}")
+    return tuple(float(x) for x in spans)
+
+
+def _one_section(t: dict, kwargs: dict[str, Any], where: str) -> LineParams:
+    """LineParams of one tension section from its keys (spans_m or span_m + n_spans; sag_m or
+    tension_N) and the line's common ones."""
+    kw = dict(kwargs)
+    spans = _span_list(t, where)
+    if spans is not None:
+        kw["spans_m"], kw["n_spans"] = spans, len(spans)
+    H = _number(t, "tension_N", where)
+    if H is not None:
+        if "sag_m" in t:
+            raise InputError(f"[{where}] takes only one of sag_m, tension_N, got both")
+        provisional = LineParams(**{**kw, "sag": 0.01 * (kw.get("span") or LineParams.span)})
+        kw["sag"] = sag_for_tension(provisional, H)
+    return LineParams(**kw)
+
+
+def _tension_sections(line_t: dict, kwargs: dict[str, Any]) -> tuple[LineParams, ...]:
+    """[line] alone (one section) or its [[line.section]] entries, which share the other [line] keys."""
+    entries = line_t.get("section")
+    if entries is None:
+        return (_one_section(line_t, kwargs, "line"),)
+    if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
+        raise InputError("[[line.section]] must be one or more tables (one per tension section)")
+    own = [k for k in (*SPAN_KEYS, "span_m", "sag_m", "n_spans") if k in line_t]
+    if own:
+        raise InputError(f"[line] with [[line.section]] entries gives {', '.join(own)} per section, not in [line]")
+    common = {k: v for k, v in kwargs.items() if k not in ("span", "sag", "n_spans")}
+    out = []
+    for i, e in enumerate(entries):
+        where = f"line.section[{i + 1}]"
+        _unknown(e, ("spans_m", "span_m", "n_spans", "sag_m", "tension_N"), where)
+        kw = dict(common)
+        for key, attr in (("span_m", "span"), ("sag_m", "sag"), ("n_spans", "n_spans")):
+            if key in e:
+                kw[attr] = e[key]
+        if "sag_m" not in e and "tension_N" not in e:
+            raise InputError(f"[{where}] needs sag_m or tension_N")
+        if "spans_m" not in e and "span_m" not in e:
+            raise InputError(f"[{where}] needs spans_m, or span_m with n_spans")
+        out.append(_one_section(e, kw, where))
+    return tuple(out)
 
 
 def _section(line_t: dict, kwargs: dict[str, Any]) -> tuple[Section, dict[str, Any]]:
@@ -455,6 +536,18 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
 def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
     """The TOML document (as a dict) that `parse_scenario` turns back into an equal Scenario."""
     line = {key: getattr(sc.line, attr) for key, attr in LINE_KEYS.items()}
+    own = ("span_m", "sag_m", "n_spans")
+
+    def section_keys(p: LineParams) -> dict[str, Any]:
+        if p.spans_m:
+            return {"spans_m": list(p.spans_m), "sag_m": p.sag}
+        return {"span_m": p.span, "sag_m": p.sag, "n_spans": p.n_spans}
+
+    if sc.more_sections:
+        line = {k: v for k, v in line.items() if k not in own}
+        line["section"] = [section_keys(p) for p in sc.sections]
+    elif sc.line.spans_m:
+        line = {k: v for k, v in line.items() if k not in own} | section_keys(sc.line)
 
     sec = sc.section
     if sec.conductor:
@@ -523,7 +616,9 @@ def scenario_to_toml(sc: Scenario) -> str:
         out.extend(f"{k} = {_toml_value(v)}" for k, v in t.items())
         out.append("")
 
-    table("[line]", d["line"])
+    table("[line]", {k: v for k, v in d["line"].items() if k != "section"})
+    for sec in d["line"].get("section", ()):
+        table("[[line.section]]", sec)
     if "span" in d["initial"]:
         for s in d["initial"]["span"]:
             table("[[initial.span]]", s)

@@ -46,6 +46,9 @@ class RunStats:
     unloaded_events: list[tuple[float, int]] = field(default_factory=list)  # (t*, support k)
     wall_s: float = 0.0
     solver_wall_s: float = 0.0
+    #: Lines of several tension sections: each section's extreme tensions [N] (empty otherwise).
+    section_tension_max_N: list[float] = field(default_factory=list)
+    section_tension_min_N: list[float] = field(default_factory=list)
 
     @property
     def slack_time_star(self) -> float:
@@ -71,7 +74,15 @@ def initial_Y(shape: InitialShape, s: np.ndarray, statics: Statics, span: int = 
 
 
 class Simulation:
-    """One run of a scenario. Build it, then iterate `frames()` once."""
+    """One run of a scenario. Build it, then iterate `frames()` once. A scenario of several tension
+    sections builds a `solver.line_run.LineSimulation` (same interface)."""
+
+    def __new__(cls, scenario: Scenario):
+        if cls is Simulation and len(scenario.more_sections):
+            from .line_run import LineSimulation
+
+            return LineSimulation(scenario)
+        return super().__new__(cls)
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
@@ -233,6 +244,7 @@ class Simulation:
             initial_energy_J=self.E0 * st.energy_scale_J,
             tension_bound_N=self.tension_bound_star * st.T_ref,
             cfl_max=self.cfl_max,
+            span_sags_m=tuple(float(x) for x in p.sag * self.lengths**2),
             geometry=self.geometry,
             **self._wind_info(),
         )
