@@ -48,7 +48,7 @@ def arm_segments(g: LineGeometry) -> np.ndarray:
 
 def ground_rect(g: LineGeometry, margin_m: float = 40.0) -> tuple[np.ndarray, np.ndarray]:
     """The ground as a strip under the line: (4, 3) corners and (2, 3) triangle indices."""
-    x0, x1 = -margin_m, g.n_spans * g.span_m + margin_m
+    x0, x1 = -margin_m, g.length_m + margin_m
     y = margin_m
     z = g.ground_z
     verts = np.array([[x0, -y, z], [x1, -y, z], [x1, y, z], [x0, y, z]], dtype=np.float64)
@@ -59,7 +59,7 @@ def home_camera(g: LineGeometry, distance: float = 0.9) -> tuple[np.ndarray, np.
     """(eye position, look-at point) from which the whole line is in view: from the side and a
     little above, looking slightly along the line so the near span shows its sag. `distance` is
     in units of the line's length (0.9 fits a 3:2 view with a 45-degree field of view)."""
-    length = g.n_spans * g.span_m
+    length = g.length_m
     centre = np.array([0.5 * length, 0.0, 0.4 * g.ground_z])
     direction = np.array([-0.3, -1.0, 0.12])
     eye = centre + distance * length * direction / np.linalg.norm(direction)
@@ -75,7 +75,8 @@ def tower_close_up(g: LineGeometry, k: int | None = None) -> tuple[np.ndarray, n
 
 
 def strings_segments(frame: Frame) -> np.ndarray:
-    """Suspension strings (N - 1, 2, 3): pivot on the cross-arm to the clamp holding the cable."""
+    """Suspension strings (K, 2, 3): pivot on the cross-arm to the clamp holding the cable (one per
+    suspension tower; strain towers hold the cable directly)."""
     return np.stack([frame.string_pivot_xyz, frame.string_end_xyz], axis=1)
 
 
@@ -83,7 +84,8 @@ def chord_x(g: LineGeometry, n_points: int) -> np.ndarray:
     """x of the straight chords between the attachment points, (N, n_points) [m]: the reference
     for exaggerating the cable's motion along the line."""
     s = np.linspace(0.0, 1.0, n_points)
-    return (np.arange(g.n_spans)[:, None] + s[None, :]) * g.span_m
+    x = g.tower_top[:, 0]
+    return x[:-1, None] + (x[1:] - x[:-1])[:, None] * s[None, :]
 
 
 def exaggerate_cable(cable_xyz: np.ndarray, x_ref: np.ndarray, horizontal: float) -> np.ndarray:
@@ -123,12 +125,21 @@ def exaggerate_y(xyz: np.ndarray, factor: float) -> np.ndarray:
 
 def scenario_lines(info) -> list[tuple[str, str]]:
     """The scenario's key numbers as (label, value) pairs, SI units (and the wind, if any)."""
-    rows = [
-        ("scenario", info.scenario_name),
-        ("spans", f"{info.n_spans} x {info.span_m:g} m"),
-        ("sag", f"{info.sag_m:g} m"),
+    spans = getattr(info.geometry, "span_lengths_m", None)
+    if spans is not None and not np.all(np.asarray(spans) == spans[0]):
+        span_text = f"{info.n_spans} spans of {min(spans):g}-{max(spans):g} m"
+    else:
+        span_text = f"{info.n_spans} x {info.span_m:g} m"
+    rows = [("scenario", info.scenario_name), ("spans", span_text)]
+    if getattr(info, "sections", ()):
+        rows.append(("tension sections", str(len(info.sections))))
+        for k, sec in enumerate(info.sections):
+            rows.append((f"section {k + 1}", f"spans {sec.first_span + 1}-{sec.first_span + sec.n_spans}, "
+                         f"static {sec.static_tension_N:.0f} N"))  # fmt: skip
+    else:
+        rows += [("sag", f"{info.sag_m:g} m"), ("static tension", f"{info.static_tension_N:.1f} N")]
+    rows += [
         ("string length", f"{info.string_length_m:g} m"),
-        ("static tension", f"{info.static_tension_N:.1f} N"),
         ("tension bound", f"{info.tension_bound_N:.1f} N"),
         ("scheme", f"{info.scheme}, {info.cells_per_span} cells/span"),
         ("time step", f"{info.dt_s * 1e3:.4g} ms (c dt/ds <= {info.cfl_max:.3f})"),

@@ -110,10 +110,10 @@ class ViserSink(Sink):
         server.initial_camera.position = tuple(eye)
         server.initial_camera.look_at = tuple(target)
         server.initial_camera.up = (0.0, 0.0, 1.0)
-        server.initial_camera.far = 20.0 * g.n_spans * g.span_m
+        server.initial_camera.far = 20.0 * g.length_m
         root = scene.add_frame("/line", show_axes=False)
         self._root = root
-        length = g.n_spans * g.span_m
+        length = g.length_m
         scene.add_grid(
             "/line/ground",
             width=length + 80.0,
@@ -203,7 +203,8 @@ class ViserSink(Sink):
                 "Show t [s]", 0.0, max(info.t_end_s, 1e-9), 0.01, 0.0, disabled=True, hint="after the run: scrub"
             )
         with gui.add_folder("Tension"):
-            self._tension = gui.add_number("Tension [N]", 0.0, disabled=True, step=0.1)
+            label = "Highest section tension [N]" if getattr(info, "sections", ()) else "Tension [N]"
+            self._tension = gui.add_number(label, 0.0, disabled=True, step=0.1)
             self._state = gui.add_text("Cable", "-", disabled=True)
             self._uplot = gui.add_uplot(
                 (np.zeros(1), np.zeros(1), np.full(1, info.static_tension_N / 1e3)),
