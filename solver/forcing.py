@@ -75,7 +75,7 @@ class Forcing:
     force_scale: float  # scaled acceleration per N/m: 8 mu / (m g)
     fy0: float  # static aerodynamic acceleration across the line (scaled)
     fz0: float  # ... and vertical
-    #: sum lambda^3 / Lambda over the section's span lengths (MODEL.md section 8); 1 for equal spans.
+    #: sum lambda^3 / Lambda over the section's span lengths (docs/sections.md); 1 for equal spans.
     r3: float = 1.0
 
     @staticmethod
@@ -218,7 +218,7 @@ def energy_star_3d(
     Yt: np.ndarray, Zt: np.ndarray, Y: np.ndarray, T: float, mu: float, ds, Lambda: float | None = None
 ) -> float:
     """E = sum_n int ((1/2)(Y*_t^2 + Z*_t^2) + 8 mu Y*) ds + (N/2) T+^2, trapezoid rule on the nodes
-    (ds per row and N -> Lambda for spans of different lengths, MODEL.md section 8)."""
+    (ds per row and N -> Lambda for spans of different lengths, docs/sections.md)."""
     dens = 0.5 * (Yt * Yt + Zt * Zt) + 8.0 * mu * Y
     integral = trapezoid_total(dens, ds)
     Tp = max(T, 0.0)

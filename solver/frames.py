@@ -113,7 +113,7 @@ class Frame:
     #: damping [J]: energy_J - energy_J(t = 0) = work_in_J - damping_loss_J up to the scheme's error.
     work_in_J: float = 0.0
     damping_loss_J: float = 0.0
-    #: A line of several tension sections (MODEL.md section 8): each section's horizontal tension [N]
+    #: A line of several tension sections (docs/sections.md): each section's horizontal tension [N]
     #: and T* (its own scales); tension_N above is then the largest of them. None for one section.
     section_tension_N: np.ndarray | None = None
     section_tension_star: np.ndarray | None = None
@@ -121,7 +121,7 @@ class Frame:
 
 @dataclass(frozen=True)
 class SectionInfo:
-    """One tension section of a line of several (MODEL.md section 8): spans first_span ..
+    """One tension section of a line of several (docs/sections.md): spans first_span ..
     first_span + n_spans - 1 between two strain towers, with their lengths [m], the ruling span and its
     static sag [m], the static horizontal tension [N] and the section's own scales (T* = T / T_ref_N,
     t* = omega_ref t, dt_star its time step in t*)."""

@@ -28,7 +28,7 @@ def _check_positive(name: str, value: float, unit: str) -> float:
 
 
 def ruling_span(spans: tuple[float, ...] | np.ndarray) -> float:
-    """The ruling span sqrt(sum S^3 / sum S) of a tension section (MODEL.md section 8): the one span
+    """The ruling span sqrt(sum S^3 / sum S) of a tension section (docs/sections.md): the one span
     whose tension-sag behaviour stands for the section's. Exactly S for equal spans."""
     S = np.asarray(spans, dtype=float)
     if np.all(S == S[0]):
@@ -89,7 +89,7 @@ class Statics:
 
     L: unstretched length per span [m]; eps = D/L; mu = alpha L^4 / D^2 (the static scaled tension T0*);
     S0 = mu - 8/3; T_ref = eps^2 EA [N]; omega_ref = eps sqrt(EA/m) / L [1/s], so t = t_star / omega_ref.
-    With spans of different lengths (MODEL.md section 8) the scales are the reference (ruling) span's:
+    With spans of different lengths (docs/sections.md) the scales are the reference (ruling) span's:
     lengths = L_n / L per span, sigma = the per-span offsets of the string coupling
     X*(end; n) = X*(0; n + 1) + sigma_n, S0 = sum(sigma) / sum(lengths); equal spans: lengths 1, sigma S0.
     """
@@ -188,7 +188,7 @@ def solve_statics(p: LineParams) -> Statics:
 
 def section_lengths(spans_over_L: np.ndarray, eps: float, mu: float) -> np.ndarray:
     """Unstretched span lengths lambda_n = L_n / L of a section strung so that every suspension string
-    hangs plumb in the static state at T0* = mu (MODEL.md section 8): the roots near S_n / S of
+    hangs plumb in the static state at T0* = mu (docs/sections.md): the roots near S_n / S of
     lambda (1 + eps^2 mu) - (8/3) eps^2 lambda^3 = S_n / L (lambda = 1 for the reference span itself)."""
     e2 = eps * eps
     lam = spans_over_L / (1.0 + e2 * (mu - 8.0 / 3.0))

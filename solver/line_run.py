@@ -1,4 +1,4 @@
-"""A line of several tension sections (MODEL.md section 8): one `Simulation` per section, in lockstep.
+"""A line of several tension sections (docs/sections.md): one `Simulation` per section, in lockstep.
 
 Strain (dead-end) towers hold the cable directly, so the sections share no tension and no motion:
 each is the reduced model of its own spans with its own horizontal tension and scales (T_ref,

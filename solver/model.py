@@ -30,7 +30,7 @@ def w2_segments(w: np.ndarray, ds: float) -> np.ndarray:
 
 def tension_star(S0: float, w2_per_span: np.ndarray, Lambda: float | None = None) -> float:
     """T* = S0 + (1/(2N)) sum_n integral w_n^2 (MODEL.md section 2); with spans of different lengths
-    N is Lambda, the sum of their lengths in reference units (MODEL.md section 8)."""
+    N is Lambda, the sum of their lengths in reference units (docs/sections.md)."""
     n = w2_per_span.shape[0] if Lambda is None else Lambda
     return float(S0 + np.sum(w2_per_span) / (2.0 * n))
 
@@ -67,7 +67,7 @@ def reconstruct_X(
     """X*(s; n) from X*_s + w^2/2 = T* (Algorithm 1 step 8) with X*(0; 1) = 0 and the coupling
     X*(1; n) = X*(0; n + 1) + S0. With the tension law this gives X*(1; N) = S0, the fixed far end.
     With out-of-plane motion (`solver.forcing`) w^2 is Y*_s^2 + Z*_s^2, w_across = Z*_s.
-    Spans of different lengths (MODEL.md section 8): ds per row (a column), span n covers
+    Spans of different lengths (docs/sections.md): ds per row (a column), span n covers
     x* in [0, lengths[n]] and the coupling offset is sigma[n].
     """
     n_spans, n_nodes = w.shape
@@ -96,7 +96,7 @@ def energy_star(
     v: np.ndarray, Y: np.ndarray, T: float, mu: float, t_star: float, ds, Lambda: float | None = None
 ) -> float:
     """E = sum_n integral ((1/2) Y*_t^2 + 8 mu Y*) ds + (N/2) T+^2 (MODEL.md section 3); with spans of
-    different lengths ds per row (a column) and N -> Lambda (MODEL.md section 8).
+    different lengths ds per row (a column) and N -> Lambda (docs/sections.md).
 
     Conserved by the continuous model; Y*_t = v - 8 mu t. Trapezoid rule on the nodes.
     """
@@ -127,7 +127,7 @@ def tension_bound_star(
     E / N >= T+^2 / 2 - (8 mu / pi) sqrt(2 (T - S0)) at every instant; the bound is the largest T
     where equality holds (the state's own T0 satisfies the inequality, so it brackets the root).
     Used to choose a time step that stays stable for the whole run. Spans of lengths lambda_n
-    (MODEL.md section 8): |int Y_n| <= lambda_n^(3/2) ||w_n|| / pi, so N -> Lambda = sum lambda and
+    (docs/sections.md): |int Y_n| <= lambda_n^(3/2) ||w_n|| / pi, so N -> Lambda = sum lambda and
     the square root gains the factor sum lambda^3 / Lambda.
     """
     if lengths is None:

@@ -151,7 +151,7 @@ class Scenario:
     section: Section = field(default_factory=Section)
     wind: Wind | None = None
     damping: Damping | None = None
-    #: Tension sections after the first (`line`), each between two strain towers (MODEL.md section 8).
+    #: Tension sections after the first (`line`), each between two strain towers (docs/sections.md).
     more_sections: tuple[LineParams, ...] = ()
 
     @property

@@ -57,7 +57,7 @@ class RunStats:
 
 def initial_Y(shape: InitialShape, s: np.ndarray, statics: Statics, span: int = 0) -> np.ndarray:
     """Scaled initial shape Y*(s) of span `span` from its description (without its perturbation).
-    A span of length lambda (reference units, MODEL.md section 8) hangs in lambda^2 Y0*(s)."""
+    A span of length lambda (reference units, docs/sections.md) hangs in lambda^2 Y0*(s)."""
     lam = float(statics.lengths[span])
     static = static_Y(s) if lam == 1.0 else lam * lam * static_Y(s)
     if shape.kind == "equilibrium":  # without wind: the static shape (with wind: `solver.forcing`)
@@ -94,7 +94,7 @@ class Simulation:
         self.forcing: Forcing | None = None
         self.ds = 1.0 / num.cells_per_span
         self.s = np.linspace(0.0, 1.0, num.cells_per_span + 1)
-        #: Spans of different lengths (MODEL.md section 8): each solved on x* in [0, lambda_n] with
+        #: Spans of different lengths (docs/sections.md): each solved on x* in [0, lambda_n] with
         #: cell size lambda_n ds; dsr is that per span as a column (the scalar ds for equal spans).
         self.lengths = st.lengths
         self.Lambda = st.Lambda if not st.equal_spans else p.n_spans

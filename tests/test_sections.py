@@ -1,4 +1,4 @@
-"""Lines of tension sections with spans of different lengths (MODEL.md section 8)."""
+"""Lines of tension sections with spans of different lengths (docs/sections.md)."""
 
 import dataclasses
 import math
