@@ -1,6 +1,7 @@
 """Cell-updates per second of every scheme inside the real solver, numpy and numba side by side.
 
     python bench/kernels_bench.py [--budget 0.4] [--schemes upwind,ader3,...] [--sizes 2x100,2x1000,100x100]
+    python bench/kernels_bench.py --ader3 [--repeats 3]   # ader3: general numba kernels vs ader3_nb
 
 Each measurement is a `Simulation` of thesis-8m (spans x cells changed; the thesis's initial shape on
 every span) stepped through `Simulation.frames()` - tension law, stability check, span ends, support
@@ -9,6 +10,10 @@ excluded). Updates = steps x rows x points per row (upwind: nodes, cells + 1; AD
 modes = cells). The numba kernels are compiled (or loaded from the cache) by a warm-up run first,
 and the first-call compile time with an empty cache is measured separately (`--compile`).
 Prints a markdown table. Takes ~2 minutes at the default budget.
+
+`--ader3`: ader3 with the general ADER kernels (`ader_nb`, GALLOP_ADER3_FAST=0) and with the fast
+linear-map kernels (`ader3_nb`, the default) side by side, interleaved, median of `--repeats` runs at each
+size, then the issue's line: 100 spans x 100 cells, 60 s simulated at cfl 0.9 (as bench/cases_bench.py).
 """
 
 from __future__ import annotations
@@ -22,9 +27,12 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from solver import Simulation, load_scenario  # noqa: E402
+from solver.schemes import ader  # noqa: E402
 
 SIZES = ((2, 100), (2, 1000), (100, 100))
 SCHEMES = ("upwind", "ader2", "ader3", "ader3-eno", "ader4", "ader5", "modal")
@@ -42,8 +50,9 @@ def scenario(spans: int, cells: int, scheme: str, steps: int | None = None):
     return sc
 
 
-def rate(spans: int, cells: int, scheme: str, kernels: str, budget: float) -> tuple[float, int]:
+def rate(spans: int, cells: int, scheme: str, kernels: str, budget: float, fast: bool = True) -> tuple[float, int]:
     os.environ["GALLOP_KERNELS"] = kernels
+    os.environ[ader.FAST_ENV] = "1" if fast else "0"
     steps = 8
     while True:
         sim = Simulation(scenario(spans, cells, scheme, steps))
@@ -83,15 +92,59 @@ def compile_times(schemes: list[str]) -> tuple[float, float, float]:
     return imp, cold, warm, float(r.stdout.split()[1])
 
 
+def long_line(spans: int = 100, cells: int = 100, t_end_s: float = 60.0):
+    sc = load_scenario("thesis-8m")
+    sc = dataclasses.replace(sc, line=dataclasses.replace(sc.line, n_spans=spans), initial=(sc.initial[0],) * spans)
+    return sc.with_overrides(scheme="ader3", cells_per_span=cells, cfl=0.9, t_end_s=t_end_s, every_steps=10**9)
+
+
+def ader3_fast(sizes, budget: float, repeats: int) -> None:
+    """ader3: general numba kernels against ader3_nb, interleaved, medians."""
+    os.environ["GALLOP_KERNELS"] = "numba"
+    for fast in (False, True):  # warm-up
+        os.environ[ader.FAST_ENV] = "1" if fast else "0"
+        list(Simulation(scenario(2, 20, "ader3", 4)).frames())
+    print("| ader3, spans x cells | general numba [cell-updates/s] | ader3_nb [cell-updates/s] | speed-up |")
+    print("|---|---|---|---|")
+    for spans, cells in sizes:
+        runs = {False: [], True: []}
+        for _ in range(repeats):
+            for fast in (False, True):
+                runs[fast].append(rate(spans, cells, "ader3", "numba", budget, fast)[0])
+        old, new = (float(np.median(runs[k])) for k in (False, True))
+        print(f"| {spans}x{cells} | {old:.3g} | {new:.3g} | {new / old:.1f}x |", flush=True)
+    walls = {False: [], True: []}
+    for _ in range(repeats):
+        for fast in (False, True):
+            os.environ[ader.FAST_ENV] = "1" if fast else "0"
+            sim = Simulation(long_line())
+            for _ in sim.frames():
+                pass
+            walls[fast].append(sim.stats.solver_wall_s)
+    cells = sim.scheme.v.size
+    for fast in (False, True):
+        c = float(np.median(walls[fast]))
+        label = "ader3_nb" if fast else "general numba"
+        print(f"\n100 spans x 100 cells, 60 s simulated, ader3 cfl 0.9, {label}: {sim.n_steps} steps, compute "
+              f"{c:.3f} s (median of {repeats}), {sim.n_steps * cells / c:.3g} cell-updates/s, "
+              f"real-time factor {60.0 / c:.0f}x")  # fmt: skip
+    os.environ.pop(ader.FAST_ENV, None)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--budget", type=float, default=0.4, help="seconds of compute per measurement")
     ap.add_argument("--schemes", default=",".join(SCHEMES))
     ap.add_argument("--sizes", default=",".join(f"{a}x{b}" for a, b in SIZES))
     ap.add_argument("--compile", action="store_true", help="also measure compile and cached start-up times")
+    ap.add_argument("--ader3", action="store_true", help="only ader3: general numba kernels vs ader3_nb, and the line")
+    ap.add_argument("--repeats", type=int, default=3, help="--ader3: runs per measurement (median)")
     a = ap.parse_args()
     schemes = a.schemes.split(",")
     sizes = [tuple(int(x) for x in s.split("x")) for s in a.sizes.split(",")]
+    if a.ader3:
+        ader3_fast(sizes, a.budget, a.repeats)
+        return
     if a.compile:
         imp, cold, warm, np_run = compile_times(schemes)
         print(f"import solver {imp:.2f} s; first run of {len(schemes)} schemes with an empty numba cache {cold:.2f} s, "

@@ -15,6 +15,7 @@ Conversions at the interface (`base.CableScheme`):
 
 from __future__ import annotations
 
+import os
 from math import comb, factorial
 
 import numpy as np
@@ -23,6 +24,9 @@ from ..errors import InputError
 from . import ader_core, ader_source, kernels
 from .base import CableScheme
 from .reconstruct import coefficients, eno_starts, evaluate, fixed_starts, stencil_matrices
+
+#: Environment switch of the fast ader3 kernels (`Ader.fast`): "0" builds schemes with the general ones.
+FAST_ENV = "GALLOP_ADER3_FAST"
 
 
 class Ader(CableScheme):
@@ -57,6 +61,9 @@ class Ader(CableScheme):
             self._nb = ader_nb
             self._tabs_dt: tuple[float, tuple] | None = None
             self._PQ = self._xq[..., None] ** np.arange(self.order)
+        #: ader3 (m = 3, r = 1) with numba kernels: `step` and `advance` run the linear-map kernels of
+        #: `ader3_nb`; False (or GALLOP_ADER3_FAST=0 when the scheme is built): the general `ader_nb` ones.
+        self.fast = self.kernels == "numba" and (m, self.shift) == (3, 1) and os.environ.get(FAST_ENV, "1") != "0"
 
     # -- representation -------------------------------------------------------------------------
     def _coefficients(self) -> tuple[np.ndarray, np.ndarray]:
@@ -126,6 +133,14 @@ class Ader(CableScheme):
         return total / (2.0 * self.tension_spans)
 
     def step(self, T: float, t_star: float, dt_star: float) -> None:
+        if self.fast:
+            from . import ader3_nb
+
+            ader3_nb.step(self.v, self.w, T, t_star, dt_star, self.ds_rows, self._rates(), self.tension_law,
+                          float(self.tension_spans), self._tabs(dt_star), stencil_matrices(3))  # fmt: skip
+            self.t_star = t_star + dt_star
+            self._coef = None
+            return
         cv, cw = self._coefficients()
         if self.kernels == "numba":
             rates, tabs = self._rates(), self._tabs(dt_star)
@@ -206,10 +221,18 @@ class Ader(CableScheme):
         cv, cw = (c.copy() for c in self._coefficients())
         starts, eno = self._stencil()
         Ts, first = np.empty(n), np.full(max(n_pull - 1, 0), -1, dtype=np.int64)
-        done, status = self._nb.advance(
-            self.v, self.w, cv, cw, starts, eno, stencil_matrices(self.order), T, n0, n, dt_star, self.ds_rows,
-            self._rates(), S0, self.tension_spans, limit, n_pull, self._tabs(dt_star), Ts, first,
-        )  # fmt: skip
+        if self.fast:
+            from . import ader3_nb
+
+            done, status = ader3_nb.advance(
+                self.v, self.w, cv, cw, stencil_matrices(3), T, n0, n, dt_star, self.ds_rows, self._rates(), S0,
+                float(self.tension_spans), limit, n_pull, self._tabs(dt_star), Ts, first,
+            )  # fmt: skip
+        else:
+            done, status = self._nb.advance(
+                self.v, self.w, cv, cw, starts, eno, stencil_matrices(self.order), T, n0, n, dt_star,
+                self.ds_rows, self._rates(), S0, self.tension_spans, limit, n_pull, self._tabs(dt_star), Ts, first,
+            )  # fmt: skip
         steps = done + (status == 2)
         if steps:
             self.t_star = (n0 + steps - 1) * dt_star + dt_star
