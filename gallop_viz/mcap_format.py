@@ -124,6 +124,8 @@ def run_info_from_json(info_text: str, geometry_text: str) -> RunInfo:
         kw["strain"] = np.asarray(kw["strain"], dtype=bool)
     geometry = LineGeometry(**kw)
     raw = json.loads(info_text)
+    if "span_sags_m" in raw:
+        raw["span_sags_m"] = tuple(raw["span_sags_m"])
     raw["sections"] = tuple(SectionInfo(**{**sec, "spans_m": tuple(sec["spans_m"])}) for sec in raw.get("sections", ()))
     fields = [f for f in dataclasses.fields(RunInfo) if f.name != "geometry"]
     missing = [f.name for f in fields if f.name not in raw and f.default is dataclasses.MISSING]
