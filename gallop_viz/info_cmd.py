@@ -33,8 +33,7 @@ def describe(rec: Recording) -> list[str]:
         f"status       {rec.describe_end()}",
         f"scenario     {info.scenario_name}: {info.description}",
         f"source       {info.scenario_source or '?'}; overrides {rec.run_meta.get('overrides', '{}')}",
-        f"line         {info.n_spans} span(s) of {info.span_m:g} m, sag {info.sag_m:g} m, "
-        f"strings {info.string_length_m:g} m, static tension {info.static_tension_N:.1f} N",
+        *_line_lines(info),
         f"numerics     {info.scheme}, {info.cells_per_span} cells/span, dt = {info.dt_s:.4g} s "
         f"(dt* = {info.dt_star:.3g}), {info.n_steps} steps planned to t = {info.t_end_s:.4g} s",
     ]
@@ -68,3 +67,20 @@ def cmd_info(args: argparse.Namespace) -> int:
         return 0
     print("\n".join(describe(rec)))
     return 0
+
+
+def _line_lines(info) -> list[str]:
+    if not info.sections:
+        return [
+            f"line         {info.n_spans} span(s) of {info.span_m:g} m, sag {info.sag_m:g} m, "
+            f"strings {info.string_length_m:g} m, static tension {info.static_tension_N:.1f} N"
+        ]
+    n = len(info.sections)
+    out = [f"line         {info.n_spans} spans in {n} tension sections, strings {info.string_length_m:g} m"]
+    for k, sec in enumerate(info.sections):
+        spans = ", ".join(f"{x:g}" for x in sec.spans_m)
+        out.append(
+            f"section {k + 1:<4d} spans {sec.first_span + 1}-{sec.first_span + sec.n_spans} ({spans} m), ruling "
+            f"{sec.ruling_span_m:.1f} m, sag {sec.sag_m:.3g} m, static tension {sec.static_tension_N:.1f} N"
+        )
+    return out
