@@ -1,9 +1,11 @@
-"""The run loop of `Simulation.frames` for a scheme with compiled kernels (unforced runs).
+"""The run loop of `Simulation.frames` for a scheme with compiled kernels.
 
 Same steps, same frames, same statistics as the per-step loop in `simulation.py`, but the steps
-between two frames run in one call of the scheme's compiled `advance` (step, tension law, stability
-check and support pulls), and the per-step statistics (tension extremes, slack intervals, unloaded
-supports) are taken afterwards from the returned tension history with numpy.
+between two frames run in one call of the scheme's compiled `advance` (unforced runs) or
+`advance_forced` (wind and damping: the sources in the ADER predictor or by Strang splitting, with the
+work and damping-loss accumulators; `schemes/ader_source_nb.py`), each with the tension law, the
+stability check and the support pulls, and the per-step statistics (tension extremes, slack intervals,
+unloaded supports) are taken afterwards from the returned tension history with numpy.
 """
 
 from __future__ import annotations
@@ -15,6 +17,28 @@ import numpy as np
 
 from .errors import SimulationError, StabilityError
 from .frames import Frame
+from .schemes.base import CableScheme
+
+#: Forced runs: the methods that `advance_forced` replaces, by the scheme's `source_method`.
+_FORCED_NEEDS = {"predictor": ("step", "step_forced"), "strang": ("step", "source_points", "add_at_points")}
+
+
+def applies(sim) -> bool:
+    """True when `frames(sim)` runs sim: numba kernels and a compiled loop that is the scheme's own (no
+    subclass of the class defining it changed a method it replaces); for a forced run, an
+    `advance_forced` for the scheme's source_method (the predictor only where `step_forced` exists)."""
+    scheme = sim.scheme
+    if not scheme.has_compiled_loop():
+        return False
+    if sim.forcing is None:
+        return True
+    needs = _FORCED_NEEDS.get(scheme.source_method)
+    owner = next((k for k in type(scheme).__mro__ if "advance_forced" in vars(k)), None)
+    if needs is None or owner is None:
+        return False
+    if scheme.source_method == "predictor" and owner.step_forced is CableScheme.step_forced:
+        return False
+    return all(getattr(type(scheme), name) is getattr(owner, name) for name in needs)
 
 
 def track(stats, Ts: np.ndarray, n_first: int, dt: float, slack_since: float | None) -> float | None:
@@ -39,7 +63,7 @@ def track(stats, Ts: np.ndarray, n_first: int, dt: float, slack_since: float | N
 
 
 def frames(sim) -> Iterator[Frame]:
-    """`Simulation.frames` for `sim.scheme.kernels == "numba"` and no forcing."""
+    """`Simulation.frames` for a run that `applies`."""
     st, stats, scheme = sim.statics, sim.stats, sim.scheme
     dt, limit, every, n_steps = sim.dt_star, scheme.cfl_limit, sim.every_steps, sim.n_steps
     n_spans = sim.scenario.line.n_spans
@@ -62,7 +86,12 @@ def frames(sim) -> Iterator[Frame]:
         if n == n_steps:
             break
         k = min((n // every + 1) * every, n_steps) - n
-        Ts, first, status = scheme.advance(T, n, k, dt, st.S0, limit, n_spans)
+        if sim.forcing is None:
+            Ts, first, status = scheme.advance(T, n, k, dt, st.S0, limit, n_spans)
+        else:  # work and loss accumulate step by step in the kernel, as in the per-step loop
+            acc = np.array([sim.work_star, sim.loss_star])
+            Ts, first, status = scheme.advance_forced(T, n, k, dt, st.S0, limit, n_spans, sim.forcing, acc)
+            sim.work_star, sim.loss_star = float(acc[0]), float(acc[1])
         done = Ts.size - (status == 2)
         slack_since = track(stats, Ts[:done], n + 1, dt, slack_since)
         if first.size and first.max() >= 0:
@@ -76,7 +105,7 @@ def frames(sim) -> Iterator[Frame]:
             c = np.sqrt(max(T, 0.0))
             raise StabilityError(
                 f"tension {T * st.T_ref:.5g} N at t = {st.seconds(t):.4g} s makes c dt/ds = "
-                f"{c * dt / sim.ds:.3g} > {limit:g}: reduce the time step"
+                f"{c * dt / scheme.ds_min:.3g} > {limit:g}: reduce the time step"
             )
         if status == 2:
             t = (n + done) * dt

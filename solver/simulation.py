@@ -328,7 +328,7 @@ class Simulation:
     def frames(self) -> Iterator[Frame]:
         """Step to the end time, yielding a frame at step 0, every `every_steps` steps and at the
         last step. Raises SimulationError (after the last good frame) on non-finite values."""
-        if self.forcing is None and self.scheme.has_compiled_loop():  # steps between frames in compiled code
+        if compiled_loop.applies(self):  # steps between frames in compiled code
             yield from compiled_loop.frames(self)
             return
         st, stats, scheme = self.statics, self.stats, self.scheme

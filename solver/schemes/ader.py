@@ -239,6 +239,29 @@ class Ader(CableScheme):
         self._coef = (cv, cw) if steps else self._coef
         return Ts[:steps], first, status
 
+    def advance_forced(self, T: float, n0: int, n: int, dt_star: float, S0: float, limit: float, n_pull: int,
+                       forcing, acc: np.ndarray):  # fmt: skip
+        """Compiled forced steps n0 -> n0 + n (`ader_source_nb.advance_ader`): the sources of `forcing` in
+        the predictor or by Strang splitting (`source_method`); acc = [work, loss] accumulated in place.
+        Returns as `advance`."""
+        from . import ader_source_nb
+
+        cv, cw = (c.copy() for c in self._coefficients())
+        starts, eno = self._stencil()
+        Ts, first = np.empty(n), np.full(max(n_pull - 1, 0), -1, dtype=np.int64)
+        method = ader_source_nb.PREDICTOR if self.source_method == "predictor" else ader_source_nb.STRANG
+        done, status = ader_source_nb.advance_ader(
+            self.v, self.w, cv, cw, starts, eno, stencil_matrices(self.order), T, n0, n, dt_star, self.ds_rows,
+            self._rates(), S0, float(self.tension_spans), limit, n_pull, self._tabs(dt_star),
+            ader_source_nb.source_tables(self.order, dt_star), forcing.n_spans, *forcing._nb_args, method, Ts, first,
+            acc,
+        )  # fmt: skip
+        steps = done + (status == 2)
+        if steps:
+            self.t_star = (n0 + steps - 1) * dt_star + dt_star
+        self._coef = (cv, cw) if steps else self._coef
+        return Ts[:steps], first, status
+
 
 def make(order: int, shift: int | None, name: str, summary: str) -> type[Ader]:
     """A registered ADER scheme class of order m = `order`, left shift `shift` (None: ENO)."""

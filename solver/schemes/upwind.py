@@ -75,6 +75,19 @@ class Upwind(CableScheme):
         done, status = self._nb.advance(self.v, self.w, T, n0, n, dt_star, self.ds_rows, *rest)
         return Ts[: done + (status == 2)], first, status
 
+    def advance_forced(self, T: float, n0: int, n: int, dt_star: float, S0: float, limit: float, n_pull: int,
+                       forcing, acc: np.ndarray):  # fmt: skip
+        """Compiled forced steps n0 -> n0 + n by Strang splitting (`ader_source_nb.advance_upwind`);
+        acc = [work, loss] accumulated in place. Returns as `advance`."""
+        from . import ader_source_nb
+
+        Ts, first = np.empty(n), np.full(max(n_pull - 1, 0), -1, dtype=np.int64)
+        done, status = ader_source_nb.advance_upwind(
+            self.v, self.w, T, n0, n, dt_star, self.ds_rows, self._rates(), self.c_reg, S0, float(self.tension_spans),
+            limit, n_pull, forcing.n_spans, *forcing._nb_args, Ts, first, acc,
+        )  # fmt: skip
+        return Ts[: done + (status == 2)], first, status
+
     def nodes(self) -> tuple[np.ndarray, np.ndarray]:
         return self.v, self.w
 

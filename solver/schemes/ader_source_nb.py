@@ -1,0 +1,553 @@
+"""Compiled (numba) run loops of forced runs (wind and damping; `solver.forcing`): many steps in one call.
+
+- ADER with the sources in the space-time predictor (`ader_source.SourcePredictor` inside
+  `ader_core.step`): m Picard passes of the Cauchy-Kovalevskaya predictor with the source's time
+  derivatives fitted at the m x m space-time Gauss points, then the finite-volume update with the
+  space-time Gauss average of the source (`advance_predictor`).
+- ADER and upwind with Strang splitting (`Forcing.kick`: half a source step by RK4 at the scheme's
+  source points, the transport step, half a source step; `advance_strang_ader`, `advance_strang_upwind`).
+
+Each loop also runs the tension law T* = S0 + (1/(2 Lambda)) sum int w^2, the stability check before a
+step, the support pulls and the work and damping-loss accumulators, with the status codes of
+`upwind_nb.advance`. Cell sizes come per row (`ds`, shape (rows,)) and Lambda (`n_tension`) as a float.
+The arithmetic follows the numpy code operation by operation (no fastmath); only the order of some
+sums differs, so results agree with the per-step loop to round-off (tests/test_forced_compiled.py).
+
+Aerodynamics: the quasi-steady force of `solver.aero.forces` as `forcing_nb._rhs` evaluates it (the
+coefficient curves by `forcing_nb._curve`; for a table both curves share one search of the piece).
+Arrays: ADER averages (rows, n), coefficients (rows, n, m), predictor terms (m, rows, n, m) with the
+time-derivative order first, source values (rows, n, q, j) at space point q and time point j.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+from numba import njit
+
+from ..forcing_nb import NONE, POLYNOMIAL
+from . import upwind_nb
+from .ader_nb import coefficients
+from .upwind_nb import NONFINITE, OK, UNSTABLE
+
+
+# -- aerodynamics at one point -----------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _piece(xs, alpha):  # pragma: no cover - compiled
+    """(i, a - xs[i]) of the piece i that `forcing_nb._curve` picks for alpha (xs[i] <= a < xs[i + 1], the
+    last piece at the end, a = alpha clipped to the table): a guess for equal spacing, then moved."""
+    a = min(max(alpha, xs[0]), xs[xs.size - 1])
+    top = xs.size - 2
+    lo = min(max(int((a - xs[0]) * ((xs.size - 1) / (xs[xs.size - 1] - xs[0]))), 0), top)
+    while lo > 0 and xs[lo] > a:
+        lo -= 1
+    while lo < top and xs[lo + 1] <= a:
+        lo += 1
+    return lo, a - xs[lo]
+
+
+@njit(cache=True, inline="always")
+def _poly(c, lo, s):  # pragma: no cover - compiled
+    """Piece lo of a scipy PPoly (coefficients c[K, pieces]) at s, summed as `forcing_nb._curve` does."""
+    res = 0.0
+    z = 1.0
+    K = c.shape[0]
+    for kp in range(K):
+        res = res + c[K - kp - 1, lo] * z * 1.0
+        if kp < K - 1:
+            z *= s
+    return res
+
+
+@njit(cache=True, inline="always")
+def _horner(p, x):  # pragma: no cover - compiled
+    """numpy's polyval order of a polynomial of ascending coefficients p (`forcing_nb._curve`)."""
+    r = p[p.size - 1]
+    for i in range(p.size - 2, -1, -1):
+        r = p[i] + r * x
+    return r
+
+
+@njit(cache=True, inline="always")
+def _coeffs(kind, alpha, xs, ccl, ccd, pcl, pcd, alpha_ref):  # pragma: no cover - compiled
+    """(C_L, C_D) at alpha as `forcing_nb._curve` evaluates them (for a table, one piece search for both)."""
+    if kind == POLYNOMIAL:
+        return _horner(pcl, alpha - alpha_ref), _horner(pcd, alpha - alpha_ref)
+    lo, s = _piece(xs, alpha)
+    return _poly(ccl, lo, s), _poly(ccd, lo, s)
+
+
+@njit(cache=True, inline="always")
+def _force(y, z, aero, prm):  # pragma: no cover - compiled
+    """Dynamic aerodynamic accelerations (f_y - f_y0, f_z - f_z0), scaled, at scaled velocities
+    Z*_t = y (across), Y*_t = z (vertical): `Forcing.accelerations` / `forcing_nb._rhs`."""
+    kind, xs, ccl, ccd, pcl, pcd = aero
+    alpha_ref, U, rho, d, alpha0, c_star, vel_scale, force_scale, fy0, fz0 = prm
+    if kind == NONE or not U > 0.0:
+        return 0.0, 0.0
+    vry = U - vel_scale * y
+    vrz = -(vel_scale * z)
+    speed = math.hypot(vry, vrz)
+    alpha = alpha0 + math.atan2(vrz, vry)
+    cl, cd = _coeffs(kind, alpha, xs, ccl, ccd, pcl, pcd, alpha_ref)
+    q = 0.5 * rho * d * speed
+    return q * (cd * vry - cl * vrz) * force_scale - fy0, q * (cd * vrz + cl * vry) * force_scale - fz0
+
+
+# -- the RK4 source step of Strang splitting (`Forcing.kick`) -----------------------------------------
+@njit(cache=True)
+def kick(vp, wp, b, N, tau, aero, prm, dv, ks):  # pragma: no cover - compiled
+    """RK4 of the source ODE over tau at the source points: vp (rows, P) v there, wp (N, P) the weights
+    of the spans' integrals, b (rows,) vb_rate t*. Writes the increments of v into dv (rows, P) and
+    returns (work, loss) as `forcing_nb.kick` does; ks: scratch (12, N, P)."""
+    P = vp.shape[1]
+    c_star = prm[5]
+    yt0, zt0, ys, zs = ks[0], ks[1], ks[2], ks[3]
+    for i in range(N):
+        for j in range(P):
+            zt0[i, j] = vp[i, j] - b[i]
+            yt0[i, j] = vp[N + i, j] - b[N + i]
+    pw = np.empty(4)
+    ls = np.empty(4)
+    for st in range(4):
+        ky, kz = ks[4 + st], ks[8 + st]
+        if st == 0:
+            for i in range(N):
+                for j in range(P):
+                    ys[i, j], zs[i, j] = yt0[i, j], zt0[i, j]
+        else:
+            h = tau if st == 3 else 0.5 * tau
+            py, pz = ks[3 + st], ks[7 + st]
+            for i in range(N):
+                for j in range(P):
+                    ys[i, j] = yt0[i, j] + h * py[i, j]
+                    zs[i, j] = zt0[i, j] + h * pz[i, j]
+        power = 0.0
+        loss = 0.0
+        for i in range(N):
+            p_ = 0.0
+            l_ = 0.0
+            for j in range(P):
+                y, z = ys[i, j], zs[i, j]
+                fy, fz = _force(y, z, aero, prm)
+                dy, dz = -c_star * y, -c_star * z
+                p_ += (fy * y + fz * z) * wp[i, j]
+                l_ += -(dy * y + dz * z) * wp[i, j]
+                ky[i, j], kz[i, j] = fy + dy, fz + dz
+            power += p_
+            loss += l_
+        pw[st], ls[st] = power, loss
+    c = tau / 6.0
+    for i in range(N):
+        for j in range(P):
+            dv[i, j] = c * (ks[8, i, j] + 2.0 * ks[9, i, j] + 2.0 * ks[10, i, j] + ks[11, i, j])
+            dv[N + i, j] = c * (ks[4, i, j] + 2.0 * ks[5, i, j] + 2.0 * ks[6, i, j] + ks[7, i, j])
+    return c * (pw[0] + 2.0 * pw[1] + 2.0 * pw[2] + pw[3]), c * (ls[0] + 2.0 * ls[1] + 2.0 * ls[2] + ls[3])
+
+
+# -- the ADER step, with or without the sources in the predictor --------------------------------------
+@njit(cache=True)
+def _at_gauss(a, PQ, out):  # pragma: no cover - compiled
+    """Values (rows, n, g) of the polynomials a (rows, n, m) at the Gauss points (powers PQ[g, d])."""
+    rows, n, m = a.shape
+    for i in range(rows):
+        for c in range(n):
+            for g in range(PQ.shape[0]):
+                acc = 0.0
+                for d in range(m):
+                    acc += a[i, c, d] * PQ[g, d]
+                out[i, c, g] = acc
+
+
+@njit(cache=True)
+def _pair_integral(f, h, wq, ds):  # pragma: no cover - compiled
+    """sum over rows of ds[row] * sum over cells and Gauss points of f h wq (ader_core.cell_integral)."""
+    rows, n, ng = f.shape
+    total = 0.0
+    for i in range(rows):
+        acc = 0.0
+        for c in range(n):
+            for g in range(ng):
+                acc += f[i, c, g] * h[i, c, g] * wq[g]
+        total += ds[i] * acc
+    return total
+
+
+@njit(cache=True)
+def w2_total(cw, PQ, wq, ds):  # pragma: no cover - compiled
+    """sum over rows of int w^2 (Ader.w2_per_span summed)."""
+    rows, n, m = cw.shape
+    total = 0.0
+    for i in range(rows):
+        acc = 0.0
+        for c in range(n):
+            for g in range(PQ.shape[0]):
+                x = 0.0
+                for d in range(m):
+                    x += cw[i, c, d] * PQ[g, d]
+                acc += x * x * wq[g]
+        total += ds[i] * acc
+    return total
+
+
+@njit(cache=True)
+def _predictor(cv, cw, T, ds, law, n_tension, combs, PQ, wq, V, W, Wq, Sk, use_src, Tk):  # pragma: no cover
+    """ader_core.predictor: V[k], W[k] (k = 0..m-1) and T^(k) into Tk; with use_src the source's
+    time derivatives Sk[k] (coefficients in x, all m slots) join d^{k+1}v/dt^{k+1}."""
+    rows, n, m = cv.shape
+    for k in range(m):
+        Tk[k] = 0.0
+    V[0] = cv
+    W[0] = cw
+    Tk[0] = max(T, 0.0)
+    if law and T > 0.0:
+        _at_gauss(W[0], PQ, Wq[0])
+    for k in range(m):
+        if k >= 1 and law and T > 0.0:  # T^(k) from the tension law (Leibniz rule), needs W[0..k]
+            _at_gauss(W[k], PQ, Wq[k])
+            total = 0.0
+            for a in range(k // 2 + 1):
+                weight = combs[k, a] if 2 * a == k else combs[k, a] * 2.0
+                total += weight * _pair_integral(Wq[a], Wq[k - a], wq, ds)
+            Tk[k] = total / (2.0 * n_tension)
+        if k == m - 1:
+            break
+        for i in range(rows):  # V[k+1] = sum_j C(k, j) T^(j) d/ds W[k-j] (+ S^(k));  W[k+1] = d/ds V[k]
+            for c in range(n):
+                for d in range(m - 1):
+                    dd = (d + 1) / ds[i]
+                    acc = 0.0
+                    for j in range(k + 1):
+                        if Tk[j] != 0.0:
+                            acc += combs[k, j] * Tk[j] * (W[k - j, i, c, d + 1] * dd)
+                    if use_src:
+                        acc = acc + Sk[k, i, c, d]
+                    V[k + 1, i, c, d] = acc
+                    W[k + 1, i, c, d] = V[k, i, c, d + 1] * dd
+                V[k + 1, i, c, m - 1] = Sk[k, i, c, m - 1] if use_src else 0.0
+                W[k + 1, i, c, m - 1] = 0.0
+    return Tk
+
+
+@njit(cache=True)
+def _forces(Y, Z, FY, FZ, aero, prm):  # pragma: no cover - compiled
+    """FY, FZ = `_force` at every point of the flat velocity arrays Y, Z."""
+    for p in range(Y.size):
+        FY[p], FZ[p] = _force(Y[p], Z[p], aero, prm)
+
+
+@njit(cache=True)
+def _source(V, PQ, tpow, t_star, taus, rate, N, aero, prm, S, buf, rule, ds, with_work):  # pragma: no cover
+    """The source S (rows, n, q, j) at the space-time Gauss points of the predicted v (`Forcing.point_source`);
+    with_work: also (work, loss), the sums over spans of ds times the Gauss sums (rule[q, j]) of the
+    dynamic force's power and of the damping loss (`SourcePredictor`), else (0, 0). buf: (4, N n q j)."""
+    m, rows, n, _ = V.shape
+    mq, mt = PQ.shape[0], taus.shape[0]
+    c_star = prm[5]
+    Y, Z, FY, FZ = buf[0], buf[1], buf[2], buf[3]
+    p = 0
+    for i in range(N):  # the velocities Y*_t (z) and Z*_t (y) at the points, then the forces, then S
+        for c in range(n):
+            for q in range(mq):
+                for j in range(mt):
+                    vz = 0.0
+                    vy = 0.0
+                    for k in range(m):  # v's k-th time derivative at x_q, then its Taylor series at tau_j
+                        az = 0.0
+                        ay = 0.0
+                        for d in range(m):
+                            az += V[k, i, c, d] * PQ[q, d]
+                            ay += V[k, N + i, c, d] * PQ[q, d]
+                        vz += az * tpow[k, j]
+                        vy += ay * tpow[k, j]
+                    tt = t_star + taus[j]
+                    Z[p] = vz - rate[i] * tt
+                    Y[p] = vy - rate[N + i] * tt
+                    p += 1
+    _forces(Y, Z, FY, FZ, aero, prm)
+    work = 0.0
+    loss = 0.0
+    p = 0
+    for i in range(N):
+        pw = 0.0
+        ls = 0.0
+        for c in range(n):
+            for q in range(mq):
+                for j in range(mt):
+                    y, z, fy, fz = Y[p], Z[p], FY[p], FZ[p]
+                    p += 1
+                    dy, dz = -c_star * y, -c_star * z
+                    S[i, c, q, j] = fz + dz
+                    S[N + i, c, q, j] = fy + dy
+                    if with_work:
+                        pw += (fy * y + fz * z) * rule[q, j]
+                        ls += -(dy * y + dz * z) * rule[q, j]
+        work += ds[i] * pw
+        loss += ds[i] * ls
+    return work, loss
+
+
+@njit(cache=True)
+def _fit(S, fit_x, fit_t, dtp, Sk):  # pragma: no cover - compiled
+    """Sk[k] = the k-th time derivative of the interpolant of S in x and tau, as coefficients in x:
+    C[d, k] = sum_qj fit_x[d, q] S[q, j] fit_t[k, j], Sk[k, ..., d] = C[d, k] / dt^k (`SourcePredictor`)."""
+    rows, n, mq, mt = S.shape
+    m = fit_x.shape[0]
+    A = np.empty((mq, m))
+    for i in range(rows):
+        for c in range(n):
+            for q in range(mq):
+                for k in range(m):
+                    a = 0.0
+                    for j in range(mt):
+                        a += S[i, c, q, j] * fit_t[k, j]
+                    A[q, k] = a
+            for d in range(m):
+                for k in range(m):
+                    acc = 0.0
+                    for q in range(mq):
+                        acc += fit_x[d, q] * A[q, k]
+                    Sk[k, i, c, d] = acc / dtp[k]
+
+
+@njit(cache=True)
+def scratch(rows, n, m):  # pragma: no cover - compiled
+    """Work arrays of `step_into`: V, W, Wq, Sk (m, rows, n, m), S (rows, n, m, m), traces (4, n, m)."""
+    return (np.zeros((m, rows, n, m)), np.zeros((m, rows, n, m)), np.empty((m, rows, n, m)),
+            np.zeros((m, rows, n, m)), np.empty((rows, n, m, m)), np.empty((4, n, m)))  # fmt: skip
+
+
+@njit(cache=True)
+def step_into(v, w, cv, cw, T, t_star, dt, ds, rate, law, n_tension, tabs, stabs, src, N, aero, prm, sc):  # noqa: E501  # pragma: no cover  # fmt: skip
+    """One ADER step in place (`ader_core.step`); src: with the sources in the predictor
+    (`ader_source.SourcePredictor`, m Picard passes). Returns (work, loss) of the step (0 without src)."""
+    combs, PQ, wq, taus, tpk, fact, tpow, wt, pR, pL = tabs
+    fit_x, fit_t, dtp, rule = stabs
+    V, W, Wq, Sk, S, tr = sc
+    rows, n, m = cv.shape
+    Tk = np.zeros(m)
+    work = 0.0
+    loss = 0.0
+    if src:
+        buf = np.empty((4, N * n * m * m))
+        for p in range(m):
+            _predictor(cv, cw, T, ds, law, n_tension, combs, PQ, wq, V, W, Wq, Sk, p > 0, Tk)
+            work, loss = _source(V, PQ, tpow, t_star, taus, rate, N, aero, prm, S, buf, rule, ds, p == m - 1)
+            if p < m - 1:
+                _fit(S, fit_x, fit_t, dtp, Sk)
+        work *= dt
+        loss *= dt
+    else:
+        _predictor(cv, cw, T, ds, law, n_tension, combs, PQ, wq, V, W, Wq, Sk, False, Tk)
+    ng = taus.shape[0]
+    Tg = np.empty(ng)
+    cg = np.empty(ng)
+    for g in range(ng):
+        acc = 0.0
+        for k in range(m):
+            acc += Tk[k] * tpk[k, g] / fact[k]
+        Tg[g] = max(acc, 0.0)
+        cg[g] = math.sqrt(Tg[g])
+    xs = np.empty((4, m))
+    # tr: v right, w right, v left, w left traces of every cell at the Gauss times
+    Fv = np.empty(n + 1)
+    Fw = np.empty(n + 1)
+    b = np.empty(ng)
+    for i in range(rows):
+        lam = dt / ds[i]
+        for c in range(n):
+            for k in range(m):  # the four face values of d^k u / dt^k
+                x0 = x1 = x2 = x3 = 0.0
+                for d in range(m):
+                    x0 += V[k, i, c, d] * pR[d]
+                    x1 += W[k, i, c, d] * pR[d]
+                    x2 += V[k, i, c, d] * pL[d]
+                    x3 += W[k, i, c, d] * pL[d]
+                xs[0, k], xs[1, k], xs[2, k], xs[3, k] = x0, x1, x2, x3
+            for g in range(ng):  # their Taylor series at the Gauss times
+                a0 = a1 = a2 = a3 = 0.0
+                for k in range(m):
+                    t = tpow[k, g]
+                    a0 += xs[0, k] * t
+                    a1 += xs[1, k] * t
+                    a2 += xs[2, k] * t
+                    a3 += xs[3, k] * t
+                tr[0, c, g], tr[1, c, g], tr[2, c, g], tr[3, c, g] = a0, a1, a2, a3
+        vb0 = rate[i] * t_star
+        fwb = 0.0
+        for g in range(ng):
+            b[g] = vb0 + rate[i] * taus[g]
+            fwb += b[g] * wt[g]
+        for f in range(1, n):
+            av = 0.0
+            aw = 0.0
+            for g in range(ng):
+                vl, wl, vr, wr = tr[0, f - 1, g], tr[1, f - 1, g], tr[2, f, g], tr[3, f, g]
+                av += (-Tg[g] * 0.5 * (wl + wr) - 0.5 * cg[g] * (vr - vl)) * wt[g]
+                aw += (-0.5 * (vl + vr) - 0.5 * cg[g] * (wr - wl)) * wt[g]
+            Fv[f], Fw[f] = av, aw
+        a0 = 0.0
+        a1 = 0.0
+        for g in range(ng):
+            a0 += (-Tg[g] * tr[3, 0, g] - cg[g] * (tr[2, 0, g] - b[g])) * wt[g]
+            a1 += (-Tg[g] * tr[1, n - 1, g] - cg[g] * (b[g] - tr[0, n - 1, g])) * wt[g]
+        Fv[0], Fv[n], Fw[0], Fw[n] = a0, a1, -fwb, -fwb
+        for c in range(n):
+            if src:
+                sb = 0.0
+                for q in range(m):
+                    for j in range(m):
+                        sb += S[i, c, q, j] * rule[q, j]
+                v[i, c] += dt * sb
+            v[i, c] -= lam * (Fv[c + 1] - Fv[c])
+            w[i, c] -= lam * (Fw[c + 1] - Fw[c])
+    return work, loss
+
+
+# -- the run loops -------------------------------------------------------------------------------------
+PREDICTOR, STRANG = 0, 1
+
+
+@njit(cache=True)
+def _ader_kick(v, cv, PQ, wq, ds, b, N, tau, aero, prm, vp, wp, dv, ks):  # pragma: no cover - compiled
+    """`Forcing.kick` on an ADER state: v at the m Gauss points of every cell (`Ader.source_points`),
+    RK4, the increments' Gauss averages added to the cell averages (`Ader.add_at_points`)."""
+    rows, n, m = cv.shape
+    for i in range(rows):
+        for c in range(n):
+            for g in range(m):
+                acc = 0.0
+                for d in range(m):
+                    acc += cv[i, c, d] * PQ[g, d]
+                vp[i, c * m + g] = acc
+    for i in range(N):
+        for c in range(n):
+            for g in range(m):
+                wp[i, c * m + g] = ds[i] * wq[g]
+    work, loss = kick(vp, wp, b, N, tau, aero, prm, dv, ks)
+    for i in range(rows):
+        for c in range(n):
+            acc = 0.0
+            for g in range(m):
+                acc += dv[i, c * m + g] * wq[g]
+            v[i, c] += acc
+    return work, loss
+
+
+@njit(cache=True)
+def advance_ader(v, w, cv, cw, starts, eno, C, T, n0, n, dt, ds, rate, S0, n_tension, limit, n_pull, tabs, stabs, N, aero, prm, method, Ts, first_neg, acc):  # noqa: E501  # pragma: no cover  # fmt: skip
+    """Forced ADER steps n0 -> n0 + n (t* = step dt) with the tension law: method PREDICTOR (the sources
+    in the predictor, `Ader.step_forced`) or STRANG (`Forcing.kick`, step, `Forcing.kick`). cv, cw hold
+    the state's coefficients on entry and on return; acc = [work, loss] accumulated step by step.
+    Ts, first_neg, the return value and the status codes as in `upwind_nb.advance`."""
+    PQ, wq, pR, pL = tabs[1], tabs[2], tabs[8], tabs[9]
+    rows, nc, m = cv.shape
+    sc = scratch(rows, nc, m)
+    ds_min = ds.min()
+    P = nc * m
+    vp, dv = np.empty((rows, P)), np.empty((rows, P))
+    wp, ks = np.empty((N, P)), np.empty((12, N, P))
+    b = np.empty(rows)
+    for i in range(n):
+        c = math.sqrt(T) if T > 0.0 else 0.0
+        if c * dt / ds_min > limit * (1.0 + 1e-12):
+            return i, UNSTABLE
+        t = (n0 + i) * dt
+        if method == PREDICTOR:
+            work, loss = step_into(v, w, cv, cw, T, t, dt, ds, rate, True, n_tension, tabs, stabs, True, N, aero,
+                                   prm, sc)  # fmt: skip
+            acc[0] += work
+            acc[1] += loss
+        else:
+            for r in range(rows):
+                b[r] = rate[r] * t
+            work, loss = _ader_kick(v, cv, PQ, wq, ds, b, N, 0.5 * dt, aero, prm, vp, wp, dv, ks)
+            acc[0] += work
+            acc[1] += loss
+            coefficients(v, starts, eno, C, cv)
+            step_into(v, w, cv, cw, T, t, dt, ds, rate, True, n_tension, tabs, stabs, False, N, aero, prm, sc)
+            coefficients(v, starts, eno, C, cv)
+            for r in range(rows):
+                b[r] = rate[r] * (t + dt)
+            work, loss = _ader_kick(v, cv, PQ, wq, ds, b, N, 0.5 * dt, aero, prm, vp, wp, dv, ks)
+            acc[0] += work
+            acc[1] += loss
+        coefficients(v, starts, eno, C, cv)
+        coefficients(w, starts, eno, C, cw)
+        T = S0 + w2_total(cw, PQ, wq, ds) / (2.0 * n_tension)
+        Ts[i] = T
+        if not math.isfinite(T):
+            return i, NONFINITE
+        Tp = max(T, 0.0)
+        for k in range(n_pull - 1):
+            if first_neg[k] < 0:
+                right = 0.0
+                left = 0.0
+                for d in range(m):
+                    right += cw[k, nc - 1, d] * pR[d]
+                    left += cw[k + 1, 0, d] * pL[d]
+                if Tp * (right - left) < 0.0:
+                    first_neg[k] = i
+    return n, OK
+
+
+@njit(cache=True)
+def advance_upwind(v, w, T, n0, n, dt, ds, rate, c_reg, S0, n_tension, limit, n_pull, N, aero, prm, Ts, first_neg, acc):  # noqa: E501  # pragma: no cover  # fmt: skip
+    """Forced upwind steps n0 -> n0 + n by Strang splitting (`Forcing.kick` at the nodes with trapezoid
+    weights, `upwind_nb.step`, `Forcing.kick`), with the tension law; outputs as `advance_ader`."""
+    rows, n1 = v.shape
+    buf = np.empty(rows)
+    ds_min = ds.min()
+    dv = np.empty((rows, n1))
+    wp, ks = np.empty((N, n1)), np.empty((12, N, n1))
+    for i in range(N):
+        for j in range(n1):
+            wp[i, j] = ds[i]
+        wp[i, 0] *= 0.5
+        wp[i, n1 - 1] *= 0.5
+    b = np.empty(rows)
+    for i in range(n):
+        c = math.sqrt(T) if T > 0.0 else 0.0
+        if c * dt / ds_min > limit * (1.0 + 1e-12):
+            return i, UNSTABLE
+        t = (n0 + i) * dt
+        for r in range(rows):
+            b[r] = rate[r] * t
+        work, loss = kick(v, wp, b, N, 0.5 * dt, aero, prm, dv, ks)
+        acc[0] += work
+        acc[1] += loss
+        for r in range(rows):
+            for j in range(1, n1 - 1):
+                v[r, j] += dv[r, j]
+        upwind_nb.step(v, w, T, t, dt, ds, rate, c_reg)
+        for r in range(rows):
+            b[r] = rate[r] * (t + dt)
+        work, loss = kick(v, wp, b, N, 0.5 * dt, aero, prm, dv, ks)
+        acc[0] += work
+        acc[1] += loss
+        for r in range(rows):
+            for j in range(1, n1 - 1):
+                v[r, j] += dv[r, j]
+        T = upwind_nb.tension(w, ds, S0, n_tension, buf)
+        Ts[i] = T
+        if not math.isfinite(T):
+            return i, NONFINITE
+        Tp = max(T, 0.0)
+        for k in range(n_pull - 1):
+            if first_neg[k] < 0 and Tp * (w[k, n1 - 1] - w[k + 1, 0]) < 0.0:
+                first_neg[k] = i
+    return n, OK
+
+
+@lru_cache(maxsize=16)
+def source_tables(m: int, dt: float) -> tuple:
+    """The tables of the source predictor for order m and time step dt (`ader_source`): the fits'
+    inverse matrices fit_x[d, q], fit_t[k, j], dt^k, and the space-time Gauss rule rule[q, j]."""
+    from . import ader_core, ader_source
+
+    fit_x, fit_t = ader_source._fits(m)
+    wq = ader_core.gauss(m)[1]
+    dtp = np.array([dt**k for k in range(m)])
+    return np.ascontiguousarray(fit_x), np.ascontiguousarray(fit_t), dtp, wq[:, None] * wq[None, :]
