@@ -272,6 +272,8 @@ class Simulation:
     # -- output ---------------------------------------------------------------------------------
     def frame(self, step: int, t_star: float, T: float) -> Frame:
         """Build the output frame of the current state (Algorithm 1 steps 6-8), in SI units."""
+        if self.scheme.kernels == "numba":
+            return self._frame_nb(step, t_star, T)
         st, p, g = self.statics, self.scenario.line, self.geometry
         N = p.n_spans
         v, w = self.scheme.nodes()
@@ -316,6 +318,50 @@ class Simulation:
             string_swing_deg=swing,
             support_pull_N=pull,
             y_drift_star=float(np.max(np.abs(drift))),
+            **extra,
+        )
+
+    def _frame_nb(self, step: int, t_star: float, T: float) -> Frame:
+        """`frame` with the arrays built in one compiled call (`solver.frame_nb`, same formulas)."""
+        from . import frame_nb
+
+        st, p, g = self.statics, self.scenario.line, self.geometry
+        N, n1 = p.n_spans, self.s.size
+        v, w = self.scheme.nodes()
+        forced = self.forcing is not None
+        cable, ends = np.empty((N, n1, 3)), np.empty((N - 1, 3))
+        swing, pull = np.empty(N - 1), np.empty(N - 1)
+        if forced:
+            Y0, Z0, fz0, fy0, rate = *self._YZ0, self.forcing.fz0, self.forcing.fy0, self.forcing.vb_rate
+        else:
+            Y0 = Z0 = np.zeros((1, 1))
+            fz0 = fy0 = 0.0
+            rate = np.full(N, 8.0 * st.mu)
+        integral, drift, work = frame_nb.frame_arrays(
+            np.ascontiguousarray(v), np.ascontiguousarray(w), N, forced, self.scheme.ds_rows[:N], T, st.sigma,
+            self.lengths, self.s, st.L, st.x_scale_m, st.y_scale_m, p.string_length, g.tower_top[:, 0], rate,
+            st.mu, t_star, self.work_star, Y0, Z0, fz0, fy0, cable, ends, swing, pull,
+        )  # fmt: skip
+        Tp = max(T, 0.0)
+        E = float(integral + 0.5 * self.Lambda * Tp * Tp)
+        extra = {}
+        if forced:
+            extra = {"work_in_J": work * st.energy_scale_J, "damping_loss_J": self.loss_star * st.energy_scale_J}
+        return Frame(
+            step=step,
+            t_s=st.seconds(t_star),
+            t_star=t_star,
+            tension_N=Tp * st.T_ref,
+            tension_star=T,
+            energy_J=E * st.energy_scale_J,
+            energy_star=E,
+            slack=T <= 0.0,
+            cable_xyz=cable,
+            string_pivot_xyz=g.tower_top[1:-1].copy(),
+            string_end_xyz=ends,
+            string_swing_deg=swing,
+            support_pull_N=pull * st.T_ref,
+            y_drift_star=drift,
             **extra,
         )
 
