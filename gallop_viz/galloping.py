@@ -226,9 +226,12 @@ class GallopingSink(Sink):
         return self._pmin is not None and float(np.max(self._pmax[0] - self._pmin[0])) > TINY_M
 
     def span_points(self) -> np.ndarray:
-        """Distance of each output point from its span's first tower along the chord [m]."""
-        n_pts = self._pmin.shape[2]
-        return np.linspace(0.0, self.info.span_m, n_pts)
+        """Distance of each output point from its span's first tower along the chord [m], (N, P)."""
+        n_spans, n_pts = self._pmin.shape[1:]
+        lengths = getattr(self.info.geometry, "span_lengths_m", None)
+        if lengths is None:
+            lengths = np.full(n_spans, self.info.span_m)
+        return np.asarray(lengths, dtype=float)[:, None] * np.linspace(0.0, 1.0, n_pts)[None, :]
 
     def trajectories(self) -> tuple[np.ndarray, np.ndarray]:
         """(times (T,) [s], kept (y, z) of every point (T, N, P, 2) [m])."""
@@ -270,11 +273,11 @@ class GallopingSink(Sink):
                 SpanGalloping(
                     span=k + 1,
                     vertical_m=float(vert[k, iv]),
-                    vertical_at_m=float(x[iv]),
+                    vertical_at_m=float(x[k, iv]),
                     horizontal_m=float(horiz[k, ih]),
-                    horizontal_at_m=float(x[ih]),
+                    horizontal_at_m=float(x[k, ih]),
                     total_m=float(total[k, i]),
-                    total_at_m=float(x[i]),
+                    total_at_m=float(x[k, i]),
                     worst_index=i,
                     early_m=early_m,
                     final_m=final_m,
