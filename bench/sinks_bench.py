@@ -2,11 +2,13 @@
 
     python bench/sinks_bench.py [--scenario thesis-8m] [--repeat 3]
 
-Four ways, each the median of --repeat runs, in one process: the bare solver (frames built at the
+Each the median of --repeat interleaved runs, in one process: the bare solver (frames built at the
 scenario's cadence, no sink), CsvSink, the Rerun file sink (RerunSink on an rr.FileSink, every frame)
-and McapSink (geometry at every frame) - the defaults of `gallop run --csv / --rrd / --mcap`. Also the
-solver's compute alone (`RunStats.solver_wall_s`: no frames). Ratio = (wall with sink) / (bare wall).
-Takes ~30 s.
+and McapSink (geometry at every frame) - the defaults of `gallop run --csv / --rrd / --mcap` - then
+McapSink with geometry at every 10th frame (`--mcap-geometry-every 10`, the goldens' cadence) and all
+three default sinks at once. Also the solver's compute alone (`RunStats.solver_wall_s`: no frames) and
+what building the frames costs (bare wall - compute). Ratio = (wall with sink) / (bare wall).
+Takes ~30 s for thesis-8m.
 """
 
 from __future__ import annotations
@@ -37,6 +39,10 @@ def make(kind: str, tmp: Path, sc) -> list:
         return [RerunSink(rec, every=1)]
     if kind == "mcap":
         return [McapSink(tmp / "run.mcap", scenario=sc)]
+    if kind == "mcap-geo10":
+        return [McapSink(tmp / "run.mcap", scenario=sc, geometry_every=10)]
+    if kind == "all":
+        return make("csv", tmp, sc) + make("rerun", tmp, sc) + make("mcap", tmp, sc)
     return []
 
 
@@ -54,7 +60,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args()
     sc = load_scenario(a.scenario)
-    kinds = ("bare", "csv", "rerun", "mcap")
+    kinds = ("bare", "csv", "rerun", "mcap", "mcap-geo10", "all")
     walls: dict[str, list[float]] = {k: [] for k in kinds}
     compute: list[float] = []
     with tempfile.TemporaryDirectory() as t:
@@ -69,7 +75,9 @@ def main() -> None:
     bare = statistics.median(walls["bare"])
     sim = Simulation(sc)
     print(f"{a.scenario}: {n} frames, {sim.n_steps} steps, {sim.scheme.name} ({sim.scheme.kernels} kernels)")
-    print(f"solver compute of the bare run (frame building excluded): {statistics.median(compute) * 1e3:.1f} ms\n")
+    solver = statistics.median(compute)
+    print(f"solver compute of the bare run (frame building excluded): {solver * 1e3:.1f} ms")
+    print(f"building the frames: {(bare - solver) * 1e3:.1f} ms ({(bare - solver) / n * 1e6:.0f} us per frame)\n")
     print("| run | wall [ms] | ratio to bare |\n|---|---|---|")
     for k in kinds:
         m = statistics.median(walls[k])

@@ -368,30 +368,56 @@ class Trails:
         self._dirs = directions()
         self._pmin: np.ndarray | None = None
         self._pmax: np.ndarray | None = None
+        self._zmin: np.ndarray | None = None  # while every frame so far had y = 0 exactly
+        self._zmax: np.ndarray | None = None
         self._ring: np.ndarray | None = None
         self._n = 0
         self.moving = False  # any out-of-plane motion seen
 
     def update(self, f: Frame) -> None:
         xyz = np.asarray(f.cable_xyz, dtype=float)
+        if self._ring is None:
+            self._ring = np.zeros((self.capacity, *xyz.shape))
+        self._ring[self._n % self.capacity] = xyz
+        self._n += 1
+        if self._pmin is None and not xyz[..., 1].any():
+            # in the plane so far: the projections are sin(theta) z (theta in [0, pi)), whose
+            # extremes are sin(theta) times z's (exactly: rounding is monotonic), so keep z's only
+            z = xyz[..., 2]
+            if self._zmin is None:
+                self._zmin, self._zmax = z.copy(), z.copy()
+            else:
+                np.minimum(self._zmin, z, out=self._zmin)
+                np.maximum(self._zmax, z, out=self._zmax)
+            return
         p = np.einsum("dc,npc->dnp", self._dirs, xyz[..., 1:3])
         if self._pmin is None:
             self._pmin, self._pmax = p.copy(), p.copy()
-            self._ring = np.zeros((self.capacity, *xyz.shape))
+            if self._zmin is not None:  # the in-plane frames before this one
+                np.minimum(self._pmin, self._sin * self._zmin, out=self._pmin)
+                np.maximum(self._pmax, self._sin * self._zmax, out=self._pmax)
         else:
             np.minimum(self._pmin, p, out=self._pmin)
             np.maximum(self._pmax, p, out=self._pmax)
-        self._ring[self._n % self.capacity] = xyz
-        self._n += 1
         self.moving = self.moving or bool(np.any(np.abs(xyz[..., 1]) > TINY_M))
+
+    @property
+    def _sin(self) -> np.ndarray:
+        return self._dirs[:, 1, None, None]
+
+    def _spread(self) -> np.ndarray:
+        """Peak-to-peak extent of each point's projections so far, (D, N, M + 1)."""
+        if self._pmin is None:
+            return self._sin * self._zmax - self._sin * self._zmin
+        return self._pmax - self._pmin
 
     def worst(self) -> np.ndarray:
         """Index of each span's worst point so far, (N,)."""
-        return np.argmax((self._pmax - self._pmin).max(axis=0), axis=1)
+        return np.argmax(self._spread().max(axis=0), axis=1)
 
     def amplitude_m(self) -> np.ndarray:
         """Each span's largest total peak-to-peak amplitude so far [m], (N,)."""
-        return (self._pmax - self._pmin).max(axis=0).max(axis=1)
+        return self._spread().max(axis=0).max(axis=1)
 
     def points(self) -> list[np.ndarray]:
         if self._ring is None:

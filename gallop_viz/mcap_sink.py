@@ -6,11 +6,15 @@ chunk is flushed every `flush_every_s` of simulated time (0.5 s by default), so 
 most that much; Ctrl-C/SIGTERM and solver failures reach `end`, which writes `gallop.end` and
 closes the file with its index. A frame with non-finite values stops the run (SimulationError)
 and is not written.
+Speed: frames are held back and logged `batch` at a time (and before every flush, so the crash
+guarantee is unchanged); the geometry is written as protobuf bytes by `GeometryEncoder` (the bytes
+the Foxglove SDK would write for `geometry_scene`), ~10x cheaper than building message objects.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import sys
@@ -90,7 +94,8 @@ def static_scene(info: RunInfo) -> SceneUpdate:
 
 
 def geometry_scene(frame: Frame) -> SceneUpdate:
-    """One LineStrip entity per span (`cable/span_K`, K from 1) and the strings as a LineList."""
+    """One LineStrip entity per span (`cable/span_K`, K from 1) and the strings as a LineList.
+    (The reference for `GeometryEncoder`, which writes the same bytes without building messages.)"""
     stamp = _stamp(frame.t_s)
     entities = [
         SceneEntity(
@@ -112,6 +117,128 @@ def geometry_scene(frame: Frame) -> SceneUpdate:
             )
         )
     return SceneUpdate(entities=entities)
+
+
+# -- protobuf wire format of the geometry, written with numpy ------------------------------------
+# Building foxglove message objects costs ~1 us per point; the wire bytes of a `SceneUpdate` are
+# simple enough to write directly: proto3 (default values are left out: a coordinate of 0.0 or
+# -0.0, a zero timestamp field), fields in number order, as the SDK's encoder (prost) writes them.
+# tests/test_sink_batching.py checks the bytes against `geometry_scene(frame).encode()`.
+
+
+@functools.lru_cache(maxsize=4096)
+def _varint(n: int) -> bytes:
+    n &= (1 << 64) - 1
+    out = bytearray()
+    while n >= 0x80:
+        out.append((n & 0x7F) | 0x80)
+        n >>= 7
+    out.append(n)
+    return bytes(out)
+
+
+def _field(number: int, payload: bytes) -> bytes:
+    """A length-delimited field (wire type 2)."""
+    return _varint(number << 3 | 2) + _varint(len(payload)) + payload
+
+
+def _double(number: int, x: float) -> bytes:
+    return (_varint(number << 3 | 1) + np.array([x], dtype="<f8").tobytes()) if x != 0.0 else b""
+
+
+def _color_pb(rgba: tuple[float, float, float, float]) -> bytes:
+    return b"".join(_double(i + 1, c) for i, c in enumerate(rgba))
+
+
+def _stamp_pb(t_s: float) -> bytes:
+    ns = fmt.t_ns(t_s)
+    sec, nsec = ns // 1_000_000_000, ns % 1_000_000_000
+    return (b"\x08" + _varint(sec) if sec else b"") + (b"\x10" + _varint(nsec) if nsec else b"")
+
+
+#: One point's record, all three coordinates present: the `points` field's key (5,
+#: length-delimited) and length, then x, y, z (fields 1-3) each as key + 8 little-endian bytes.
+_POINT = np.dtype(
+    [("key", "u1"), ("len", "u1"), ("kx", "u1"), ("x", "<f8"), ("ky", "u1"), ("y", "<f8"), ("kz", "u1"), ("z", "<f8")]
+)
+#: For each pattern of nonzero coordinates (bit 0: x, 1: y, 2: z): which bytes of the record stay,
+#: and the record's length.
+_KEEP = np.array([[True, True] + [bool(p >> c & 1) for c in range(3) for _ in range(9)] for p in range(8)])
+_SIZE = _KEEP.sum(axis=1).astype(np.int64)
+
+
+def _points_pb(xyz: np.ndarray) -> tuple[bytes, np.ndarray]:
+    """The repeated `points` fields (5) of LinePrimitives for (n, 3) points, and the byte length of
+    each point's record (a coordinate equal to 0.0 or -0.0 is left out)."""
+    a = np.asarray(xyz, dtype=float).reshape(-1, 3)
+    rec = np.empty(len(a), dtype=_POINT)
+    rec["key"], rec["kx"], rec["ky"], rec["kz"] = 0x2A, 0x09, 0x11, 0x19
+    rec["x"], rec["y"], rec["z"] = a[:, 0], a[:, 1], a[:, 2]
+    nonzero = (a != 0.0).view(np.uint8)
+    pattern = nonzero[:, 0] | nonzero[:, 1] << 1 | nonzero[:, 2] << 2
+    size = np.take(_SIZE, pattern)
+    rec["len"] = size - 2
+    if (pattern == 7).all():
+        return rec.tobytes(), size
+    keep = np.take(_KEEP, pattern, axis=0)
+    return rec.view(np.uint8).reshape(-1, _POINT.itemsize)[keep].tobytes(), size
+
+
+class GeometryEncoder:
+    """`geometry_scene(frame).encode()` for many frames at once, without message objects: the
+    constant parts (entity ids, line type, thickness, colour) are encoded once, the points of all
+    the frames together with numpy."""
+
+    def __init__(self, n_spans: int) -> None:
+        self._heads = [_field(2, FRAME_ID.encode()) + _field(3, f"cable/span_{k + 1}".encode()) for k in range(n_spans)]
+        self._strings_head = _field(2, FRAME_ID.encode()) + _field(3, b"strings")
+        self._cable_line = self._line_parts(LinePrimitiveLineType.LineStrip, CABLE_RGBA, 2.0)
+        self._string_line = self._line_parts(LinePrimitiveLineType.LineList, STRING_RGBA, 3.0)
+
+    @staticmethod
+    def _line_parts(kind: LinePrimitiveLineType, rgba, thickness: float) -> tuple[bytes, bytes]:
+        """(what comes before the points, what comes after) in a LinePrimitive."""
+        head = (b"\x08" + _varint(int(kind)) if int(kind) else b"") + _double(3, thickness) + b"\x20\x01"
+        return head, _field(6, _color_pb(rgba))
+
+    def encode(self, frame: Frame) -> bytes:
+        return self.encode_many([frame])[0]
+
+    def encode_many(self, frames: list[Frame]) -> list[bytes]:
+        if not frames:
+            return []
+        b = len(frames)
+        n_spans, n_pts = frames[0].cable_xyz.shape[:2]
+        n_str = len(frames[0].string_pivot_xyz)
+        points = np.stack([f.cable_xyz for f in frames]).reshape(b, -1, 3)
+        if n_str:
+            pivots = np.stack([f.string_pivot_xyz for f in frames])
+            pairs = np.stack([pivots, np.stack([f.string_end_xyz for f in frames])], axis=2)  # (B, N - 1, 2, 3)
+            points = np.concatenate([points, pairs.reshape(b, -1, 3)], axis=1)
+        data, sizes = _points_pb(points)
+        sizes = sizes.reshape(b, -1)
+        groups = sizes[:, : n_spans * n_pts].reshape(b, n_spans, n_pts).sum(axis=2)
+        parts = [(head, *self._cable_line) for head in self._heads]
+        if n_str:
+            groups = np.concatenate([groups, sizes[:, n_spans * n_pts :].sum(axis=1, keepdims=True)], axis=1)
+            parts.append((self._strings_head, *self._string_line))
+        lengths = groups.tolist()
+        view = memoryview(data)
+        out: list[bytes] = []
+        pieces: list = []
+        start = 0
+        for f, frame_lengths in zip(frames, lengths, strict=True):
+            stamp = _field(1, _stamp_pb(f.t_s))
+            for (head, pre, post), n_bytes in zip(parts, frame_lengths, strict=True):
+                line_len = len(pre) + n_bytes + len(post)
+                line_key = _varint(line_len)
+                entity_len = len(stamp) + len(head) + 1 + len(line_key) + line_len
+                points = view[start : start + n_bytes]
+                pieces += (b"\x12", _varint(entity_len), stamp, head, b"\x5a", line_key, pre, points, post)
+                start += n_bytes
+            out.append(b"".join(pieces))
+            pieces.clear()
+        return out
 
 
 def scalars_message(f: Frame) -> dict:
@@ -146,15 +273,28 @@ def stats_json(stats: RunStats | None, info: RunInfo) -> str:
 
 
 def _finite(f: Frame) -> bool:
-    scal = (f.t_s, f.tension_N, f.tension_star, f.energy_J)
-    arrays = (f.cable_xyz, f.string_end_xyz, f.support_pull_N)
-    return all(math.isfinite(x) for x in scal) and all(bool(np.isfinite(a).all()) for a in arrays)
+    return (
+        math.isfinite(f.t_s)
+        and math.isfinite(f.tension_N)
+        and math.isfinite(f.tension_star)
+        and math.isfinite(f.energy_J)
+        and bool(np.isfinite(f.cable_xyz).all())
+        and bool(np.isfinite(f.string_end_xyz).all())
+        and bool(np.isfinite(f.support_pull_N).all())
+    )
+
+
+@functools.cache
+def _versions_json() -> str:
+    """fmt.versions() as JSON, looked up once per process (~7 ms: it reads the packages' metadata)."""
+    return json.dumps(fmt.versions())
 
 
 class McapSink(Sink):
     """Writes one run to `path` (overwritten). `scenario`/`overrides` are stored so the run can be
     re-run; geometry goes out every `geometry_every`-th frame (and at the last one), scalars at
-    every frame."""
+    every frame. `batch`: frames held back before they are logged together (file order and bytes
+    as if logged one by one)."""
 
     def __init__(
         self,
@@ -165,6 +305,7 @@ class McapSink(Sink):
         geometry_every: int = 1,
         flush_every_s: float = 0.5,
         announce: bool = False,
+        batch: int = 64,
     ) -> None:
         self.path = Path(path)
         if self.path.is_dir():
@@ -175,6 +316,7 @@ class McapSink(Sink):
             raise InputError(f"geometry cadence must be an integer >= 1, got {geometry_every}")
         self.scenario, self.overrides, self.command = scenario, overrides or {}, command
         self.geometry_every, self.flush_every_s, self.announce = geometry_every, flush_every_s, announce
+        self.batch = batch
         self.writer = None
         self.frames = 0
         self.geometry_frames = 0
@@ -190,7 +332,7 @@ class McapSink(Sink):
                 "format": fmt.FORMAT,
                 "format_version": str(fmt.FORMAT_VERSION),
                 "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-                "versions": json.dumps(fmt.versions()),
+                "versions": _versions_json(),
                 "command": json.dumps(self.command if self.command is not None else sys.argv),
             },
         )
@@ -202,7 +344,12 @@ class McapSink(Sink):
             run["scenario"] = json.dumps(scenario_to_dict(self.scenario))
         self.writer.write_metadata(fmt.META_RUN, run)
         self.static = SceneUpdateChannel(fmt.TOPIC_STATIC, context=self.ctx)
-        self.geometry = SceneUpdateChannel(fmt.TOPIC_GEOMETRY, context=self.ctx)
+        # the same channel and schema as a SceneUpdateChannel, fed with bytes from GeometryEncoder
+        self.geometry = foxglove.Channel(
+            fmt.TOPIC_GEOMETRY, schema=SceneUpdate.get_schema(), message_encoding="protobuf", context=self.ctx
+        )
+        self._encoder = GeometryEncoder(info.n_spans)
+        self._pending: list[tuple[Frame, bool]] = []
         schema = foxglove.Schema(
             name=fmt.SCALARS_SCHEMA_NAME, encoding="jsonschema", data=json.dumps(fmt.SCALARS_SCHEMA).encode()
         )
@@ -216,25 +363,37 @@ class McapSink(Sink):
     def write(self, frame: Frame) -> None:
         if not _finite(frame):
             raise SimulationError(f"non-finite values in the frame at t = {frame.t_s:.4g} s (step {frame.step})")
-        ns = fmt.t_ns(frame.t_s)
         self._last_has_geometry = self.frames % self.geometry_every == 0
-        if self._last_has_geometry:
-            self.geometry.log(geometry_scene(frame), log_time=ns)
-            self.geometry_frames += 1
-        self.scalars.log(json.dumps(scalars_message(frame)).encode(), log_time=ns)
+        self._pending.append((frame, self._last_has_geometry))
+        self.geometry_frames += self._last_has_geometry
         self.frames += 1
         self._last = frame
         if frame.t_s - self._flushed_t >= self.flush_every_s:
+            self._write_pending()
             self.writer.flush()
             self._flushed_t = frame.t_s
+        elif len(self._pending) >= self.batch:
+            self._write_pending()
+
+    def _write_pending(self) -> None:
+        """Log the frames held back, in the order (and with the bytes) of logging each as it came:
+        its geometry (if it has some), then its scalars. The geometry of a batch is encoded at once."""
+        pending, self._pending = self._pending, []
+        shapes = iter(self._encoder.encode_many([f for f, geo in pending if geo]))
+        for f, geo in pending:
+            ns = fmt.t_ns(f.t_s)
+            if geo:
+                self.geometry.log(next(shapes), log_time=ns)
+            self.scalars.log(json.dumps(scalars_message(f)).encode(), log_time=ns)
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         if self.writer is None:
             return
         try:
+            self._write_pending()
             if self._last is not None and not self._last_has_geometry:
                 # the last frame always carries geometry, so a replay ends on the final shape
-                self.geometry.log(geometry_scene(self._last), log_time=fmt.t_ns(self._last.t_s))
+                self.geometry.log(self._encoder.encode(self._last), log_time=fmt.t_ns(self._last.t_s))
                 self.geometry_frames += 1
             if error is None:
                 status, message = "complete", ""

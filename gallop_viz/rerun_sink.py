@@ -32,8 +32,11 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
+from rerun.components import LineStrip3DBatch
+from rerun.encodings import Vec3DBatch
 from rerun_bindings import finalize_deferred_sinks
 
 from solver import Frame, RunInfo, RunStats
@@ -99,7 +102,7 @@ class RerunSink(Sink):
         self,
         rec: rr.RecordingStream,
         every: int = 1,
-        batch: int = 32,
+        batch: int = 1024,
         max_latency_s: float = 0.1,
         close_on_end: bool = True,
     ) -> None:
@@ -223,26 +226,28 @@ class RerunSink(Sink):
         if not frames:
             return
         rec, n = self.rec, len(frames)
-        t = np.array([f.t_s for f in frames])
-        idx = [rr.TimeColumn("sim_time", duration=t), rr.TimeColumn("step", sequence=[f.step for f in frames])]
+        t = np.array([f.t_s for f in frames], dtype=float)
+        steps = np.array([f.step for f in frames], dtype=np.int64)
+        idx = [rr.TimeColumn("sim_time", duration=t), rr.TimeColumn("step", sequence=steps)]
         cables = np.stack([f.cable_xyz for f in frames])  # (B, N, M + 1, 3)
-        slack = np.array([f.slack for f in frames])
+        slack = np.array([bool(f.slack) for f in frames])
         colors = np.where(slack, _packed(drawing.SLACK_RGB), _packed(drawing.CABLE_RGB)).astype(np.uint32)
-        ones = [1] * n
+        ones = np.ones(n, dtype=np.int64)
         for k in range(cables.shape[1]):
-            cols = rr.LineStrips3D.columns(strips=list(cables[:, k]), colors=colors)
+            cols = rr.LineStrips3D.columns(strips=_strips(cables[:, k]), colors=colors)
             rec.send_columns(span_path(k + 1), indexes=idx, columns=cols.partition(ones))
         n_str = frames[0].string_pivot_xyz.shape[0]
         if n_str:
-            segs = np.stack([drawing.strings_segments(f) for f in frames]).reshape(n * n_str, 2, 3)
-            cols = rr.LineStrips3D.columns(strips=list(segs))
-            rec.send_columns("world/strings", indexes=idx, columns=cols.partition([n_str] * n))
-            swing = np.stack([f.string_swing_deg for f in frames]).ravel()
+            pivots = np.stack([f.string_pivot_xyz for f in frames])
+            segs = np.stack([pivots, np.stack([f.string_end_xyz for f in frames])], axis=2)  # (B, N - 1, 2, 3)
+            cols = rr.LineStrips3D.columns(strips=_strips(segs.reshape(n * n_str, 2, 3)))
+            rec.send_columns("world/strings", indexes=idx, columns=cols.partition(np.full(n, n_str)))
+            swing = np.stack([f.string_swing_deg for f in frames]).astype(float).ravel()
             cols = rr.Scalars.columns(scalars=swing)
-            rec.send_columns("strings/swing_deg", indexes=idx, columns=cols.partition([n_str] * n))
-        tension = np.array([f.tension_N for f in frames])
+            rec.send_columns("strings/swing_deg", indexes=idx, columns=cols.partition(np.full(n, n_str)))
+        tension = np.array([f.tension_N for f in frames], dtype=float)
         rec.send_columns("tension/horizontal", indexes=idx, columns=rr.Scalars.columns(scalars=tension))
-        energy = np.array([f.energy_J for f in frames])
+        energy = np.array([f.energy_J for f in frames], dtype=float)
         rec.send_columns("energy/total", indexes=[idx[0]], columns=rr.Scalars.columns(scalars=energy))
         if slack.any():
             rec.send_columns(
@@ -253,12 +258,11 @@ class RerunSink(Sink):
         have = [j for j, tr in enumerate(trails) if tr]
         if have:
             tidx = [rr.TimeColumn("sim_time", duration=t[have])]
+            ones = np.ones(len(have), dtype=np.int64)
             for k in range(cables.shape[1]):
-                cols = rr.LineStrips3D.columns(strips=[trails[j][k] for j in have])
-                rec.send_columns(
-                    f"world/span_{k + 1:02d}/ellipse", indexes=tidx, columns=cols.partition([1] * len(have))
-                )
-                amp = np.array([trails[j][-1][k] for j in have])
+                cols = rr.LineStrips3D.columns(strips=_strips([trails[j][k] for j in have]))
+                rec.send_columns(f"world/span_{k + 1:02d}/ellipse", indexes=tidx, columns=cols.partition(ones))
+                amp = np.array([trails[j][-1][k] for j in have], dtype=float)
                 rec.send_columns(f"galloping/span_{k + 1:02d}", indexes=tidx, columns=rr.Scalars.columns(scalars=amp))
         self.logged += n
         self._last_t = float(t[-1])
@@ -276,6 +280,19 @@ class RerunSink(Sink):
             self.rec.disconnect()
         else:
             finalize_deferred_sinks(recording=self.rec.to_native())
+
+
+def _strips(strips) -> pa.Array | np.ndarray:
+    """Line strips for `LineStrips3D.columns`: an (S, P, 3) array as it is (Rerun's numpy path),
+    strips of different lengths as the Arrow list array Rerun would build from them one by one."""
+    if isinstance(strips, np.ndarray):
+        return strips
+    lengths = [len(a) for a in strips]
+    if len(set(lengths)) <= 1:
+        return np.stack(strips) if strips else np.zeros((0, 0, 3))
+    offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32)
+    points = Vec3DBatch(np.concatenate(strips).reshape(-1)).as_arrow_array()
+    return pa.ListArray.from_arrays(offsets, points, type=LineStrip3DBatch._ARROW_DATATYPE)
 
 
 def _packed(rgb: tuple[int, int, int]) -> int:

@@ -88,9 +88,52 @@ def frame_row(f: Frame, first: Frame | None = None) -> list[str]:
     ]
 
 
+def frame_rows(frames: list[Frame], first: Frame | None = None) -> list[list[str]]:
+    """`[frame_row(f, first) for f in frames]`, with the extremes of all the frames taken at once."""
+    if not frames:
+        return []
+    first = frames[0] if first is None else first
+    cables = np.stack([f.cable_xyz for f in frames])
+    axes = tuple(range(1, cables.ndim - 1))
+    y_min, y_max = cables[..., 1].min(axis=axes).tolist(), cables[..., 1].max(axis=axes).tolist()
+    z_min, z_max = cables[..., 2].min(axis=axes).tolist(), cables[..., 2].max(axis=axes).tolist()
+    rows = []
+    for j, f in enumerate(frames):
+        work = float(getattr(f, "work_in_J", 0.0))
+        loss = float(getattr(f, "damping_loss_J", 0.0))
+        balance = f.energy_J - first.energy_J - (work - getattr(first, "work_in_J", 0.0))
+        balance += loss - getattr(first, "damping_loss_J", 0.0)
+        swing = float(np.max(np.abs(f.string_swing_deg))) if f.string_swing_deg.size else 0.0
+        pull = float(np.min(f.support_pull_N)) if f.support_pull_N.size else math.nan
+        rows.append(
+            [
+                f"{f.t_s:.9g}",
+                f"{f.t_star:.9g}",
+                str(f.step),
+                f"{f.tension_N:.9g}",
+                f"{f.tension_star:.12g}",
+                f"{f.energy_J:.12g}",
+                f"{f.energy_star:.12g}",
+                str(int(f.slack)),
+                f"{z_min[j]:.6g}",
+                f"{z_max[j]:.6g}",
+                f"{swing:.6g}",
+                f"{pull:.6g}",
+                f"{f.y_drift_star:.3g}",
+                f"{y_min[j]:.6g}",
+                f"{y_max[j]:.6g}",
+                f"{work:.12g}",
+                f"{loss:.12g}",
+                f"{balance:.6g}",
+            ]
+        )
+    return rows
+
+
 class CsvSink(Sink):
-    """One row per frame; columns CSV_COLUMNS (energy in J, slack as 0/1). Rows are flushed every
-    `flush_every` frames and at the end, so an interrupted run keeps what it computed."""
+    """One row per frame; columns CSV_COLUMNS (energy in J, slack as 0/1). Rows are written and
+    flushed every `flush_every` frames and at the end, so an interrupted run keeps what it computed
+    (a killed one all but the last < `flush_every` rows)."""
 
     def __init__(self, path: str | Path, flush_every: int = 50) -> None:
         self.path = Path(path)
@@ -101,6 +144,7 @@ class CsvSink(Sink):
         self.flush_every = flush_every
         self._fh: IO[str] | None = None
         self._n = 0
+        self._buf: list[Frame] = []
 
     def begin(self, info: RunInfo) -> None:
         self._fh = open(self.path, "w", newline="")
@@ -110,15 +154,23 @@ class CsvSink(Sink):
     def write(self, frame: Frame) -> None:
         if self._n == 0:
             self._first = frame
-        self._writer.writerow(frame_row(frame, self._first))
+        self._buf.append(frame)
         self._n += 1
-        if self._n % self.flush_every == 0:
+        if len(self._buf) >= self.flush_every:
+            self._write_rows()
             self._fh.flush()
+
+    def _write_rows(self) -> None:
+        frames, self._buf = self._buf, []
+        self._writer.writerows(frame_rows(frames, self._first))
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         if self._fh is not None:
-            self._fh.close()
-            self._fh = None
+            try:
+                self._write_rows()
+            finally:
+                self._fh.close()
+                self._fh = None
 
 
 def run_to_sinks(

@@ -1,0 +1,215 @@
+"""The sinks' fast paths write what the plain ones wrote: protobuf bytes of the MCAP geometry equal
+the Foxglove SDK's, batched CSV rows equal row-by-row ones, batched MCAP/Rerun output equals
+frame-by-frame output, and the in-plane shortcut of the galloping trails equals the full projection."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+import rerun as rr
+from mcap.reader import make_reader
+from rerun.components import LineStrip3DBatch
+
+from gallop_viz import rerun_sink
+from gallop_viz.galloping import TINY_M, Trails
+from gallop_viz.mcap_sink import GeometryEncoder, McapSink, geometry_scene
+from gallop_viz.rerun_sink import RerunSink
+from gallop_viz.sinks import CsvSink, frame_row, frame_rows, run_to_sinks
+from solver import Simulation, load_scenario
+from tests.test_galloping import base_info, synthetic_frames, wind_info  # noqa: F401 (fixture)
+from tests.test_rerun_sink import read_columns
+
+
+def run(name: str, t_end_s: float, n_spans: int | None = None):
+    sc = load_scenario(name)
+    if n_spans is not None:
+        line = sc.line.__class__(**{**sc.line.__dict__, "n_spans": n_spans})
+        sc = sc.__class__(**{**sc.__dict__, "line": line, "initial": sc.initial[:n_spans]})
+    sim = Simulation(sc.with_overrides(t_end_s=t_end_s))
+    return sim, list(sim.frames())
+
+
+@pytest.fixture(scope="module")
+def plane_run():
+    return run("thesis-asym", 1.0)  # 2-D, starts slack
+
+
+@pytest.fixture(scope="module")
+def wind_run():
+    return run("gallop-thesis-10ms", 6.0)  # 3-D with wind
+
+
+# -- MCAP geometry bytes -----------------------------------------------------------------------
+@pytest.mark.parametrize("which", ["plane_run", "wind_run"])
+def test_geometry_bytes_equal_the_sdk_encoding(which, request):
+    sim, frames = request.getfixturevalue(which)
+    enc = GeometryEncoder(sim.info().n_spans)
+    want = [geometry_scene(f).encode() for f in frames]
+    assert enc.encode_many(frames) == want
+    assert [enc.encode(f) for f in frames[:3]] == want[:3]
+    assert enc.encode_many(frames[1:4]) == want[1:4] and enc.encode_many([]) == []
+
+
+def test_geometry_bytes_with_zeros_signed_zeros_one_span_and_long_lines():
+    sim, frames = run("thesis-8m", 0.05, n_spans=1)
+    f = frames[-1]
+    rng = np.random.default_rng(1)
+    n = 1500  # > 16 kB per entity: 3-byte length prefixes
+    xyz = rng.normal(size=(1, n, 3)) * 100
+    xyz[0, ::7, 0] = 0.0
+    xyz[0, ::5, 1] = -0.0
+    xyz[0, ::3, 2] = 0.0
+    xyz[0, :4] = 0.0
+    odd = [
+        dataclasses.replace(f, cable_xyz=xyz, t_s=0.0),
+        dataclasses.replace(f, cable_xyz=xyz * 1e-300, t_s=3.0),  # whole seconds: no nanos field
+        dataclasses.replace(f, cable_xyz=-xyz, t_s=123.000000001),
+    ]
+    enc = GeometryEncoder(1)
+    assert not len(f.string_pivot_xyz)
+    assert enc.encode_many(odd) == [geometry_scene(g).encode() for g in odd]
+    assert enc.encode(f) == geometry_scene(f).encode()
+
+
+# -- MCAP batching ------------------------------------------------------------------------------
+def mcap_messages(path):
+    with open(path, "rb") as fh:
+        reader = make_reader(fh)
+        summary = reader.get_summary()
+        channels = sorted(
+            (c.topic, c.message_encoding, summary.schemas[c.schema_id].data) for c in summary.channels.values()
+        )
+        msgs = [(ch.topic, m.log_time, m.data) for _, ch, m in reader.iter_messages(log_time_order=False)]
+    return channels, msgs
+
+
+@pytest.mark.parametrize("geometry_every", [1, 3])
+def test_mcap_batches_write_the_messages_of_frame_by_frame_logging(plane_run, tmp_path, geometry_every):
+    sim, frames = plane_run
+    out = {}
+    for batch in (1, 7, 64):
+        path = tmp_path / f"b{batch}.mcap"
+        sink = McapSink(path, geometry_every=geometry_every, batch=batch, flush_every_s=0.2, command=["t"])
+        for _ in run_to_sinks(sim.info(), iter(frames), [sink], sim.stats):
+            pass
+        out[batch] = mcap_messages(path)
+        assert sink.frames == len(frames)
+    assert out[1] == out[7] == out[64]
+    channels, msgs = out[64]
+    geo = [m for m in msgs if m[0] == "/gallop/geometry"]
+    assert [t for _, t, _ in geo][-1] == msgs[-1][1]  # the last frame's shape is there
+    assert len(geo) == math.ceil(len(frames) / geometry_every) + ((len(frames) - 1) % geometry_every != 0)
+    assert ("/gallop/geometry", "protobuf") in [c[:2] for c in channels]
+
+
+def test_mcap_frames_held_back_are_written_when_the_run_fails(plane_run, tmp_path):
+    sim, frames = plane_run
+    path = tmp_path / "failed.mcap"
+    sink = McapSink(path, batch=1000, flush_every_s=100.0)
+    sink.begin(sim.info())
+    for f in frames[:5]:
+        sink.write(f)
+    sink.end(None, RuntimeError("boom"))
+    _, msgs = mcap_messages(path)
+    assert sum(1 for m in msgs if m[0] == "/gallop/scalars") == 5
+
+
+# -- CSV ----------------------------------------------------------------------------------------
+@pytest.mark.parametrize("which", ["plane_run", "wind_run"])
+def test_csv_rows_in_batches_equal_row_by_row(which, request, tmp_path):
+    sim, frames = request.getfixturevalue(which)
+    assert frame_rows(frames[3:9], frames[0]) == [frame_row(f, frames[0]) for f in frames[3:9]]
+    assert frame_rows(frames[:4]) == [frame_row(f, frames[0]) for f in frames[:4]] and frame_rows([]) == []
+    path = tmp_path / "run.csv"
+    for _ in run_to_sinks(sim.info(), iter(frames), [CsvSink(path, flush_every=7)], sim.stats):
+        pass
+    lines = path.read_text().splitlines()
+    assert len(lines) == len(frames) + 1
+    assert lines[-1] == ",".join(frame_row(frames[-1], frames[0]))
+
+
+def test_csv_interrupted_run_keeps_the_rows_held_back(plane_run, tmp_path):
+    sim, frames = plane_run
+    path = tmp_path / "run.csv"
+    sink = CsvSink(path, flush_every=50)
+    gen = run_to_sinks(sim.info(), iter(frames), [sink], sim.stats)
+    for _ in range(12):
+        next(gen)
+    gen.close()  # like Ctrl-C: `end` runs
+    assert len(path.read_text().splitlines()) == 13
+
+
+# -- Rerun --------------------------------------------------------------------------------------
+def rerun_columns(info, frames, tmp_path, name, **kw):
+    path = tmp_path / f"{name}.rrd"
+    rec = rr.RecordingStream("gallop-test", recording_id=name)
+    rec.set_sinks(rr.FileSink(str(path)))
+    for _ in run_to_sinks(info, iter(frames), [RerunSink(rec, **kw)]):
+        pass
+    return read_columns(path)
+
+
+def without_start_time(cols):
+    """The columns (rows in time order, however the batches cut them) without the wall-clock start."""
+    return {entity: c for entity, c in cols.items() if entity != "/__properties"}
+
+
+def test_rerun_one_big_batch_equals_small_ones(wind_run, tmp_path):
+    sim, frames = wind_run
+    small = rerun_columns(sim.info(), frames, tmp_path, "small", batch=1)
+    big = rerun_columns(sim.info(), frames, tmp_path, "big", batch=10_000, max_latency_s=1e9)
+    assert "/world/span_01/ellipse" in big and "/galloping/span_02" in big
+    assert without_start_time(small) == without_start_time(big)
+    every = rerun_columns(sim.info(), frames, tmp_path, "every", every=3)
+    assert len(every["/tension/horizontal"]["Scalars:scalars"]) == len(frames[::3]) + ((len(frames) - 1) % 3 != 0)
+
+
+def test_ragged_strips_are_the_arrow_array_rerun_builds():
+    rng = np.random.default_rng(2)
+    strips = [rng.normal(size=(k, 3)) for k in (1, 4, 2, 7)]
+    got = rerun_sink._strips(strips)
+    assert got.equals(LineStrip3DBatch(strips).as_arrow_array())
+    same = rerun_sink._strips(strips[1:2] * 3)
+    assert isinstance(same, np.ndarray) and same.shape == (3, 4, 3)
+
+
+# -- trails: the in-plane shortcut ----------------------------------------------------------------
+class ReferenceTrails(Trails):
+    """The projection of every frame (the code before the in-plane shortcut)."""
+
+    def update(self, f):
+        xyz = np.asarray(f.cable_xyz, dtype=float)
+        p = np.einsum("dc,npc->dnp", self._dirs, xyz[..., 1:3])
+        if self._pmin is None:
+            self._pmin, self._pmax = p.copy(), p.copy()
+            self._ring = np.zeros((self.capacity, *xyz.shape))
+        else:
+            np.minimum(self._pmin, p, out=self._pmin)
+            np.maximum(self._pmax, p, out=self._pmax)
+        self._ring[self._n % self.capacity] = xyz
+        self._n += 1
+        self.moving = self.moving or bool(np.any(np.abs(xyz[..., 1]) > TINY_M))
+
+
+def test_trails_in_plane_shortcut_equals_the_full_projection(base_info):  # noqa: F811
+    info = wind_info(base_info, wind_speed_m_s=10.0)
+    frames = list(synthetic_frames(info, amp_z=1.0, amp_y=0.5, t_end=12.0))
+    # in the plane (y = 0 exactly) for the first 40 frames, then out of it; one tiny y in between
+    flat = [dataclasses.replace(f, cable_xyz=f.cable_xyz * [1.0, 0.0, 1.0]) for f in frames[:40]]
+    tiny = flat[20].cable_xyz.copy()
+    tiny[0, 3, 1] = TINY_M / 10
+    run_ = flat[:20] + [dataclasses.replace(flat[20], cable_xyz=tiny)] + flat[21:] + frames[40:]
+    for seq in (flat, run_):
+        fast, ref = Trails(info, trail_s=3.0), ReferenceTrails(info, trail_s=3.0)
+        for j, f in enumerate(seq):
+            fast.update(f)
+            ref.update(f)
+            if j % 7 == 0 or j == len(seq) - 1:
+                assert fast.moving == ref.moving
+                assert np.array_equal(fast.worst(), ref.worst())
+                assert np.array_equal(fast.amplitude_m(), ref.amplitude_m())
+                assert all(np.array_equal(a, b) for a, b in zip(fast.points(), ref.points(), strict=True))
+    assert not Trails(info).moving and fast.moving
