@@ -69,6 +69,9 @@ SCALARS_SCHEMA: dict[str, Any] = {
         # optional (added with the wind forces; absent in older v1 files, read as 0):
         "work_in_J": {"type": "number", "description": "cumulative work of the wind forces since t = 0 [J]"},
         "damping_loss_J": {"type": "number", "description": "cumulative energy taken by damping since t = 0 [J]"},
+        # optional (lines of several tension sections; tension_N is then the largest):
+        "section_tension_N": {"type": "array", "items": {"type": "number"}, "description": "per section [N]"},
+        "section_tension_star": {"type": "array", "items": {"type": "number"}, "description": "per section T*"},
     },
     "required": ["step", "t_s", "t_star", "tension_N", "tension_star", "energy_J", "energy_star", "slack"],
 }

@@ -153,6 +153,9 @@ def _frame(m: dict[str, Any], geo: tuple[np.ndarray, np.ndarray, np.ndarray]) ->
     cable, pivots, ends = geo
     names = Frame.__dataclass_fields__
     extra = {k: float(m.get(k, 0.0)) for k in OPTIONAL_SCALARS if k in names}
+    for k in ("section_tension_N", "section_tension_star"):  # lines of several tension sections
+        if k in m:
+            extra[k] = np.asarray(m[k], dtype=float)
     return Frame(
         step=int(m["step"]),
         t_s=float(m["t_s"]),

@@ -257,6 +257,17 @@ def scalars_message(f: Frame) -> dict:
         "support_pull_N": np.asarray(f.support_pull_N, dtype=float).tolist(),
         "work_in_J": float(getattr(f, "work_in_J", 0.0)),
         "damping_loss_J": float(getattr(f, "damping_loss_J", 0.0)),
+        **_section_fields(f),
+    }
+
+
+def _section_fields(f: Frame) -> dict:
+    """Lines of several tension sections: each section's tension (absent otherwise)."""
+    if getattr(f, "section_tension_N", None) is None:
+        return {}
+    return {
+        "section_tension_N": np.asarray(f.section_tension_N, dtype=float).tolist(),
+        "section_tension_star": np.asarray(f.section_tension_star, dtype=float).tolist(),
     }
 
 

@@ -10,7 +10,9 @@ solver step on `step`):
     world/span_01/cable ...    LineStrips3D, one strip per span; red while the cable is slack
     world/strings              LineStrips3D, the N - 1 suspension strings (they swing)
     tension/horizontal         Scalars [N], the horizontal tension (uniform along the line)
-    tension/static             Scalars [N], the static tension (two points: start and end)
+    tension/static             Scalars [N], the static tension (two points: start and end; the largest
+                               section's on a line of several tension sections)
+    tension/section_k          Scalars [N], tension section k's horizontal tension (lines of several)
     tension/slack              Scalars at 0 N, drawn as markers at the instants the cable is slack
     energy/total               Scalars [J], the model's energy invariant (MODEL.md section 3)
     strings/swing_deg          Scalars [deg], one series per string
@@ -150,7 +152,7 @@ class RerunSink(Sink):
                 rr.LineStrips3D.from_fields(radii=[STRING_RADIUS], colors=_rgb(drawing.STRING_RGB)),
                 static=True,
             )
-            names = [f"string {k}" for k in range(1, info.n_spans)]
+            names = [f"string {k}" for k in info.geometry.string_towers]  # numbered by tower
             rec.log("strings/swing_deg", rr.SeriesLines(names=names), static=True)
         rec.log(
             "tension/horizontal",
@@ -158,6 +160,9 @@ class RerunSink(Sink):
             static=True,
         )
         rec.log("tension/static", rr.SeriesLines(colors=[150, 150, 150, 255], names="static tension [N]"), static=True)
+        for k, sec in enumerate(info.sections):  # a line of several tension sections: one series each
+            name = f"section {k + 1} (spans {sec.first_span + 1}-{sec.first_span + sec.n_spans}) [N]"
+            rec.log(f"tension/section_{k + 1}", rr.SeriesLines(names=name, widths=1.5), static=True)
         rec.log(
             "tension/slack",
             rr.SeriesPoints(colors=_rgb(drawing.SLACK_RGB), names="slack (T = 0)", markers="cross", marker_sizes=4.0),
@@ -213,10 +218,11 @@ class RerunSink(Sink):
             self.flush()
 
     def _log_static_tension(self, t_s: float) -> None:
+        static = [sec.static_tension_N for sec in self.info.sections] or [self.info.static_tension_N]
         self.rec.send_columns(
             "tension/static",
             indexes=[rr.TimeColumn("sim_time", duration=[t_s])],
-            columns=rr.Scalars.columns(scalars=[self.info.static_tension_N]),
+            columns=rr.Scalars.columns(scalars=[max(static)]),
         )
 
     def flush(self) -> None:
@@ -247,6 +253,11 @@ class RerunSink(Sink):
             rec.send_columns("strings/swing_deg", indexes=idx, columns=cols.partition(np.full(n, n_str)))
         tension = np.array([f.tension_N for f in frames], dtype=float)
         rec.send_columns("tension/horizontal", indexes=idx, columns=rr.Scalars.columns(scalars=tension))
+        if self.info.sections:
+            per = np.array([f.section_tension_N for f in frames], dtype=float)  # (B, sections)
+            for k in range(per.shape[1]):
+                cols = rr.Scalars.columns(scalars=per[:, k])
+                rec.send_columns(f"tension/section_{k + 1}", indexes=idx, columns=cols)
         energy = np.array([f.energy_J for f in frames], dtype=float)
         rec.send_columns("energy/total", indexes=[idx[0]], columns=rr.Scalars.columns(scalars=energy))
         if slack.any():

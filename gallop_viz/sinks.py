@@ -149,7 +149,10 @@ class CsvSink(Sink):
     def begin(self, info: RunInfo) -> None:
         self._fh = open(self.path, "w", newline="")
         self._writer = csv.writer(self._fh)
-        self._writer.writerow(CSV_COLUMNS)
+        #: a line of several tension sections gets one tension column per section after CSV_COLUMNS
+        self._sections = len(getattr(info, "sections", ()))
+        extra = [f"section_{k + 1}_tension_N" for k in range(self._sections)]
+        self._writer.writerow([*CSV_COLUMNS, *extra])
 
     def write(self, frame: Frame) -> None:
         if self._n == 0:
@@ -162,7 +165,11 @@ class CsvSink(Sink):
 
     def _write_rows(self) -> None:
         frames, self._buf = self._buf, []
-        self._writer.writerows(frame_rows(frames, self._first))
+        rows = frame_rows(frames, self._first)
+        if self._sections:
+            for row, f in zip(rows, frames, strict=True):
+                row.extend(f"{x:.9g}" for x in f.section_tension_N)
+        self._writer.writerows(rows)
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         if self._fh is not None:
