@@ -203,11 +203,14 @@ class ViserSink(Sink):
                 "Show t [s]", 0.0, max(info.t_end_s, 1e-9), 0.01, 0.0, disabled=True, hint="after the run: scrub"
             )
         with gui.add_folder("Tension"):
-            label = "Highest section tension [N]" if getattr(info, "sections", ()) else "Tension [N]"
+            sections = getattr(info, "sections", ())
+            label = "Highest section tension [N]" if sections else "Tension [N]"
+            # the plot shows the largest section's tension: its static line is the largest static one
+            self._static_kN = max([sec.static_tension_N for sec in sections] or [info.static_tension_N]) / 1e3
             self._tension = gui.add_number(label, 0.0, disabled=True, step=0.1)
             self._state = gui.add_text("Cable", "-", disabled=True)
             self._uplot = gui.add_uplot(
-                (np.zeros(1), np.zeros(1), np.full(1, info.static_tension_N / 1e3)),
+                (np.zeros(1), np.zeros(1), np.full(1, self._static_kN)),
                 (
                     viser.uplot.Series(label="t [s]"),
                     viser.uplot.Series(label="T [kN]", stroke="#1946aa", width=2),
@@ -298,7 +301,7 @@ class ViserSink(Sink):
         pts = self._plot.items
         t = np.array([p[0] for p in pts])
         tension_kN = np.array([p[1] for p in pts]) / 1e3
-        self._uplot.data = (t, tension_kN, np.full(len(pts), self.info.static_tension_N / 1e3))
+        self._uplot.data = (t, tension_kN, np.full(len(pts), self._static_kN))
         self._progress.value = 100.0 * min(1.0, t[-1] / max(self.info.t_end_s, 1e-12))
 
     # -- frames -------------------------------------------------------------------------------------
