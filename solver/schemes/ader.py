@@ -97,6 +97,14 @@ class Ader(CableScheme):
 
     def nodes(self) -> tuple[np.ndarray, np.ndarray]:
         cv, cw = self._coefficients()
+        if self.kernels == "numba":
+            m = self.order
+            pR, pL = np.asarray(0.5) ** np.arange(m), np.asarray(-0.5) ** np.arange(m)
+            shape = (cv.shape[0], self.cells + 1)
+            v = self._nb.nodes(cv, pR, pL, np.empty(shape))
+            w = self._nb.nodes(cw, pR, pL, np.empty(shape))
+            v[:, [0, -1]] = np.reshape(self.vb_rate * self.t_star, (-1, 1))
+            return v, w
         out = []
         for c in (cv, cw):
             right, left = evaluate(c, 0.5), evaluate(c, -0.5)

@@ -241,3 +241,22 @@ def advance(v, w, cv, cw, starts, eno, C, T, n0, n, dt, ds, rate, S0, n_tension,
                 if Tp * (right - left) < 0.0:
                     first_neg[k] = i
     return n, OK
+
+
+@njit(cache=True)
+def nodes(c, pR, pL, out):  # pragma: no cover - compiled
+    """Node values (rows, n + 1) of the reconstruction c (rows, n, m) (`Ader.nodes`): the mean of the
+    two one-sided traces at inner nodes, the one-sided trace at the ends."""
+    rows, n, m = c.shape
+    for i in range(rows):
+        prev = 0.0
+        for j in range(n):
+            left = 0.0
+            right = 0.0
+            for d in range(m):
+                left += c[i, j, d] * pL[d]
+                right += c[i, j, d] * pR[d]
+            out[i, j] = left if j == 0 else 0.5 * (prev + left)
+            prev = right
+        out[i, n] = prev
+    return out
