@@ -45,6 +45,7 @@ import numpy as np
 from solver import Frame, RunInfo, RunStats
 from solver.errors import InputError
 
+from . import galloping_nb
 from .sinks import Sink
 
 N_DIRECTIONS = 36
@@ -181,6 +182,15 @@ class GallopingSink(Sink):
         self.last: Frame | None = None
         self.saved: Path | None = None
 
+    def _span_tensions(self, f: Frame) -> np.ndarray:
+        """The horizontal tension of every span [N]: its tension section's."""
+        n_spans = f.cable_xyz.shape[0]
+        per = getattr(f, "section_tension_N", None)
+        if per is None or not self.info.sections:
+            return np.full(n_spans, float(f.tension_N))
+        counts = [sec.n_spans for sec in self.info.sections]
+        return np.repeat(np.asarray(per, dtype=float), counts)
+
     def write(self, f: Frame) -> None:
         yz = np.asarray(f.cable_xyz[..., 1:3], dtype=float)  # (N, P, 2)
         p = np.einsum("dc,npc->dnp", self._dirs, yz)
@@ -192,19 +202,17 @@ class GallopingSink(Sink):
         self.history.append(f.t_s, yz)
         if f.tension_N > self.peak_tension_N:
             self.peak_tension_N, self.peak_tension_t_s = float(f.tension_N), float(f.t_s)
-        seg = np.concatenate([f.cable_xyz[:, 1] - f.cable_xyz[:, 0], f.cable_xyz[:, -1] - f.cable_xyz[:, -2]])
-        dx = np.abs(seg[:, 0])
-        if np.all(dx > 0):
-            stretch = float(np.max(np.linalg.norm(seg, axis=1) / dx))
-            self.peak_clamp_N = max(self.peak_clamp_N, float(f.tension_N) * stretch)
-        if len(f.string_pivot_xyz):
-            r = np.asarray(f.string_end_xyz) - np.asarray(f.string_pivot_xyz)
-            down = np.maximum(-r[:, 2], 1e-12)
-            self.swing_deg = max(self.swing_deg, float(np.degrees(np.arctan2(np.hypot(r[:, 0], r[:, 1]), down)).max()))
-            self.swing_along_deg = max(self.swing_along_deg, float(np.degrees(np.arctan2(np.abs(r[:, 0]), down)).max()))
-            self.swing_across_deg = max(
-                self.swing_across_deg, float(np.degrees(np.arctan2(np.abs(r[:, 1]), down)).max())
-            )
+        clamp, swing, along, across = galloping_nb.frame_extremes(
+            np.ascontiguousarray(f.cable_xyz, dtype=float),
+            np.ascontiguousarray(f.string_pivot_xyz, dtype=float).reshape(-1, 3),
+            np.ascontiguousarray(f.string_end_xyz, dtype=float).reshape(-1, 3),
+            self._span_tensions(f),
+        )
+        if clamp == clamp:  # not nan: every end segment has a length along the line
+            self.peak_clamp_N = max(self.peak_clamp_N, clamp)
+        self.swing_deg = max(self.swing_deg, swing)
+        self.swing_along_deg = max(self.swing_along_deg, along)
+        self.swing_across_deg = max(self.swing_across_deg, across)
         if self.first is None:
             self.first = f
         self.last = f
