@@ -2,6 +2,7 @@
 
     python bench/kernels_bench.py [--budget 0.4] [--schemes upwind,ader3,...] [--sizes 2x100,2x1000,100x100]
     python bench/kernels_bench.py --ader3 [--repeats 3]   # ader3: general numba kernels vs ader3_nb
+    python bench/kernels_bench.py --ader-all [--repeats 3]   # every ADER scheme: general vs fast kernels
 
 Each measurement is a `Simulation` of thesis-8m (spans x cells changed; the thesis's initial shape on
 every span) stepped through `Simulation.frames()` - tension law, stability check, span ends, support
@@ -131,6 +132,29 @@ def ader3_fast(sizes, budget: float, repeats: int) -> None:
     os.environ.pop(ader.FAST_ENV, None)
 
 
+def ader_all(sizes, budget: float, repeats: int) -> None:
+    """Every ADER scheme: general numba kernels (GALLOP_ADER3_FAST=0) against the fast linear-map ones
+    (`ader3_nb` for ader3, `ader_lin_nb` for the other fixed stencils; ENO has no fast kernel), interleaved,
+    medians."""
+    os.environ["GALLOP_KERNELS"] = "numba"
+    names = [name for name, _, _ in ader.SCHEMES]
+    for s in names:  # warm-up: compile or load every kernel
+        for fast in (False, True):
+            os.environ[ader.FAST_ENV] = "1" if fast else "0"
+            list(Simulation(scenario(2, 20, s, 4)).frames())
+    print("| scheme | spans x cells | general numba [cell-updates/s] | fast [cell-updates/s] | speed-up |")
+    print("|---|---|---|---|---|")
+    for s in names:
+        for spans, cells in sizes:
+            runs = {False: [], True: []}
+            for _ in range(repeats):
+                for fast in (False, True):
+                    runs[fast].append(rate(spans, cells, s, "numba", budget, fast)[0])
+            old, new = (float(np.median(runs[k])) for k in (False, True))
+            print(f"| {s} | {spans}x{cells} | {old:.3g} | {new:.3g} | {new / old:.1f}x |", flush=True)
+    os.environ.pop(ader.FAST_ENV, None)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--budget", type=float, default=0.4, help="seconds of compute per measurement")
@@ -138,12 +162,16 @@ def main() -> None:
     ap.add_argument("--sizes", default=",".join(f"{a}x{b}" for a, b in SIZES))
     ap.add_argument("--compile", action="store_true", help="also measure compile and cached start-up times")
     ap.add_argument("--ader3", action="store_true", help="only ader3: general numba kernels vs ader3_nb, and the line")
-    ap.add_argument("--repeats", type=int, default=3, help="--ader3: runs per measurement (median)")
+    ap.add_argument("--ader-all", action="store_true", help="every ADER scheme: general numba vs fast kernels")
+    ap.add_argument("--repeats", type=int, default=3, help="--ader3, --ader-all: runs per measurement (median)")
     a = ap.parse_args()
     schemes = a.schemes.split(",")
     sizes = [tuple(int(x) for x in s.split("x")) for s in a.sizes.split(",")]
     if a.ader3:
         ader3_fast(sizes, a.budget, a.repeats)
+        return
+    if a.ader_all:
+        ader_all(sizes, a.budget, a.repeats)
         return
     if a.compile:
         imp, cold, warm, np_run = compile_times(schemes)

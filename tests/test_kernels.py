@@ -27,6 +27,8 @@ RTOL = 1e-12
 #: w scaled by 1 + 1e-15, moves nodes of thesis-asym (ader3-eno) by 1.4 cm after 9 s, as numba does.
 #: The tension history stays within 1e-12 in 2-D and 1e-8 with wind; positions are held to 5 cm.
 RTOL_ENO_WIND = 1e-8
+#: ader5 on thesis-asym: the run's own round-off amplification (see the test).
+RTOL_ADER5_ASYM = 5e-12
 ENO_POSITIONS_M = 0.05
 
 
@@ -68,8 +70,11 @@ def test_upwind_full_thesis_run_with_thesis_numerics(monkeypatch):
 
 @pytest.mark.parametrize("scheme", [n for n in schemes.names() if n != "upwind"])
 def test_every_other_scheme_over_a_full_thesis_run(monkeypatch, scheme):
-    """thesis-asym to its end time (ADER at its default Courant number, modal with RK4), 2 spans."""
-    stats = _compare(monkeypatch, "thesis-asym", RTOL, scheme=scheme, cells_per_span=40, every_steps=50)
+    """thesis-asym to its end time (ADER at its default Courant number, modal with RK4), 2 spans.
+    ader5 on this case amplifies round-off ~1000x over the run (a 1e-15 change of the initial w moves its
+    tension history by 1.3e-12-2.6e-12 with either kernel), hence its own tolerance."""
+    rtol = RTOL_ADER5_ASYM if scheme == "ader5" else RTOL
+    stats = _compare(monkeypatch, "thesis-asym", rtol, scheme=scheme, cells_per_span=40, every_steps=50)
     assert stats.slack_intervals_star  # the case goes slack: the compiled loop's statistics are checked
 
 

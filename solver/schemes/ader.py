@@ -25,7 +25,7 @@ from . import ader_core, ader_source, kernels
 from .base import CableScheme
 from .reconstruct import coefficients, eno_starts, evaluate, fixed_starts, stencil_matrices
 
-#: Environment switch of the fast ader3 kernels (`Ader.fast`): "0" builds schemes with the general ones.
+#: Environment switch of the fast fixed-stencil kernels (`Ader.fast`): "0" builds schemes with the general ones.
 FAST_ENV = "GALLOP_ADER3_FAST"
 
 
@@ -61,9 +61,10 @@ class Ader(CableScheme):
             self._nb = ader_nb
             self._tabs_dt: tuple[float, tuple] | None = None
             self._PQ = self._xq[..., None] ** np.arange(self.order)
-        #: ader3 (m = 3, r = 1) with numba kernels: `step` and `advance` run the linear-map kernels of
-        #: `ader3_nb`; False (or GALLOP_ADER3_FAST=0 when the scheme is built): the general `ader_nb` ones.
-        self.fast = self.kernels == "numba" and (m, self.shift) == (3, 1) and os.environ.get(FAST_ENV, "1") != "0"
+        #: Fixed stencils with numba kernels: `step` and `advance` run the linear-map kernels of `ader3_nb`
+        #: (m = 3, r = 1) or `ader_lin_nb` (other m, r); False (ENO, or GALLOP_ADER3_FAST=0 when the scheme is
+        #: built): the general `ader_nb` ones.
+        self.fast = self.kernels == "numba" and self.shift is not None and os.environ.get(FAST_ENV, "1") != "0"
 
     # -- representation -------------------------------------------------------------------------
     def _coefficients(self) -> tuple[np.ndarray, np.ndarray]:
@@ -141,6 +142,14 @@ class Ader(CableScheme):
         return total / (2.0 * self.tension_spans)
 
     def step(self, T: float, t_star: float, dt_star: float) -> None:
+        if self.fast and (self.order, self.shift) != (3, 1):
+            from . import ader_lin_nb
+
+            ader_lin_nb.step(self.v, self.w, T, t_star, dt_star, self.ds_rows, self._rates(), self.tension_law,
+                             float(self.tension_spans), self._tabs(dt_star), self.order, self.shift)  # fmt: skip
+            self.t_star = t_star + dt_star
+            self._coef = None
+            return
         if self.fast:
             from . import ader3_nb
 
@@ -229,7 +238,14 @@ class Ader(CableScheme):
         cv, cw = (c.copy() for c in self._coefficients())
         starts, eno = self._stencil()
         Ts, first = np.empty(n), np.full(max(n_pull - 1, 0), -1, dtype=np.int64)
-        if self.fast:
+        if self.fast and (self.order, self.shift) != (3, 1):
+            from . import ader_lin_nb
+
+            done, status = ader_lin_nb.advance(
+                self.v, self.w, cv, cw, self.order, self.shift, T, n0, n, dt_star, self.ds_rows, self._rates(), S0,
+                float(self.tension_spans), limit, n_pull, self._tabs(dt_star), Ts, first,
+            )  # fmt: skip
+        elif self.fast:
             from . import ader3_nb
 
             done, status = ader3_nb.advance(
