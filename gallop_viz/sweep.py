@@ -74,7 +74,8 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
     semi-amplitude (empty if it does not grow), all from `gallop_viz.galloping`;
     slack_time_s: total time with T <= 0; energy_balance_J: E_end - E_0 - W_in + D_loss (MODEL.md
     section 3, the scheme's error), energy_balance_rel: the same over |E_0|; solver_s: time in the
-    solver's steps; wall_s: the whole case (parse, statics, run, measures).
+    solver's steps; wall_s: the whole case (parse, statics, run, measures). A line of several tension
+    sections adds section_k_peak_tension_N per section; static_tension_N is then the largest section's.
     """
     start = time.perf_counter()
     row: dict[str, Any] = {"status": "error", "error": ""}
@@ -86,7 +87,8 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
         info = sim.info()
         sink = GallopingSink()
         row |= {"cells_per_span": scenario.numerics.cells_per_span, "n_steps": sim.n_steps, "dt_s": sim.dt_s}
-        row |= {"t_end_s": info.t_end_s, "static_tension_N": info.static_tension_N}
+        static = [sec.static_tension_N for sec in info.sections] or [info.static_tension_N]
+        row |= {"t_end_s": info.t_end_s, "static_tension_N": max(static)}
         for _ in run_to_sinks(info, sim.frames(), [sink], sim.stats):
             pass
         row |= measures(sim, sink)
@@ -125,7 +127,7 @@ def measures(sim: Simulation, sink: GallopingSink) -> dict[str, Any]:
         "energy_balance_rel": balance / abs(first.energy_J) if first.energy_J else math.nan,
         "frames": sink.frames,
         "solver_s": stats.solver_wall_s,
-    }
+    } | {f"section_{k + 1}_peak_tension_N": peak for k, peak in enumerate(stats.section_tension_max_N)}
 
 
 def _one_line(text: str) -> str:

@@ -29,6 +29,7 @@ import hashlib
 import itertools
 import json
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -120,16 +121,35 @@ class SweepSpec:
         return [{k: v[i] for k, v in columns.items()} for i in range(self.random_cases)]
 
 
+#: Keys of one table of which a scenario takes only one.
+SIBLING_EXCLUSIVE = (("sag_m", "tension_N"),)
+_INDEXED = re.compile(r"^(\w+)\[(\d+)\]$")
+
+
 def set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
-    """Set data[a][b][c] = value for key "a.b.c", creating missing tables. Raises InputError when a
-    part of the path is not a table (e.g. "line.span_m.x")."""
+    """Set data[a][b][c] = value for key "a.b.c", creating missing tables; "line.section[2].tension_N"
+    addresses the second [[line.section]] entry (from 1). Raises InputError when a part of the path is
+    not a table (e.g. "line.span_m.x") or names an entry that does not exist."""
     parts = key.split(".")
     node = data
     for i, part in enumerate(parts[:-1]):
+        if m := _INDEXED.match(part):
+            entries = node.get(m.group(1))
+            k = int(m.group(2))
+            if not isinstance(entries, list) or not 1 <= k <= len(entries) or not isinstance(entries[k - 1], dict):
+                n = len(entries) if isinstance(entries, list) else 0
+                raise InputError(f"cannot set {key}: {'.'.join(parts[:i])}.{m.group(1)} has {n} entries, not [{k}]")
+            node = entries[k - 1]
+            continue
         child = node.setdefault(part, {})
         if not isinstance(child, dict):
             raise InputError(f"cannot set {key}: {'.'.join(parts[: i + 1])} is not a table")
         node = child
+    for pair in SIBLING_EXCLUSIVE:  # a section is strung by its sag or by its tension: setting one drops the other
+        if parts[-1] in pair:
+            for other in pair:
+                if other != parts[-1]:
+                    node.pop(other, None)
     node[parts[-1]] = value
 
 

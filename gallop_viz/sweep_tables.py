@@ -25,14 +25,22 @@ def table_rows(spec: SweepSpec, result: SweepResult) -> list[dict[str, Any]]:
     from .sweep import METRICS
 
     out = []
+    # lines of several tension sections: one peak-tension column per section, after the metrics
+    extra = sorted({k for r in result.rows.values() for k in r if k.startswith("section_")}, key=_section_order)
     for c in result.cases:
         row = result.rows.get(c.case_id) or {"status": "pending", "error": ""}
         out.append(
             {"case": c.index, "case_id": c.case_id}
             | {k: c.values.get(k) for k in spec.parameters}
             | {k: row.get(k) for k in METRICS}
+            | {k: row.get(k) for k in extra}
         )
     return out
+
+
+def _section_order(key: str) -> tuple[int, str]:
+    parts = key.split("_")
+    return (int(parts[1]) if len(parts) > 1 and parts[1].isdigit() else 0, key)
 
 
 def _column(values: list[Any]) -> pa.Array:

@@ -149,3 +149,13 @@ def test_output_that_is_a_file_is_a_one_line_error(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("gallop: error: cannot use ") and err.count("\n") == 1
     assert (tmp_path / "taken").read_text() == "not a folder"
+
+
+def test_sweep_keys_address_tension_sections():
+    base = {"line": {"section": [{"spans_m": [300.0], "sag_m": 9.0}, {"spans_m": [280.0, 320.0], "sag_m": 8.0}]}}
+    doc = case_document(base, {"line.section[2].tension_N": 20000.0, "wind.speed_m_s": 8.0})
+    assert doc["line"]["section"][1] == {"spans_m": [280.0, 320.0], "tension_N": 20000.0}  # sag_m dropped
+    assert doc["line"]["section"][0] == base["line"]["section"][0] and doc["wind"] == {"speed_m_s": 8.0}
+    assert base["line"]["section"][1]["sag_m"] == 8.0  # the base is untouched
+    bad = case_document(base, {"line.section[3].sag_m": 9.0})
+    assert "line.section has 2 entries, not [3]" in bad["__error__"]
