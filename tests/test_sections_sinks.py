@@ -71,3 +71,19 @@ def test_rerun_logs_a_series_per_section(outputs):
             values += [v[0] for v in rb.column(rb.schema.names.index("Scalars:scalars")).to_pylist() if v]
     _, rows = _csv(d / "a.csv")
     assert len(values) == len(rows)
+
+
+def test_a_sweep_case_reports_each_sections_peak():
+    import tomllib
+
+    from gallop_viz.sweep import run_case
+    from gallop_viz.sweep_spec import case_document
+
+    base = tomllib.loads(TWO_SECTIONS)
+    rows = [run_case(case_document(base, {"line.section[2].tension_N": h}), "two") for h in (10000.0, 14000.0)]
+    assert all(r["status"] == "ok" for r in rows), rows
+    for r, h in zip(rows, (10000.0, 14000.0), strict=True):
+        assert r["section_2_peak_tension_N"] > h  # released at 0.9 x its static shape: it tightens
+        assert r["peak_tension_N"] == max(r["section_1_peak_tension_N"], r["section_2_peak_tension_N"])
+    assert rows[0]["section_1_peak_tension_N"] == rows[1]["section_1_peak_tension_N"]  # sections are independent
+    assert rows[1]["section_2_peak_tension_N"] > rows[0]["section_2_peak_tension_N"]
