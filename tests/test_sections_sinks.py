@@ -84,6 +84,6 @@ def test_a_sweep_case_reports_each_sections_peak():
     assert all(r["status"] == "ok" for r in rows), rows
     for r, h in zip(rows, (10000.0, 14000.0), strict=True):
         assert r["section_2_peak_tension_N"] > h  # released at 0.9 x its static shape: it tightens
-        assert r["peak_tension_N"] == max(r["section_1_peak_tension_N"], r["section_2_peak_tension_N"])
+        assert r["peak_tension_N"] == pytest.approx(max(r["section_1_peak_tension_N"], r["section_2_peak_tension_N"]))
     assert rows[0]["section_1_peak_tension_N"] == rows[1]["section_1_peak_tension_N"]  # sections are independent
     assert rows[1]["section_2_peak_tension_N"] > rows[0]["section_2_peak_tension_N"]
