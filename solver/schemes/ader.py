@@ -268,6 +268,10 @@ class Ader(CableScheme):
         """Compiled forced steps n0 -> n0 + n (`ader_source_nb.advance_ader`): the sources of `forcing` in
         the predictor or by Strang splitting (`source_method`); acc = [work, loss] accumulated in place.
         Returns as `advance`."""
+        if self.fast and (self.order, self.shift) == (3, 1) and self.source_method == "predictor":
+            from . import ader3_source_nb  # ader3: the fused predictor step (GALLOP_ADER3_FAST=0: the general one)
+
+            return ader3_source_nb.advance_forced(self, T, n0, n, dt_star, S0, limit, n_pull, forcing, acc)
         from . import ader_source_nb
 
         cv, cw = (c.copy() for c in self._coefficients())
