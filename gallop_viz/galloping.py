@@ -193,7 +193,7 @@ class GallopingSink(Sink):
 
     def write(self, f: Frame) -> None:
         yz = np.asarray(f.cable_xyz[..., 1:3], dtype=float)  # (N, P, 2)
-        p = np.einsum("dc,npc->dnp", self._dirs, yz)
+        p = (self._dirs @ yz.reshape(-1, 2).T).reshape(len(self._dirs), *yz.shape[:2])  # = einsum dc,npc->dnp
         if self._pmin is None:
             self._pmin, self._pmax = p.copy(), p.copy()
         else:

@@ -102,11 +102,14 @@ class Forcing:
         """Static loads (q_z, q_y) in units of the scaled weight: b = 8 q per direction."""
         return self.mu - self.fz0 / 8.0, -self.fy0 / 8.0
 
-    @property
+    @cached_property
     def vb_rate(self) -> np.ndarray:
-        """Boundary rates b of the 2 N rows: v = b t* at every span end."""
+        """Boundary rates b of the 2 N rows: v = b t* at every span end (one array per Forcing: the
+        schemes' compiled loops key their cached tables on its identity; do not change it in place)."""
         qz, qy = self.q
-        return np.repeat([8.0 * qz, 8.0 * qy], self.n_spans)
+        out = np.repeat([8.0 * qz, 8.0 * qy], self.n_spans)
+        out.flags.writeable = False
+        return out
 
     def equilibrium_tension(self) -> float:
         """Root of T^2 (T - S0) = (8/3)(q_z^2 + q_y^2): the tension of the static state under wind

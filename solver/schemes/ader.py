@@ -61,6 +61,8 @@ class Ader(CableScheme):
             self._nb = ader_nb
             self._tabs_dt: tuple[float, tuple] | None = None
             self._PQ = self._xq[..., None] ** np.arange(self.order)
+            #: powers of the local coordinate at the right (+1/2) and left (-1/2) faces (`nodes`)
+            self._node_powers = (np.asarray(0.5) ** np.arange(self.order), np.asarray(-0.5) ** np.arange(self.order))
         #: Fixed stencils with numba kernels: `step` and `advance` run the linear-map kernels of `ader3_nb`
         #: (m = 3, r = 1) or `ader_lin_nb` (other m, r); False (ENO, or GALLOP_ADER3_FAST=0 when the scheme is
         #: built): the general `ader_nb` ones.
@@ -99,12 +101,13 @@ class Ader(CableScheme):
     def nodes(self) -> tuple[np.ndarray, np.ndarray]:
         cv, cw = self._coefficients()
         if self.kernels == "numba":
-            m = self.order
-            pR, pL = np.asarray(0.5) ** np.arange(m), np.asarray(-0.5) ** np.arange(m)
+            pR, pL = self._node_powers
             shape = (cv.shape[0], self.cells + 1)
             v = self._nb.nodes(cv, pR, pL, np.empty(shape))
             w = self._nb.nodes(cw, pR, pL, np.empty(shape))
-            v[:, [0, -1]] = np.reshape(self.vb_rate * self.t_star, (-1, 1))
+            vb = self._rates() * self.t_star
+            v[:, 0] = vb
+            v[:, -1] = vb
             return v, w
         out = []
         for c in (cv, cw):
