@@ -18,6 +18,10 @@ from numba import njit
 
 from .upwind_nb import NONFINITE, OK, UNSTABLE
 
+#: Placeholders of `flux_update`'s source arguments for a step without sources.
+_NO_S = np.zeros((1, 1, 1, 1))
+_NO_RULE = np.zeros((1, 1))
+
 
 @njit(cache=True)
 def _eno_starts(u, m, start, diff):  # pragma: no cover - compiled
@@ -151,6 +155,17 @@ def step_into(v, w, cv, cw, T, t_star, dt, ds, rate, law, n_tension, tabs, V, W,
                     W[k + 1, i, c, d] = V[k, i, c, d + 1] * dd[i, d]
                 V[k + 1, i, c, m - 1] = 0.0
                 W[k + 1, i, c, m - 1] = 0.0
+    flux_update(v, w, V, W, Tk, t_star, dt, ds, rate, tabs, tr, False, _NO_S, _NO_RULE)
+
+
+@njit(cache=True)
+def flux_update(v, w, V, W, Tk, t_star, dt, ds, rate, tabs, tr, src, S, rule):  # pragma: no cover - compiled
+    """The corrector of an ADER step in place: T(tau) at the Gauss times from T^(k), the predictor's face
+    traces, Godunov fluxes, characteristic span ends with v = rate t, the finite-volume update; with
+    src, plus dt times the space-time average of the source values S (rows, n, m, m) (rule: weights)."""
+    combs, PQ, wq, taus, tpk, fact, tpow, wt, pR, pL = tabs
+    rows, n = v.shape
+    m = V.shape[3]
     ng = taus.shape[0]
     Tg = np.empty(ng)
     cg = np.empty(ng)
@@ -205,6 +220,12 @@ def step_into(v, w, cv, cw, T, t_star, dt, ds, rate, law, n_tension, tabs, V, W,
             a1 += (-Tg[g] * tr[1, n - 1, g] - cg[g] * (b[g] - tr[0, n - 1, g])) * wt[g]
         Fv[0], Fv[n], Fw[0], Fw[n] = a0, a1, -fwb, -fwb
         for c in range(n):
+            if src:
+                sb = 0.0
+                for q in range(m):
+                    for j in range(m):
+                        sb += S[i, c, q, j] * rule[q, j]
+                v[i, c] += dt * sb
             v[i, c] -= lam * (Fv[c + 1] - Fv[c])
             w[i, c] -= lam * (Fw[c + 1] - Fw[c])
 

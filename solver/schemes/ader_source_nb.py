@@ -29,7 +29,7 @@ from numba import njit
 
 from ..forcing_nb import NONE, POLYNOMIAL
 from . import upwind_nb
-from .ader_nb import coefficients
+from .ader_nb import coefficients, flux_update
 from .upwind_nb import NONFINITE, OK, UNSTABLE
 
 
@@ -341,68 +341,7 @@ def step_into(v, w, cv, cw, T, t_star, dt, ds, rate, law, n_tension, tabs, stabs
         loss *= dt
     else:
         _predictor(cv, cw, T, ds, law, n_tension, combs, PQ, wq, V, W, Wq, Sk, False, Tk)
-    ng = taus.shape[0]
-    Tg = np.empty(ng)
-    cg = np.empty(ng)
-    for g in range(ng):
-        acc = 0.0
-        for k in range(m):
-            acc += Tk[k] * tpk[k, g] / fact[k]
-        Tg[g] = max(acc, 0.0)
-        cg[g] = math.sqrt(Tg[g])
-    xs = np.empty((4, m))
-    # tr: v right, w right, v left, w left traces of every cell at the Gauss times
-    Fv = np.empty(n + 1)
-    Fw = np.empty(n + 1)
-    b = np.empty(ng)
-    for i in range(rows):
-        lam = dt / ds[i]
-        for c in range(n):
-            for k in range(m):  # the four face values of d^k u / dt^k
-                x0 = x1 = x2 = x3 = 0.0
-                for d in range(m):
-                    x0 += V[k, i, c, d] * pR[d]
-                    x1 += W[k, i, c, d] * pR[d]
-                    x2 += V[k, i, c, d] * pL[d]
-                    x3 += W[k, i, c, d] * pL[d]
-                xs[0, k], xs[1, k], xs[2, k], xs[3, k] = x0, x1, x2, x3
-            for g in range(ng):  # their Taylor series at the Gauss times
-                a0 = a1 = a2 = a3 = 0.0
-                for k in range(m):
-                    t = tpow[k, g]
-                    a0 += xs[0, k] * t
-                    a1 += xs[1, k] * t
-                    a2 += xs[2, k] * t
-                    a3 += xs[3, k] * t
-                tr[0, c, g], tr[1, c, g], tr[2, c, g], tr[3, c, g] = a0, a1, a2, a3
-        vb0 = rate[i] * t_star
-        fwb = 0.0
-        for g in range(ng):
-            b[g] = vb0 + rate[i] * taus[g]
-            fwb += b[g] * wt[g]
-        for f in range(1, n):
-            av = 0.0
-            aw = 0.0
-            for g in range(ng):
-                vl, wl, vr, wr = tr[0, f - 1, g], tr[1, f - 1, g], tr[2, f, g], tr[3, f, g]
-                av += (-Tg[g] * 0.5 * (wl + wr) - 0.5 * cg[g] * (vr - vl)) * wt[g]
-                aw += (-0.5 * (vl + vr) - 0.5 * cg[g] * (wr - wl)) * wt[g]
-            Fv[f], Fw[f] = av, aw
-        a0 = 0.0
-        a1 = 0.0
-        for g in range(ng):
-            a0 += (-Tg[g] * tr[3, 0, g] - cg[g] * (tr[2, 0, g] - b[g])) * wt[g]
-            a1 += (-Tg[g] * tr[1, n - 1, g] - cg[g] * (b[g] - tr[0, n - 1, g])) * wt[g]
-        Fv[0], Fv[n], Fw[0], Fw[n] = a0, a1, -fwb, -fwb
-        for c in range(n):
-            if src:
-                sb = 0.0
-                for q in range(m):
-                    for j in range(m):
-                        sb += S[i, c, q, j] * rule[q, j]
-                v[i, c] += dt * sb
-            v[i, c] -= lam * (Fv[c + 1] - Fv[c])
-            w[i, c] -= lam * (Fw[c + 1] - Fw[c])
+    flux_update(v, w, V, W, Tk, t_star, dt, ds, rate, tabs, tr, src, S, rule)
     return work, loss
 
 
