@@ -211,15 +211,23 @@ def sag_for_tension(p: LineParams, tension_N: float) -> float:
     def excess(D: float) -> float:
         return solve_statics(replace(p, sag=D)).static_tension_N - tension_N
 
-    lo, hi = 1e-4 * p.span, 0.999 * MAX_SAG_RATIO * p.span
-    try:
-        f_lo, f_hi = excess(lo), excess(hi)
-    except InputError:
-        f_lo = f_hi = math.nan
-    if not (f_lo > 0.0 > f_hi):
+    top = 0.999 * MAX_SAG_RATIO * p.span
+    guess = p.m * p.g * p.span**2 / (8.0 * tension_N)  # the parabola's sag; the model's is within O(eps^2)
+
+    def safe(D: float) -> float:
+        try:
+            return excess(D)
+        except InputError:  # outside the statics' own range
+            return math.nan
+
+    lo = next((D for D in (0.5 * guess, 0.8 * guess, 0.95 * guess) if safe(D) > 0.0), 0.5 * guess)
+    hi = next((D for D in (2.0 * guess, 1.5 * guess, 1.2 * guess, 1.05 * guess) if D < top and safe(D) < 0.0), top)
+    if not (lo < hi and safe(lo) > 0.0 > safe(hi)):
+        low = safe(top) + tension_N
+        limit = f"; at the largest sag it allows ({top:.4g} m) the tension is {low:.6g} N" if low == low else ""
         raise InputError(
             f"tension_N {tension_N:g} N is outside what a {p.span:g} m span of this conductor can hang at in the "
-            f"shallow-cable model (sag between {lo:g} m and {hi:g} m)"
+            f"shallow-cable model (sag below {MAX_SAG_RATIO:g} x span{limit})"
         )
     return float(brentq(excess, lo, hi, xtol=1e-12, rtol=1e-14))
 

@@ -198,3 +198,27 @@ def test_initial_span_entries_count_the_whole_line():
 def test_modal_refuses_unequal_spans():
     with pytest.raises(InputError, match="equal length"):
         Simulation(_section([320.0, 250.0], scheme="modal"))
+
+
+@pytest.mark.parametrize("span", [250.0, 327.2, 420.0])
+@pytest.mark.parametrize("tension", [15000.0, 32105.0, 60000.0])
+def test_a_section_strung_to_a_tension_has_that_tension(span, tension):
+    d = tomllib.loads(TWO_SECTIONS)
+    d["line"] = {
+        "conductor": "drake",
+        "ice_thickness_m": 0.025,
+        "section": [{"spans_m": [span, 300.0], "tension_N": tension}],
+    }
+    sc = parse_scenario(d, "one")
+    assert solve_statics(sc.line).static_tension_N == pytest.approx(tension, rel=1e-10)
+
+
+def test_a_tension_below_what_the_span_can_hang_at_is_a_one_line_error():
+    d = tomllib.loads(TWO_SECTIONS)
+    d["line"] = {
+        "conductor": "drake",
+        "ice_thickness_m": 0.025,
+        "section": [{"spans_m": [420.0, 300.0], "tension_N": 12000.0}],
+    }
+    with pytest.raises(InputError, match=r"at the largest sag it allows \(93.\d+ m\) the tension is 129\d\d.\d* N"):
+        parse_scenario(d, "low")
