@@ -20,6 +20,8 @@ from solver import Simulation, load_scenario
 from solver.schemes import ader, kernels
 from solver.schemes.reconstruct import stencil_matrices
 
+from .fast_kernels import compare_runs, make_sim
+
 pytest.importorskip("numba")
 
 #: Relative agreement of tension histories and states (only the order of sums differs).
@@ -30,37 +32,11 @@ CLASSES = {cls.name: cls for cls in ader.registered()}
 
 
 def _sim(monkeypatch, sc, which: str) -> Simulation:
-    """which: "fast" (ader_lin_nb), "general" (ader_nb) or "numpy"."""
-    monkeypatch.setenv(kernels.ENV, "numpy" if which == "numpy" else "numba")
-    monkeypatch.setenv(ader.FAST_ENV, "1" if which == "fast" else "0")
-    sim = Simulation(sc)
-    assert getattr(sim.scheme, "fast", False) == (which == "fast")
-    return sim
+    return make_sim(monkeypatch, sc, which)
 
 
 def _compare(monkeypatch, sc, ref: str = "general", rtol: float = RTOL) -> Simulation:
-    runs = []
-    for which in ("fast", ref):
-        sim = _sim(monkeypatch, sc, which)
-        runs.append((sim, list(sim.frames())))
-    (sa, fa), (sb, fb) = runs
-    Ta, Tb = (np.array([f.tension_N for f in fr]) for fr in (fa, fb))
-    assert Ta.size == Tb.size and sa.stats.steps == sb.stats.steps == sa.n_steps
-    scale = np.max(np.abs(Ta))
-    assert np.max(np.abs(Ta - Tb)) <= rtol * scale, np.max(np.abs(Ta - Tb)) / scale
-    xa, xb = np.stack([f.cable_xyz for f in fa]), np.stack([f.cable_xyz for f in fb])
-    assert np.max(np.abs(xa - xb)) <= rtol * 1e3 * np.max(np.abs(xa))
-    for u, r in ((sa.scheme.v, sb.scheme.v), (sa.scheme.w, sb.scheme.w)):
-        assert np.max(np.abs(u - r)) <= rtol * 1e2 * np.max(np.abs(r))
-    a, b = sa.stats, sb.stats
-    ref_T = max(abs(a.tension_max_star), 1.0)
-    assert abs(a.tension_max_star - b.tension_max_star) <= rtol * ref_T
-    assert abs(a.tension_min_star - b.tension_min_star) <= rtol * ref_T
-    assert a.unloaded_events == b.unloaded_events
-    assert len(a.slack_intervals_star) == len(b.slack_intervals_star)
-    if a.slack_intervals_star:
-        assert np.allclose(a.slack_intervals_star, b.slack_intervals_star, rtol=0, atol=2 * sa.dt_star)
-    return sa
+    return compare_runs(monkeypatch, sc, ref, rtol)
 
 
 def test_selection(monkeypatch):
