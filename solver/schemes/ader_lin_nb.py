@@ -43,6 +43,7 @@ from math import comb, factorial
 import numpy as np
 from numba import njit
 
+from .ader3_nb import _lane_sum
 from .ader_nb import coefficients
 from .reconstruct import stencil_matrices
 from .upwind_nb import NONFINITE, OK, UNSTABLE
@@ -252,26 +253,6 @@ def _flux_int5(v, w, G, Fv, Fw, nf, f0):  # pragma: no cover - compiled
         Fw[f0 + j] = (s0 * v0 + s1 * v1 + s2 * v2 + s3 * v3 + s4 * v4 + s5 * v5) + (t0 * w0 + t1 * w1 + t2 * w2 + t3 * w3 + t4 * w4 + t5 * w5)  # noqa: E501
 # ---- end of generated block ----
 # fmt: on
-
-
-@njit(cache=True)
-def _lane_sum(x, n):  # pragma: no cover - compiled
-    """sum of x[:n] in 8 interleaved partial sums (vectorises without fastmath; a fixed order)."""
-    a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
-    nb = n // 8
-    for jb in range(nb):
-        j = 8 * jb
-        a0 += x[j]
-        a1 += x[j + 1]
-        a2 += x[j + 2]
-        a3 += x[j + 3]
-        a4 += x[j + 4]
-        a5 += x[j + 5]
-        a6 += x[j + 6]
-        a7 += x[j + 7]
-    for j in range(8 * nb, n):
-        a0 += x[j]
-    return ((a0 + a1) + (a2 + a3)) + ((a4 + a5) + (a6 + a7))
 
 
 @njit(cache=True)
