@@ -5,10 +5,11 @@
 Each the median of --repeat interleaved runs, in one process: the bare solver (frames built at the
 scenario's cadence, no sink), CsvSink, the Rerun file sink (RerunSink on an rr.FileSink, every frame)
 and McapSink (geometry at every frame) - the defaults of `gallop run --csv / --rrd / --mcap` - then
-McapSink with geometry at every 10th frame (`--mcap-geometry-every 10`, the goldens' cadence) and all
-three default sinks at once. Also the solver's compute alone (`RunStats.solver_wall_s`: no frames) and
-what building the frames costs (bare wall - compute). Ratio = (wall with sink) / (bare wall).
-Takes ~30 s for thesis-8m.
+McapSink with geometry at every 10th frame (`--mcap-geometry-every 10`, the goldens' cadence), McapSink
+with zstd chunks (the smaller files of the previous default; lz4 now) and all three default sinks at
+once. Also the solver's compute alone (`RunStats.solver_wall_s`: no frames), what building the frames
+costs (bare wall - compute), each sink's cost per frame and the size of the files it wrote.
+Ratio = (wall with sink) / (bare wall). Takes ~30 s for thesis-8m.
 """
 
 from __future__ import annotations
@@ -39,6 +40,8 @@ def make(kind: str, tmp: Path, sc) -> list:
         return [RerunSink(rec, every=1)]
     if kind == "mcap":
         return [McapSink(tmp / "run.mcap", scenario=sc)]
+    if kind == "mcap-zstd":
+        return [McapSink(tmp / "run.mcap", scenario=sc, compression="zstd")]
     if kind == "mcap-geo10":
         return [McapSink(tmp / "run.mcap", scenario=sc, geometry_every=10)]
     if kind == "all":
@@ -46,12 +49,15 @@ def make(kind: str, tmp: Path, sc) -> list:
     return []
 
 
-def timed(sc, kind: str, tmp: Path) -> tuple[float, float, int]:
+def timed(sc, kind: str, tmp: Path) -> tuple[float, float, int, int]:
+    for old in tmp.iterdir():
+        old.unlink()
     sim = Simulation(sc)
     sinks = make(kind, tmp, sc)
     t0 = time.perf_counter()
     n = sum(1 for _ in run_to_sinks(sim.info(), sim.frames(), sinks, sim.stats))
-    return time.perf_counter() - t0, sim.stats.solver_wall_s, n
+    wall = time.perf_counter() - t0
+    return wall, sim.stats.solver_wall_s, n, sum(p.stat().st_size for p in tmp.iterdir())
 
 
 def main() -> None:
@@ -60,15 +66,16 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args()
     sc = load_scenario(a.scenario)
-    kinds = ("bare", "csv", "rerun", "mcap", "mcap-geo10", "all")
+    kinds = ("bare", "csv", "rerun", "mcap", "mcap-zstd", "mcap-geo10", "all")
     walls: dict[str, list[float]] = {k: [] for k in kinds}
+    sizes: dict[str, int] = {}
     compute: list[float] = []
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
         timed(sc, "bare", tmp)  # warm-up (kernels, imports)
         for _ in range(a.repeat):
             for k in kinds:  # interleaved, so drifts of the shared machine hit every sink alike
-                w, c, n = timed(sc, k, tmp)
+                w, c, n, sizes[k] = timed(sc, k, tmp)
                 walls[k].append(w)
                 if k == "bare":
                     compute.append(c)
@@ -78,10 +85,10 @@ def main() -> None:
     solver = statistics.median(compute)
     print(f"solver compute of the bare run (frame building excluded): {solver * 1e3:.1f} ms")
     print(f"building the frames: {(bare - solver) * 1e3:.1f} ms ({(bare - solver) / n * 1e6:.0f} us per frame)\n")
-    print("| run | wall [ms] | ratio to bare |\n|---|---|---|")
+    print("| run | wall [ms] | ratio to bare | per frame over bare [us] | files [MB] |\n|---|---|---|---|---|")
     for k in kinds:
         m = statistics.median(walls[k])
-        print(f"| {k} | {m * 1e3:.0f} | {m / bare:.2f} |")
+        print(f"| {k} | {m * 1e3:.0f} | {m / bare:.2f} | {(m - bare) / n * 1e6:.0f} | {sizes[k] / 1e6:.2f} |")
 
 
 if __name__ == "__main__":

@@ -41,6 +41,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from solver import Frame, RunInfo, RunStats
 from solver.errors import InputError
@@ -398,7 +399,7 @@ class Trails:
                 np.minimum(self._zmin, z, out=self._zmin)
                 np.maximum(self._zmax, z, out=self._zmax)
             return
-        p = np.einsum("dc,npc->dnp", self._dirs, xyz[..., 1:3])
+        p = self._project(xyz)
         if self._pmin is None:
             self._pmin, self._pmax = p.copy(), p.copy()
             if self._zmin is not None:  # the in-plane frames before this one
@@ -408,6 +409,13 @@ class Trails:
             np.minimum(self._pmin, p, out=self._pmin)
             np.maximum(self._pmax, p, out=self._pmax)
         self.moving = self.moving or bool(np.any(np.abs(xyz[..., 1]) > TINY_M))
+
+    def _project(self, xyz: np.ndarray) -> np.ndarray:
+        """Projections y cos(theta) + z sin(theta) of (..., 3) points, (D, ...): one product and one
+        sum per element, so the same bits whatever the batch shape (no fused multiply-add)."""
+        c = self._dirs[:, 0].reshape(-1, *([1] * (xyz.ndim - 1)))
+        s = self._dirs[:, 1].reshape(c.shape)
+        return c * xyz[..., 1] + s * xyz[..., 2]
 
     @property
     def _sin(self) -> np.ndarray:
@@ -434,6 +442,205 @@ class Trails:
         order = (np.arange(self._n - k, self._n)) % self.capacity
         idx = self.worst()
         return [self._ring[order, j, i] for j, i in enumerate(idx)]
+
+    # -- many frames at once (the Rerun sink, at each batch) ------------------------------------------
+    def update_many(self, frames: list[Frame], xyz: np.ndarray | None = None) -> Trails.Batch:
+        """`update(f)` for each frame in turn (compiled); the batch gives what `moving`,
+        `amplitude_m()` and `points()` were after each of them, the same bits
+        (tests/test_sinks_trails_batch.py). `xyz`: the frames' cable_xyz stacked, if at hand."""
+        if xyz is None:
+            xyz = np.stack([np.asarray(f.cable_xyz, dtype=float) for f in frames])  # (B, N, P, 3)
+        b = len(xyz)
+        if self._ring is None:
+            self._ring = np.zeros((self.capacity, *xyz.shape[1:]))
+        n0, held = self._n, min(self._n, self.capacity)
+        history = np.concatenate([self._ring[np.arange(n0 - held, n0) % self.capacity], xyz])  # frames n0 - held ...
+        keep = min(b, self.capacity)
+        self._ring[np.arange(n0 + b - keep, n0 + b) % self.capacity] = xyz[b - keep :]
+        self._n = n0 + b
+        # the frames that take the in-plane shortcut: those before the first with a nonzero y
+        flat = 0
+        if self._pmin is None:
+            off = xyz[..., 1].reshape(b, -1).any(axis=1)
+            flat = int(np.argmax(off)) if off.any() else b
+        zmin = zmax = None
+        if flat:
+            z = xyz[:flat, ..., 2]
+            lo = z if self._zmin is None else np.concatenate([self._zmin[None], z])
+            hi = z if self._zmax is None else np.concatenate([self._zmax[None], z])
+            zmin = np.minimum.accumulate(lo, axis=0)[-flat:]  # after each frame
+            zmax = np.maximum.accumulate(hi, axis=0)[-flat:]
+            self._zmin, self._zmax = zmin[-1].copy(), zmax[-1].copy()
+        n_spans = xyz.shape[1]
+        worst = np.zeros((b - flat, n_spans), dtype=np.int64)
+        amplitude = np.zeros((b - flat, n_spans))
+        moving = np.zeros(b, dtype=bool)
+        if flat < b:
+            if self._pmin is None:  # the first frame out of the plane: the extremes so far, as `update` has them
+                shape = (len(self._dirs), *xyz.shape[1:3])
+                self._pmin, self._pmax = np.full(shape, np.inf), np.full(shape, -np.inf)
+                if self._zmin is not None:
+                    self._pmin, self._pmax = self._sin * self._zmin, self._sin * self._zmax
+            rest = np.ascontiguousarray(xyz[flat:])
+            yz = np.abs(rest[..., 1:])
+            # no NaN can arise (finite projections, no overflow): plain min/max (the same values)
+            plain = bool((yz < 1e300).all()) and not (np.isnan(self._pmin).any() or np.isnan(self._pmax).any())
+            sweep = Trails._sweep_finite if plain else Trails._sweep
+            sweep(rest, np.ascontiguousarray(self._dirs), self._pmin, self._pmax, worst, amplitude)
+            moving[flat:] = (yz[..., 0].reshape(b - flat, -1) > TINY_M).any(axis=1)
+        moving = np.logical_or.accumulate(moving) | self.moving
+        self.moving = bool(moving[-1])
+        return Trails.Batch(self, moving, history, held, n0, flat, zmin, zmax, worst, amplitude)
+
+    @staticmethod
+    @njit(cache=True)
+    def _sweep(xyz, dirs, pmin, pmax, worst, amplitude):  # pragma: no cover - compiled
+        """`update` then `worst()`, `amplitude_m()` for each frame of xyz (B, N, P, 3), all out of
+        the plane's shortcut: pmin/pmax (D, N, P) updated in place, worst/amplitude (B, N) out.
+        NaN propagates as in np.minimum/np.maximum/np.max and np.argmax takes the first NaN."""
+        B, N, P, _ = xyz.shape
+        D = dirs.shape[0]
+        lo = np.empty((N, P, D))  # the extremes with the directions innermost
+        hi = np.empty((N, P, D))
+        for d in range(D):
+            for n in range(N):
+                for i in range(P):
+                    lo[n, i, d], hi[n, i, d] = pmin[d, n, i], pmax[d, n, i]
+        c, s = dirs[:, 0].copy(), dirs[:, 1].copy()
+        spread = np.empty(P)
+        for f in range(B):
+            for n in range(N):
+                for i in range(P):
+                    y, z = xyz[f, n, i, 1], xyz[f, n, i, 2]
+                    a, b = lo[n, i], hi[n, i]
+                    top = -np.inf
+                    for d in range(D):
+                        v = c[d] * y + s[d] * z
+                        m = v if (v < a[d] or v != v) else a[d]
+                        x = v if (v > b[d] or v != v) else b[d]
+                        a[d], b[d] = m, x
+                        sp = x - m
+                        if top == top and (sp > top or sp != sp):  # a NaN stays
+                            top = sp
+                    spread[i] = top
+                best, at = spread[0], 0
+                for i in range(1, P):
+                    if best != best:
+                        break
+                    if spread[i] > best or spread[i] != spread[i]:
+                        best, at = spread[i], i
+                worst[f, n], amplitude[f, n] = at, best
+        for d in range(D):
+            for n in range(N):
+                for i in range(P):
+                    pmin[d, n, i], pmax[d, n, i] = lo[n, i, d], hi[n, i, d]
+
+    @staticmethod
+    @njit(cache=True)
+    def _sweep_finite(xyz, dirs, pmin, pmax, worst, amplitude):  # pragma: no cover - compiled
+        """`_sweep` when no NaN can arise (finite y, z below 1e300, no NaN in pmin/pmax): plain
+        min/max, the directions' loop free of branches (~3x faster)."""
+        B, N, P, _ = xyz.shape
+        D = dirs.shape[0]
+        lo = np.empty((N, P, D))
+        hi = np.empty((N, P, D))
+        for d in range(D):
+            for n in range(N):
+                for i in range(P):
+                    lo[n, i, d], hi[n, i, d] = pmin[d, n, i], pmax[d, n, i]
+        c, s = dirs[:, 0].copy(), dirs[:, 1].copy()
+        spread = np.empty(P)
+        sp = np.empty(D)
+        for f in range(B):
+            for n in range(N):
+                for i in range(P):
+                    y, z = xyz[f, n, i, 1], xyz[f, n, i, 2]
+                    a, b = lo[n, i], hi[n, i]
+                    for d in range(D):
+                        v = c[d] * y + s[d] * z
+                        m = min(a[d], v)
+                        x = max(b[d], v)
+                        a[d] = m
+                        b[d] = x
+                        sp[d] = x - m
+                    top = sp[0]
+                    for d in range(1, D):
+                        top = max(top, sp[d])
+                    spread[i] = top
+                best, at = spread[0], 0
+                for i in range(1, P):
+                    if spread[i] > best:
+                        best, at = spread[i], i
+                worst[f, n], amplitude[f, n] = at, best
+        for d in range(D):
+            for n in range(N):
+                for i in range(P):
+                    pmin[d, n, i], pmax[d, n, i] = lo[n, i, d], hi[n, i, d]
+
+    @staticmethod
+    @njit(cache=True)
+    def _planar(zmin, zmax, sin, worst, amplitude):  # pragma: no cover - compiled
+        """`worst()`, `amplitude_m()` in the plane's shortcut, for rows of extremes zmin/zmax (S, N, P)."""
+        S, N, P = zmin.shape
+        for r in range(S):
+            for n in range(N):
+                best, at = -np.inf, 0
+                for i in range(P):
+                    top = -np.inf
+                    for d in range(sin.shape[0]):
+                        sp = sin[d] * zmax[r, n, i] - sin[d] * zmin[r, n, i]
+                        if sp > top or sp != sp:  # a NaN stays
+                            top = sp
+                    if i == 0 or (best == best and (top > best or top != top)):
+                        best, at = top, i
+                worst[r, n], amplitude[r, n] = at, best
+
+    class Batch:
+        """What `Trails.update_many` saw: per frame of the batch, `moving` (B,), and on request
+        `amplitude(rows)` and `strips(rows)`: `amplitude_m()` and `points()` after those frames."""
+
+        def __init__(self, trails, moving, history, held, n0, flat, zmin, zmax, worst, amplitude) -> None:
+            self.moving = moving
+            self._history, self._held, self._n0, self._cap = history, held, n0, trails.capacity
+            self._flat, self._zmin, self._zmax, self._sin = flat, zmin, zmax, np.ascontiguousarray(trails._dirs[:, 1])
+            self._worst, self._amplitude = worst, amplitude
+
+        def _rows(self, rows) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            """(rows, worst (S, N), amplitude (S, N)) after each of the frames `rows`."""
+            rows = np.asarray(rows, dtype=np.int64)
+            n_spans = self._history.shape[1]
+            worst, amplitude = np.zeros((len(rows), n_spans), dtype=np.int64), np.zeros((len(rows), n_spans))
+            planar = rows < self._flat
+            if planar.any():
+                r = rows[planar]
+                w, a = np.zeros((len(r), n_spans), dtype=np.int64), np.zeros((len(r), n_spans))
+                Trails._planar(self._zmin[r], self._zmax[r], self._sin, w, a)
+                worst[planar], amplitude[planar] = w, a
+            rest = rows[~planar] - self._flat
+            worst[~planar], amplitude[~planar] = self._worst[rest], self._amplitude[rest]
+            return rows, worst, amplitude
+
+        def amplitude(self, rows) -> np.ndarray:
+            """`amplitude_m()` after each of the frames `rows` (indices into the batch), (S, N)."""
+            return self._rows(rows)[2]
+
+        def strips(self, rows) -> list:
+            """For each span, `points()` after each of the frames `rows` (ascending indices into the
+            batch): an (S, K, 3) array when they all have K points, else a list of (K_s, 3) arrays."""
+            rows, worst, _ = self._rows(rows)
+            if not len(rows):
+                return []
+            ends = self._held + 1 + rows  # one past each frame's row in the history
+            k = np.minimum(self._n0 + 1 + rows, self._cap)
+            h = self._history
+            if (k == k[0]).all():
+                t = (ends - k[0])[:, None] + np.arange(k[0])  # (S, K): rows of the history
+                flat, (n_spans, n_pts) = h.reshape(-1, 3), h.shape[1:3]  # h[t, j, w] = flat[(t N + j) P + w]
+                return [np.take(flat, (t * n_spans + j) * n_pts + worst[:, j, None], axis=0) for j in range(n_spans)]
+            return [
+                [h[e - m : e, j, w] for e, m, w in zip(ends, k, worst[:, j], strict=True)]
+                for j in range(worst.shape[1])
+            ]
 
 
 def wind_arrow(info: RunInfo) -> tuple[np.ndarray, np.ndarray, str] | None:

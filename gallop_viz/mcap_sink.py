@@ -8,7 +8,9 @@ closes the file with its index. A frame with non-finite values stops the run (Si
 and is not written.
 Speed: frames are held back and logged `batch` at a time (and before every flush, so the crash
 guarantee is unchanged); the geometry is written as protobuf bytes by `GeometryEncoder` (the bytes
-the Foxglove SDK would write for `geometry_scene`), ~10x cheaper than building message objects.
+the Foxglove SDK would write for `geometry_scene`, by a compiled pass over the batch), the scalars
+by one text formatting per frame (`scalars_json_many`, the bytes of json.dumps); chunks are lz4
+(CHUNK_COMPRESSION: ~half zstd's time for files ~1/3 larger).
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from pathlib import Path
 import foxglove
 import numpy as np
 from foxglove.channels import SceneUpdateChannel
-from foxglove.mcap import MCAPWriteOptions
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from foxglove.messages import (
     Color,
     CubePrimitive,
@@ -38,6 +40,7 @@ from foxglove.messages import (
     Timestamp,
     Vector3,
 )
+from numba import njit
 
 from solver import Frame, RunInfo, RunStats, Scenario
 from solver.errors import InputError, SimulationError
@@ -119,7 +122,7 @@ def geometry_scene(frame: Frame) -> SceneUpdate:
     return SceneUpdate(entities=entities)
 
 
-# -- protobuf wire format of the geometry, written with numpy ------------------------------------
+# -- protobuf wire format of the geometry, written by a compiled pass ------------------------------
 # Building foxglove message objects costs ~1 us per point; the wire bytes of a `SceneUpdate` are
 # simple enough to write directly: proto3 (default values are left out: a coordinate of 0.0 or
 # -0.0, a zero timestamp field), fields in number order, as the SDK's encoder (prost) writes them.
@@ -150,50 +153,18 @@ def _color_pb(rgba: tuple[float, float, float, float]) -> bytes:
     return b"".join(_double(i + 1, c) for i, c in enumerate(rgba))
 
 
-def _stamp_pb(t_s: float) -> bytes:
-    ns = fmt.t_ns(t_s)
-    sec, nsec = ns // 1_000_000_000, ns % 1_000_000_000
-    return (b"\x08" + _varint(sec) if sec else b"") + (b"\x10" + _varint(nsec) if nsec else b"")
-
-
-#: One point's record, all three coordinates present: the `points` field's key (5,
-#: length-delimited) and length, then x, y, z (fields 1-3) each as key + 8 little-endian bytes.
-_POINT = np.dtype(
-    [("key", "u1"), ("len", "u1"), ("kx", "u1"), ("x", "<f8"), ("ky", "u1"), ("y", "<f8"), ("kz", "u1"), ("z", "<f8")]
-)
-#: For each pattern of nonzero coordinates (bit 0: x, 1: y, 2: z): which bytes of the record stay,
-#: and the record's length.
-_KEEP = np.array([[True, True] + [bool(p >> c & 1) for c in range(3) for _ in range(9)] for p in range(8)])
-_SIZE = _KEEP.sum(axis=1).astype(np.int64)
-
-
-def _points_pb(xyz: np.ndarray) -> tuple[bytes, np.ndarray]:
-    """The repeated `points` fields (5) of LinePrimitives for (n, 3) points, and the byte length of
-    each point's record (a coordinate equal to 0.0 or -0.0 is left out)."""
-    a = np.asarray(xyz, dtype=float).reshape(-1, 3)
-    rec = np.empty(len(a), dtype=_POINT)
-    rec["key"], rec["kx"], rec["ky"], rec["kz"] = 0x2A, 0x09, 0x11, 0x19
-    rec["x"], rec["y"], rec["z"] = a[:, 0], a[:, 1], a[:, 2]
-    nonzero = (a != 0.0).view(np.uint8)
-    pattern = nonzero[:, 0] | nonzero[:, 1] << 1 | nonzero[:, 2] << 2
-    size = np.take(_SIZE, pattern)
-    rec["len"] = size - 2
-    if (pattern == 7).all():
-        return rec.tobytes(), size
-    keep = np.take(_KEEP, pattern, axis=0)
-    return rec.view(np.uint8).reshape(-1, _POINT.itemsize)[keep].tobytes(), size
-
-
 class GeometryEncoder:
     """`geometry_scene(frame).encode()` for many frames at once, without message objects: the
-    constant parts (entity ids, line type, thickness, colour) are encoded once, the points of all
-    the frames together with numpy."""
+    constant parts (entity ids, line type, thickness, colour) are encoded once, the points and time
+    stamps of all the frames by one compiled pass (`_encode_scenes`)."""
 
     def __init__(self, n_spans: int) -> None:
-        self._heads = [_field(2, FRAME_ID.encode()) + _field(3, f"cable/span_{k + 1}".encode()) for k in range(n_spans)]
-        self._strings_head = _field(2, FRAME_ID.encode()) + _field(3, b"strings")
-        self._cable_line = self._line_parts(LinePrimitiveLineType.LineStrip, CABLE_RGBA, 2.0)
-        self._string_line = self._line_parts(LinePrimitiveLineType.LineList, STRING_RGBA, 3.0)
+        cable = self._line_parts(LinePrimitiveLineType.LineStrip, CABLE_RGBA, 2.0)
+        string = self._line_parts(LinePrimitiveLineType.LineList, STRING_RGBA, 3.0)
+        heads = [_field(2, FRAME_ID.encode()) + _field(3, f"cable/span_{k + 1}".encode()) for k in range(n_spans)]
+        self._parts = [(head, *cable) for head in heads] + [
+            (_field(2, FRAME_ID.encode()) + _field(3, b"strings"), *string)
+        ]
 
     @staticmethod
     def _line_parts(kind: LinePrimitiveLineType, rgba, thickness: float) -> tuple[bytes, bytes]:
@@ -210,35 +181,122 @@ class GeometryEncoder:
         b = len(frames)
         n_spans, n_pts = frames[0].cable_xyz.shape[:2]
         n_str = len(frames[0].string_pivot_xyz)
-        points = np.stack([f.cable_xyz for f in frames]).reshape(b, -1, 3)
-        if n_str:
-            pivots = np.stack([f.string_pivot_xyz for f in frames])
-            pairs = np.stack([pivots, np.stack([f.string_end_xyz for f in frames])], axis=2)  # (B, N - 1, 2, 3)
-            points = np.concatenate([points, pairs.reshape(b, -1, 3)], axis=1)
-        data, sizes = _points_pb(points)
-        sizes = sizes.reshape(b, -1)
-        groups = sizes[:, : n_spans * n_pts].reshape(b, n_spans, n_pts).sum(axis=2)
-        parts = [(head, *self._cable_line) for head in self._heads]
-        if n_str:
-            groups = np.concatenate([groups, sizes[:, n_spans * n_pts :].sum(axis=1, keepdims=True)], axis=1)
-            parts.append((self._strings_head, *self._string_line))
-        lengths = groups.tolist()
-        view = memoryview(data)
-        out: list[bytes] = []
-        pieces: list = []
+        stops, consts, bounds = self._layout(n_spans, n_pts, n_str)
+        cable = n_spans * n_pts
+        points = np.empty((b, cable + 2 * n_str, 3))  # each frame: the spans' points, then pivot, end, pivot, ...
+        for j, f in enumerate(frames):
+            points[j, :cable] = f.cable_xyz.reshape(cable, 3)
+            if n_str:
+                points[j, cable::2] = f.string_pivot_xyz
+                points[j, cable + 1 :: 2] = f.string_end_xyz
+        stamps = np.array([divmod(fmt.t_ns(f.t_s), 1_000_000_000) for f in frames], dtype=np.int64).reshape(b, 2)
+        per_frame = len(consts) + len(stops) * 64 + points.shape[1] * 29  # a bound on a frame's bytes
+        out = np.empty(b * per_frame, dtype=np.uint8)
+        ends = np.empty(b, dtype=np.int64)
+        _encode_scenes(points.view(np.uint64), stamps, stops, consts, bounds, out, ends)
+        data = out.tobytes()
+        starts = [0, *ends[:-1].tolist()]
+        return [data[i:j] for i, j in zip(starts, ends.tolist(), strict=True)]
+
+    @functools.lru_cache(maxsize=8)  # noqa: B019 - a handful of shapes per encoder
+    def _layout(self, n_spans: int, n_pts: int, n_str: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(each part's end in a frame's points, the parts' constant bytes, their bounds) for `_encode_scenes`."""
+        parts = self._parts[:n_spans] + (self._parts[-1:] if n_str else [])
+        stops = [n_pts * (k + 1) for k in range(n_spans)] + ([n_pts * n_spans + 2 * n_str] if n_str else [])
+        consts = np.frombuffer(b"".join(piece for part in parts for piece in part), np.uint8)
+        bounds = np.cumsum([0] + [len(piece) for part in parts for piece in part]).astype(np.int64)
+        return np.array(stops, dtype=np.int64), consts, bounds
+
+
+@njit(cache=True)
+def _put_varint(out, o, n):  # pragma: no cover - compiled
+    """Write n (as unsigned 64-bit) as a protobuf varint at out[o]; the index after it."""
+    u = np.uint64(n)
+    while u >= np.uint64(0x80):
+        out[o] = np.uint8((u & np.uint64(0x7F)) | np.uint64(0x80))
+        u = u >> np.uint64(7)
+        o += 1
+    out[o] = np.uint8(u)
+    return o + 1
+
+
+@njit(cache=True)
+def _varint_len(n):  # pragma: no cover - compiled
+    u = np.uint64(n)
+    k = 1
+    while u >= np.uint64(0x80):
+        u = u >> np.uint64(7)
+        k += 1
+    return k
+
+
+@njit(cache=True)
+def _encode_scenes(bits, stamps, stops, consts, bounds, out, ends):  # pragma: no cover - compiled
+    """The SceneUpdate bytes of B frames back to back in `out`, frame j ending at ends[j].
+
+    bits (B, Q, 3): the points' float64 bits, part k's points being stops[k - 1]:stops[k];
+    stamps (B, 2): seconds, nanoseconds; consts[bounds[3k]:bounds[3k + 3]]: part k's entity head
+    (frame id and id fields), the LinePrimitive's fields before its points and after them. A point
+    is a `points` field (key 0x2a, one length byte) holding x, y, z (keys 0x09, 0x11, 0x19 + 8
+    little-endian bytes), a coordinate of 0.0 or -0.0 left out, as proto3 and the SDK do."""
+    B, Q, _ = bits.shape
+    sign = np.uint64(0x7FFFFFFFFFFFFFFF)
+    o = 0
+    for f in range(B):
+        sec, nsec = stamps[f, 0], stamps[f, 1]
+        stamp_len = 0
+        if sec != 0:
+            stamp_len += 1 + _varint_len(sec)
+        if nsec != 0:
+            stamp_len += 1 + _varint_len(nsec)
         start = 0
-        for f, frame_lengths in zip(frames, lengths, strict=True):
-            stamp = _field(1, _stamp_pb(f.t_s))
-            for (head, pre, post), n_bytes in zip(parts, frame_lengths, strict=True):
-                line_len = len(pre) + n_bytes + len(post)
-                line_key = _varint(line_len)
-                entity_len = len(stamp) + len(head) + 1 + len(line_key) + line_len
-                points = view[start : start + n_bytes]
-                pieces += (b"\x12", _varint(entity_len), stamp, head, b"\x5a", line_key, pre, points, post)
-                start += n_bytes
-            out.append(b"".join(pieces))
-            pieces.clear()
-        return out
+        for k in range(stops.shape[0]):
+            stop = stops[k]
+            n_bytes = 0
+            for q in range(start, stop):
+                n_bytes += 2
+                for c in range(3):
+                    if bits[f, q, c] & sign:
+                        n_bytes += 9
+            h0, h1, p1, s1 = bounds[3 * k], bounds[3 * k + 1], bounds[3 * k + 2], bounds[3 * k + 3]
+            line_len = (p1 - h1) + n_bytes + (s1 - p1)
+            stamp_field = 1 + _varint_len(stamp_len) + stamp_len
+            entity_len = stamp_field + (h1 - h0) + 1 + _varint_len(line_len) + line_len
+            out[o] = 0x12
+            o = _put_varint(out, o + 1, entity_len)
+            out[o] = 0x0A
+            o = _put_varint(out, o + 1, stamp_len)
+            if sec != 0:
+                out[o] = 0x08
+                o = _put_varint(out, o + 1, sec)
+            if nsec != 0:
+                out[o] = 0x10
+                o = _put_varint(out, o + 1, nsec)
+            for i in range(h0, h1):
+                out[o] = consts[i]
+                o += 1
+            out[o] = 0x5A
+            o = _put_varint(out, o + 1, line_len)
+            for i in range(h1, p1):
+                out[o] = consts[i]
+                o += 1
+            for q in range(start, stop):
+                size = o
+                out[o] = 0x2A
+                o += 2
+                for c in range(3):
+                    u = bits[f, q, c]
+                    if u & sign:
+                        out[o] = 0x09 + 8 * c
+                        for i in range(8):
+                            out[o + 1 + i] = np.uint8((u >> np.uint64(8 * i)) & np.uint64(0xFF))
+                        o += 9
+                out[size + 1] = o - size - 2
+            for i in range(p1, s1):
+                out[o] = consts[i]
+                o += 1
+            start = stop
+        ends[f] = o
 
 
 def scalars_message(f: Frame) -> dict:
@@ -259,6 +317,48 @@ def scalars_message(f: Frame) -> dict:
         "damping_loss_J": float(getattr(f, "damping_loss_J", 0.0)),
         **_section_fields(f),
     }
+
+
+#: `json.dumps(scalars_message(f))` of a frame whose values are all finite (json writes floats by
+#: repr, lists of floats as repr does, with ", " and ": "), filled in by `scalars_json_many`.
+_SCALARS_TEXT = (
+    '{"step": %d, "t_s": %r, "t_star": %r, "tension_N": %r, "tension_star": %r, "energy_J": %r, '
+    '"energy_star": %r, "slack": %s, "y_drift_star": %r, "string_swing_deg": %s, "support_pull_N": %s, '
+    '"work_in_J": %r, "damping_loss_J": %r'
+)
+_SECTIONS_TEXT = ', "section_tension_N": %s, "section_tension_star": %s'
+
+
+def scalars_json_many(frames: list[Frame]) -> list[bytes]:
+    """`json.dumps(scalars_message(f)).encode()` for each frame, by one text formatting per frame
+    (a frame with a non-finite value, whose repr is not JSON, goes through json.dumps)."""
+    out = []
+    for f in frames:
+        text = _SCALARS_TEXT % (
+            int(f.step),
+            float(f.t_s),
+            float(f.t_star),
+            float(f.tension_N),
+            float(f.tension_star),
+            float(f.energy_J),
+            float(f.energy_star),
+            "true" if f.slack else "false",
+            float(f.y_drift_star),
+            repr(np.asarray(f.string_swing_deg, dtype=float).tolist()),
+            repr(np.asarray(f.support_pull_N, dtype=float).tolist()),
+            float(getattr(f, "work_in_J", 0.0)),
+            float(getattr(f, "damping_loss_J", 0.0)),
+        )
+        if getattr(f, "section_tension_N", None) is not None:
+            text += _SECTIONS_TEXT % (
+                repr(np.asarray(f.section_tension_N, dtype=float).tolist()),
+                repr(np.asarray(f.section_tension_star, dtype=float).tolist()),
+            )
+        if "nan" in text or "inf" in text:  # no key has these letters; a value does when not finite
+            out.append(json.dumps(scalars_message(f)).encode())
+        else:
+            out.append((text + "}").encode())
+    return out
 
 
 def _section_fields(f: Frame) -> dict:
@@ -284,6 +384,14 @@ def stats_json(stats: RunStats | None, info: RunInfo) -> str:
 
 
 def _finite(f: Frame) -> bool:
+    """All of the frame's checked values are finite (a sum is: NaN and infinities propagate; a sum
+    that overflows falls back to the values one by one)."""
+    total = f.t_s + f.tension_N + f.tension_star + f.energy_J
+    total += f.cable_xyz.sum() + f.string_end_xyz.sum() + f.support_pull_N.sum()
+    return math.isfinite(total) or _finite_each(f)
+
+
+def _finite_each(f: Frame) -> bool:
     return (
         math.isfinite(f.t_s)
         and math.isfinite(f.tension_N)
@@ -293,6 +401,12 @@ def _finite(f: Frame) -> bool:
         and bool(np.isfinite(f.string_end_xyz).all())
         and bool(np.isfinite(f.support_pull_N).all())
     )
+
+
+#: Chunk compression of the files written: "zstd" (smallest), "lz4" (~1/3 larger, ~half the
+#: writer's time: bench/sinks_bench.py) or None. Readers (gallop, Foxglove, mcap) read all three.
+CHUNK_COMPRESSION: str | None = "lz4"
+_COMPRESSION = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, None: None}
 
 
 @functools.cache
@@ -317,6 +431,7 @@ class McapSink(Sink):
         flush_every_s: float = 0.5,
         announce: bool = False,
         batch: int = 64,
+        compression: str | None = CHUNK_COMPRESSION,
     ) -> None:
         self.path = Path(path)
         if self.path.is_dir():
@@ -328,6 +443,9 @@ class McapSink(Sink):
         self.scenario, self.overrides, self.command = scenario, overrides or {}, command
         self.geometry_every, self.flush_every_s, self.announce = geometry_every, flush_every_s, announce
         self.batch = batch
+        if compression not in _COMPRESSION:
+            raise InputError(f"MCAP chunk compression must be one of {', '.join(map(str, _COMPRESSION))}")
+        self.compression = compression
         self.writer = None
         self.frames = 0
         self.geometry_frames = 0
@@ -335,7 +453,12 @@ class McapSink(Sink):
     def begin(self, info: RunInfo) -> None:
         self.info = info
         self.ctx = foxglove.Context()
-        options = MCAPWriteOptions(profile=fmt.PROFILE, chunk_size=512 * 1024, compression_threads=0)
+        options = MCAPWriteOptions(
+            profile=fmt.PROFILE,
+            chunk_size=512 * 1024,
+            compression_threads=0,
+            compression=_COMPRESSION[self.compression],
+        )
         self.writer = foxglove.open_mcap(self.path, allow_overwrite=True, context=self.ctx, writer_options=options)
         self.writer.write_metadata(
             fmt.META_RECORDING,
@@ -390,12 +513,16 @@ class McapSink(Sink):
         """Log the frames held back, in the order (and with the bytes) of logging each as it came:
         its geometry (if it has some), then its scalars. The geometry of a batch is encoded at once."""
         pending, self._pending = self._pending, []
+        if not pending:
+            return
         shapes = iter(self._encoder.encode_many([f for f, geo in pending if geo]))
-        for f, geo in pending:
+        texts = scalars_json_many([f for f, _ in pending])
+        log_geometry, log_scalars = self.geometry.base.log, self.scalars.base.log  # Channel.log for bytes
+        for (f, geo), text in zip(pending, texts, strict=True):
             ns = fmt.t_ns(f.t_s)
             if geo:
-                self.geometry.log(next(shapes), log_time=ns)
-            self.scalars.log(json.dumps(scalars_message(f)).encode(), log_time=ns)
+                log_geometry(next(shapes), ns, None)
+            log_scalars(text, ns, None)
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         if self.writer is None:

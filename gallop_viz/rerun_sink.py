@@ -25,8 +25,10 @@ solver step on `step`):
 
 Style (colours, radii, names) is logged once as static; per frame only the data goes out, in
 batches through `send_columns` (a batch closes after `batch` frames or `max_latency_s` of wall
-time, whichever comes first, so a live viewer lags at most that much). `every` keeps one frame in
-`every`; the last frame is always logged.
+time, whichever comes first, so a live viewer lags at most that much; 256 frames rather than more
+lets Rerun's own threads encode and write a batch while the solver computes the next). `every`
+keeps one frame in `every`; the last frame is always logged. The galloping trails of a batch are
+computed at once (`Trails.update_many`, compiled), from every frame, kept or not.
 """
 
 from __future__ import annotations
@@ -104,7 +106,7 @@ class RerunSink(Sink):
         self,
         rec: rr.RecordingStream,
         every: int = 1,
-        batch: int = 1024,
+        batch: int = 256,
         max_latency_s: float = 0.1,
         close_on_end: bool = True,
     ) -> None:
@@ -116,12 +118,10 @@ class RerunSink(Sink):
         self.max_latency_s = max_latency_s
         self.close_on_end = close_on_end
         self.logged = 0  # frames sent
-        self._buf: list[Frame] = []
+        self._pending: list[Frame] = []  # frames not yet given to the trails, up to the newest kept one
+        self._kept: list[int] = []  # indices into _pending of the frames to log
         self._buf_since = 0.0
         self._seen = 0
-        self._skipped: Frame | None = None  # the newest frame not logged (logged at the end)
-        self._trail_buf: list[list[np.ndarray]] = []
-        self._skipped_trail: list[np.ndarray] | None = None
 
     # -- static part ----------------------------------------------------------------------------
     def begin(self, info: RunInfo) -> None:
@@ -198,23 +198,17 @@ class RerunSink(Sink):
 
     # -- per frame ------------------------------------------------------------------------------
     def write(self, frame: Frame) -> None:
-        self.trails.update(frame)
-        if not self._trails_on and self.trails.moving:
-            self._start_trails()
-        trail = [*self.trails.points(), self.trails.amplitude_m()] if self._trails_on else []
         keep = self._seen % self.every == 0
         self._seen += 1
+        self._pending.append(frame)  # every frame feeds the trails; the kept ones are also logged
         if not keep:
-            self._skipped, self._skipped_trail = frame, trail
             return
-        self._skipped = None
-        self._trail_buf.append(trail)
-        if not self._buf:
+        self._kept.append(len(self._pending) - 1)
+        if len(self._kept) == 1:
             self._buf_since = time.monotonic()
             if self.logged == 0:
                 self._log_static_tension(frame.t_s)
-        self._buf.append(frame)
-        if len(self._buf) >= self.batch or time.monotonic() - self._buf_since >= self.max_latency_s:
+        if len(self._kept) >= self.batch or time.monotonic() - self._buf_since >= self.max_latency_s:
             self.flush()
 
     def _log_static_tension(self, t_s: float) -> None:
@@ -226,16 +220,25 @@ class RerunSink(Sink):
         )
 
     def flush(self) -> None:
-        """Send the buffered frames as one batch of columns."""
-        frames, self._buf = self._buf, []
-        trails, self._trail_buf = self._trail_buf, []
-        if not frames:
+        """Send the buffered frames as one batch of columns (the trails see every frame up to the
+        newest kept one; the frames skipped after it wait for the next batch)."""
+        if not self._kept:
             return
+        upto = self._kept[-1] + 1
+        seen, self._pending = self._pending[:upto], self._pending[upto:]
+        kept, self._kept = np.array(self._kept), []
+        frames = [seen[j] for j in kept]
+        shapes = np.stack([f.cable_xyz for f in seen]).astype(float, copy=False)  # (B', N, M + 1, 3)
+        batch = self.trails.update_many(seen, xyz=shapes)
+        on = batch.moving | self._trails_on
+        if on.any() and not self._trails_on:
+            self._start_trails()
+        have = kept[on[kept]]  # the kept frames logged with a trail
         rec, n = self.rec, len(frames)
         t = np.array([f.t_s for f in frames], dtype=float)
         steps = np.array([f.step for f in frames], dtype=np.int64)
         idx = [rr.TimeColumn("sim_time", duration=t), rr.TimeColumn("step", sequence=steps)]
-        cables = np.stack([f.cable_xyz for f in frames])  # (B, N, M + 1, 3)
+        cables = shapes if len(kept) == len(seen) else shapes[kept]  # (B, N, M + 1, 3)
         slack = np.array([bool(f.slack) for f in frames])
         colors = np.where(slack, _packed(drawing.SLACK_RGB), _packed(drawing.CABLE_RGB)).astype(np.uint32)
         ones = np.ones(n, dtype=np.int64)
@@ -266,23 +269,21 @@ class RerunSink(Sink):
                 indexes=[rr.TimeColumn("sim_time", duration=t[slack])],
                 columns=rr.Scalars.columns(scalars=np.zeros(int(slack.sum()))),
             )
-        have = [j for j, tr in enumerate(trails) if tr]
-        if have:
-            tidx = [rr.TimeColumn("sim_time", duration=t[have])]
+        if len(have):
+            tidx = [rr.TimeColumn("sim_time", duration=t[on[kept]])]
             ones = np.ones(len(have), dtype=np.int64)
+            strips, amplitude = batch.strips(have), batch.amplitude(have)
             for k in range(cables.shape[1]):
-                cols = rr.LineStrips3D.columns(strips=_strips([trails[j][k] for j in have]))
+                cols = rr.LineStrips3D.columns(strips=_strips(strips[k]))
                 rec.send_columns(f"world/span_{k + 1:02d}/ellipse", indexes=tidx, columns=cols.partition(ones))
-                amp = np.array([trails[j][-1][k] for j in have], dtype=float)
+                amp = amplitude[:, k]
                 rec.send_columns(f"galloping/span_{k + 1:02d}", indexes=tidx, columns=rr.Scalars.columns(scalars=amp))
         self.logged += n
         self._last_t = float(t[-1])
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
-        if self._skipped is not None:
-            self._buf.append(self._skipped)
-            self._trail_buf.append(self._skipped_trail or [])
-            self._skipped = None
+        if self._pending and (not self._kept or self._kept[-1] != len(self._pending) - 1):
+            self._kept.append(len(self._pending) - 1)  # the last frame is always logged
         self.flush()
         if self.logged:
             self._log_static_tension(self._last_t)
@@ -294,13 +295,19 @@ class RerunSink(Sink):
 
 
 def _strips(strips) -> pa.Array | np.ndarray:
-    """Line strips for `LineStrips3D.columns`: an (S, P, 3) array as it is (Rerun's numpy path),
-    strips of different lengths as the Arrow list array Rerun would build from them one by one."""
+    """Line strips for `LineStrips3D.columns` as the Arrow list array Rerun builds from them (from
+    an (S, P, 3) array without its loop over the strips; from strips of different lengths without
+    one conversion per strip)."""
     if isinstance(strips, np.ndarray):
-        return strips
+        if not strips.size:
+            return strips
+        s, p = strips.shape[:2]
+        offsets = np.arange(s + 1, dtype=np.int32) * np.int32(p)
+        points = Vec3DBatch(strips.reshape(-1)).as_arrow_array()
+        return pa.ListArray.from_arrays(offsets, points, type=LineStrip3DBatch._ARROW_DATATYPE)
     lengths = [len(a) for a in strips]
     if len(set(lengths)) <= 1:
-        return np.stack(strips) if strips else np.zeros((0, 0, 3))
+        return _strips(np.stack(strips)) if strips else np.zeros((0, 0, 3))
     offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32)
     points = Vec3DBatch(np.concatenate(strips).reshape(-1)).as_arrow_array()
     return pa.ListArray.from_arrays(offsets, points, type=LineStrip3DBatch._ARROW_DATATYPE)

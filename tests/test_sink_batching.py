@@ -173,7 +173,10 @@ def test_ragged_strips_are_the_arrow_array_rerun_builds():
     got = rerun_sink._strips(strips)
     assert got.equals(LineStrip3DBatch(strips).as_arrow_array())
     same = rerun_sink._strips(strips[1:2] * 3)
-    assert isinstance(same, np.ndarray) and same.shape == (3, 4, 3)
+    assert same.equals(LineStrip3DBatch(np.stack(strips[1:2] * 3)).as_arrow_array())
+    block = rng.normal(size=(5, 6, 3))
+    assert rerun_sink._strips(block).equals(LineStrip3DBatch(block).as_arrow_array())
+    assert rerun_sink._strips(block[:0]).shape == (0, 6, 3)
 
 
 # -- trails: the in-plane shortcut ----------------------------------------------------------------
