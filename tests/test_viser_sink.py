@@ -212,3 +212,24 @@ def test_gui_controls_move_the_scene(server):
     sink._hscale.value = 1.0
     sink._scrub_to(frames[3].t_s)
     assert sink._shown is frames[3]
+
+
+def test_a_line_of_tension_sections_is_drawn_span_by_span(server):
+    """line-sections: 8 spans in 3 sections; the client gets every span's cable at the frame's
+    coordinates and the strings of the 5 suspension towers (none at the strain towers)."""
+    client = Client(server.get_port())
+    try:
+        client.pump(0.5)
+        sim, frames, sink = run_into(server, scenario="line-sections", t_end_s=1.0)
+        client.pump(2.0)
+    finally:
+        client.close()
+    last = frames[-1]
+    assert {f"/line/cable/span_{k + 1:02d}" for k in range(8)} <= client.nodes
+    for k in range(8):
+        got = client.points[f"/line/cable/span_{k + 1:02d}"].reshape(-1, 2, 3)
+        assert np.array_equal(got, polyline_segments(last.cable_xyz[k]).astype(np.float32))
+    strings = client.points["/line/strings"].reshape(-1, 2, 3)
+    assert strings.shape[0] == 5 == len(sim.geometry.string_towers)
+    np.testing.assert_allclose(strings[:, 0, 0], sim.geometry.tower_top[sim.geometry.string_towers, 0], rtol=1e-6)
+    assert sink._tension.label == "Highest section tension [N]"
