@@ -167,7 +167,10 @@ class Forcing:
         if scheme.kernels == "numba":
             from . import forcing_nb
 
-            dv, work, loss = forcing_nb.kick(np.ascontiguousarray(v), wq, self.vb_rate * t_star, N, tau, *self._nb_args)
+            v = np.ascontiguousarray(v)
+            dv, ks = np.empty_like(v), np.empty((12, N, v.shape[1]))
+            wp = np.ascontiguousarray(wq[:N])
+            work, loss = forcing_nb.kick(v, wp, self.vb_rate * t_star, N, tau, *self._nb_args, dv, ks)
             scheme.add_at_points(dv)
             return work, loss
         b = self.vb_rate[:, None] * t_star

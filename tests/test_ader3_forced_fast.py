@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pytest
 
-from solver import Simulation, compiled_loop, load_scenario
+from solver import Simulation, compiled_loop, forcing_nb, load_scenario
 from solver.errors import StabilityError
 from solver.schemes import ader, ader3_source_nb, ader_source_nb, kernels
 from solver.schemes.reconstruct import stencil_matrices
@@ -196,7 +196,7 @@ def test_atan2_to_rounding():
 
 @pytest.mark.parametrize("aero", ["iced-crescent-illustrative", "den-hartog-cubic", "bare-circular"])
 def test_forces_match_the_general_force(aero):
-    """`_forces` (vectorised angle loop) against `ader_source_nb._force` point by point, over velocities up to
+    """`_forces` (vectorised angle loop) against `forcing_nb._force` point by point, over velocities up to
     beyond the wind speed (relative wind reversed, angles clipped to the table)."""
     sc = load_scenario("gallop-thesis-10ms")
     sc = dataclasses.replace(sc, wind=dataclasses.replace(sc.wind, aero=aero))
@@ -208,7 +208,7 @@ def test_forces_match_the_general_force(aero):
     Z = np.concatenate([rng.normal(0.0, 0.5, n), rng.uniform(-6.0, 6.0, n)])
     FY, FZ, A, SP = (np.empty(Y.size) for _ in range(4))
     ader3_source_nb._forces(Y, Z, FY, FZ, A, SP, aero_args, prm)
-    ref = np.array([ader_source_nb._force(y, z, aero_args, prm) for y, z in zip(Y, Z, strict=True)])
+    ref = np.array([forcing_nb._force(y, z, aero_args, prm) for y, z in zip(Y, Z, strict=True)])
     scale = np.max(np.abs(ref)) + abs(prm[8]) + abs(prm[9])  # the total force's size
     assert np.max(np.abs(FY - ref[:, 0])) <= 1e-14 * scale
     assert np.max(np.abs(FZ - ref[:, 1])) <= 1e-14 * scale

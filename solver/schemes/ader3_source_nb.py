@@ -24,7 +24,7 @@ way `ader3_nb` rewrites the unforced step:
   allocated per `advance` call (`step_scratch`); a view per cell inside the loops would cost reference
   counting, so they index plainly.
 
-The aerodynamic force (`_forces`) is `ader_source_nb._force`'s arithmetic but for |V_r| = sqrt(V_ry^2 +
+The aerodynamic force (`_forces`) is `forcing_nb._force`'s arithmetic but for |V_r| = sqrt(V_ry^2 +
 V_rz^2) instead of hypot and `atan2` (Cephes' atan, branch-free, so the angle loop vectorises) instead of
 libm's: both the same to an ulp or two (tested), so the forces agree to ~1e-16 of their size; the table
 piece search starts from a precomputed spacing and ends on the same piece. Results agree with
@@ -43,9 +43,8 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
-from ..forcing_nb import NONE, POLYNOMIAL
+from ..forcing_nb import NONE, POLYNOMIAL, _horner, _poly
 from .ader3_nb import _face_weights, _trace_map, sums, tension
-from .ader_source_nb import _horner, _poly
 from .reconstruct import stencil_matrices
 from .upwind_nb import NONFINITE, OK, UNSTABLE
 
@@ -121,9 +120,9 @@ def atan2(y, x):  # pragma: no cover - compiled
 @njit(cache=True, error_model="numpy")
 def _forces(Y, Z, FY, FZ, A, SP, aero, prm):  # pragma: no cover - compiled
     """FY, FZ = the dynamic force (f_y - f_y0, f_z - f_z0) at scaled velocities Y (across), Z (vertical) of
-    flat arrays (`ader_source_nb._force`, with |V_r| = sqrt(V_ry^2 + V_rz^2) for hypot and `atan2` above for
+    flat arrays (`forcing_nb._force`, with |V_r| = sqrt(V_ry^2 + V_rz^2) for hypot and `atan2` above for
     math.atan2: the same to an ulp); A, SP: scratch. First a vectorised loop (angle, speed), then the
-    coefficients by `ader_source_nb._coeffs`' arithmetic (one piece search for both table curves)."""
+    coefficients by `forcing_nb._coeffs`' arithmetic (one piece search for both table curves)."""
     kind, xs, ccl, ccd, pcl, pcd = aero
     alpha_ref, U, rho, d, alpha0, c_star, vel_scale, force_scale, fy0, fz0 = prm
     n = Y.size
