@@ -39,3 +39,28 @@ def compare_runs(monkeypatch, sc, ref: str = "general", rtol: float = 1e-11) -> 
     if a.slack_intervals_star:
         assert np.allclose(a.slack_intervals_star, b.slack_intervals_star, rtol=0, atol=2 * sa.dt_star)
     return sa
+
+
+def close(a, b, rtol: float = 1e-11) -> None:
+    """max |a - b| <= rtol max |b| (arrays of one shape)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    assert a.shape == b.shape
+    err = np.max(np.abs(a - b)) / max(float(np.max(np.abs(b))), 1e-300)
+    assert err <= rtol, err
+
+
+def assert_forced_runs_agree(a, fa, b, fb, rtol: float) -> None:
+    """Two forced (wind) runs a, b with their frames fa, fb: the same frames, tension, energy, work, loss,
+    positions, state, accumulators and step statistics to rtol."""
+    assert len(fa) == len(fb) > 2
+    assert [f.step for f in fa] == [f.step for f in fb]
+    for key in ("tension_star", "energy_star", "work_in_J", "damping_loss_J"):
+        close([getattr(f, key) for f in fa], [getattr(f, key) for f in fb], rtol)
+    close([f.cable_xyz for f in fa], [f.cable_xyz for f in fb], rtol)
+    for x, y in ((a.scheme.v, b.scheme.v), (a.scheme.w, b.scheme.w)):
+        close(x, y, rtol)
+    close([a.work_star, a.loss_star], [b.work_star, b.loss_star], rtol)
+    close([a.stats.tension_min_star, a.stats.tension_max_star], [b.stats.tension_min_star, b.stats.tension_max_star])
+    assert a.stats.steps == b.stats.steps == a.n_steps
+    assert a.stats.unloaded_events == b.stats.unloaded_events
+    assert a.stats.slack_intervals_star == b.stats.slack_intervals_star

@@ -21,6 +21,8 @@ from solver.errors import StabilityError
 from solver.schemes import ader, ader3_source_nb, ader_source_nb, kernels
 from solver.schemes.reconstruct import stencil_matrices
 
+from .fast_kernels import assert_forced_runs_agree, close
+
 pytest.importorskip("numba")
 
 #: Relative agreement (sums in another order than the general kernel's and numpy's).
@@ -44,31 +46,13 @@ def _frames(monkeypatch, sim, which: str):
         return list(sim.frames())
 
 
-def _close(a, b, rtol: float = RTOL) -> None:
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    assert a.shape == b.shape
-    err = np.max(np.abs(a - b)) / max(float(np.max(np.abs(b))), 1e-300)
-    assert err <= rtol, err
-
-
 def _compare(monkeypatch, sc, ref: str = "general", rtol: float = RTOL) -> Simulation:
     runs = []
     for which in ("fast", ref):
         sim = _sim(monkeypatch, sc, which)
         runs.append((sim, _frames(monkeypatch, sim, which)))
     (a, fa), (b, fb) = runs
-    assert len(fa) == len(fb) > 2
-    assert [f.step for f in fa] == [f.step for f in fb]
-    for key in ("tension_star", "energy_star", "work_in_J", "damping_loss_J"):
-        _close([getattr(f, key) for f in fa], [getattr(f, key) for f in fb], rtol)
-    _close([f.cable_xyz for f in fa], [f.cable_xyz for f in fb], rtol)
-    for x, y in ((a.scheme.v, b.scheme.v), (a.scheme.w, b.scheme.w)):
-        _close(x, y, rtol)
-    _close([a.work_star, a.loss_star], [b.work_star, b.loss_star], rtol)
-    _close([a.stats.tension_min_star, a.stats.tension_max_star], [b.stats.tension_min_star, b.stats.tension_max_star])
-    assert a.stats.steps == b.stats.steps == a.n_steps
-    assert a.stats.unloaded_events == b.stats.unloaded_events
-    assert a.stats.slack_intervals_star == b.stats.slack_intervals_star
+    assert_forced_runs_agree(a, fa, b, fb, rtol)
     assert a.scheme.t_star == pytest.approx(b.scheme.t_star, rel=1e-14)
     return a
 
@@ -168,7 +152,7 @@ def test_single_step_kernels(monkeypatch, T):
             wl = ader_source_nb.step_into(v, w, cv, cw, *args)
         out.append((v, w, np.array(wl)))
     for a, b in zip(out[0], out[1], strict=True):
-        _close(a, b, 1e-13)
+        close(a, b, 1e-13)
     assert not np.array_equal(out[0][0], s.v)
 
 

@@ -18,6 +18,8 @@ from solver import Simulation, compiled_loop, load_scenario
 from solver.errors import StabilityError
 from solver.schemes import ader, kernels
 
+from .fast_kernels import assert_forced_runs_agree
+
 pytest.importorskip("numba")
 
 #: Relative agreement (the predictor's sums run in another order than numpy's einsum).
@@ -37,26 +39,9 @@ def _run(monkeypatch, sc, compiled: bool, method: str | None = None):
     return sim, frames
 
 
-def _close(a, b, rtol: float = RTOL) -> None:
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    assert a.shape == b.shape
-    assert np.max(np.abs(a - b)) <= rtol * max(float(np.max(np.abs(b))), 1e-300)
-
-
 def _compare(monkeypatch, sc, method: str | None = None, rtol: float = RTOL) -> Simulation:
     (a, fa), (b, fb) = (_run(monkeypatch, sc, c, method) for c in (True, False))
-    assert len(fa) == len(fb) > 2
-    assert [f.step for f in fa] == [f.step for f in fb]
-    for key in ("tension_star", "energy_star", "work_in_J", "damping_loss_J"):
-        _close([getattr(f, key) for f in fa], [getattr(f, key) for f in fb], rtol)
-    _close([f.cable_xyz for f in fa], [f.cable_xyz for f in fb], rtol)
-    for x, y in ((a.scheme.v, b.scheme.v), (a.scheme.w, b.scheme.w)):
-        _close(x, y, rtol)
-    _close([a.work_star, a.loss_star], [b.work_star, b.loss_star], rtol)
-    _close([a.stats.tension_min_star, a.stats.tension_max_star], [b.stats.tension_min_star, b.stats.tension_max_star])
-    assert a.stats.steps == b.stats.steps == a.n_steps
-    assert a.stats.unloaded_events == b.stats.unloaded_events
-    assert a.stats.slack_intervals_star == b.stats.slack_intervals_star
+    assert_forced_runs_agree(a, fa, b, fb, rtol)
     assert abs(a.scheme.t_star - b.scheme.t_star) <= 1e-12 if hasattr(a.scheme, "t_star") else True
     return a
 
