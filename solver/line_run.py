@@ -124,22 +124,14 @@ class LineSimulation:
         )
 
     def frames(self) -> Iterator[Frame]:
-        """The joined frames of every section; the stats are merged after each frame."""
+        """The joined frames of every section; `stats` is merged when the run ends (also by an error or
+        an early close), as the sections' own stats are complete then."""
         gens = [s.frames() for s in self.sims]
-        while True:
-            parts = []
-            for g in gens:
-                try:
-                    parts.append(next(g))
-                except StopIteration:
-                    parts.append(None)
-            if all(p is None for p in parts):
-                break
+        try:
+            for parts in zip(*gens, strict=True):  # the same steps everywhere: a mismatch is a bug
+                yield self._join(list(parts))
+        finally:
             self._merge_stats()
-            if any(p is None for p in parts):  # cannot happen: the same steps everywhere
-                raise RuntimeError("tension sections ran out of step")
-            yield self._join(parts)
-        self._merge_stats()
 
     def _merge_stats(self) -> None:
         """stats of the whole line in the first section's units: tensions as T / T_ref of section 1,
