@@ -163,12 +163,16 @@ class Simulation:
             return model.tension_star(self.statics.S0, self.scheme.w2_per_span(), self.Lambda)
         return float(self.statics.S0 + np.sum(self.scheme.w2_per_span()) / (2.0 * self.scheme.tension_spans))
 
-    def _energy_3d(self, t_star: float, T: float) -> tuple[float, tuple[np.ndarray, np.ndarray]]:
-        """The 3-D energy of the current state and its (Y*, Z*) (drift-corrected, as drawn)."""
+    def _energy_3d(
+        self, t_star: float, T: float, v: np.ndarray | None = None, YZ: np.ndarray | None = None
+    ) -> tuple[float, tuple[np.ndarray, np.ndarray]]:
+        """The 3-D energy of the current state and its (Y*, Z*) (drift-corrected, as drawn); v and YZ: the
+        node values of v and the reconstructed rows of all 2 N rows, when the caller has them."""
         N = self.scenario.line.n_spans
-        v, w = self.scheme.nodes()
-        dsr = self.dsr if np.ndim(self.dsr) == 0 else np.tile(self.dsr, (2, 1))
-        YZ, _ = model.reconstruct_Y(w, dsr)
+        if v is None:
+            v, w = self.scheme.nodes()
+            dsr = self.dsr if np.ndim(self.dsr) == 0 else np.tile(self.dsr, (2, 1))
+            YZ, _ = model.reconstruct_Y(w, dsr)
         vel = v - self.forcing.vb_rate[:, None] * t_star
         E = energy_star_3d(vel[:N], vel[N:], YZ[:N], T, self.statics.mu, self.dsr, self.Lambda)
         return E, (YZ[:N], YZ[N:])
@@ -279,9 +283,10 @@ class Simulation:
         v, w = self.scheme.nodes()
         dsr = self.dsr if np.ndim(self.dsr) == 0 or self.forcing is None else np.tile(self.dsr, (2, 1))
         Y, drift = model.reconstruct_Y(w, dsr)
+        v_all, YZ = v, Y
         if self.forcing is not None:
-            Z, (v, w), Y = Y[N:], (v[:N], w[:N]), Y[:N]
-            X = model.reconstruct_X(w, self.dsr, T, st.S0, self.scheme.nodes()[1][N:], **self._sec)
+            Z, (v, w, w_across), Y = Y[N:], (v[:N], w[:N], w[N:]), Y[:N]
+            X = model.reconstruct_X(w, self.dsr, T, st.S0, w_across, **self._sec)
         else:
             X = model.reconstruct_X(w, self.dsr, T, st.S0, **self._sec)
         a = p.string_length
@@ -300,7 +305,7 @@ class Simulation:
         if self.forcing is None:
             E = model.energy_star(v, Y, T, st.mu, t_star, self.dsr, self.Lambda)
         else:
-            E, (Yn, Zn) = self._energy_3d(t_star, T)
+            E, (Yn, Zn) = self._energy_3d(t_star, T, v_all, YZ)
             work = self.work_star + self.forcing.static_work(Yn, Zn, *self._YZ0, self.dsr)
             extra = {"work_in_J": work * st.energy_scale_J, "damping_loss_J": self.loss_star * st.energy_scale_J}
         return Frame(
