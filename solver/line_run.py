@@ -18,6 +18,7 @@ import numpy as np
 
 from .frames import Frame, LineGeometry, RunInfo, SectionInfo
 from .scenario import Scenario
+from .simulation import DEFAULT_EVERY_S, RunStats, Simulation
 
 
 class LineSimulation:
@@ -25,8 +26,6 @@ class LineSimulation:
     `frames()` (once), `stats` (in the first section's scaled units, like its RunInfo), `geometry`."""
 
     def __init__(self, scenario: Scenario) -> None:
-        from .simulation import DEFAULT_EVERY_S, RunStats, Simulation
-
         self.scenario = scenario
         subs = [scenario.section_scenario(k) for k in range(len(scenario.sections))]
         probes = [Simulation(s) for s in subs]
@@ -55,7 +54,6 @@ class LineSimulation:
         self.geometry = LineGeometry.from_spans(spans, scenario.line.string_length, strain)
         self.x0 = self.geometry.tower_top[self.first_span[:-1], 0]
         self.stats = RunStats()
-        self._RunStats = RunStats
 
     # -- header ---------------------------------------------------------------------------------
     def info(self) -> RunInfo:
@@ -137,7 +135,7 @@ class LineSimulation:
         """stats of the whole line in the first section's units: tensions as T / T_ref of section 1,
         times as t* of section 1; unloaded supports as tower indices of the whole line."""
         st0 = self.statics
-        out = self._RunStats()
+        out = RunStats()
         subs = [s.stats for s in self.sims]
         out.steps = subs[0].steps
         out.t_star = subs[0].t_star

@@ -159,9 +159,7 @@ class Simulation:
         return np.stack(Ys), np.stack(Zs)
 
     def _tension(self) -> float:
-        if self.forcing is None:
-            return model.tension_star(self.statics.S0, self.scheme.w2_per_span(), self.Lambda)
-        return float(self.statics.S0 + np.sum(self.scheme.w2_per_span()) / (2.0 * self.scheme.tension_spans))
+        return model.tension_star(self.statics.S0, self.scheme.w2_per_span(), self.Lambda)
 
     def _energy_3d(
         self, t_star: float, T: float, v: np.ndarray | None = None, YZ: np.ndarray | None = None
