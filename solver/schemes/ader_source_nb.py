@@ -28,38 +28,11 @@ from numba import njit
 
 from ..forcing_nb import _force, kick
 from . import upwind_nb
-from .ader_nb import coefficients, flux_update
+from .ader_nb import _at_gauss, _pair_integral, coefficients, flux_update
 from .upwind_nb import NONFINITE, OK, UNSTABLE
 
 
 # -- the ADER step, with or without the sources in the predictor --------------------------------------
-@njit(cache=True)
-def _at_gauss(a, PQ, out):  # pragma: no cover - compiled
-    """Values (rows, n, g) of the polynomials a (rows, n, m) at the Gauss points (powers PQ[g, d])."""
-    rows, n, m = a.shape
-    for i in range(rows):
-        for c in range(n):
-            for g in range(PQ.shape[0]):
-                acc = 0.0
-                for d in range(m):
-                    acc += a[i, c, d] * PQ[g, d]
-                out[i, c, g] = acc
-
-
-@njit(cache=True)
-def _pair_integral(f, h, wq, ds):  # pragma: no cover - compiled
-    """sum over rows of ds[row] * sum over cells and Gauss points of f h wq (ader_core.cell_integral)."""
-    rows, n, ng = f.shape
-    total = 0.0
-    for i in range(rows):
-        acc = 0.0
-        for c in range(n):
-            for g in range(ng):
-                acc += f[i, c, g] * h[i, c, g] * wq[g]
-        total += ds[i] * acc
-    return total
-
-
 @njit(cache=True)
 def w2_total(cw, PQ, wq, ds):  # pragma: no cover - compiled
     """sum over rows of int w^2 (Ader.w2_per_span summed)."""
