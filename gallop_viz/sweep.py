@@ -325,6 +325,8 @@ def run_sweep(
         result.interrupted = True
     finally:
         stream.close()
+        if result.interrupted:  # a case journaled just before the interrupt is done: the journal decides
+            rows.update(read_rows(folder))
         result.wall_s = time.perf_counter() - start
         result.files = write_outputs(spec, result, plot=plot)
     return result
