@@ -9,7 +9,8 @@ McapSink with geometry at every 10th frame (`--mcap-geometry-every 10`, the gold
 with zstd chunks (the smaller files of the previous default; lz4 now) and all three default sinks at
 once. Also the solver's compute alone (`RunStats.solver_wall_s`: no frames), what building the frames
 costs (bare wall - compute), each sink's cost per frame and the size of the files it wrote.
-Ratio = (wall with sink) / (bare wall). Takes ~30 s for thesis-8m.
+Ratio = (wall with sink) / (bare wall), of the medians and of the fastest runs (the least disturbed by
+other work on a shared machine). Takes ~30 s for thesis-8m.
 """
 
 from __future__ import annotations
@@ -40,6 +41,8 @@ def make(kind: str, tmp: Path, sc) -> list:
         return [RerunSink(rec, every=1)]
     if kind == "mcap":
         return [McapSink(tmp / "run.mcap", scenario=sc)]
+    if kind == "mcap-none":
+        return [McapSink(tmp / "run.mcap", scenario=sc, compression=None)]
     if kind == "mcap-zstd":
         return [McapSink(tmp / "run.mcap", scenario=sc, compression="zstd")]
     if kind == "mcap-geo10":
@@ -66,7 +69,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args()
     sc = load_scenario(a.scenario)
-    kinds = ("bare", "csv", "rerun", "mcap", "mcap-zstd", "mcap-geo10", "all")
+    kinds = ("bare", "csv", "mcap", "mcap-none", "mcap-zstd", "mcap-geo10", "rerun", "all")
     walls: dict[str, list[float]] = {k: [] for k in kinds}
     sizes: dict[str, int] = {}
     compute: list[float] = []
@@ -79,16 +82,20 @@ def main() -> None:
                 walls[k].append(w)
                 if k == "bare":
                     compute.append(c)
-    bare = statistics.median(walls["bare"])
+    bare, bare_min = statistics.median(walls["bare"]), min(walls["bare"])
     sim = Simulation(sc)
     print(f"{a.scenario}: {n} frames, {sim.n_steps} steps, {sim.scheme.name} ({sim.scheme.kernels} kernels)")
     solver = statistics.median(compute)
     print(f"solver compute of the bare run (frame building excluded): {solver * 1e3:.1f} ms")
     print(f"building the frames: {(bare - solver) * 1e3:.1f} ms ({(bare - solver) / n * 1e6:.0f} us per frame)\n")
-    print("| run | wall [ms] | ratio to bare | per frame over bare [us] | files [MB] |\n|---|---|---|---|---|")
+    print(
+        "| run | wall [ms], median | ratio to bare (medians) | ratio to bare (fastest runs) "
+        "| per frame over bare [us] | files [MB] |\n|---|---|---|---|---|---|"
+    )
     for k in kinds:
-        m = statistics.median(walls[k])
-        print(f"| {k} | {m * 1e3:.0f} | {m / bare:.2f} | {(m - bare) / n * 1e6:.0f} | {sizes[k] / 1e6:.2f} |")
+        m, lo = statistics.median(walls[k]), min(walls[k])
+        row = f"| {k} | {m * 1e3:.0f} | {m / bare:.2f} | {lo / bare_min:.2f} | {(m - bare) / n * 1e6:.0f} "
+        print(row + f"| {sizes[k] / 1e6:.2f} |")
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""The gallop MCAP recording format (version 1): topics, schemas, metadata records.
+"""The gallop MCAP recording format (version 2): topics, schemas, metadata records.
 
 Shared by the writer (`mcap_sink`) and the reader (`mcap_reader`); documented for users in
 `recordings/README.md`. Log times are *simulated* time in nanoseconds (t = 0 at the start of the
@@ -9,7 +9,8 @@ Topics
     /gallop/geometry  foxglove.SceneUpdate (protobuf), every `geometry_every`-th frame: one
                       LineStrip entity per span `cable/span_K`, and `strings` (a LineList of
                       pivot -> lower end pairs) when the line has inner supports
-    /gallop/scalars   JSON, schema `gallop.Scalars.v1` (SCALARS_SCHEMA), every frame
+    /gallop/scalars   protobuf `gallop.v2.Scalars` (`mcap_scalars`), every frame; version 1
+                      files: JSON texts with the same keys, schema `gallop.Scalars.v1`
 Metadata records (all values are strings; JSON where noted)
     gallop.recording  format, format_version, created_utc, versions (JSON), command (JSON)
     gallop.run        run_info (JSON RunInfo without geometry), geometry (JSON LineGeometry),
@@ -27,7 +28,6 @@ import json
 import platform
 import sys
 from importlib import metadata as importlib_metadata
-from typing import Any
 
 import numpy as np
 
@@ -36,7 +36,7 @@ from solver.frames import SectionInfo
 
 FORMAT = "gallop-mcap"
 #: Bump when a reader of the previous version would misread a file; readers refuse newer files.
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 PROFILE = "gallop"
 
 TOPIC_STATIC = "/gallop/static"
@@ -47,34 +47,23 @@ META_RECORDING = "gallop.recording"
 META_RUN = "gallop.run"
 META_END = "gallop.end"
 
-SCALARS_SCHEMA_NAME = f"gallop.Scalars.v{FORMAT_VERSION}"
-#: The JSON schema of one /gallop/scalars message (SI units; `_star`: the thesis's scaled values).
-SCALARS_SCHEMA: dict[str, Any] = {
-    "$schema": "https://json-schema.org/draft/2020-12/schema",
-    "title": SCALARS_SCHEMA_NAME,
-    "description": "One output frame of a gallop run: tension, energy, slack and support values",
-    "type": "object",
-    "properties": {
-        "step": {"type": "integer", "description": "solver step number"},
-        "t_s": {"type": "number", "description": "simulated time [s]"},
-        "t_star": {"type": "number", "description": "scaled time t* (thesis)"},
-        "tension_N": {"type": "number", "description": "horizontal cable tension, 0 when slack [N]"},
-        "tension_star": {"type": "number", "description": "scaled tension T* (negative when slack)"},
-        "energy_J": {"type": "number", "description": "the model's energy invariant [J]"},
-        "energy_star": {"type": "number"},
-        "slack": {"type": "boolean", "description": "T* <= 0 at this instant"},
-        "y_drift_star": {"type": "number", "description": "largest |integral of w| over the spans"},
-        "string_swing_deg": {"type": "array", "items": {"type": "number"}, "description": "[deg], +x positive"},
-        "support_pull_N": {"type": "array", "items": {"type": "number"}, "description": "pull on strings [N]"},
-        # optional (added with the wind forces; absent in older v1 files, read as 0):
-        "work_in_J": {"type": "number", "description": "cumulative work of the wind forces since t = 0 [J]"},
-        "damping_loss_J": {"type": "number", "description": "cumulative energy taken by damping since t = 0 [J]"},
-        # optional (lines of several tension sections; tension_N is then the largest):
-        "section_tension_N": {"type": "array", "items": {"type": "number"}, "description": "per section [N]"},
-        "section_tension_star": {"type": "array", "items": {"type": "number"}, "description": "per section T*"},
-    },
-    "required": ["step", "t_s", "t_star", "tension_N", "tension_star", "energy_J", "energy_star", "slack"],
-}
+#: The /gallop/scalars protobuf message (`mcap_scalars`); version 1 files have JSON texts with the
+#: same keys under the JSON schema `gallop.Scalars.v1`.
+SCALARS_SCHEMA_NAME = f"gallop.v{FORMAT_VERSION}.Scalars"
+SCALARS_SCHEMA_NAME_V1 = "gallop.Scalars.v1"
+
+
+def scalars_schema_version(name: str) -> int | None:
+    """N of a scalars schema named `gallop.vN.Scalars` (protobuf, N >= 2) or `gallop.Scalars.v1`
+    (JSON); None for any other name."""
+    if name == SCALARS_SCHEMA_NAME_V1:
+        return 1
+    head, _, tail = name.partition(".v")
+    number, _, last = tail.partition(".")
+    if head == "gallop" and last == "Scalars" and number.isdigit() and int(number) >= 2:
+        return int(number)
+    return None
+
 
 #: Frame/LineGeometry array fields (stored as nested lists in JSON).
 GEOMETRY_ARRAYS = ("tower_base", "tower_top", "cross_arms")

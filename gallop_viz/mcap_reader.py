@@ -30,6 +30,7 @@ from solver import Frame, RunInfo, RunStats
 from solver.errors import InputError
 
 from . import mcap_format as fmt
+from . import mcap_scalars
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
@@ -121,7 +122,7 @@ class Recording:
                 pending = None
             if geo is None:
                 continue  # no geometry yet (cannot happen with files this writer made)
-            pending = _frame(json.loads(payload), geo)
+            pending = _frame(_scalars_payload(payload), geo)
         if pending is not None:
             yield pending
 
@@ -175,10 +176,25 @@ def _frame(m: dict[str, Any], geo: tuple[np.ndarray, np.ndarray, np.ndarray]) ->
     )
 
 
+def _scalars(encoding: str, schema: Schema | None, data: bytes) -> dict[str, Any]:
+    """A /gallop/scalars message as a dict: protobuf (format 2) or JSON (format 1)."""
+    if encoding == "protobuf" and schema is not None:
+        return mcap_scalars.to_dict(_message_class(schema).FromString(data))
+    return json.loads(data)
+
+
+def _scalars_payload(payload: Any) -> dict[str, Any]:
+    """`_messages`' payload of a scalars message as a dict."""
+    if isinstance(payload, tuple):
+        cls, data = payload
+        return mcap_scalars.to_dict(cls.FromString(data))
+    return json.loads(payload)
+
+
 _DECODERS: dict[bytes, Any] = {}
 
 
-def _scene_update_class(schema: Schema):
+def _message_class(schema: Schema):
     """Message class of a protobuf schema, built from the file's own FileDescriptorSet."""
     key = schema.data
     if key not in _DECODERS:
@@ -249,7 +265,7 @@ def _messages(path: Path, topics: set[str]) -> Iterator[tuple[str, int, Any]]:
             if ch is None or ch.topic not in topics:
                 continue
             if ch.message_encoding == "protobuf":
-                yield ch.topic, rec.log_time, (_scene_update_class(schemas[ch.schema_id]), rec.data)
+                yield ch.topic, rec.log_time, (_message_class(schemas[ch.schema_id]), rec.data)
             else:
                 yield ch.topic, rec.log_time, rec.data
 
@@ -263,6 +279,7 @@ def open_recording(path: str | Path) -> Recording:
     schemas: dict[int, Schema] = {}
     channels: dict[int, ChannelCount] = {}
     topic_of: dict[int, str] = {}
+    schema_of: dict[int, Schema | None] = {}
     scalars: list[dict[str, Any]] = []
     geometry_times: list[int] = []
     n_records = 0
@@ -278,6 +295,7 @@ def open_recording(path: str | Path) -> Recording:
             if rec.id not in channels:
                 sname = schemas[rec.schema_id].name if rec.schema_id in schemas else ""
                 channels[rec.id] = ChannelCount(rec.topic, sname, rec.message_encoding)
+                schema_of[rec.id] = schemas.get(rec.schema_id)
                 topic_of[rec.id] = rec.topic
                 if rec.topic == fmt.TOPIC_SCALARS and fmt.META_RECORDING in meta:
                     _check_scalars_schema(path, sname)
@@ -287,7 +305,7 @@ def open_recording(path: str | Path) -> Recording:
                 continue
             ch.messages += 1
             if ch.topic == fmt.TOPIC_SCALARS:
-                scalars.append(json.loads(rec.data))
+                scalars.append(_scalars(ch.encoding, schema_of[rec.channel_id], rec.data))
             elif ch.topic == fmt.TOPIC_GEOMETRY:
                 geometry_times.append(rec.log_time)
     truncated = not state["footer"]
@@ -332,10 +350,10 @@ def _check_version(path: Path, meta: dict[str, str]) -> None:
 
 
 def _check_scalars_schema(path: Path, name: str) -> None:
-    prefix = "gallop.Scalars.v"
-    if not name.startswith(prefix) or not name[len(prefix) :].isdigit():
+    version = fmt.scalars_schema_version(name)
+    if version is None:
         raise InputError(f"{path}: channel {fmt.TOPIC_SCALARS} has schema {name!r}, expected {fmt.SCALARS_SCHEMA_NAME}")
-    if int(name[len(prefix) :]) > fmt.FORMAT_VERSION:
+    if version > fmt.FORMAT_VERSION:
         raise InputError(
             f"{path}: scalars schema {name} is newer than this gallop reads ({fmt.SCALARS_SCHEMA_NAME}); upgrade gallop"
         )

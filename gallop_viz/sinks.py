@@ -16,6 +16,7 @@ import numpy as np
 
 from solver import Frame, RunInfo, RunStats
 from solver.errors import InputError
+from solver.frames import stacked
 
 
 class Sink:
@@ -93,7 +94,7 @@ def frame_rows(frames: list[Frame], first: Frame | None = None) -> list[list[str
     if not frames:
         return []
     first = frames[0] if first is None else first
-    cables = np.stack([f.cable_xyz for f in frames])
+    cables = stacked(frames, "cable_xyz")
     axes = tuple(range(1, cables.ndim - 1))
     y_min, y_max = cables[..., 1].min(axis=axes).tolist(), cables[..., 1].max(axis=axes).tolist()
     z_min, z_max = cables[..., 2].min(axis=axes).tolist(), cables[..., 2].max(axis=axes).tolist()

@@ -9,7 +9,8 @@ Scaled quantities are carried alongside with a `_star` suffix.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -117,6 +118,66 @@ class Frame:
     #: and T* (its own scales); tension_N above is then the largest of them. None for one section.
     section_tension_N: np.ndarray | None = None
     section_tension_star: np.ndarray | None = None
+    #: (block, row) when the arrays above are row `row` of a FrameBlock (frames of the compiled
+    #: path); consumers of many frames take the block's rows at once (`stacked`).
+    block_row: tuple[FrameBlock, int] | None = field(default=None, compare=False, repr=False)
+
+
+#: The per-frame arrays a FrameBlock holds, by Frame field name.
+BLOCK_FIELDS = ("cable_xyz", "string_pivot_xyz", "string_end_xyz", "string_swing_deg", "support_pull_N")
+
+
+@dataclass(frozen=True, eq=False)
+class FrameBlock:
+    """The arrays of `rows` consecutive frames of one run, one row each (the solver fills row j and
+    hands out Frames whose arrays are views of it): cable_xyz (R, N, M + 1, 3), string_pivot_xyz and
+    string_end_xyz (R, K, 3), string_swing_deg and support_pull_N (R, K)."""
+
+    cable_xyz: np.ndarray
+    string_pivot_xyz: np.ndarray
+    string_end_xyz: np.ndarray
+    string_swing_deg: np.ndarray
+    support_pull_N: np.ndarray
+
+    @staticmethod
+    def empty(rows: int, n_spans: int, n_points: int, n_strings: int) -> FrameBlock:
+        return FrameBlock(
+            np.empty((rows, n_spans, n_points, 3)),
+            np.empty((rows, n_strings, 3)),
+            np.empty((rows, n_strings, 3)),
+            np.empty((rows, n_strings)),
+            np.empty((rows, n_strings)),
+        )
+
+    @property
+    def rows(self) -> int:
+        return self.cable_xyz.shape[0]
+
+
+def stacked(frames: Sequence[Frame], name: str) -> np.ndarray:
+    """`np.stack([getattr(f, name) for f in frames])`, as a view of the frames' FrameBlock rows when
+    they are consecutive rows of blocks (no copy for one block, one concatenation across blocks)."""
+    runs = []
+    j = 0
+    while j < len(frames):
+        br = frames[j].block_row
+        if br is None:
+            return np.stack([getattr(f, name) for f in frames])
+        block, r0 = br
+        whole = getattr(block, name)
+        k = j
+        while k < len(frames):
+            brk = frames[k].block_row
+            if brk is None or brk[0] is not block or brk[1] != r0 + k - j or getattr(frames[k], name).base is not whole:
+                break
+            k += 1
+        if k == j:  # the frame's array is not its block's (replaced): copy all
+            return np.stack([getattr(f, name) for f in frames])
+        runs.append(whole[r0 : r0 + k - j])
+        j = k
+    if not runs:
+        return np.stack([getattr(f, name) for f in frames])
+    return runs[0] if len(runs) == 1 else np.concatenate(runs)
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from scipy.interpolate import CubicSpline
 from . import compiled_loop, model, schemes
 from .errors import InputError, SimulationError, StabilityError
 from .forcing import Forcing, energy_star_3d
-from .frames import Frame, LineGeometry, RunInfo
+from .frames import Frame, FrameBlock, LineGeometry, RunInfo
 from .line import Statics, solve_statics, static_Y
 from .scenario import InitialShape, Scenario
 
@@ -332,8 +332,11 @@ class Simulation:
         N, n1 = p.n_spans, self.s.size
         v, w = self.scheme.nodes()
         forced = self.forcing is not None
-        cable, ends = np.empty((N, n1, 3)), np.empty((N - 1, 3))
-        swing, pull = np.empty(N - 1), np.empty(N - 1)
+        block, row = self._block_row(N, n1)
+        cable, ends = block.cable_xyz[row], block.string_end_xyz[row]
+        swing, pull = block.string_swing_deg[row], block.support_pull_N[row]
+        pivots = block.string_pivot_xyz[row]
+        pivots[:] = g.tower_top[1:-1]
         if forced:
             Y0, Z0, fz0, fy0, rate = *self._YZ0, self.forcing.fz0, self.forcing.fy0, self.forcing.vb_rate
         else:
@@ -345,6 +348,7 @@ class Simulation:
             self.lengths, self.s, st.L, st.x_scale_m, st.y_scale_m, p.string_length, g.tower_top[:, 0], rate,
             st.mu, t_star, self.work_star, Y0, Z0, fz0, fy0, cable, ends, swing, pull,
         )  # fmt: skip
+        pull *= st.T_ref
         Tp = max(T, 0.0)
         E = float(integral + 0.5 * self.Lambda * Tp * Tp)
         extra = {}
@@ -360,13 +364,25 @@ class Simulation:
             energy_star=E,
             slack=T <= 0.0,
             cable_xyz=cable,
-            string_pivot_xyz=g.tower_top[1:-1].copy(),
+            string_pivot_xyz=pivots,
             string_end_xyz=ends,
             string_swing_deg=swing,
-            support_pull_N=pull * st.T_ref,
+            support_pull_N=pull,
             y_drift_star=drift,
+            block_row=(block, row),
             **extra,
         )
+
+    def _block_row(self, n_spans: int, n_points: int) -> tuple[FrameBlock, int]:
+        """The FrameBlock and row for the next frame: a new block (of ~1 MB, at most 256 frames) when
+        the last is full. Frames are views of their block's rows, so sinks take a batch without copies."""
+        block, row = getattr(self, "_block", None), getattr(self, "_row", 0) + 1
+        if block is None or row >= block.rows:
+            rows = int(np.clip(2**20 // (8 * 3 * n_spans * n_points + 1), 1, 256))
+            block, row = FrameBlock.empty(rows, n_spans, n_points, n_spans - 1), 0
+            self._block = block
+        self._row = row
+        return block, row
 
     def _kick(self, t_star: float, tau: float) -> None:
         work, loss = self.forcing.kick(self.scheme, t_star, tau)

@@ -14,7 +14,7 @@ from solver import Simulation, load_scenario
 
 
 def _record(path, **overrides):
-    sc = load_scenario("thesis-8m").with_overrides(t_end_s=1.0, cells_per_span=10, **overrides)
+    sc = load_scenario("thesis-8m").with_overrides(t_end_s=3.0, cells_per_span=10, **overrides)
     sim = Simulation(sc)
     for _ in run_to_sinks(sim.info(), sim.frames(), [McapSink(path, scenario=sc)], sim.stats):
         pass
@@ -98,20 +98,20 @@ def test_bad_file_gives_one_line_error(kind, command, tmp_path, good, capsys):
 
 
 def test_newer_format_version_is_refused(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(fmt, "FORMAT_VERSION", 2)
+    monkeypatch.setattr(fmt, "FORMAT_VERSION", 3)
     path = _record(tmp_path / "future.mcap")
     monkeypatch.undo()
     for argv in (["info", str(path)], ["replay", str(path)], ["compare", str(path), str(path), "--no-plot"]):
         assert main(argv) == 2
-        _one_line_error(capsys, path, "recording format version 2 is newer than this gallop reads (up to 1)")
+        _one_line_error(capsys, path, "recording format version 3 is newer than this gallop reads (up to 2)")
 
 
 def test_newer_scalars_schema_is_refused(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(fmt, "SCALARS_SCHEMA_NAME", "gallop.Scalars.v7")
+    monkeypatch.setattr(fmt, "SCALARS_SCHEMA_NAME", "gallop.v7.Scalars")
     path = _record(tmp_path / "future-schema.mcap")
     monkeypatch.undo()
     assert main(["info", str(path)]) == 2
-    _one_line_error(capsys, path, "scalars schema gallop.Scalars.v7 is newer")
+    _one_line_error(capsys, path, "scalars schema gallop.v7.Scalars is newer")
 
 
 def test_truncated_recording_is_read_with_a_warning(tmp_path, good, capsys):

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from gallop_viz.cli import main
 from gallop_viz.mcap_reader import open_recording
+from gallop_viz.mcap_sink import FLUSH_EVERY_S
 
 GALLOP = [sys.executable, "-c", "from gallop_viz.cli import main; raise SystemExit(main())"]
 
@@ -51,9 +52,9 @@ def test_sigkill_loses_at_most_the_flush_interval(tmp_path):
     assert "truncated" in rec.describe_end() and "never closed" in rec.describe_end()
     t = rec.t_s
     assert t[0] == 0.0 and (t[1:] > t[:-1]).all()
-    # flushed every 0.5 s of simulated time (default): at most that plus one frame is lost
+    # flushed every FLUSH_EVERY_S (1 s) of simulated time: at most that plus one frame is lost
     frame_dt = t[1] - t[0]
-    assert t_killed - 0.5 - frame_dt <= t[-1] <= t_killed
+    assert t_killed - FLUSH_EVERY_S - frame_dt <= t[-1] <= t_killed and t[-1] > 1.0
     frames = list(rec.frames())
     assert len(frames) == len(t) and frames[-1].cable_xyz.shape == (2, 21, 3)
 

@@ -5,9 +5,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
 
 from gallop_viz import mcap_format as fmt
@@ -33,7 +35,7 @@ def record(path, scenario, geometry_every=1, frames_filter=None):
 def assert_frames_equal(a, b):
     assert len(a) == len(b)
     for fa, fb in zip(a, b, strict=True):
-        for f in dataclasses.fields(fa):
+        for f in (f for f in dataclasses.fields(fa) if f.compare):  # block_row: where the arrays live
             x, y = getattr(fa, f.name), getattr(fb, f.name)
             assert np.array_equal(x, y), f"{f.name} differs at t = {fa.t_s} s"
 
@@ -107,14 +109,21 @@ def test_standard_mcap_reader_sees_an_indexed_file_with_the_documented_channels(
         assert topics == {
             fmt.TOPIC_STATIC: "foxglove.SceneUpdate",
             fmt.TOPIC_GEOMETRY: "foxglove.SceneUpdate",
-            fmt.TOPIC_SCALARS: "gallop.Scalars.v1",
+            fmt.TOPIC_SCALARS: "gallop.v2.Scalars",
         }
-        schema = next(s for s in summary.schemas.values() if s.name == "gallop.Scalars.v1")
-        assert schema.encoding == "jsonschema"
-        required = json.loads(schema.data)["required"]
-        msgs = [json.loads(m.data) for _, _, m in reader.iter_messages(topics=[fmt.TOPIC_SCALARS])]
-        assert all(set(required) <= set(m) for m in msgs)
-        assert [m["tension_N"] for m in msgs] == [f.tension_N for f in asym_run[3]]
+        schema = next(s for s in summary.schemas.values() if s.name == "gallop.v2.Scalars")
+        assert schema.encoding == "protobuf"  # decoded here with protobuf alone, from the file's own descriptors
+        pool = descriptor_pool.DescriptorPool()
+        for fd in descriptor_pb2.FileDescriptorSet.FromString(schema.data).file:
+            pool.Add(fd)
+        cls = message_factory.GetMessageClass(pool.FindMessageTypeByName("gallop.v2.Scalars"))
+        msgs = [cls.FromString(m.data) for _, _, m in reader.iter_messages(topics=[fmt.TOPIC_SCALARS])]
+        frames = asym_run[3]
+        assert [m.tension_N for m in msgs] == [f.tension_N for f in frames]
+        assert [(m.step, m.t_s, m.energy_J, m.slack) for m in msgs] == [
+            (f.step, f.t_s, f.energy_J, f.slack) for f in frames
+        ]
+        assert [list(m.support_pull_N) for m in msgs] == [f.support_pull_N.tolist() for f in frames]
         names = {m.name for m in reader.iter_metadata()}
         assert names == {fmt.META_RECORDING, fmt.META_RUN, fmt.META_END}
     assert summary.statistics.message_count == 1 + 2 * len(asym_run[3])
@@ -147,8 +156,18 @@ def test_gallop_run_mcap_default_path_and_info(tmp_path, monkeypatch, capsys):
     assert json.loads(rec.run_meta["overrides"]) == {"cells_per_span": 20, "t_end_s": 0.5}
     assert main(["info", str(files[0])]) == 0
     out = capsys.readouterr().out
-    for word in ("status       complete", "thesis-6m", "/gallop/scalars", "gallop.Scalars.v1", "20 cells/span"):
+    for word in ("status       complete", "thesis-6m", "/gallop/scalars", "gallop.v2.Scalars", "20 cells/span"):
         assert word in out
     assert main(["info", str(files[0]), "--scenario"]) == 0
     toml_text = capsys.readouterr().out
     assert tomllib.loads(toml_text)["numerics"]["cells_per_span"] == 20
+
+
+def test_format_1_recordings_with_json_scalars_are_still_read():
+    """The goldens were written in format 1 (JSON scalars): the reader takes both formats."""
+    path = Path(__file__).resolve().parents[1] / "recordings" / "golden" / "thesis-8m.mcap"
+    rec = open_recording(path)
+    assert rec.recording_meta["format_version"] == "1" and rec.channels[fmt.TOPIC_SCALARS].encoding == "json"
+    assert rec.channels[fmt.TOPIC_SCALARS].schema == "gallop.Scalars.v1" and rec.complete
+    frames = list(rec.frames())
+    assert len(frames) == len(rec.scalars) == 1001 and frames[-1].tension_N == rec.tension_N[-1] > 0

@@ -44,7 +44,7 @@ def test_replay_gives_a_sink_the_live_runs_info_frames_and_stats(tmp_path):
     assert n == len(live.frames) == len(again.frames)
     assert again.info.scenario_name == live.info.scenario_name and again.info.dt_s == live.info.dt_s
     for a, b in zip(live.frames, again.frames, strict=True):
-        for f in dataclasses.fields(a):
+        for f in (f for f in dataclasses.fields(a) if f.compare):  # block_row: where the arrays live
             assert np.array_equal(getattr(a, f.name), getattr(b, f.name)), f.name
     stats, error = again.ended
     assert error is None and stats.tension_max_star == sim.stats.tension_max_star

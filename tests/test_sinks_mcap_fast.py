@@ -1,20 +1,22 @@
-"""The MCAP sink's fast paths write what the plain ones wrote: the /gallop/scalars texts equal
-json.dumps of `scalars_message`, the finiteness check equals the element-wise one, and the chunk
-compression changes nothing a reader sees (the same channels, schemas, messages and metadata)."""
+"""The MCAP sink's fast paths write what the plain ones would: the /gallop/scalars protobuf messages of
+a batch decode to `scalars_message` of each frame, the batch finiteness check equals the element-wise
+one, a bad frame held back stops the run where it is, and the chunk compression changes nothing a
+reader sees (the same channels, schemas, messages and metadata)."""
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 
 import numpy as np
 import pytest
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
 
-from gallop_viz import mcap_sink
+from gallop_viz import mcap_format as fmt
+from gallop_viz import mcap_records, mcap_scalars, mcap_sink
 from gallop_viz.mcap_reader import open_recording
-from gallop_viz.mcap_sink import McapSink, _finite, _finite_each, scalars_json_many, scalars_message
+from gallop_viz.mcap_sink import GeometryEncoder, McapSink, _values, scalars_message
 from gallop_viz.sinks import run_to_sinks
 from solver import Simulation, load_scenario
 from solver.errors import InputError
@@ -26,26 +28,84 @@ def wind_run():
     return sim, list(sim.frames())
 
 
-def reference(frames):
-    return [json.dumps(scalars_message(f)).encode() for f in frames]
+def scalars_class(name=fmt.SCALARS_SCHEMA_NAME):
+    """The message class from the schema's FileDescriptorSet, with protobuf alone."""
+    pool = descriptor_pool.DescriptorPool()
+    for fd in descriptor_pb2.FileDescriptorSet.FromString(mcap_scalars.schema_data(name)).file:
+        pool.Add(fd)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(name))
 
 
-def test_scalars_texts_equal_json_dumps(wind_run):
+def encoded(frames):
+    """The sink's encoding of a batch of frames (as `McapSink._write_pending` calls it)."""
+    v = _values(frames)
+    swing = np.stack([f.string_swing_deg for f in frames])
+    pull = np.stack([f.support_pull_N for f in frames])
+    sections = None
+    if frames[0].section_tension_N is not None:
+        sections = np.stack([np.stack([f.section_tension_N, f.section_tension_star]) for f in frames])
+    return mcap_scalars.encode_batch(v[:, 0], v[:, 2:], v[:, 1], swing, pull, sections)
+
+
+def same(a, b):
+    """Dicts equal, NaN equal to NaN."""
+    return a.keys() == b.keys() and all(np.array_equal(a[k], b[k], equal_nan=True) for k in a)
+
+
+def test_scalars_messages_decode_to_the_frames_values(wind_run):
     _, frames = wind_run
-    assert scalars_json_many(frames) == reference(frames) and scalars_json_many([]) == []
+    cls = scalars_class()
+    got = [mcap_scalars.to_dict(cls.FromString(m)) for m in encoded(frames)]
+    assert len(got) == len(frames) and all(same(g, scalars_message(f)) for g, f in zip(got, frames, strict=True))
+    assert (
+        mcap_scalars.encode_batch(np.zeros(0), np.zeros((0, 9)), np.zeros(0), np.zeros((0, 1)), np.zeros((0, 1))) == []
+    )
+    assert encoded(frames[:1]) == encoded(frames[:3])[:1]
     f = frames[-1]
     odd = [
-        dataclasses.replace(f, slack=True, tension_N=0.0, tension_star=-0.0, t_s=1e-7, energy_J=1e300),
-        dataclasses.replace(f, string_swing_deg=np.array([]), support_pull_N=np.array([], dtype=np.float32)),
-        dataclasses.replace(f, step=np.int64(7), t_s=np.float64(2.5), y_drift_star=np.float32(0.1)),
-        dataclasses.replace(f, section_tension_N=np.array([1.5, 2.0]), section_tension_star=np.array([0.3, 0.4])),
+        [dataclasses.replace(f, slack=True, tension_N=0.0, tension_star=-0.0, t_s=1e-7, energy_J=1e300)],
+        [dataclasses.replace(f, string_swing_deg=np.array([]), support_pull_N=np.array([], dtype=np.float32))],
+        [dataclasses.replace(f, step=np.int64(2**40), t_s=np.float64(2.5), y_drift_star=np.float32(0.1))],
+        [dataclasses.replace(f, section_tension_N=np.array([1.5, 2.0]), section_tension_star=np.array([0.3, 0.4]))],
+        [dataclasses.replace(f, energy_star=math.nan, t_star=math.inf, y_drift_star=-math.inf, work_in_J=-5e-324)],
+        [dataclasses.replace(f, string_swing_deg=np.array([math.nan]), support_pull_N=np.array([-1e-300]))],
     ]
-    assert scalars_json_many(odd) == reference(odd)
-    for name, bad in (("energy_star", math.nan), ("t_star", math.inf), ("y_drift_star", -math.inf)):
-        g = dataclasses.replace(f, **{name: bad})
-        assert scalars_json_many([f, g]) == reference([f, g])  # NaN / Infinity as json writes them
-    g = dataclasses.replace(f, string_swing_deg=np.array([math.nan, 1.0]))
-    assert scalars_json_many([g]) == reference([g])
+    for batch in odd:
+        (msg,) = encoded(batch)
+        assert same(mcap_scalars.to_dict(cls.FromString(msg)), scalars_message(batch[0]))
+    # the protobuf runtime's own (canonical) encoding of a frame decodes to the same message
+    ref = cls(**{k: v for k, v in scalars_message(f).items()})
+    assert cls.FromString(ref.SerializeToString()) == cls.FromString(encoded([f])[0])
+
+
+def test_scalars_schema_names_and_versions():
+    assert fmt.SCALARS_SCHEMA_NAME == f"gallop.v{fmt.FORMAT_VERSION}.Scalars"
+    assert scalars_class("gallop.v7.Scalars").DESCRIPTOR.full_name == "gallop.v7.Scalars"
+    versions = [fmt.scalars_schema_version(n) for n in ("gallop.Scalars.v1", "gallop.v2.Scalars", "gallop.v12.Scalars")]
+    assert versions == [1, 2, 12]
+    for bad in ("gallop.Scalars.v2", "gallop.v1.Scalars", "gallop.vx.Scalars", "other.v2.Scalars", "gallop.v2.Other"):
+        assert fmt.scalars_schema_version(bad) is None
+
+
+def finite_each(f):
+    """The element-wise reference of the check."""
+    scalars = (f.t_s, f.tension_N, f.tension_star, f.energy_J)
+    arrays = (f.cable_xyz, f.string_end_xyz, f.support_pull_N)
+    return all(math.isfinite(x) for x in scalars) and all(bool(np.isfinite(a).all()) for a in arrays)
+
+
+def first_bad(frames):
+    """The record writer's verdict on a batch: the index of its first non-finite frame, or -1."""
+    v = _values(frames)
+    arrays = [np.stack([getattr(g, name) for g in frames]) for name in mcap_sink.BLOCK_FIELDS]
+    consts, bounds = GeometryEncoder(arrays[0].shape[1]).layout(arrays[0].shape[1], arrays[1].shape[1])
+    out = np.empty(mcap_records.batch_bound(len(frames), consts, arrays[0].shape, arrays[1].shape[1], 0), np.uint8)
+    geo = np.ones(len(frames), dtype=bool)
+    ns = np.arange(len(frames))
+    ids, seq = np.array([1, 2]), np.zeros(2, dtype=np.int64)
+    return mcap_records.write_frames(
+        out, 0, geo, ns, v[:, 2:], v[:, 0], v[:, 1], *arrays, None, consts, bounds, ids, seq
+    )[-1]
 
 
 def test_finite_check_equals_the_element_wise_one(wind_run):
@@ -57,13 +117,32 @@ def test_finite_check_equals_the_element_wise_one(wind_run):
         dataclasses.replace(f, cable_xyz=big),
         dataclasses.replace(f, t_s=math.nan),
         dataclasses.replace(f, energy_J=math.inf),
+        dataclasses.replace(f, tension_star=-math.inf),
         dataclasses.replace(f, cable_xyz=np.where(big > 0, -math.inf, 0.0)),
         dataclasses.replace(f, string_end_xyz=f.string_end_xyz * math.nan),
         dataclasses.replace(f, support_pull_N=np.array([math.inf])),
     ]
-    with np.errstate(over="ignore"):  # the sum that overflows (a warning, not an error)
-        fast = [_finite(g) for g in cases]
-    assert fast == [_finite_each(g) for g in cases] == [True, True] + [False] * 5
+    fast = [first_bad([g]) == -1 for g in cases]
+    assert fast == [finite_each(g) for g in cases] == [True, True] + [False] * 6
+    assert first_bad(cases[:2] + cases[3:5]) == 2 and first_bad(cases[:2]) == -1
+
+
+@pytest.mark.parametrize("where", ["cable_xyz", "energy_J"])
+def test_a_non_finite_frame_held_back_stops_the_run_and_is_not_written(wind_run, tmp_path, where):
+    """The arrays are checked per batch, the scalars per frame: either way the frames before the bad
+    one are written, it and those after it are not, and the recording ends with the error."""
+    sim, frames = wind_run
+    bad = dataclasses.replace(
+        frames[10], **{where: frames[10].cable_xyz * math.nan if where == "cable_xyz" else math.nan}
+    )
+    path = tmp_path / "bad.mcap"
+    sink = McapSink(path, batch=64, flush_every_s=100.0)
+    with pytest.raises(mcap_sink.SimulationError, match=r"non-finite values in the frame at t = .* \(step 30\)"):
+        for _ in run_to_sinks(sim.info(), iter([*frames[:10], bad, *frames[11:]]), [sink], sim.stats):
+            pass
+    rec = open_recording(path)
+    assert rec.status == "failed" and not rec.truncated and len(rec.scalars) == 10
+    assert rec.end_meta["frames"] == "10" and np.isfinite(rec.tension_N).all()
 
 
 def messages(path):

@@ -1,0 +1,101 @@
+"""A batch of frames as MCAP message records, in one compiled pass (the MCAP sink's hot path).
+
+For each frame in order: its finiteness is checked (time, tension, energy, cable, string ends,
+support pulls; the first frame that fails ends the pass), then - where `geo` says so - a
+/gallop/geometry record holding its foxglove.SceneUpdate (`mcap_scene.scene`), then a
+/gallop/scalars record holding its gallop.v2.Scalars (`mcap_scalars.message`), written straight into
+the open chunk of `McapWriter` (`reserve` / `commit`): no per-message bytes objects, no copies.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from . import mcap_scalars
+from .mcap_scene import bits_and_bytes, frame_bound, scene
+
+RECORD_HEAD = 31  # opcode, record length, channel id, sequence, log time, publish time
+
+_EXP = np.uint64(0x7FF0000000000000)
+
+
+def batch_bound(b: int, consts: np.ndarray, cable_shape: tuple, n_strings: int, n_sections: int) -> int:
+    """A bound on the bytes `write_frames` writes for b frames."""
+    n_spans, n_pts = cable_shape[1:3]
+    per = 2 * RECORD_HEAD + frame_bound(consts, n_spans, n_pts, n_strings) + mcap_scalars.bound(n_strings, n_sections)
+    return b * per
+
+
+def write_frames(
+    out, o, geo, ns, values, steps, slack, cable, pivots, ends, swing, pull, sections, consts, bounds, ids, seq
+):
+    """Records of the frames into out[o:] (see the module docstring). values (B, 9): mcap_scalars'
+    DOUBLES + DOUBLES_LATE; ids = (geometry channel, scalars channel); seq (2,): their next
+    sequence numbers, advanced. Returns (end offset, records' channels, log times and offsets,
+    index of the first non-finite frame or -1)."""
+    b = len(ns)
+    n_rec = b + int(np.count_nonzero(geo))
+    rec = np.empty((3, n_rec), dtype=np.int64)
+    sec = np.zeros((b, 2, 0)) if sections is None else np.ascontiguousarray(sections, dtype=float)
+    arrays = bits_and_bytes(*(np.ascontiguousarray(a, dtype=float) for a in (cable, pivots, ends)))
+    vbits = np.ascontiguousarray(values, dtype=float).view(np.uint64)
+    floats = [np.ascontiguousarray(a, dtype=float).reshape(b, -1).view(np.uint64) for a in (swing, pull)]
+    steps, slack = np.ascontiguousarray(steps, dtype=np.int64), np.ascontiguousarray(slack, dtype=np.bool_)
+    end, n, bad = _write(
+        out, o, geo, ns, vbits, steps, slack, *arrays, *floats, sec.view(np.uint64), consts, bounds, ids[0], ids[1],
+        seq, rec,
+    )  # fmt: skip
+    return end, rec[0, :n], rec[1, :n], rec[2, :n], bad
+
+
+@njit(cache=True)
+def _finite(x):  # pragma: no cover - compiled
+    """x: float64 bits, any shape; all finite."""
+    flat = x.ravel()
+    for i in range(flat.shape[0]):
+        if flat[i] & _EXP == _EXP:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _head(d, channel, sequence, t, size):  # pragma: no cover - compiled
+    d[0] = 0x05
+    u = np.uint64(2 + 4 + 8 + 8 + size)
+    for i in range(8):
+        d[1 + i] = np.uint8((u >> np.uint64(8 * i)) & np.uint64(0xFF))
+    d[9] = np.uint8(channel & 0xFF)
+    d[10] = np.uint8((channel >> 8) & 0xFF)
+    for i in range(4):
+        d[11 + i] = np.uint8((sequence >> (8 * i)) & 0xFF)
+    ut = np.uint64(t)
+    for i in range(8):
+        byte = np.uint8((ut >> np.uint64(8 * i)) & np.uint64(0xFF))
+        d[15 + i] = byte
+        d[23 + i] = byte
+
+
+@njit(cache=True)
+def _write(
+    out, o, geo, ns, v, steps, slack, cb, cr, pb, pr, eb, er, sw, pl, sec, consts, bounds, geo_id, sc_id, seq, rec
+):  # pragma: no cover - compiled
+    n = 0
+    for f in range(ns.shape[0]):
+        ok = _finite(v[f, 0:1]) and _finite(v[f, 2:5]) and _finite(cb[f]) and _finite(eb[f]) and _finite(pl[f])
+        if not ok:
+            return o, n, f
+        if geo[f]:
+            size = scene(out[o + 31 :], ns[f], cb[f], cr[f], pb[f], pr[f], eb[f], er[f], consts, bounds)
+            _head(out[o:], geo_id, seq[0], ns[f], size)
+            rec[0, n], rec[1, n], rec[2, n] = geo_id, ns[f], o
+            seq[0] += 1
+            n += 1
+            o += 31 + size
+        size = mcap_scalars.message(out[o + 31 :], steps[f], v[f], slack[f], sw[f], pl[f], sec[f])
+        _head(out[o:], sc_id, seq[1], ns[f], size)
+        rec[0, n], rec[1, n], rec[2, n] = sc_id, ns[f], o
+        seq[1] += 1
+        n += 1
+        o += 31 + size
+    return o, n, -1

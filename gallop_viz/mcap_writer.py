@@ -1,0 +1,302 @@
+"""A small MCAP writer for gallop's recordings: many messages per call, records assembled compiled.
+
+The Foxglove SDK's writer costs ~2.5 us per message from Python and the `mcap` package's ~10 us; a
+gallop frame is two messages (geometry and scalars), and a fast solver makes a frame in ~25 us. Here
+a batch of messages (one byte blob, their channels, times and ends) becomes message records inside
+the open chunk in one compiled pass (`_put_messages`); everything else (header, schemas, channels,
+metadata, chunk and index records, the summary section, the footer) is serialised by the `mcap`
+package's own record classes, so the file is what any MCAP reader expects:
+
+    magic, Header, Schema*, Channel*, Metadata*, (Chunk, MessageIndex*)*, Metadata*, DataEnd,
+    summary: Schema*, Channel*, Statistics, ChunkIndex*, MetadataIndex*, SummaryOffset*; Footer, magic
+
+Chunks carry the CRC of their records and the Footer that of the summary (`StreamReader(validate_crcs=
+True)` checks the chunks'); DataEnd's data-section CRC is 0, "not computed" in the MCAP spec: it would
+run over every chunk's bytes a second time (~1 us per frame). `flush()` closes the open chunk and hands
+the file to the OS, so a killed process leaves every chunk flushed before it readable.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import zlib
+from pathlib import Path
+
+import numpy as np
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
+from mcap.records import (
+    Channel,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
+from numba import njit
+
+MAGIC = b"\x89MCAP0\r\n"
+COMPRESSIONS = (None, "lz4", "zstd")
+_MESSAGE_HEAD = 1 + 8 + 2 + 4 + 8 + 8  # opcode, record length, channel, sequence, log and publish time
+
+
+def _compressor(name: str | None):
+    if name is None:
+        return None
+    if name == "lz4":
+        import lz4.frame
+
+        return lz4.frame.compress
+    if name == "zstd":
+        import zstandard
+
+        return zstandard.ZstdCompressor().compress
+    raise ValueError(f"MCAP chunk compression must be one of {', '.join(map(str, COMPRESSIONS))}, got {name!r}")
+
+
+class McapWriter:
+    """Writes one MCAP file. `chunk_size`: a chunk is closed once its records reach this many bytes
+    (and at every `flush`); `compression`: None, "lz4" or "zstd" per chunk."""
+
+    def __init__(
+        self, path: str | Path, profile: str = "", compression: str | None = None, chunk_size: int = 512 * 1024
+    ) -> None:
+        self._compress = _compressor(compression)
+        self.compression = compression or ""
+        self.chunk_size = chunk_size
+        self._fh = open(path, "wb", buffering=0)  # unbuffered: each write reaches the OS at once
+        self._pos = 0
+        self._schemas: list[Schema] = []
+        self._channels: list[Channel] = []
+        #: next sequence number of each channel (index = channel id), advanced by the record writers
+        self.sequence = np.zeros(1, dtype=np.int64)
+        self._metadata_indexes: list[MetadataIndex] = []
+        self._chunk_indexes: list[ChunkIndex] = []
+        self._messages = 0
+        self._t_range = [0, 0]
+        self._buf = np.empty(chunk_size + (chunk_size >> 2), dtype=np.uint8)
+        self._used = 0
+        self._index: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (channels, times, offsets) per batch
+        self._write(MAGIC)
+        self._records(Header(profile=profile, library="gallop"))
+
+    # -- low level ------------------------------------------------------------------------------
+    def _write(self, data) -> None:
+        self._fh.write(data)
+        self._pos += len(data)
+
+    def _records(self, *records) -> int:
+        """Write records outside chunks; the file offset of the first."""
+        builder = RecordBuilder()
+        for r in records:
+            r.write(builder)
+        at = self._pos
+        self._write(builder.end())
+        return at
+
+    # -- what a file declares -------------------------------------------------------------------
+    def add_schema(self, name: str, encoding: str, data: bytes) -> int:
+        schema = Schema(id=len(self._schemas) + 1, name=name, encoding=encoding, data=data)
+        self._schemas.append(schema)
+        self._records(schema)
+        return schema.id
+
+    def add_channel(self, topic: str, message_encoding: str, schema_id: int) -> int:
+        channel = Channel(
+            id=len(self._channels) + 1, topic=topic, message_encoding=message_encoding, schema_id=schema_id, metadata={}
+        )
+        self._channels.append(channel)
+        self.sequence = np.concatenate([self.sequence, [0]])
+        self._records(channel)
+        return channel.id
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        self._close_chunk()  # keeps the file in the order of the calls
+        record = Metadata(name=name, metadata=dict(data))
+        at = self._records(record)
+        self._metadata_indexes.append(MetadataIndex(offset=at, length=self._pos - at, name=name))
+
+    # -- messages -------------------------------------------------------------------------------
+    def add_message(self, channel_id: int, log_time: int, data: bytes) -> None:
+        blob = np.frombuffer(data, dtype=np.uint8)
+        self.add_messages(np.array([channel_id]), np.array([log_time]), blob, np.array([0]), np.array([len(data)]))
+
+    def add_messages(
+        self, channels: np.ndarray, log_times: np.ndarray, blob: np.ndarray, starts: np.ndarray, ends: np.ndarray
+    ) -> None:
+        """Messages k = 0 .. n - 1 in this order: on channels[k] at log_times[k] [ns] (publish time
+        the same), data blob[starts[k]:ends[k]] (blob: uint8)."""
+        n = len(channels)
+        if not n:
+            return
+        channels = np.asarray(channels, dtype=np.int64)
+        starts, ends = np.asarray(starts, dtype=np.int64), np.asarray(ends, dtype=np.int64)
+        buf, o = self.reserve(int((ends - starts).sum()) + n * _MESSAGE_HEAD)
+        offsets = np.empty(n, dtype=np.int64)
+        end = _put_messages(
+            buf, o, channels, self.sequence, np.asarray(log_times, dtype=np.int64), blob, starts, ends, offsets
+        )
+        self.commit(end, channels, log_times, offsets)
+
+    def reserve(self, need: int) -> tuple[np.ndarray, int]:
+        """(the open chunk's buffer, where the next record goes) with room for `need` bytes (the chunk
+        is closed first when they would take it past chunk_size). Write there, then `commit`."""
+        if self._used and self._used + need > self.chunk_size:
+            self._close_chunk()
+        if self._used + need > self._buf.size:
+            self._buf = np.concatenate([self._buf[: self._used], np.empty(need + self.chunk_size, dtype=np.uint8)])
+        return self._buf, self._used
+
+    def commit(self, end: int, channels: np.ndarray, log_times: np.ndarray, offsets: np.ndarray) -> None:
+        """The records written since `reserve` end at `end`: message k on channels[k] at log_times[k],
+        its record at offsets[k] in the chunk (sequence numbers taken from and advanced in `sequence`)."""
+        n = len(channels)
+        if not n:
+            return
+        log_times = np.asarray(log_times, dtype=np.int64)
+        self._used = end
+        self._index.append((np.asarray(channels, dtype=np.int64), log_times, np.asarray(offsets, dtype=np.int64)))
+        lo, hi = int(log_times.min()), int(log_times.max())
+        self._t_range = [lo, hi] if not self._messages else [min(lo, self._t_range[0]), max(hi, self._t_range[1])]
+        self._messages += n
+
+    def _close_chunk(self) -> None:
+        """Write the open chunk and its message indexes (one system call)."""
+        if not self._used:
+            return
+        records = memoryview(self._buf)[: self._used]
+        channels, times, offsets = (np.concatenate(parts) for parts in zip(*self._index, strict=True))
+        data = records if self._compress is None else self._compress(records)
+        comp = self.compression.encode()
+        body = 8 + 8 + 8 + 4 + 4 + len(comp) + 8 + len(data)
+        t0, t1 = int(times.min()), int(times.max())
+        head = struct.pack("<BQQQQI", Opcode.CHUNK, body, t0, t1, self._used, zlib.crc32(records))
+        head += struct.pack("<I", len(comp)) + comp + struct.pack("<Q", len(data))
+        chunk_at, chunk_length = self._pos, len(head) + len(data)
+        order = np.argsort(channels, kind="stable")  # the message indexes, one per channel, by channel id
+        pairs = np.empty((len(order), 2), dtype="<u8")
+        pairs[:, 0], pairs[:, 1] = times[order], offsets[order]
+        by_channel = channels[order]
+        first = np.flatnonzero(np.concatenate([[True], by_channel[1:] != by_channel[:-1]]))
+        ids, cuts = by_channel[first], [*first.tolist(), len(order)]
+        index_offsets: dict[int, int] = {}
+        pieces = []
+        at = chunk_at + chunk_length
+        for i, c in enumerate(ids.tolist()):
+            entries = pairs[cuts[i] : cuts[i + 1]].tobytes()
+            pieces.append(struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 2 + 4 + len(entries), c, len(entries)) + entries)
+            index_offsets[c] = at
+            at += len(pieces[-1])
+        index = b"".join(pieces)
+        self._pos += os.writev(self._fh.fileno(), [head, data, index])
+        if self._pos != at:
+            raise OSError(f"short write to {self._fh.name}: {self._pos - chunk_at} of {at - chunk_at} bytes")
+        self._chunk_indexes.append(
+            ChunkIndex(
+                message_start_time=t0,
+                message_end_time=t1,
+                chunk_start_offset=chunk_at,
+                chunk_length=chunk_length,
+                message_index_offsets=index_offsets,
+                message_index_length=len(index),
+                compression=self.compression,
+                compressed_size=len(data),
+                uncompressed_size=self._used,
+            )
+        )
+        self._used = 0
+        self._index = []
+
+    def flush(self) -> None:
+        """Close the open chunk: everything written is then with the OS (the file is unbuffered; no fsync)."""
+        self._close_chunk()
+
+    def close(self) -> None:
+        """Write the last chunk, the summary section and the footer; close the file."""
+        if self._fh.closed:
+            return
+        try:
+            self._close_chunk()
+            self._records(DataEnd(data_section_crc=0))
+            self._summary()
+        finally:
+            self._fh.close()
+
+    def _summary(self) -> None:
+        start = self._pos
+        builder = RecordBuilder()
+        offsets = []
+        stats = Statistics(
+            message_count=self._messages,
+            schema_count=len(self._schemas),
+            channel_count=len(self._channels),
+            attachment_count=0,
+            metadata_count=len(self._metadata_indexes),
+            chunk_count=len(self._chunk_indexes),
+            message_start_time=self._t_range[0],
+            message_end_time=self._t_range[1],
+            channel_message_counts={c.id: int(self.sequence[c.id]) for c in self._channels if self.sequence[c.id]},
+        )
+        groups = (
+            (Opcode.SCHEMA, self._schemas),
+            (Opcode.CHANNEL, self._channels),
+            (Opcode.STATISTICS, [stats]),
+            (Opcode.CHUNK_INDEX, self._chunk_indexes),
+            (Opcode.METADATA_INDEX, self._metadata_indexes),
+        )
+        for opcode, records in groups:
+            if not records:
+                continue
+            at = builder.count
+            for r in records:
+                r.write(builder)
+            offsets.append(SummaryOffset(group_opcode=opcode, group_start=start + at, group_length=builder.count - at))
+        offset_start = start + builder.count
+        for o in offsets:
+            o.write(builder)
+        summary = builder.end()
+        footer_fields = struct.pack("<BQQQ", Opcode.FOOTER, 8 + 8 + 4, start, offset_start)
+        crc = zlib.crc32(footer_fields, zlib.crc32(summary))
+        builder = RecordBuilder()
+        Footer(summary_start=start, summary_offset_start=offset_start, summary_crc=crc).write(builder)
+        self._fh.write(summary + builder.end() + MAGIC)
+
+
+@njit(cache=True)
+def _put_u64(d, at, v):  # pragma: no cover - compiled
+    u = np.uint64(v)
+    for i in range(8):
+        d[at + i] = np.uint8((u >> np.uint64(8 * i)) & np.uint64(0xFF))
+
+
+@njit(cache=True)
+def _put_messages(out, o, channels, sequence, times, blob, starts, ends, offsets):  # pragma: no cover - compiled
+    """Message records at out[o:], message k's record starting at offsets[k] (sequence numbers from
+    sequence[channel], advanced); the end offset. (Writes go through views, whose indices are known
+    >= 0: the copies compile to block moves.)"""
+    for k in range(channels.shape[0]):
+        offsets[k] = o
+        src = blob[starts[k] : ends[k]]
+        size = src.shape[0]
+        d = out[o : o + 31 + size]
+        d[0] = 0x05
+        _put_u64(d, 1, 2 + 4 + 8 + 8 + size)
+        c = channels[k]
+        s = sequence[c]
+        sequence[c] += 1
+        d[9] = np.uint8(c & 0xFF)
+        d[10] = np.uint8((c >> 8) & 0xFF)
+        for i in range(4):
+            d[11 + i] = np.uint8((s >> (8 * i)) & 0xFF)
+        _put_u64(d, 15, times[k])
+        _put_u64(d, 23, times[k])
+        body = d[31:]
+        for i in range(size):
+            body[i] = src[i]
+        o += 31 + size
+    return o
