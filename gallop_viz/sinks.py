@@ -89,46 +89,48 @@ def frame_row(f: Frame, first: Frame | None = None) -> list[str]:
     ]
 
 
-def frame_rows(frames: list[Frame], first: Frame | None = None) -> list[list[str]]:
-    """`[frame_row(f, first) for f in frames]`, with the extremes of all the frames taken at once."""
+#: frame_row's formats, in CSV_COLUMNS order (filled by `frame_lines`).
+_ROW = "%.9g,%.9g,%d,%.9g,%.12g,%.12g,%.12g,%d,%.6g,%.6g,%.6g,%.6g,%.3g,%.6g,%.6g,%.12g,%.12g,%.6g"
+
+
+def frame_lines(frames: list[Frame], first: Frame | None = None) -> list[str]:
+    """`",".join(frame_row(f, first))` for each frame (the same text), the numbers of all the frames
+    taken at once: the extremes from their stacked arrays, one formatting per row."""
     if not frames:
         return []
     first = frames[0] if first is None else first
     cables = stacked(frames, "cable_xyz")
-    axes = tuple(range(1, cables.ndim - 1))
-    y_min, y_max = cables[..., 1].min(axis=axes).tolist(), cables[..., 1].max(axis=axes).tolist()
-    z_min, z_max = cables[..., 2].min(axis=axes).tolist(), cables[..., 2].max(axis=axes).tolist()
-    rows = []
-    for j, f in enumerate(frames):
-        work = float(getattr(f, "work_in_J", 0.0))
-        loss = float(getattr(f, "damping_loss_J", 0.0))
-        balance = f.energy_J - first.energy_J - (work - getattr(first, "work_in_J", 0.0))
-        balance += loss - getattr(first, "damping_loss_J", 0.0)
-        swing = float(np.max(np.abs(f.string_swing_deg))) if f.string_swing_deg.size else 0.0
-        pull = float(np.min(f.support_pull_N)) if f.support_pull_N.size else math.nan
-        rows.append(
-            [
-                f"{f.t_s:.9g}",
-                f"{f.t_star:.9g}",
-                str(f.step),
-                f"{f.tension_N:.9g}",
-                f"{f.tension_star:.12g}",
-                f"{f.energy_J:.12g}",
-                f"{f.energy_star:.12g}",
-                str(int(f.slack)),
-                f"{z_min[j]:.6g}",
-                f"{z_max[j]:.6g}",
-                f"{swing:.6g}",
-                f"{pull:.6g}",
-                f"{f.y_drift_star:.3g}",
-                f"{y_min[j]:.6g}",
-                f"{y_max[j]:.6g}",
-                f"{work:.12g}",
-                f"{loss:.12g}",
-                f"{balance:.6g}",
-            ]
-        )
-    return rows
+    b = len(frames)
+    y, z = cables[..., 1].reshape(b, -1), cables[..., 2].reshape(b, -1)
+    swing, pull = stacked(frames, "string_swing_deg"), stacked(frames, "support_pull_N")
+    v = np.array(
+        [(f.t_s, f.t_star, f.step, f.tension_N, f.tension_star, f.energy_J, f.energy_star, f.slack) for f in frames],
+        dtype=float,
+    )
+    wl = np.array([(f.y_drift_star, f.work_in_J, f.damping_loss_J) for f in frames], dtype=float)
+    work, loss = wl[:, 1], wl[:, 2]
+    balance = v[:, 5] - first.energy_J - (work - first.work_in_J)
+    balance += loss - first.damping_loss_J
+    cols = [
+        *v.T,
+        z.min(axis=1),
+        z.max(axis=1),
+        np.abs(swing).max(axis=1) if swing.shape[1] else np.zeros(b),
+        pull.min(axis=1) if pull.shape[1] else np.full(b, math.nan),
+        wl[:, 0],
+        y.min(axis=1),
+        y.max(axis=1),
+        work,
+        loss,
+        balance,
+    ]
+    rows = np.stack(cols, axis=1).tolist()
+    return [_ROW % tuple(r) for r in rows]
+
+
+def frame_rows(frames: list[Frame], first: Frame | None = None) -> list[list[str]]:
+    """`[frame_row(f, first) for f in frames]` (`frame_lines` split into fields)."""
+    return [line.split(",") for line in frame_lines(frames, first)]
 
 
 class CsvSink(Sink):
@@ -166,11 +168,12 @@ class CsvSink(Sink):
 
     def _write_rows(self) -> None:
         frames, self._buf = self._buf, []
-        rows = frame_rows(frames, self._first)
+        lines = frame_lines(frames, self._first)
         if self._sections:
-            for row, f in zip(rows, frames, strict=True):
-                row.extend(f"{x:.9g}" for x in f.section_tension_N)
-        self._writer.writerows(rows)
+            tail = np.array([f.section_tension_N for f in frames], dtype=float).tolist()
+            lines = [line + "".join(f",{x:.9g}" for x in row) for line, row in zip(lines, tail, strict=True)]
+        if lines:
+            self._fh.write("\r\n".join(lines) + "\r\n")  # the csv module's line ends, as the header's
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         if self._fh is not None:
