@@ -1,6 +1,6 @@
 """Overhead of each sink at its default cadence, as a ratio to the bare solver in the same run.
 
-    python bench/sinks_bench.py [--scenario thesis-8m] [--repeat 3]
+    python bench/sinks_bench.py [--scenario thesis-8m] [--repeat 3] [--t-end SECONDS]
 
 Each the median of --repeat interleaved runs, in one process: the bare solver (frames built at the
 scenario's cadence, no sink), CsvSink, the Rerun file sink (RerunSink on an rr.FileSink, every frame)
@@ -67,8 +67,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="thesis-8m")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--t-end", type=float, default=None, help="simulated time [s] (default: the scenario's)")
     a = ap.parse_args()
     sc = load_scenario(a.scenario)
+    if a.t_end is not None:  # a longer run: the sinks' start and end costs weigh less
+        sc = sc.with_overrides(t_end_s=a.t_end)
     kinds = ("bare", "csv", "mcap", "mcap-none", "mcap-zstd", "mcap-geo10", "rerun", "all")
     walls: dict[str, list[float]] = {k: [] for k in kinds}
     sizes: dict[str, int] = {}

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -140,15 +141,23 @@ class _History:
 
     def __init__(self, cap: int) -> None:
         self.cap, self.stride, self._n = cap, 1, 0
-        self.t: list[float] = []
-        self.yz: list[np.ndarray] = []
+        #: (t, yz) pairs: one list, changed by single operations, so a Ctrl-C or SIGTERM that lands in
+        #: `append` cannot leave more times than positions
+        self.entries: list[tuple[float, np.ndarray]] = []
+
+    @property
+    def t(self) -> list[float]:
+        return [t for t, _ in self.entries]
+
+    @property
+    def yz(self) -> list[np.ndarray]:
+        return [yz for _, yz in self.entries]
 
     def append(self, t: float, yz: np.ndarray) -> None:
         if self._n % self.stride == 0:
-            self.t.append(t)
-            self.yz.append(yz.astype(np.float32))
-            if len(self.t) > self.cap:
-                self.t, self.yz = self.t[::2], self.yz[::2]
+            self.entries.append((t, yz.astype(np.float32)))
+            if len(self.entries) > self.cap:
+                self.entries = self.entries[::2]
                 self.stride *= 2
         self._n += 1
 
@@ -244,7 +253,8 @@ class GallopingSink(Sink):
 
     def trajectories(self) -> tuple[np.ndarray, np.ndarray]:
         """(times (T,) [s], kept (y, z) of every point (T, N, P, 2) [m])."""
-        return np.array(self.history.t), np.array(self.history.yz, dtype=float)
+        entries = list(self.history.entries)
+        return np.array([t for t, _ in entries]), np.array([yz for _, yz in entries], dtype=float)
 
     def windows(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Boolean masks of the early and final windows over times t."""
@@ -381,10 +391,14 @@ class Trails:
         self._zmax: np.ndarray | None = None
         self._ring: np.ndarray | None = None
         self._n = 0
+        #: the last `update_many`'s frames, written into the ring at the next call that reads or writes it
+        #: (its batch's history is built from the ring as it was only if that batch asks for its strips)
+        self._unwritten: tuple[np.ndarray, int, weakref.ref] | None = None
         self.moving = False  # any out-of-plane motion seen
 
     def update(self, f: Frame) -> None:
         xyz = np.asarray(f.cable_xyz, dtype=float)
+        self._write_ring()
         if self._ring is None:
             self._ring = np.zeros((self.capacity, *xyz.shape))
         self._ring[self._n % self.capacity] = xyz
@@ -436,6 +450,7 @@ class Trails:
         return self._spread().max(axis=0).max(axis=1)
 
     def points(self) -> list[np.ndarray]:
+        self._write_ring()
         if self._ring is None:
             return []
         k = min(self._n, self.capacity)
@@ -447,30 +462,28 @@ class Trails:
     def update_many(self, frames: list[Frame], xyz: np.ndarray | None = None) -> Trails.Batch:
         """`update(f)` for each frame in turn (compiled); the batch gives what `moving`,
         `amplitude_m()` and `points()` were after each of them, the same bits
-        (tests/test_sinks_trails_batch.py). `xyz`: the frames' cable_xyz stacked, if at hand."""
+        (tests/test_sinks_trails_batch.py). `xyz`: the frames' cable_xyz stacked, if at hand (read
+        until the next update: do not change it before). What the batch gives on request only (the
+        extremes after each in-plane frame, the trails' history) is computed when asked for."""
         if xyz is None:
             xyz = np.stack([np.asarray(f.cable_xyz, dtype=float) for f in frames])  # (B, N, P, 3)
+        self._write_ring()
         b = len(xyz)
         if self._ring is None:
             self._ring = np.zeros((self.capacity, *xyz.shape[1:]))
-        n0, held = self._n, min(self._n, self.capacity)
-        history = np.concatenate([self._ring[np.arange(n0 - held, n0) % self.capacity], xyz])  # frames n0 - held ...
-        keep = min(b, self.capacity)
-        self._ring[np.arange(n0 + b - keep, n0 + b) % self.capacity] = xyz[b - keep :]
+        n0 = self._n
         self._n = n0 + b
         # the frames that take the in-plane shortcut: those before the first with a nonzero y
         flat = 0
+        zprev = None
         if self._pmin is None:
-            off = xyz[..., 1].reshape(b, -1).any(axis=1)
-            flat = int(np.argmax(off)) if off.any() else b
-        zmin = zmax = None
-        if flat:
-            z = xyz[:flat, ..., 2]
-            lo = z if self._zmin is None else np.concatenate([self._zmin[None], z])
-            hi = z if self._zmax is None else np.concatenate([self._zmax[None], z])
-            zmin = np.minimum.accumulate(lo, axis=0)[-flat:]  # after each frame
-            zmax = np.maximum.accumulate(hi, axis=0)[-flat:]
-            self._zmin, self._zmax = zmin[-1].copy(), zmax[-1].copy()
+            zprev = (self._zmin, self._zmax)  # the extremes before the batch (replaced, never changed in place)
+            first = xyz[0, ..., 2]
+            zmin = first.copy() if self._zmin is None else self._zmin.copy()
+            zmax = first.copy() if self._zmax is None else self._zmax.copy()
+            flat = Trails._fold_planar(xyz, zmin, zmax)
+            if flat:
+                self._zmin, self._zmax = zmin, zmax
         n_spans = xyz.shape[1]
         worst = np.zeros((b - flat, n_spans), dtype=np.int64)
         amplitude = np.zeros((b - flat, n_spans))
@@ -482,15 +495,72 @@ class Trails:
                 if self._zmin is not None:
                     self._pmin, self._pmax = self._sin * self._zmin, self._sin * self._zmax
             rest = np.ascontiguousarray(xyz[flat:])
-            yz = np.abs(rest[..., 1:])
             # no NaN can arise (finite projections, no overflow): plain min/max (the same values)
-            plain = bool((yz < 1e300).all()) and not (np.isnan(self._pmin).any() or np.isnan(self._pmax).any())
+            plain = Trails._scan(rest, moving[flat:], TINY_M)
+            plain = plain and not (np.isnan(self._pmin).any() or np.isnan(self._pmax).any())
             sweep = Trails._sweep_finite if plain else Trails._sweep
             sweep(rest, np.ascontiguousarray(self._dirs), self._pmin, self._pmax, worst, amplitude)
-            moving[flat:] = (yz[..., 0].reshape(b - flat, -1) > TINY_M).any(axis=1)
         moving = np.logical_or.accumulate(moving) | self.moving
         self.moving = bool(moving[-1])
-        return Trails.Batch(self, moving, history, held, n0, flat, zmin, zmax, worst, amplitude)
+        batch = Trails.Batch(self, moving, xyz, n0, flat, zprev, worst, amplitude)
+        self._unwritten = (xyz, n0, weakref.ref(batch))
+        return batch
+
+    def _write_ring(self) -> None:
+        """Write the last `update_many`'s frames into the ring (first giving its batch, if still
+        held, the ring as it was)."""
+        if self._unwritten is None:
+            return
+        xyz, n0, ref = self._unwritten
+        self._unwritten = None
+        batch = ref()
+        if batch is not None:
+            batch._history_now()
+        b, cap = len(xyz), self.capacity
+        keep = min(b, cap)
+        start = (n0 + b - keep) % cap  # the slots of frames n0 + b - keep ... n0 + b - 1, wrapping once
+        first = min(keep, cap - start)
+        self._ring[start : start + first] = xyz[b - keep : b - keep + first]
+        self._ring[: keep - first] = xyz[b - keep + first :]
+
+    @staticmethod
+    @njit(cache=True)
+    def _scan(xyz, moving, tiny):  # pragma: no cover - compiled
+        """moving[f] = some |y| > tiny in frame f of xyz (B, N, P, 3); returns whether every |y| and
+        |z| is below 1e300 (finite, and their projections cannot overflow)."""
+        B, N, P, _ = xyz.shape
+        plain = True
+        for f in range(B):
+            m = False
+            for n in range(N):
+                for i in range(P):
+                    y, z = abs(xyz[f, n, i, 1]), abs(xyz[f, n, i, 2])
+                    if not (y < 1e300 and z < 1e300):  # NaN too
+                        plain = False
+                    if y > tiny:
+                        m = True
+            moving[f] = m
+        return plain
+
+    @staticmethod
+    @njit(cache=True)
+    def _fold_planar(xyz, zmin, zmax):  # pragma: no cover - compiled
+        """z's extremes zmin/zmax (N, P) folded in place over the frames of xyz (B, N, P, 3) up to the
+        first one with a nonzero y, which it returns (B if none): as `update` folds them with
+        np.minimum/np.maximum, the same bits (NaN propagates, a tie keeps the new value)."""
+        B, N, P, _ = xyz.shape
+        for f in range(B):
+            for n in range(N):
+                for i in range(P):
+                    if xyz[f, n, i, 1] != 0.0:
+                        return f
+            for n in range(N):
+                for i in range(P):
+                    v = xyz[f, n, i, 2]
+                    a, b = zmin[n, i], zmax[n, i]
+                    zmin[n, i] = a if (a < v or a != a) else v
+                    zmax[n, i] = b if (b > v or b != b) else v
+        return B
 
     @staticmethod
     @njit(cache=True)
@@ -549,28 +619,22 @@ class Trails:
                 for i in range(P):
                     lo[n, i, d], hi[n, i, d] = pmin[d, n, i], pmax[d, n, i]
         c, s = dirs[:, 0].copy(), dirs[:, 1].copy()
-        spread = np.empty(P)
-        sp = np.empty(D)
         for f in range(B):
             for n in range(N):
+                best, at = -np.inf, 0
                 for i in range(P):
                     y, z = xyz[f, n, i, 1], xyz[f, n, i, 2]
                     a, b = lo[n, i], hi[n, i]
+                    top = -np.inf  # the spreads are >= +0: the largest is the same as from the first one on
                     for d in range(D):
                         v = c[d] * y + s[d] * z
                         m = min(a[d], v)
                         x = max(b[d], v)
                         a[d] = m
                         b[d] = x
-                        sp[d] = x - m
-                    top = sp[0]
-                    for d in range(1, D):
-                        top = max(top, sp[d])
-                    spread[i] = top
-                best, at = spread[0], 0
-                for i in range(1, P):
-                    if spread[i] > best:
-                        best, at = spread[i], i
+                        top = max(top, x - m)
+                    if i == 0 or top > best:
+                        best, at = top, i
                 worst[f, n], amplitude[f, n] = at, best
         for d in range(D):
             for n in range(N):
@@ -599,22 +663,48 @@ class Trails:
         """What `Trails.update_many` saw: per frame of the batch, `moving` (B,), and on request
         `amplitude(rows)` and `strips(rows)`: `amplitude_m()` and `points()` after those frames."""
 
-        def __init__(self, trails, moving, history, held, n0, flat, zmin, zmax, worst, amplitude) -> None:
+        def __init__(self, trails, moving, xyz, n0, flat, zprev, worst, amplitude) -> None:
             self.moving = moving
-            self._history, self._held, self._n0, self._cap = history, held, n0, trails.capacity
-            self._flat, self._zmin, self._zmax, self._sin = flat, zmin, zmax, np.ascontiguousarray(trails._dirs[:, 1])
+            self._trails, self._xyz, self._n0, self._cap = trails, xyz, n0, trails.capacity
+            self._held = min(n0, trails.capacity)
+            self._flat, self._zprev, self._sin = flat, zprev, np.ascontiguousarray(trails._dirs[:, 1])
+            self._zmin = self._zmax = None
+            self._history = None
             self._worst, self._amplitude = worst, amplitude
+
+        def _history_now(self) -> np.ndarray:
+            """Frames n0 - held ... n0 + B - 1 (the ring before the batch, then the batch)."""
+            if self._history is None:
+                ring, n0 = self._trails._ring, self._n0
+                self._history = np.concatenate([ring[np.arange(n0 - self._held, n0) % self._cap], self._xyz])
+                self._xyz = None
+            return self._history
+
+        def _extremes(self) -> tuple[np.ndarray, np.ndarray]:
+            """z's extremes after each in-plane frame of the batch, (flat, N, P) each."""
+            if self._zmin is None:
+                z, (lo, hi) = self._history_z(), self._zprev
+                lo = z if lo is None else np.concatenate([lo[None], z])
+                hi = z if hi is None else np.concatenate([hi[None], z])
+                self._zmin = np.minimum.accumulate(lo, axis=0)[-self._flat :]
+                self._zmax = np.maximum.accumulate(hi, axis=0)[-self._flat :]
+            return self._zmin, self._zmax
+
+        def _history_z(self) -> np.ndarray:
+            xyz = self._xyz if self._xyz is not None else self._history[self._held :]
+            return xyz[: self._flat, ..., 2]
 
         def _rows(self, rows) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             """(rows, worst (S, N), amplitude (S, N)) after each of the frames `rows`."""
             rows = np.asarray(rows, dtype=np.int64)
-            n_spans = self._history.shape[1]
+            n_spans = self._worst.shape[1]
             worst, amplitude = np.zeros((len(rows), n_spans), dtype=np.int64), np.zeros((len(rows), n_spans))
             planar = rows < self._flat
             if planar.any():
                 r = rows[planar]
+                zmin, zmax = self._extremes()
                 w, a = np.zeros((len(r), n_spans), dtype=np.int64), np.zeros((len(r), n_spans))
-                Trails._planar(self._zmin[r], self._zmax[r], self._sin, w, a)
+                Trails._planar(zmin[r], zmax[r], self._sin, w, a)
                 worst[planar], amplitude[planar] = w, a
             rest = rows[~planar] - self._flat
             worst[~planar], amplitude[~planar] = self._worst[rest], self._amplitude[rest]
@@ -624,15 +714,18 @@ class Trails:
             """`amplitude_m()` after each of the frames `rows` (indices into the batch), (S, N)."""
             return self._rows(rows)[2]
 
-        def strips(self, rows) -> list:
+        def strips(self, rows, dtype=None) -> list:
             """For each span, `points()` after each of the frames `rows` (ascending indices into the
-            batch): an (S, K, 3) array when they all have K points, else a list of (K_s, 3) arrays."""
+            batch): an (S, K, 3) array when they all have K points, else a list of (K_s, 3) arrays.
+            `dtype`: the points converted to it (np.float32 for a viewer: the history converted once)."""
             rows, worst, _ = self._rows(rows)
             if not len(rows):
                 return []
             ends = self._held + 1 + rows  # one past each frame's row in the history
             k = np.minimum(self._n0 + 1 + rows, self._cap)
-            h = self._history
+            h = self._history_now()
+            if dtype is not None:
+                h = h.astype(dtype, copy=False)
             if (k == k[0]).all():
                 t = (ends - k[0])[:, None] + np.arange(k[0])  # (S, K): rows of the history
                 flat, (n_spans, n_pts) = h.reshape(-1, 3), h.shape[1:3]  # h[t, j, w] = flat[(t N + j) P + w]

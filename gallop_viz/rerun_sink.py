@@ -29,10 +29,17 @@ time, whichever comes first, so a live viewer lags at most that much; 256 frames
 lets Rerun's own threads encode and write a batch while the solver computes the next). `every`
 keeps one frame in `every`; the last frame is always logged. The galloping trails of a batch are
 computed at once (`Trails.update_many`, compiled), from every frame, kept or not.
+
+A batch's columns are built here straight in Arrow (the arrays, types and descriptors that
+`Archetype.columns(...).partition(...)` and `rr.TimeColumn` give, tests/test_sink_batching.py),
+each array converted once and copied into Arrow's own memory: an Arrow array that wraps numpy's
+memory makes Rerun's threads take the GIL to free it after writing it, and the solver, which holds
+the GIL, stalled on that for ~1 ms per batch.
 """
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -126,9 +133,9 @@ class RerunSink(Sink):
     # -- static part ----------------------------------------------------------------------------
     def begin(self, info: RunInfo) -> None:
         self.info = info
-        rec, g = self.rec, info.geometry
+        rec, g, style = self.rec, info.geometry, _styles()
         rec.send_blueprint(make_blueprint(info), make_active=True, make_default=True)
-        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        rec.log("world", style["world"], static=True)
         verts, tris = drawing.ground_rect(g)
         rec.log(
             "world/ground",
@@ -145,30 +152,18 @@ class RerunSink(Sink):
             static=True,
         )
         for k in range(1, info.n_spans + 1):
-            rec.log(span_path(k), rr.LineStrips3D.from_fields(radii=[CABLE_RADIUS]), static=True)
+            rec.log(span_path(k), style["cable"], static=True)
         if info.n_spans > 1:
-            rec.log(
-                "world/strings",
-                rr.LineStrips3D.from_fields(radii=[STRING_RADIUS], colors=_rgb(drawing.STRING_RGB)),
-                static=True,
-            )
+            rec.log("world/strings", style["strings"], static=True)
             names = [f"string {k}" for k in info.geometry.string_towers]  # numbered by tower
             rec.log("strings/swing_deg", rr.SeriesLines(names=names), static=True)
-        rec.log(
-            "tension/horizontal",
-            rr.SeriesLines(colors=_rgb(drawing.CABLE_RGB), names="horizontal tension [N]", widths=2.0),
-            static=True,
-        )
-        rec.log("tension/static", rr.SeriesLines(colors=[150, 150, 150, 255], names="static tension [N]"), static=True)
+        rec.log("tension/horizontal", style["tension/horizontal"], static=True)
+        rec.log("tension/static", style["tension/static"], static=True)
         for k, sec in enumerate(info.sections):  # a line of several tension sections: one series each
             name = f"section {k + 1} (spans {sec.first_span + 1}-{sec.first_span + sec.n_spans}) [N]"
             rec.log(f"tension/section_{k + 1}", rr.SeriesLines(names=name, widths=1.5), static=True)
-        rec.log(
-            "tension/slack",
-            rr.SeriesPoints(colors=_rgb(drawing.SLACK_RGB), names="slack (T = 0)", markers="cross", marker_sizes=4.0),
-            static=True,
-        )
-        rec.log("energy/total", rr.SeriesLines(colors=[120, 60, 160, 255], names="energy [J]"), static=True)
+        rec.log("tension/slack", style["tension/slack"], static=True)
+        rec.log("energy/total", style["energy/total"], static=True)
         self.trails = Trails(info)
         self._trails_on = False
         arrow = wind_arrow(info)
@@ -189,47 +184,46 @@ class RerunSink(Sink):
     def _start_trails(self) -> None:
         self._trails_on = True
         for k in range(1, self.info.n_spans + 1):
-            self.rec.log(
-                f"world/span_{k:02d}/ellipse",
-                rr.LineStrips3D.from_fields(radii=[CABLE_RADIUS], colors=_rgb(drawing.TRAIL_RGB)),
-                static=True,
-            )
+            self.rec.log(f"world/span_{k:02d}/ellipse", _styles()["trail"], static=True)
             self.rec.log(f"galloping/span_{k:02d}", rr.SeriesLines(names=f"span {k} [m p-p]"), static=True)
 
     # -- per frame ------------------------------------------------------------------------------
     def write(self, frame: Frame) -> None:
-        keep = self._seen % self.every == 0
-        self._seen += 1
+        seen = self._seen
+        self._seen = seen + 1
         self._pending.append(frame)  # every frame feeds the trails; the kept ones are also logged
-        if not keep:
+        if seen % self.every:
             return
-        self._kept.append(len(self._pending) - 1)
-        if len(self._kept) == 1:
+        kept = self._kept
+        kept.append(len(self._pending) - 1)
+        if len(kept) == 1:
             self._buf_since = time.monotonic()
             if self.logged == 0:
                 self._log_static_tension(frame.t_s)
-        if len(self._kept) >= self.batch or time.monotonic() - self._buf_since >= self.max_latency_s:
+        if len(kept) >= self.batch or time.monotonic() - self._buf_since >= self.max_latency_s:
             self.flush()
 
     def _log_static_tension(self, t_s: float) -> None:
         static = [sec.static_tension_N for sec in self.info.sections] or [self.info.static_tension_N]
-        self.rec.send_columns(
-            "tension/static",
-            indexes=[rr.TimeColumn("sim_time", duration=[t_s])],
-            columns=rr.Scalars.columns(scalars=[max(static)]),
-        )
+        t = _Time("sim_time", _owned(np.array([round(1e9 * t_s)]), pa.duration("ns")))  # rr.TimeColumn's rounding
+        cols = [_Column(_SCALARS, _scalars(np.array([max(static)], dtype=float)))]
+        self.rec.send_columns("tension/static", indexes=[t], columns=cols)
 
     def flush(self) -> None:
         """Send the buffered frames as one batch of columns (the trails see every frame up to the
-        newest kept one; the frames skipped after it wait for the next batch)."""
+        newest kept one; the frames skipped after it wait for the next batch). Each array goes to
+        Arrow once, in Arrow's own memory (`_owned`), float32 points and float64 scalars as Rerun
+        stores them; the time columns are built once for all the entities."""
         if not self._kept:
             return
         upto = self._kept[-1] + 1
         seen, self._pending = self._pending[:upto], self._pending[upto:]
-        kept, self._kept = np.array(self._kept), []
-        frames = [seen[j] for j in kept]
-        shapes = np.stack([f.cable_xyz for f in seen]).astype(float, copy=False)  # (B', N, M + 1, 3)
-        batch = self.trails.update_many(seen, xyz=shapes)
+        kept, self._kept = self._kept, []
+        every_one = len(kept) == len(seen)
+        frames = seen if every_one else [seen[j] for j in kept]
+        kept = np.array(kept)
+        shapes = _stack([f.cable_xyz for f in seen]).astype(float, copy=False)  # (B', N, M + 1, 3)
+        batch = self.trails.update_many(seen, xyz=shapes)  # keeps `shapes` until its next update
         on = batch.moving | self._trails_on
         if on.any() and not self._trails_on:
             self._start_trails()
@@ -237,47 +231,50 @@ class RerunSink(Sink):
         rec, n = self.rec, len(frames)
         t = np.array([f.t_s for f in frames], dtype=float)
         steps = np.array([f.step for f in frames], dtype=np.int64)
-        idx = [rr.TimeColumn("sim_time", duration=t), rr.TimeColumn("step", sequence=steps)]
-        cables = shapes if len(kept) == len(seen) else shapes[kept]  # (B, N, M + 1, 3)
+        idx = [_duration("sim_time", t), _Time("step", _owned(steps, pa.int64()))]
+        n_spans, n_pts = shapes.shape[1:3]
+        cables, buf = _buffer((n_spans, n, n_pts, 3), np.float32)  # one conversion, each span contiguous
+        cables[...] = (shapes if every_one else shapes[kept]).transpose(1, 0, 2, 3)
+        size = n * n_pts * 3
         slack = np.array([bool(f.slack) for f in frames])
-        colors = np.where(slack, _packed(drawing.SLACK_RGB), _packed(drawing.CABLE_RGB)).astype(np.uint32)
-        ones = np.ones(n, dtype=np.int64)
-        for k in range(cables.shape[1]):
-            cols = rr.LineStrips3D.columns(strips=_strips(cables[:, k]), colors=colors)
-            rec.send_columns(span_path(k + 1), indexes=idx, columns=cols.partition(ones))
+        colors = _Column(_COLORS, _owned(np.where(slack, _SLACK, _CABLE).astype(np.uint32), pa.uint32()))
+        for k in range(n_spans):
+            points = pa.Array.from_buffers(pa.float32(), size, [None, buf], offset=k * size)
+            strips = _Column(_STRIPS, _list(_offsets(n, n_pts), points))
+            rec.send_columns(span_path(k + 1), indexes=idx, columns=[strips, colors])
         n_str = frames[0].string_pivot_xyz.shape[0]
         if n_str:
-            pivots = np.stack([f.string_pivot_xyz for f in frames])
-            segs = np.stack([pivots, np.stack([f.string_end_xyz for f in frames])], axis=2)  # (B, N - 1, 2, 3)
-            cols = rr.LineStrips3D.columns(strips=_strips(segs.reshape(n * n_str, 2, 3)))
-            rec.send_columns("world/strings", indexes=idx, columns=cols.partition(np.full(n, n_str)))
-            swing = np.stack([f.string_swing_deg for f in frames]).astype(float).ravel()
-            cols = rr.Scalars.columns(scalars=swing)
-            rec.send_columns("strings/swing_deg", indexes=idx, columns=cols.partition(np.full(n, n_str)))
+            segs, buf = _buffer((n * n_str, 2, 3), np.float32)  # (B (N - 1), 2, 3)
+            segs[:, 0] = _stack([f.string_pivot_xyz for f in frames], concat=True)
+            segs[:, 1] = _stack([f.string_end_xyz for f in frames], concat=True)
+            points = pa.Array.from_buffers(pa.float32(), segs.size, [None, buf])
+            strips = _Column(_STRIPS, _list(_offsets(n * n_str, 2), points), n_str)
+            rec.send_columns("world/strings", indexes=idx, columns=[strips])
+            swing = _stack([f.string_swing_deg for f in frames], concat=True).astype(float, copy=False)
+            rec.send_columns("strings/swing_deg", indexes=idx, columns=[_Column(_SCALARS, _scalars(swing), n_str)])
         tension = np.array([f.tension_N for f in frames], dtype=float)
-        rec.send_columns("tension/horizontal", indexes=idx, columns=rr.Scalars.columns(scalars=tension))
+        rec.send_columns("tension/horizontal", indexes=idx, columns=[_Column(_SCALARS, _scalars(tension))])
         if self.info.sections:
-            per = np.array([f.section_tension_N for f in frames], dtype=float)  # (B, sections)
-            for k in range(per.shape[1]):
-                cols = rr.Scalars.columns(scalars=per[:, k])
+            per = np.array([f.section_tension_N for f in frames], dtype=float).T  # (sections, B)
+            for k in range(len(per)):
+                cols = [_Column(_SCALARS, _scalars(per[k]))]
                 rec.send_columns(f"tension/section_{k + 1}", indexes=idx, columns=cols)
         energy = np.array([f.energy_J for f in frames], dtype=float)
-        rec.send_columns("energy/total", indexes=[idx[0]], columns=rr.Scalars.columns(scalars=energy))
+        rec.send_columns("energy/total", indexes=[idx[0]], columns=[_Column(_SCALARS, _scalars(energy))])
         if slack.any():
             rec.send_columns(
                 "tension/slack",
-                indexes=[rr.TimeColumn("sim_time", duration=t[slack])],
-                columns=rr.Scalars.columns(scalars=np.zeros(int(slack.sum()))),
+                indexes=[_duration("sim_time", t[slack])],
+                columns=[_Column(_SCALARS, _scalars(np.zeros(int(slack.sum()))))],
             )
         if len(have):
-            tidx = [rr.TimeColumn("sim_time", duration=t[on[kept]])]
-            ones = np.ones(len(have), dtype=np.int64)
-            strips, amplitude = batch.strips(have), batch.amplitude(have)
-            for k in range(cables.shape[1]):
-                cols = rr.LineStrips3D.columns(strips=_strips(strips[k]))
-                rec.send_columns(f"world/span_{k + 1:02d}/ellipse", indexes=tidx, columns=cols.partition(ones))
-                amp = amplitude[:, k]
-                rec.send_columns(f"galloping/span_{k + 1:02d}", indexes=tidx, columns=rr.Scalars.columns(scalars=amp))
+            tidx = [_duration("sim_time", t[on[kept]])]
+            strips, amplitude = batch.strips(have, np.float32), batch.amplitude(have).T  # amplitude (N, S)
+            for k in range(n_spans):
+                cols = [_Column(_STRIPS, _strips(strips[k]))]
+                rec.send_columns(f"world/span_{k + 1:02d}/ellipse", indexes=tidx, columns=cols)
+                cols = [_Column(_SCALARS, _scalars(amplitude[k]))]
+                rec.send_columns(f"galloping/span_{k + 1:02d}", indexes=tidx, columns=cols)
         self.logged += n
         self._last_t = float(t[-1])
 
@@ -287,11 +284,109 @@ class RerunSink(Sink):
         self.flush()
         if self.logged:
             self._log_static_tension(self._last_t)
-        self.rec.flush()
         if self.close_on_end:
-            self.rec.disconnect()
+            self.rec.disconnect()  # flushes everything into the sinks first
         else:
+            self.rec.flush()
             finalize_deferred_sinks(recording=self.rec.to_native())
+
+
+@functools.cache
+def _styles() -> dict[str, rr.AsComponents]:
+    """The static styles that do not depend on the run (built once, on first use)."""
+    return {
+        "world": rr.ViewCoordinates.RIGHT_HAND_Z_UP,
+        "cable": rr.LineStrips3D.from_fields(radii=[CABLE_RADIUS]),
+        "strings": rr.LineStrips3D.from_fields(radii=[STRING_RADIUS], colors=_rgb(drawing.STRING_RGB)),
+        "trail": rr.LineStrips3D.from_fields(radii=[CABLE_RADIUS], colors=_rgb(drawing.TRAIL_RGB)),
+        "tension/horizontal": rr.SeriesLines(
+            colors=_rgb(drawing.CABLE_RGB), names="horizontal tension [N]", widths=2.0
+        ),
+        "tension/static": rr.SeriesLines(colors=[150, 150, 150, 255], names="static tension [N]"),
+        "tension/slack": rr.SeriesPoints(
+            colors=_rgb(drawing.SLACK_RGB), names="slack (T = 0)", markers="cross", marker_sizes=4.0
+        ),
+        "energy/total": rr.SeriesLines(colors=[120, 60, 160, 255], names="energy [J]"),
+    }
+
+
+def _stack(arrays: list[np.ndarray], concat: bool = False) -> np.ndarray:
+    """np.stack(arrays) of arrays of one shape (np.concatenate's speed: no view per array);
+    `concat`: their concatenation along the first axis instead."""
+    out = np.concatenate(arrays)
+    return out if concat else out.reshape(len(arrays), *arrays[0].shape)
+
+
+def _owned(values: np.ndarray, type: pa.DataType) -> pa.Array:
+    """A 1-D array of fixed-width values copied into Arrow's own memory. An Arrow array wrapping
+    numpy's memory (what `pa.array(ndarray)` gives) makes Rerun's threads take the GIL to free it once
+    written, and the solver's thread, which holds the GIL, then stalls; this memcpy is cheaper."""
+    values = np.ascontiguousarray(values)
+    buf = pa.allocate_buffer(values.nbytes)
+    np.frombuffer(buf, dtype=values.dtype)[...] = values
+    return pa.Array.from_buffers(type, len(values), [None, buf])
+
+
+def _buffer(shape: tuple[int, ...], dtype) -> tuple[np.ndarray, pa.Buffer]:
+    """An array to fill in Arrow's own memory (see `_owned`), and that memory."""
+    dtype = np.dtype(dtype)
+    buf = pa.allocate_buffer(int(np.prod(shape)) * dtype.itemsize)
+    return np.frombuffer(buf, dtype=dtype).reshape(shape), buf
+
+
+@functools.lru_cache(maxsize=64)
+def _offsets(n: int, step: int = 1) -> pa.Array:
+    """int32 list offsets 0, step, ..., n step (n lists of `step` items; immutable, so shared)."""
+    return _owned(np.arange(n + 1, dtype=np.int32) * np.int32(step), pa.int32())
+
+
+def _list(offsets: pa.Array, points: pa.Array) -> pa.Array:
+    """Line strips (`LineStrip3DBatch`'s Arrow type) from their offsets and flat float32 coordinates."""
+    return pa.ListArray.from_arrays(
+        offsets, pa.FixedSizeListArray.from_arrays(points, type=_VEC3D), type=LineStrip3DBatch._ARROW_DATATYPE
+    )
+
+
+def _scalars(values: np.ndarray) -> pa.Array:
+    return _owned(values.astype(np.float64, copy=False), pa.float64())
+
+
+def _duration(timeline: str, t_s: np.ndarray) -> _Time:
+    """`rr.TimeColumn(timeline, duration=t_s)` (the same nanoseconds), in Arrow's memory."""
+    ns = (np.asarray(t_s, dtype=float) * 1e9).astype("timedelta64[ns]").view(np.int64)
+    return _Time(timeline, _owned(ns, pa.duration("ns")))
+
+
+class _Time:
+    """A time column (the `TimeColumnLike` that `send_columns` takes) from an Arrow array."""
+
+    __slots__ = ("array", "timeline")
+
+    def __init__(self, timeline: str, array: pa.Array) -> None:
+        self.timeline, self.array = timeline, array
+
+    def timeline_name(self) -> str:
+        return self.timeline
+
+    def as_arrow_array(self) -> pa.Array:
+        return self.array
+
+
+class _Column:
+    """What `Archetype.columns(...).partition([per] * rows)` gives to `send_columns` (its descriptor
+    and Arrow list array): `values` (Arrow), `per` of them in each row."""
+
+    __slots__ = ("array", "descriptor")
+
+    def __init__(self, descriptor: rr.ComponentDescriptor, values: pa.Array, per: int = 1) -> None:
+        self.descriptor = descriptor
+        self.array = pa.ListArray.from_arrays(_offsets(len(values) // per, per), values)
+
+    def component_descriptor(self) -> rr.ComponentDescriptor:
+        return self.descriptor
+
+    def as_arrow_array(self) -> pa.Array:
+        return self.array
 
 
 def _strips(strips) -> pa.Array | np.ndarray:
@@ -302,17 +397,27 @@ def _strips(strips) -> pa.Array | np.ndarray:
         if not strips.size:
             return strips
         s, p = strips.shape[:2]
-        offsets = np.arange(s + 1, dtype=np.int32) * np.int32(p)
-        points = Vec3DBatch(strips.reshape(-1)).as_arrow_array()
-        return pa.ListArray.from_arrays(offsets, points, type=LineStrip3DBatch._ARROW_DATATYPE)
+        return _list(_offsets(s, p), _flat32(strips))
     lengths = [len(a) for a in strips]
     if len(set(lengths)) <= 1:
         return _strips(np.stack(strips)) if strips else np.zeros((0, 0, 3))
-    offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32)
-    points = Vec3DBatch(np.concatenate(strips).reshape(-1)).as_arrow_array()
-    return pa.ListArray.from_arrays(offsets, points, type=LineStrip3DBatch._ARROW_DATATYPE)
+    offsets = _owned(np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32), pa.int32())
+    return _list(offsets, _flat32(np.concatenate(strips)))
+
+
+def _flat32(xyz: np.ndarray) -> pa.Array:
+    """(..., 3) points' coordinates as float32 (as `Vec3DBatch` converts them), flat, in Arrow."""
+    return _owned(np.asarray(xyz, dtype=np.float32).reshape(-1), pa.float32())
 
 
 def _packed(rgb: tuple[int, int, int]) -> int:
     r, g, b = rgb
     return (r << 24) | (g << 16) | (b << 8) | 0xFF
+
+
+# What does not depend on the run, built once: the descriptors of the columns sent per frame (those
+# `LineStrips3D.columns` and `Scalars.columns` give), the Arrow type of a point and the packed colours.
+_STRIPS, _COLORS = (c.component_descriptor() for c in rr.LineStrips3D.columns(strips=[np.zeros((2, 3))], colors=[0]))
+(_SCALARS,) = (c.component_descriptor() for c in rr.Scalars.columns(scalars=[0.0]))
+_VEC3D = Vec3DBatch._ARROW_DATATYPE
+_SLACK, _CABLE = np.uint32(_packed(drawing.SLACK_RGB)), np.uint32(_packed(drawing.CABLE_RGB))
