@@ -51,6 +51,7 @@ from rerun.encodings import Vec3DBatch
 from rerun_bindings import finalize_deferred_sinks
 
 from solver import Frame, RunInfo, RunStats
+from solver.frames import stacked
 
 from . import drawing
 from .galloping import Trails, wind_arrow, wind_of
@@ -222,7 +223,7 @@ class RerunSink(Sink):
         every_one = len(kept) == len(seen)
         frames = seen if every_one else [seen[j] for j in kept]
         kept = np.array(kept)
-        shapes = _stack([f.cable_xyz for f in seen]).astype(float, copy=False)  # (B', N, M + 1, 3)
+        shapes = stacked(seen, "cable_xyz").astype(float, copy=False)  # (B', N, M + 1, 3), the block's rows
         batch = self.trails.update_many(seen, xyz=shapes)  # keeps `shapes` until its next update
         on = batch.moving | self._trails_on
         if on.any() and not self._trails_on:
@@ -245,12 +246,12 @@ class RerunSink(Sink):
         n_str = frames[0].string_pivot_xyz.shape[0]
         if n_str:
             segs, buf = _buffer((n * n_str, 2, 3), np.float32)  # (B (N - 1), 2, 3)
-            segs[:, 0] = _stack([f.string_pivot_xyz for f in frames], concat=True)
-            segs[:, 1] = _stack([f.string_end_xyz for f in frames], concat=True)
+            segs[:, 0] = stacked(frames, "string_pivot_xyz").reshape(-1, 3)
+            segs[:, 1] = stacked(frames, "string_end_xyz").reshape(-1, 3)
             points = pa.Array.from_buffers(pa.float32(), segs.size, [None, buf])
             strips = _Column(_STRIPS, _list(_offsets(n * n_str, 2), points), n_str)
             rec.send_columns("world/strings", indexes=idx, columns=[strips])
-            swing = _stack([f.string_swing_deg for f in frames], concat=True).astype(float, copy=False)
+            swing = stacked(frames, "string_swing_deg").reshape(-1).astype(float, copy=False)
             rec.send_columns("strings/swing_deg", indexes=idx, columns=[_Column(_SCALARS, _scalars(swing), n_str)])
         tension = np.array([f.tension_N for f in frames], dtype=float)
         rec.send_columns("tension/horizontal", indexes=idx, columns=[_Column(_SCALARS, _scalars(tension))])
@@ -308,13 +309,6 @@ def _styles() -> dict[str, rr.AsComponents]:
         ),
         "energy/total": rr.SeriesLines(colors=[120, 60, 160, 255], names="energy [J]"),
     }
-
-
-def _stack(arrays: list[np.ndarray], concat: bool = False) -> np.ndarray:
-    """np.stack(arrays) of arrays of one shape (np.concatenate's speed: no view per array);
-    `concat`: their concatenation along the first axis instead."""
-    out = np.concatenate(arrays)
-    return out if concat else out.reshape(len(arrays), *arrays[0].shape)
 
 
 def _owned(values: np.ndarray, type: pa.DataType) -> pa.Array:
