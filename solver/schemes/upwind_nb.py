@@ -47,15 +47,26 @@ def step(v, w, T, t_star, dt, ds, rate, c_reg):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def w2_per_span(w, ds, out):  # pragma: no cover - compiled
-    """integral w^2 per row of the piecewise-linear interpolant (`model.w2_segments`); ds per row."""
+    """integral w^2 per row of the piecewise-linear interpolant (`model.w2_segments`); ds per row.
+    Four running sums over the segments (j mod 4), so the additions do not wait on each other."""
     rows, n1 = w.shape
+    m = n1 - 1
     for i in range(rows):
-        acc = 0.0
-        h = ds[i]
-        for j in range(n1 - 1):
-            a, b = w[i, j], w[i, j + 1]
-            acc += h * (a * a + a * b + b * b) / 3.0
-        out[i] = acc
+        wi = w[i]
+        a0 = a1 = a2 = a3 = 0.0
+        j = 0
+        while j + 4 <= m:
+            x0, x1, x2, x3, x4 = wi[j], wi[j + 1], wi[j + 2], wi[j + 3], wi[j + 4]
+            a0 += x0 * x0 + x0 * x1 + x1 * x1
+            a1 += x1 * x1 + x1 * x2 + x2 * x2
+            a2 += x2 * x2 + x2 * x3 + x3 * x3
+            a3 += x3 * x3 + x3 * x4 + x4 * x4
+            j += 4
+        while j < m:
+            x0, x1 = wi[j], wi[j + 1]
+            a0 += x0 * x0 + x0 * x1 + x1 * x1
+            j += 1
+        out[i] = ds[i] * ((a0 + a1) + (a2 + a3)) / 3.0
     return out
 
 
@@ -67,23 +78,61 @@ def tension(w, ds, S0, n_tension, buf):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def step_into(v, w, vo, wo, T, t_star, dt, ds, rate, c_reg):  # pragma: no cover - compiled
+    """`step` from (v, w) into (vo, wo), the same numbers; reading only old values lets the node loop
+    vectorise (the in-place loop carries them in registers, one node after the other)."""
+    c = math.sqrt(T) if T > 0.0 else 0.0
+    rows, n1 = v.shape
+    for i in range(rows):
+        nu = c * dt / ds[i]
+        r = dt / ds[i]
+        cm = max(c, c_reg[i])
+        inv_c = c / (cm * cm)
+        vi, wi, voi, woi = v[i], w[i], vo[i], wo[i]
+        for j in range(1, n1 - 1):
+            vn, wn, vc, wc, vp, wp = vi[j + 1], wi[j + 1], vi[j], wi[j], vi[j - 1], wi[j - 1]
+            voi[j] = vc + (0.5 * nu * (vn - 2.0 * vc + vp) + 0.5 * c * nu * (wn - wp))
+            woi[j] = wc + (0.5 * r * (vn - vp) + 0.5 * nu * (wn - 2.0 * wc + wp))
+        v0, w0, v1, w1 = vi[0], wi[0], vi[1], wi[1]
+        va, wa, vb_, wb_ = vi[n1 - 1], wi[n1 - 1], vi[n1 - 2], wi[n1 - 2]
+        vb_old = rate[i] * t_star
+        vb_new = rate[i] * (t_star + dt)
+        jump = (vb_new - vb_old) * inv_c
+        woi[0] = w0 + (nu * (w1 - w0) + r * (v1 - v0) - jump)
+        woi[n1 - 1] = wa + (nu * (wb_ - wa) - r * (vb_ - va) + jump)
+        voi[0] = vb_new
+        voi[n1 - 1] = vb_new
+
+
+@njit(cache=True)
 def advance(v, w, T, n0, n, dt, ds, rate, c_reg, S0, n_tension, limit, n_pull, Ts, first_neg):  # pragma: no cover
     """Steps n0 -> n0 + n (t* = step dt). Ts[i]: T* after step i; first_neg[k]: first i at which the
     pull on inner support k + 1 of the first n_pull rows is negative (-1: never).
-    Returns (steps done, status): UNSTABLE before a step whose c dt/ds > limit, NONFINITE after one."""
+    Returns (steps done, status): UNSTABLE before a step whose c dt/ds > limit, NONFINITE after one.
+    The steps alternate between (v, w) and a second pair of arrays (`step_into`); the state ends in
+    (v, w) however the call returns."""
     buf = np.empty(v.shape[0])
     ds_min = ds.min()
+    a, b = v, w
+    x, y = np.empty_like(v), np.empty_like(w)
+    done, status = n, OK
     for i in range(n):
         c = math.sqrt(T) if T > 0.0 else 0.0
         if c * dt / ds_min > limit * (1.0 + 1e-12):
-            return i, UNSTABLE
-        step(v, w, T, (n0 + i) * dt, dt, ds, rate, c_reg)
-        T = tension(w, ds, S0, n_tension, buf)
+            done, status = i, UNSTABLE
+            break
+        step_into(a, b, x, y, T, (n0 + i) * dt, dt, ds, rate, c_reg)
+        a, b, x, y = x, y, a, b
+        T = tension(b, ds, S0, n_tension, buf)
         Ts[i] = T
         if not math.isfinite(T):
-            return i, NONFINITE
+            done, status = i, NONFINITE
+            break
         Tp = max(T, 0.0)
         for k in range(n_pull - 1):
-            if first_neg[k] < 0 and Tp * (w[k, w.shape[1] - 1] - w[k + 1, 0]) < 0.0:
+            if first_neg[k] < 0 and Tp * (b[k, b.shape[1] - 1] - b[k + 1, 0]) < 0.0:
                 first_neg[k] = i
-    return n, OK
+    if a is not v:  # an odd number of steps: the state is in the second pair
+        v[:] = a
+        w[:] = b
+    return done, status
