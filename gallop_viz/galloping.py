@@ -46,6 +46,7 @@ from numba import njit
 
 from solver import Frame, RunInfo, RunStats
 from solver.errors import InputError
+from solver.frames import stacked
 
 from . import galloping_nb
 from .sinks import Sink
@@ -166,7 +167,9 @@ class GallopingSink(Sink):
     """Collects the galloping outputs of a run; `results()` and `lines()` after (or during) it.
     `png_path`: save the galloping-ellipse figure there at the end of the run."""
 
-    def __init__(self, png_path: str | Path | None = None, announce: bool = False) -> None:
+    def __init__(self, png_path: str | Path | None = None, announce: bool = False, batch: int = 64) -> None:
+        self.batch = batch
+        self._pending: list[Frame] = []
         self.png_path = Path(png_path) if png_path else None
         if self.png_path is not None:
             if self.png_path.is_dir():
@@ -184,51 +187,92 @@ class GallopingSink(Sink):
         self._pmax: np.ndarray | None = None
         self.history = _History(HISTORY_MAX)
         self.frames = 0
-        self.peak_tension_N = 0.0
-        self.peak_tension_t_s = 0.0
-        self.peak_clamp_N = 0.0
-        self.swing_deg = self.swing_along_deg = self.swing_across_deg = 0.0
+        self._pending = []
+        self._peak = [0.0, 0.0]  # tension [N], its time [s]
+        self._clamp = 0.0
+        self._swings = [0.0, 0.0, 0.0]  # from vertical, along, across [deg]
         self.first: Frame | None = None
         self.last: Frame | None = None
         self.saved: Path | None = None
 
-    def _span_tensions(self, f: Frame) -> np.ndarray:
-        """The horizontal tension of every span [N]: its tension section's."""
-        n_spans = f.cable_xyz.shape[0]
-        per = getattr(f, "section_tension_N", None)
-        if per is None or not self.info.sections:
-            return np.full(n_spans, float(f.tension_N))
-        counts = [sec.n_spans for sec in self.info.sections]
-        return np.repeat(np.asarray(per, dtype=float), counts)
-
     def write(self, f: Frame) -> None:
-        yz = np.asarray(f.cable_xyz[..., 1:3], dtype=float)  # (N, P, 2)
-        p = (self._dirs @ yz.reshape(-1, 2).T).reshape(len(self._dirs), *yz.shape[:2])  # = einsum dc,npc->dnp
-        if self._pmin is None:
-            self._pmin, self._pmax = p.copy(), p.copy()
-        else:
-            np.minimum(self._pmin, p, out=self._pmin)
-            np.maximum(self._pmax, p, out=self._pmax)
-        self.history.append(f.t_s, yz)
-        if f.tension_N > self.peak_tension_N:
-            self.peak_tension_N, self.peak_tension_t_s = float(f.tension_N), float(f.t_s)
-        clamp, swing, along, across = galloping_nb.frame_extremes(
-            np.ascontiguousarray(f.cable_xyz, dtype=float),
-            np.ascontiguousarray(f.string_pivot_xyz, dtype=float).reshape(-1, 3),
-            np.ascontiguousarray(f.string_end_xyz, dtype=float).reshape(-1, 3),
-            self._span_tensions(f),
-        )
-        if clamp == clamp:  # not nan: every end segment has a length along the line
-            self.peak_clamp_N = max(self.peak_clamp_N, clamp)
-        self.swing_deg = max(self.swing_deg, swing)
-        self.swing_along_deg = max(self.swing_along_deg, along)
-        self.swing_across_deg = max(self.swing_across_deg, across)
+        """Frames are taken `batch` at a time (`_take`); every result below takes the ones held back."""
+        self._pending.append(f)
         if self.first is None:
             self.first = f
         self.last = f
         self.frames += 1
+        if len(self._pending) >= self.batch:
+            self._take()
+
+    def _take(self) -> None:
+        """Fold the frames held back into the extremes, the history and the peaks."""
+        frames, self._pending = self._pending, []
+        if not frames:
+            return
+        cable = stacked(frames, "cable_xyz").astype(float, copy=False)  # (B, N, P, 3)
+        b, n_spans, n_pts = cable.shape[:3]
+        yz = cable[..., 1:3]  # (B, N, P, 2)
+        p = np.matmul(self._dirs, np.swapaxes(yz.reshape(b, -1, 2), 1, 2)).reshape(b, len(self._dirs), n_spans, n_pts)
+        lo, hi = p.min(axis=0), p.max(axis=0)
+        if self._pmin is None:
+            self._pmin, self._pmax = lo, hi
+        else:
+            np.minimum(self._pmin, lo, out=self._pmin)
+            np.maximum(self._pmax, hi, out=self._pmax)
+        for f, yz_f in zip(frames, yz, strict=True):
+            self.history.append(f.t_s, yz_f)
+        tension = np.array([f.tension_N for f in frames], dtype=float)
+        j = int(np.argmax(tension))  # the first frame of the batch at its largest tension
+        if tension[j] > self._peak[0]:
+            self._peak = [float(tension[j]), float(frames[j].t_s)]
+        if self.info.sections and frames[0].section_tension_N is not None:
+            counts = [sec.n_spans for sec in self.info.sections]
+            spans = np.repeat(np.array([f.section_tension_N for f in frames], dtype=float), counts, axis=1)
+        else:
+            spans = np.repeat(tension[:, None], n_spans, axis=1)
+        pivots = stacked(frames, "string_pivot_xyz").astype(float, copy=False).reshape(b, -1, 3)
+        ends = stacked(frames, "string_end_xyz").astype(float, copy=False).reshape(b, -1, 3)
+        clamp, swings = galloping_nb.batch_extremes(np.ascontiguousarray(cable), pivots, ends, spans)
+        clamp = clamp[clamp == clamp]  # not nan: every end segment has a length along the line
+        if clamp.size:
+            self._clamp = max(self._clamp, float(clamp.max()))
+        self._swings = [max(a, float(x)) for a, x in zip(self._swings, swings.max(axis=0), strict=True)]
+
+    @property
+    def peak_tension_N(self) -> float:
+        """The largest horizontal tension of the frames [N] (0 before the first)."""
+        self._take()
+        return self._peak[0]
+
+    @property
+    def peak_tension_t_s(self) -> float:
+        self._take()
+        return self._peak[1]
+
+    @property
+    def peak_clamp_N(self) -> float:
+        """The largest conductor tension at the clamps, H |dr/dx| of the end segments [N]."""
+        self._take()
+        return self._clamp
+
+    @property
+    def swing_deg(self) -> float:
+        self._take()
+        return self._swings[0]
+
+    @property
+    def swing_along_deg(self) -> float:
+        self._take()
+        return self._swings[1]
+
+    @property
+    def swing_across_deg(self) -> float:
+        self._take()
+        return self._swings[2]
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
+        self._take()
         self.stats = stats
         if self.png_path is not None and self.frames:
             from .galloping_plot import save_ellipse_png
@@ -241,10 +285,12 @@ class GallopingSink(Sink):
     # -- results ------------------------------------------------------------------------------------
     @property
     def moves_out_of_plane(self) -> bool:
+        self._take()
         return self._pmin is not None and float(np.max(self._pmax[0] - self._pmin[0])) > TINY_M
 
     def span_points(self) -> np.ndarray:
         """Distance of each output point from its span's first tower along the chord [m], (N, P)."""
+        self._take()
         n_spans, n_pts = self._pmin.shape[1:]
         lengths = getattr(self.info.geometry, "span_lengths_m", None)
         if lengths is None:
@@ -253,6 +299,7 @@ class GallopingSink(Sink):
 
     def trajectories(self) -> tuple[np.ndarray, np.ndarray]:
         """(times (T,) [s], kept (y, z) of every point (T, N, P, 2) [m])."""
+        self._take()
         entries = list(self.history.entries)
         return np.array([t for t, _ in entries]), np.array([yz for _, yz in entries], dtype=float)
 
@@ -265,6 +312,7 @@ class GallopingSink(Sink):
 
     def results(self) -> list[SpanGalloping]:
         """Per-span results; empty before the first frame."""
+        self._take()
         if self._pmin is None:
             return []
         ext = self._pmax - self._pmin  # (D, N, P)

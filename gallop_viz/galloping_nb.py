@@ -39,6 +39,20 @@ def frame_extremes(cable, pivots, ends, tension):  # pragma: no cover - compiled
     return clamp, swing, along, across
 
 
+@njit(cache=True)
+def batch_extremes(cable, pivots, ends, tension):  # pragma: no cover - compiled
+    """`frame_extremes` of B frames: cable (B, N, P, 3), pivots and ends (B, K, 3), tension (B, N);
+    returns clamp (B,) and (swing, along, across) (B, 3)."""
+    b = cable.shape[0]
+    clamp = np.empty(b)
+    swings = np.empty((b, 3))
+    for f in range(b):
+        c, s, a, x = frame_extremes(cable[f], pivots[f], ends[f], tension[f])
+        clamp[f] = c
+        swings[f, 0], swings[f, 1], swings[f, 2] = s, a, x
+    return clamp, swings
+
+
 def frame_extremes_numpy(cable: np.ndarray, pivots: np.ndarray, ends: np.ndarray, tension: np.ndarray) -> tuple:
     """The numpy reference of `frame_extremes`."""
     seg = np.concatenate([cable[:, 1] - cable[:, 0], cable[:, -1] - cable[:, -2]])

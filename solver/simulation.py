@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from . import compiled_loop, model, schemes
+from . import compiled_loop, frame_nb, model, schemes
 from .errors import InputError, SimulationError, StabilityError
 from .forcing import Forcing, energy_star_3d
 from .frames import Frame, FrameBlock, LineGeometry, RunInfo
@@ -326,52 +326,60 @@ class Simulation:
 
     def _frame_nb(self, step: int, t_star: float, T: float) -> Frame:
         """`frame` with the arrays built in one compiled call (`solver.frame_nb`, same formulas)."""
-        from . import frame_nb
-
-        st, p, g = self.statics, self.scenario.line, self.geometry
-        N, n1 = p.n_spans, self.s.size
+        st = self.statics
+        consts = getattr(self, "_frame_consts", None)
+        if consts is None:
+            consts = self._frame_consts = self._frame_constants()
         v, w = self.scheme.nodes()
-        forced = self.forcing is not None
-        block, row = self._block_row(N, n1)
+        block, row = self._block_row(self.scenario.line.n_spans, self.s.size)
         cable, ends = block.cable_xyz[row], block.string_end_xyz[row]
         swing, pull = block.string_swing_deg[row], block.support_pull_N[row]
-        pivots = block.string_pivot_xyz[row]
-        pivots[:] = g.tower_top[1:-1]
+        head, tail = consts
+        integral, drift, work = frame_nb.frame_arrays(
+            np.ascontiguousarray(v), np.ascontiguousarray(w), *head[:3], T, *head[3:], t_star, self.work_star, *tail,
+            cable, ends, swing, pull,
+        )  # fmt: skip
+        pull *= st.T_ref
+        Tp = max(T, 0.0)
+        E = float(integral + 0.5 * self.Lambda * Tp * Tp)
+        work_J = loss_J = 0.0
+        if self.forcing is not None:
+            work_J, loss_J = work * st.energy_scale_J, self.loss_star * st.energy_scale_J
+        return Frame(
+            step,
+            st.seconds(t_star),
+            t_star,
+            Tp * st.T_ref,
+            T,
+            E * st.energy_scale_J,
+            E,
+            T <= 0.0,
+            cable,
+            block.string_pivot_xyz[row],
+            ends,
+            swing,
+            pull,
+            drift,
+            work_J,
+            loss_J,
+            block_row=(block, row),
+        )
+
+    def _frame_constants(self) -> tuple[tuple, tuple]:
+        """The arguments of `frame_nb.frame_arrays` that do not change during a run: those before T*
+        and those between t* and the work (after it)."""
+        st, p, g = self.statics, self.scenario.line, self.geometry
+        N = p.n_spans
+        forced = self.forcing is not None
         if forced:
             Y0, Z0, fz0, fy0, rate = *self._YZ0, self.forcing.fz0, self.forcing.fy0, self.forcing.vb_rate
         else:
             Y0 = Z0 = np.zeros((1, 1))
             fz0 = fy0 = 0.0
             rate = np.full(N, 8.0 * st.mu)
-        integral, drift, work = frame_nb.frame_arrays(
-            np.ascontiguousarray(v), np.ascontiguousarray(w), N, forced, self.scheme.ds_rows[:N], T, st.sigma,
-            self.lengths, self.s, st.L, st.x_scale_m, st.y_scale_m, p.string_length, g.tower_top[:, 0], rate,
-            st.mu, t_star, self.work_star, Y0, Z0, fz0, fy0, cable, ends, swing, pull,
-        )  # fmt: skip
-        pull *= st.T_ref
-        Tp = max(T, 0.0)
-        E = float(integral + 0.5 * self.Lambda * Tp * Tp)
-        extra = {}
-        if forced:
-            extra = {"work_in_J": work * st.energy_scale_J, "damping_loss_J": self.loss_star * st.energy_scale_J}
-        return Frame(
-            step=step,
-            t_s=st.seconds(t_star),
-            t_star=t_star,
-            tension_N=Tp * st.T_ref,
-            tension_star=T,
-            energy_J=E * st.energy_scale_J,
-            energy_star=E,
-            slack=T <= 0.0,
-            cable_xyz=cable,
-            string_pivot_xyz=pivots,
-            string_end_xyz=ends,
-            string_swing_deg=swing,
-            support_pull_N=pull,
-            y_drift_star=drift,
-            block_row=(block, row),
-            **extra,
-        )
+        head = (N, forced, np.ascontiguousarray(self.scheme.ds_rows[:N]), st.sigma, self.lengths, self.s, st.L)
+        head += (st.x_scale_m, st.y_scale_m, p.string_length, np.ascontiguousarray(g.tower_top[:, 0]), rate, st.mu)
+        return head, (Y0, Z0, fz0, fy0)
 
     def _block_row(self, n_spans: int, n_points: int) -> tuple[FrameBlock, int]:
         """The FrameBlock and row for the next frame: a new block (of ~1 MB, at most 256 frames) when
@@ -380,6 +388,7 @@ class Simulation:
         if block is None or row >= block.rows:
             rows = int(np.clip(2**20 // (8 * 3 * n_spans * n_points + 1), 1, 256))
             block, row = FrameBlock.empty(rows, n_spans, n_points, n_spans - 1), 0
+            block.string_pivot_xyz[:] = self.geometry.tower_top[1:-1]  # the pivots never move
             self._block = block
         self._row = row
         return block, row

@@ -206,3 +206,26 @@ def test_mcap_round_trip_keeps_the_y_motion_and_the_energy_terms(base_info, tmp_
     assert [m["work_in_J"] for m in rec.scalars] == [f.work_in_J for f in frames]
     replayed = run(rec.info, back)
     assert replayed.results() == live.results()
+
+
+def test_batched_sink_equals_frame_by_frame():
+    """GallopingSink takes frames `batch` at a time: every result equals taking them one by one (batch=1),
+    read mid-run too (results fold in the frames held back)."""
+    from solver import Simulation, load_scenario
+
+    sim = Simulation(load_scenario("gallop-thesis-10ms").with_overrides(t_end_s=12.0, cells_per_span=20))
+    info, frames = sim.info(), list(sim.frames())
+    sinks = [GallopingSink(batch=k) for k in (1, 7, 64)]
+    for g in sinks:
+        g.begin(info)
+    for j, f in enumerate(frames):
+        for g in sinks:
+            g.write(f)
+        if j == 50:
+            mid = [(g.peak_tension_N, g.swing_deg, [r.total_m for r in g.results()]) for g in sinks]
+            assert mid[0] == mid[1] == mid[2]
+    for g in sinks:
+        g.end(sim.stats)
+    keys = ("peak_tension_N", "peak_tension_t_s", "peak_clamp_N", "swing_deg", "swing_along_deg", "swing_across_deg")
+    got = [([getattr(g, k) for k in keys], g.results(), g.lines(sim.stats), g.frames) for g in sinks]
+    assert got[0] == got[1] == got[2] and got[0][1] and got[0][3] == len(frames)
