@@ -27,6 +27,8 @@ import numpy as np
 from google.protobuf import descriptor_pb2
 from numba import njit
 
+from .mcap_scene import _put_varint
+
 #: Singular double fields in field-number order from 2 (t_s = 2 ... y_drift_star = 9 skipping
 #: slack = 8, then work_in_J = 12, damping_loss_J = 13).
 DOUBLES = ("t_s", "t_star", "tension_N", "tension_star", "energy_J", "energy_star", "y_drift_star")
@@ -108,17 +110,6 @@ def _put_double(d, o, key, u):  # pragma: no cover - compiled
     for i in range(8):
         d[o + 1 + i] = np.uint8((u >> np.uint64(8 * i)) & np.uint64(0xFF))
     return o + 9
-
-
-@njit(cache=True)
-def _put_varint(d, o, n):  # pragma: no cover - compiled
-    u = np.uint64(n)
-    while u >= np.uint64(0x80):
-        d[o] = np.uint8((u & np.uint64(0x7F)) | np.uint64(0x80))
-        u = u >> np.uint64(7)
-        o += 1
-    d[o] = np.uint8(u)
-    return o + 1
 
 
 @njit(cache=True)
