@@ -45,9 +45,10 @@ def track(stats, Ts: np.ndarray, n_first: int, dt: float, slack_since: float | N
     """Update stats with the tensions Ts at steps n_first, n_first + 1, ...; returns the open slack start."""
     if Ts.size == 0:
         return slack_since
-    lo = float(Ts.min())
+    values = Ts.tolist()  # a few steps a frame: Python's min/max beat numpy's reductions here
+    lo = min(values)
     stats.tension_min_star = min(stats.tension_min_star, lo)
-    stats.tension_max_star = max(stats.tension_max_star, float(Ts.max()))
+    stats.tension_max_star = max(stats.tension_max_star, max(values))
     if slack_since is None and lo > 0.0:  # taut throughout: nothing opens or closes
         return None
     slack = Ts <= 0.0
@@ -94,7 +95,7 @@ def frames(sim) -> Iterator[Frame]:
             sim.work_star, sim.loss_star = float(acc[0]), float(acc[1])
         done = Ts.size - (status == 2)
         slack_since = track(stats, Ts[:done], n + 1, dt, slack_since)
-        if first.size and first.max() >= 0:
+        if first.size and max(first.tolist()) >= 0:
             for i, s in sorted((int(i), int(s)) for s, i in enumerate(first) if i >= 0 and not unloaded[s]):
                 stats.unloaded_events.append(((n + i + 1) * dt, s + 1))
                 unloaded[s] = True

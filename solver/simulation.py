@@ -339,19 +339,20 @@ class Simulation:
             np.ascontiguousarray(v), np.ascontiguousarray(w), *head[:3], T, *head[3:], t_star, self.work_star, *tail,
             cable, ends, swing, pull,
         )  # fmt: skip
-        pull *= st.T_ref
+        T_ref, e_scale = st.T_ref, self._e_scale
+        pull *= T_ref
         Tp = max(T, 0.0)
         E = float(integral + 0.5 * self.Lambda * Tp * Tp)
         work_J = loss_J = 0.0
         if self.forcing is not None:
-            work_J, loss_J = work * st.energy_scale_J, self.loss_star * st.energy_scale_J
+            work_J, loss_J = work * e_scale, self.loss_star * e_scale
         return Frame(
             step,
-            st.seconds(t_star),
+            t_star / st.omega_ref,  # st.seconds
             t_star,
-            Tp * st.T_ref,
+            Tp * T_ref,
             T,
-            E * st.energy_scale_J,
+            E * e_scale,
             E,
             T <= 0.0,
             cable,
@@ -377,6 +378,7 @@ class Simulation:
             Y0 = Z0 = np.zeros((1, 1))
             fz0 = fy0 = 0.0
             rate = np.full(N, 8.0 * st.mu)
+        self._e_scale = st.energy_scale_J
         head = (N, forced, np.ascontiguousarray(self.scheme.ds_rows[:N]), st.sigma, self.lengths, self.s, st.L)
         head += (st.x_scale_m, st.y_scale_m, p.string_length, np.ascontiguousarray(g.tower_top[:, 0]), rate, st.mu)
         return head, (Y0, Z0, fz0, fy0)
