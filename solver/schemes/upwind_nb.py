@@ -19,30 +19,12 @@ OK, UNSTABLE, NONFINITE = 0, 1, 2
 
 @njit(cache=True)
 def step(v, w, T, t_star, dt, ds, rate, c_reg):  # pragma: no cover - compiled
-    """One step in place; ds, rate, c_reg: cell size, boundary rate of v and regularising speed per row."""
-    c = math.sqrt(T) if T > 0.0 else 0.0
-    rows, n1 = v.shape
-    for i in range(rows):
-        nu = c * dt / ds[i]
-        r = dt / ds[i]
-        cm = max(c, c_reg[i])
-        inv_c = c / (cm * cm)
-        v0, w0, v1, w1 = v[i, 0], w[i, 0], v[i, 1], w[i, 1]
-        va, wa = v[i, n1 - 1], w[i, n1 - 1]
-        vb_, wb_ = v[i, n1 - 2], w[i, n1 - 2]
-        vp, wp, vc, wc = v0, w0, v1, w1
-        for j in range(1, n1 - 1):
-            vn, wn = v[i, j + 1], w[i, j + 1]
-            v[i, j] = vc + (0.5 * nu * (vn - 2.0 * vc + vp) + 0.5 * c * nu * (wn - wp))
-            w[i, j] = wc + (0.5 * r * (vn - vp) + 0.5 * nu * (wn - 2.0 * wc + wp))
-            vp, wp, vc, wc = vc, wc, vn, wn
-        vb_old = rate[i] * t_star
-        vb_new = rate[i] * (t_star + dt)
-        jump = (vb_new - vb_old) * inv_c
-        w[i, 0] = w0 + (nu * (w1 - w0) + r * (v1 - v0) - jump)
-        w[i, n1 - 1] = wa + (nu * (wb_ - wa) - r * (vb_ - va) + jump)
-        v[i, 0] = vb_new
-        v[i, n1 - 1] = vb_new
+    """One step in place (`step_into` and a copy back); ds, rate, c_reg: cell size, boundary rate of v and
+    regularising speed per row."""
+    vo, wo = np.empty_like(v), np.empty_like(w)
+    step_into(v, w, vo, wo, T, t_star, dt, ds, rate, c_reg)
+    v[:] = vo
+    w[:] = wo
 
 
 @njit(cache=True)
@@ -79,8 +61,8 @@ def tension(w, ds, S0, n_tension, buf):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def step_into(v, w, vo, wo, T, t_star, dt, ds, rate, c_reg):  # pragma: no cover - compiled
-    """`step` from (v, w) into (vo, wo), the same numbers; reading only old values lets the node loop
-    vectorise (the in-place loop carries them in registers, one node after the other)."""
+    """One step (eqs 4.10, 4.46-4.51) from (v, w) into (vo, wo); ds, rate, c_reg: cell size, boundary rate
+    of v and regularising speed per row. Reading only old values lets the node loop vectorise."""
     c = math.sqrt(T) if T > 0.0 else 0.0
     rows, n1 = v.shape
     for i in range(rows):
