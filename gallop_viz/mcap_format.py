@@ -76,6 +76,11 @@ def t_ns(t_s: float) -> int:
     return int(round(t_s * 1e9))
 
 
+def t_ns_array(t_s: np.ndarray) -> np.ndarray:
+    """`t_ns` of many times at once (int64; np.rint rounds half to even, as round does)."""
+    return np.rint(np.asarray(t_s, dtype=float) * 1e9).astype(np.int64)
+
+
 def versions() -> dict[str, str]:
     """Versions of the packages that shaped a recording."""
     out = {"python": platform.python_version()}

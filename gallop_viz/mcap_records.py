@@ -14,8 +14,7 @@ from numba import njit
 
 from . import mcap_scalars
 from .mcap_scene import bits_and_bytes, frame_bound, scene
-
-RECORD_HEAD = 31  # opcode, record length, channel id, sequence, log time, publish time
+from .mcap_writer import RECORD_HEAD, put_head
 
 _EXP = np.uint64(0x7FF0000000000000)
 
@@ -28,12 +27,12 @@ def batch_bound(b: int, consts: np.ndarray, cable_shape: tuple, n_strings: int, 
 
 
 def write_frames(
-    out, o, geo, ns, values, steps, slack, cable, pivots, ends, swing, pull, sections, consts, bounds, ids, seq
+    out, o, geo, ns, values, steps, slack, cable, pivots, ends, swing, pull, sections, consts, bounds, ids, sequence
 ):
     """Records of the frames into out[o:] (see the module docstring). values (B, 9): mcap_scalars'
-    DOUBLES + DOUBLES_LATE; ids = (geometry channel, scalars channel); seq (2,): their next
-    sequence numbers, advanced. Returns (end offset, records' channels, log times and offsets,
-    index of the first non-finite frame or -1)."""
+    DOUBLES + DOUBLES_LATE; ids = (geometry channel, scalars channel); sequence: each channel's next
+    sequence number by channel id (`McapWriter.sequence`), advanced. Returns (end offset, records'
+    channels, log times and offsets, index of the first non-finite frame or -1)."""
     b = len(ns)
     n_rec = b + int(np.count_nonzero(geo))
     rec = np.empty((3, n_rec), dtype=np.int64)
@@ -44,7 +43,7 @@ def write_frames(
     steps, slack = np.ascontiguousarray(steps, dtype=np.int64), np.ascontiguousarray(slack, dtype=np.bool_)
     end, n, bad = _write(
         out, o, geo, ns, vbits, steps, slack, *arrays, *floats, sec.view(np.uint64), consts, bounds, ids[0], ids[1],
-        seq, rec,
+        sequence, rec,
     )  # fmt: skip
     return end, rec[0, :n], rec[1, :n], rec[2, :n], bad
 
@@ -60,42 +59,26 @@ def _finite(x):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _head(d, channel, sequence, t, size):  # pragma: no cover - compiled
-    d[0] = 0x05
-    u = np.uint64(2 + 4 + 8 + 8 + size)
-    for i in range(8):
-        d[1 + i] = np.uint8((u >> np.uint64(8 * i)) & np.uint64(0xFF))
-    d[9] = np.uint8(channel & 0xFF)
-    d[10] = np.uint8((channel >> 8) & 0xFF)
-    for i in range(4):
-        d[11 + i] = np.uint8((sequence >> (8 * i)) & 0xFF)
-    ut = np.uint64(t)
-    for i in range(8):
-        byte = np.uint8((ut >> np.uint64(8 * i)) & np.uint64(0xFF))
-        d[15 + i] = byte
-        d[23 + i] = byte
-
-
-@njit(cache=True)
 def _write(
-    out, o, geo, ns, v, steps, slack, cb, cr, pb, pr, eb, er, sw, pl, sec, consts, bounds, geo_id, sc_id, seq, rec
+    out, o, geo, ns, v, steps, slack, cb, cr, pb, pr, eb, er, sw, pl, sec, consts, bounds, geo_id, sc_id, sequence, rec
 ):  # pragma: no cover - compiled
     n = 0
+    h = RECORD_HEAD
     for f in range(ns.shape[0]):
         ok = _finite(v[f, 0:1]) and _finite(v[f, 2:5]) and _finite(cb[f]) and _finite(eb[f]) and _finite(pl[f])
         if not ok:
             return o, n, f
         if geo[f]:
-            size = scene(out[o + 31 :], ns[f], cb[f], cr[f], pb[f], pr[f], eb[f], er[f], consts, bounds)
-            _head(out[o:], geo_id, seq[0], ns[f], size)
+            size = scene(out[o + h :], ns[f], cb[f], cr[f], pb[f], pr[f], eb[f], er[f], consts, bounds)
+            put_head(out[o:], geo_id, sequence[geo_id], ns[f], size)
             rec[0, n], rec[1, n], rec[2, n] = geo_id, ns[f], o
-            seq[0] += 1
+            sequence[geo_id] += 1
             n += 1
-            o += 31 + size
-        size = mcap_scalars.message(out[o + 31 :], steps[f], v[f], slack[f], sw[f], pl[f], sec[f])
-        _head(out[o:], sc_id, seq[1], ns[f], size)
+            o += h + size
+        size = mcap_scalars.message(out[o + h :], steps[f], v[f], slack[f], sw[f], pl[f], sec[f])
+        put_head(out[o:], sc_id, sequence[sc_id], ns[f], size)
         rec[0, n], rec[1, n], rec[2, n] = sc_id, ns[f], o
-        seq[1] += 1
+        sequence[sc_id] += 1
         n += 1
-        o += 31 + size
+        o += h + size
     return o, n, -1

@@ -2,8 +2,9 @@
 
 Version 1 wrote JSON texts; formatting a float as text costs ~0.8 us here, a dozen per frame, which
 alone made the MCAP sink cost more than a fast solver's frame. Protobuf carries the doubles as their
-bits: the writer encodes a whole batch in one compiled pass (`encode_batch`), the reader decodes with
-the protobuf runtime from the file's own FileDescriptorSet, and Foxglove plots the fields by name.
+bits: the sink's compiled record pass (`mcap_records`) writes each frame's message by `message`
+(`encode_batch`: a batch's messages as bytes), the reader decodes with the protobuf runtime from the
+file's own FileDescriptorSet, and Foxglove plots the fields by name.
 
     message Scalars {                        // SI units; _star: the thesis's scaled values
       int64 step = 1;        double t_s = 2;          double t_star = 3;
@@ -69,24 +70,9 @@ def encode_batch(
 ) -> list[bytes]:
     """The messages of B frames: steps (B,), values (B, 9) = DOUBLES + DOUBLES_LATE, slack (B,),
     swing and pull (B, K), sections (B, 2, S) = (section_tension_N, section_tension_star) or None."""
-    if not len(steps):
-        return []
-    out, ends = encode_blob(steps, values, slack, swing, pull, sections)
-    data = out[: ends[-1]].tobytes()
-    at = [0, *ends.tolist()]
-    return [data[i:j] for i, j in zip(at[:-1], at[1:], strict=True)]
-
-
-def encode_blob(
-    steps: np.ndarray,
-    values: np.ndarray,
-    slack: np.ndarray,
-    swing: np.ndarray,
-    pull: np.ndarray,
-    sections: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """`encode_batch` as one uint8 buffer holding the B messages back to back and their ends."""
     b = len(steps)
+    if not b:
+        return []
     k = swing.shape[1]
     sec = np.zeros((b, 2, 0)) if sections is None else np.ascontiguousarray(sections, dtype=float)
     out = np.empty(b * bound(k, sec.shape[2]), dtype=np.uint8)
@@ -101,7 +87,9 @@ def encode_blob(
         out,
         ends,
     )
-    return out, ends
+    data = out[: ends[-1]].tobytes()
+    at = [0, *ends.tolist()]
+    return [data[i:j] for i, j in zip(at[:-1], at[1:], strict=True)]
 
 
 @njit(cache=True)

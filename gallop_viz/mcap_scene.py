@@ -156,37 +156,22 @@ class GeometryEncoder:
         return self.encode_many([frame])[0]
 
     def encode_many(self, frames: list[Frame]) -> list[bytes]:
+        """The bytes of each frame's `geometry_scene`, by one compiled pass (`_encode_scenes`)."""
         if not frames:
             return []
-        return self.encode_arrays(
-            np.stack([f.cable_xyz for f in frames]),
-            np.stack([f.string_pivot_xyz for f in frames]),
-            np.stack([f.string_end_xyz for f in frames]),
-            np.array([f.t_s for f in frames], dtype=float),
+        cable, pivots, ends = (
+            np.ascontiguousarray(np.stack([getattr(f, name) for f in frames]), dtype=float)
+            for name in ("cable_xyz", "string_pivot_xyz", "string_end_xyz")
         )
-
-    def encode_arrays(self, cable: np.ndarray, pivots: np.ndarray, ends: np.ndarray, t_s: np.ndarray) -> list[bytes]:
-        """The bytes of B frames from their stacked arrays: cable (B, N, P, 3), string pivots and
-        ends (B, K, 3), times (B,) [s]."""
-        if not len(cable):
-            return []
-        out, ends_at = self.encode_blob(cable, pivots, ends, t_s)
-        data = out[: ends_at[-1]].tobytes()
-        at = [0, *ends_at.tolist()]
-        return [data[i:j] for i, j in zip(at[:-1], at[1:], strict=True)]
-
-    def encode_blob(
-        self, cable: np.ndarray, pivots: np.ndarray, ends: np.ndarray, t_s: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """`encode_arrays` as one uint8 buffer holding the B messages back to back and their ends."""
         b, n_spans, n_pts = cable.shape[:3]
         consts, bounds = self.layout(n_spans, pivots.shape[1])
-        cable, pivots, ends = (np.ascontiguousarray(a, dtype=float) for a in (cable, pivots, ends))
-        ns = np.rint(np.asarray(t_s, dtype=float) * 1e9).astype(np.int64)  # fmt.t_ns, vectorised
+        ns = fmt.t_ns_array([f.t_s for f in frames])
         out = np.empty(b * frame_bound(consts, n_spans, n_pts, pivots.shape[1]), dtype=np.uint8)
         ends_at = np.empty(b, dtype=np.int64)
         _encode_scenes(*bits_and_bytes(cable, pivots, ends), ns, consts, bounds, out, ends_at)
-        return out, ends_at
+        data = out[: ends_at[-1]].tobytes()
+        at = [0, *ends_at.tolist()]
+        return [data[i:j] for i, j in zip(at[:-1], at[1:], strict=True)]
 
     @functools.lru_cache(maxsize=8)  # noqa: B019 - a handful of shapes per encoder
     def layout(self, n_spans: int, n_str: int) -> tuple[np.ndarray, np.ndarray]:

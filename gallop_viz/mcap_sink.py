@@ -41,7 +41,7 @@ from .sinks import Sink
 
 
 def scalars_message(f: Frame) -> dict:
-    """The /gallop/scalars message of a frame (schema fmt.SCALARS_SCHEMA)."""
+    """The /gallop/scalars message of a frame as a dict (what `mcap_scalars.to_dict` reads back)."""
     return {
         "step": int(f.step),
         "t_s": float(f.t_s),
@@ -219,17 +219,15 @@ class McapSink(Sink):
         if pending[0].section_tension_N is not None:
             sections = np.stack([np.stack([f.section_tension_N, f.section_tension_star]) for f in pending])
         geo = (first + np.arange(b)) % self.geometry_every == 0
-        ns = np.rint(values[:, 2] * 1e9).astype(np.int64)  # fmt.t_ns, vectorised
+        ns = fmt.t_ns_array(values[:, 2])
         consts, bounds = self._encoder.layout(cable.shape[1], pivots.shape[1])
         n_sec = 0 if sections is None else sections.shape[2]
         buf, o = self.writer.reserve(mcap_records.batch_bound(b, consts, cable.shape, pivots.shape[1], n_sec))
-        ids = np.array([self.geometry, self.scalars])
-        seq = self.writer.sequence[ids]
+        ids = (self.geometry, self.scalars)
         end, channels, times, offsets, bad = mcap_records.write_frames(
             buf, o, geo, ns, values[:, 2:], values[:, 0], values[:, 1], cable, pivots, ends, swing, pull, sections,
-            consts, bounds, ids, seq,
+            consts, bounds, ids, self.writer.sequence,
         )  # fmt: skip
-        self.writer.sequence[ids] = seq
         self.writer.commit(end, channels, times, offsets)
         done = b if bad < 0 else bad
         self.geometry_frames += int(geo[:done].sum())

@@ -42,7 +42,7 @@ from numba import njit
 
 MAGIC = b"\x89MCAP0\r\n"
 COMPRESSIONS = (None, "lz4", "zstd")
-_MESSAGE_HEAD = 1 + 8 + 2 + 4 + 8 + 8  # opcode, record length, channel, sequence, log and publish time
+RECORD_HEAD = 1 + 8 + 2 + 4 + 8 + 8  # a message record: opcode, record length, channel, sequence, log/publish time
 
 
 def _compressor(name: str | None):
@@ -136,7 +136,7 @@ class McapWriter:
             return
         channels = np.asarray(channels, dtype=np.int64)
         starts, ends = np.asarray(starts, dtype=np.int64), np.asarray(ends, dtype=np.int64)
-        buf, o = self.reserve(int((ends - starts).sum()) + n * _MESSAGE_HEAD)
+        buf, o = self.reserve(int((ends - starts).sum()) + n * RECORD_HEAD)
         offsets = np.empty(n, dtype=np.int64)
         end = _put_messages(
             buf, o, channels, self.sequence, np.asarray(log_times, dtype=np.int64), blob, starts, ends, offsets
@@ -268,10 +268,22 @@ class McapWriter:
 
 
 @njit(cache=True)
-def _put_u64(d, at, v):  # pragma: no cover - compiled
-    u = np.uint64(v)
+def put_head(d, channel, sequence, t, size):  # pragma: no cover - compiled
+    """A message record's first RECORD_HEAD bytes at d[0:]: opcode, record length, channel id,
+    sequence, log time and publish time (both t), for `size` bytes of data after them."""
+    d[0] = 0x05
+    u = np.uint64(2 + 4 + 8 + 8 + size)
     for i in range(8):
-        d[at + i] = np.uint8((u >> np.uint64(8 * i)) & np.uint64(0xFF))
+        d[1 + i] = np.uint8((u >> np.uint64(8 * i)) & np.uint64(0xFF))
+    d[9] = np.uint8(channel & 0xFF)
+    d[10] = np.uint8((channel >> 8) & 0xFF)
+    for i in range(4):
+        d[11 + i] = np.uint8((sequence >> (8 * i)) & 0xFF)
+    ut = np.uint64(t)
+    for i in range(8):
+        byte = np.uint8((ut >> np.uint64(8 * i)) & np.uint64(0xFF))
+        d[15 + i] = byte
+        d[23 + i] = byte
 
 
 @njit(cache=True)
@@ -283,20 +295,12 @@ def _put_messages(out, o, channels, sequence, times, blob, starts, ends, offsets
         offsets[k] = o
         src = blob[starts[k] : ends[k]]
         size = src.shape[0]
-        d = out[o : o + 31 + size]
-        d[0] = 0x05
-        _put_u64(d, 1, 2 + 4 + 8 + 8 + size)
+        d = out[o : o + RECORD_HEAD + size]
         c = channels[k]
-        s = sequence[c]
+        put_head(d, c, sequence[c], times[k], size)
         sequence[c] += 1
-        d[9] = np.uint8(c & 0xFF)
-        d[10] = np.uint8((c >> 8) & 0xFF)
-        for i in range(4):
-            d[11 + i] = np.uint8((s >> (8 * i)) & 0xFF)
-        _put_u64(d, 15, times[k])
-        _put_u64(d, 23, times[k])
-        body = d[31:]
+        body = d[RECORD_HEAD:]
         for i in range(size):
             body[i] = src[i]
-        o += 31 + size
+        o += RECORD_HEAD + size
     return o

@@ -334,12 +334,12 @@ class Simulation:
         block, row = self._block_row(self.scenario.line.n_spans, self.s.size)
         cable, ends = block.cable_xyz[row], block.string_end_xyz[row]
         swing, pull = block.string_swing_deg[row], block.support_pull_N[row]
-        head, tail = consts
+        head, tail, e_scale = consts
         integral, drift, work = frame_nb.frame_arrays(
             np.ascontiguousarray(v), np.ascontiguousarray(w), *head[:3], T, *head[3:], t_star, self.work_star, *tail,
             cable, ends, swing, pull,
         )  # fmt: skip
-        T_ref, e_scale = st.T_ref, self._e_scale
+        T_ref = st.T_ref
         pull *= T_ref
         Tp = max(T, 0.0)
         E = float(integral + 0.5 * self.Lambda * Tp * Tp)
@@ -366,9 +366,9 @@ class Simulation:
             block_row=(block, row),
         )
 
-    def _frame_constants(self) -> tuple[tuple, tuple]:
-        """The arguments of `frame_nb.frame_arrays` that do not change during a run: those before T*
-        and those between t* and the work (after it)."""
+    def _frame_constants(self) -> tuple[tuple, tuple, float]:
+        """What does not change during a run: the arguments of `frame_nb.frame_arrays` before T* and
+        those after the work, and the energy scale [J]."""
         st, p, g = self.statics, self.scenario.line, self.geometry
         N = p.n_spans
         forced = self.forcing is not None
@@ -378,10 +378,9 @@ class Simulation:
             Y0 = Z0 = np.zeros((1, 1))
             fz0 = fy0 = 0.0
             rate = np.full(N, 8.0 * st.mu)
-        self._e_scale = st.energy_scale_J
         head = (N, forced, np.ascontiguousarray(self.scheme.ds_rows[:N]), st.sigma, self.lengths, self.s, st.L)
         head += (st.x_scale_m, st.y_scale_m, p.string_length, np.ascontiguousarray(g.tower_top[:, 0]), rate, st.mu)
-        return head, (Y0, Z0, fz0, fy0)
+        return head, (Y0, Z0, fz0, fy0), st.energy_scale_J
 
     def _block_row(self, n_spans: int, n_points: int) -> tuple[FrameBlock, int]:
         """The FrameBlock and row for the next frame: a new block (of ~1 MB, at most 256 frames) when

@@ -102,9 +102,9 @@ def first_bad(frames):
     out = np.empty(mcap_records.batch_bound(len(frames), consts, arrays[0].shape, arrays[1].shape[1], 0), np.uint8)
     geo = np.ones(len(frames), dtype=bool)
     ns = np.arange(len(frames))
-    ids, seq = np.array([1, 2]), np.zeros(2, dtype=np.int64)
+    ids, sequence = (1, 2), np.zeros(3, dtype=np.int64)  # next sequence number by channel id, as McapWriter keeps it
     return mcap_records.write_frames(
-        out, 0, geo, ns, v[:, 2:], v[:, 0], v[:, 1], *arrays, None, consts, bounds, ids, seq
+        out, 0, geo, ns, v[:, 2:], v[:, 0], v[:, 1], *arrays, None, consts, bounds, ids, sequence
     )[-1]
 
 
