@@ -63,6 +63,31 @@ def track(stats, Ts: np.ndarray, n_first: int, dt: float, slack_since: float | N
     return slack_since
 
 
+def unloaded_events(stats, first: np.ndarray, n: int, dt: float, unloaded: np.ndarray) -> None:
+    """Record the supports first pulling upwards in the steps after step n (first[s]: the index of that
+    step, -1 none), each support once a run (unloaded)."""
+    if first.size and max(first.tolist()) >= 0:
+        for i, s in sorted((int(i), int(s)) for s, i in enumerate(first) if i >= 0 and not unloaded[s]):
+            stats.unloaded_events.append(((n + i + 1) * dt, s + 1))
+            unloaded[s] = True
+
+
+def stop(sim, status: int, n: int, done: int, T: float) -> None:
+    """Raise the error of a compiled advance from step n that stopped (status 1: unstable, 2: non-finite)
+    after `done` good steps (T the tension after them), with the run statistics at the stop."""
+    stats, dt, st = sim.stats, sim.dt_star, sim.statics
+    t = (n + done) * dt
+    stats.steps, stats.t_star = n + done, t
+    if status == 1:
+        c = np.sqrt(max(T, 0.0))
+        limit, ds_min = sim.scheme.cfl_limit, sim.scheme.ds_min
+        raise StabilityError(
+            f"tension {T * st.T_ref:.5g} N at t = {st.seconds(t):.4g} s makes c dt/ds = "
+            f"{c * dt / ds_min:.3g} > {limit:g}: reduce the time step"
+        )
+    raise SimulationError(f"non-finite tension at t = {st.seconds(t + dt):.4g} s (step {n + done + 1})")
+
+
 def frames(sim) -> Iterator[Frame]:
     """`Simulation.frames` for a run that `applies`."""
     st, stats, scheme = sim.statics, sim.stats, sim.scheme
@@ -95,23 +120,10 @@ def frames(sim) -> Iterator[Frame]:
             sim.work_star, sim.loss_star = float(acc[0]), float(acc[1])
         done = Ts.size - (status == 2)
         slack_since = track(stats, Ts[:done], n + 1, dt, slack_since)
-        if first.size and max(first.tolist()) >= 0:
-            for i, s in sorted((int(i), int(s)) for s, i in enumerate(first) if i >= 0 and not unloaded[s]):
-                stats.unloaded_events.append(((n + i + 1) * dt, s + 1))
-                unloaded[s] = True
-        if status == 1:
+        unloaded_events(stats, first, n, dt, unloaded)
+        if status != 0:
             T = float(Ts[-1]) if done else T
-            t = (n + done) * dt
-            stats.steps, stats.t_star = n + done, t
-            c = np.sqrt(max(T, 0.0))
-            raise StabilityError(
-                f"tension {T * st.T_ref:.5g} N at t = {st.seconds(t):.4g} s makes c dt/ds = "
-                f"{c * dt / scheme.ds_min:.3g} > {limit:g}: reduce the time step"
-            )
-        if status == 2:
-            t = (n + done) * dt
-            stats.steps, stats.t_star = n + done, t
-            raise SimulationError(f"non-finite tension at t = {st.seconds(t + dt):.4g} s (step {n + done + 1})")
+            stop(sim, status, n, done, T)
         n += k
         T = float(Ts[-1])
     if slack_since is not None:

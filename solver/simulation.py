@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from . import compiled_loop, frame_nb, model, schemes
+from . import block_loop, compiled_loop, frame_nb, model, schemes
 from .errors import InputError, SimulationError, StabilityError
 from .forcing import Forcing, energy_star_3d
 from .frames import Frame, FrameBlock, LineGeometry, RunInfo
@@ -385,14 +385,20 @@ class Simulation:
     def _block_row(self, n_spans: int, n_points: int) -> tuple[FrameBlock, int]:
         """The FrameBlock and row for the next frame: a new block (of ~1 MB, at most 256 frames) when
         the last is full. Frames are views of their block's rows, so sinks take a batch without copies."""
+        block, row, _ = self._block_rows(n_spans, n_points, 1)
+        self._row = row
+        return block, row
+
+    def _block_rows(self, n_spans: int, n_points: int, count: int) -> tuple[FrameBlock, int, int]:
+        """(block, first row, rows free from it, at most count) for the next frames; the caller sets
+        `self._row` to the last row it used."""
         block, row = getattr(self, "_block", None), getattr(self, "_row", 0) + 1
         if block is None or row >= block.rows:
             rows = int(np.clip(2**20 // (8 * 3 * n_spans * n_points + 1), 1, 256))
             block, row = FrameBlock.empty(rows, n_spans, n_points, n_spans - 1), 0
             block.string_pivot_xyz[:] = self.geometry.tower_top[1:-1]  # the pivots never move
             self._block = block
-        self._row = row
-        return block, row
+        return block, row, min(count, block.rows - row)
 
     def _kick(self, t_star: float, tau: float) -> None:
         work, loss = self.forcing.kick(self.scheme, t_star, tau)
@@ -403,6 +409,9 @@ class Simulation:
     def frames(self) -> Iterator[Frame]:
         """Step to the end time, yielding a frame at step 0, every `every_steps` steps and at the
         last step. Raises SimulationError (after the last good frame) on non-finite values."""
+        if block_loop.applies(self):  # steps and frames of a block of frames in one compiled call
+            yield from block_loop.frames(self)
+            return
         if compiled_loop.applies(self):  # steps between frames in compiled code
             yield from compiled_loop.frames(self)
             return

@@ -16,9 +16,9 @@ import math
 import numpy as np
 import pytest
 
-from solver import Simulation, compiled_loop, forcing_nb, load_scenario
+from solver import Simulation, block_loop, compiled_loop, forcing_nb, load_scenario
 from solver.errors import StabilityError
-from solver.schemes import ader, ader3_source_nb, ader_source_nb, kernels
+from solver.schemes import ader, ader3_frames_nb, ader3_source_nb, ader_source_nb, kernels
 from solver.schemes.reconstruct import stencil_matrices
 
 from .fast_kernels import assert_forced_runs_agree, close
@@ -111,22 +111,29 @@ def test_unstable_step_raises_as_general(monkeypatch):
 
 
 def test_switch_selects_the_kernel(monkeypatch):
-    """GALLOP_ADER3_FAST=0 (or Strang splitting) runs the general kernel; the default the fused one."""
+    """GALLOP_ADER3_FAST=0 (or Strang splitting) runs the general kernel; the default the fused one, in
+    blocks of frames (`ader3_frames_nb.advance_frames`) or, with GALLOP_FRAME_BLOCKS=0, frame by frame."""
     calls = []
-    real = ader3_source_nb.advance
 
-    def spy(*args):
-        calls.append(1)
-        return real(*args)
+    def spy(module, name):
+        real = getattr(module, name)
+        monkeypatch.setattr(module, name, lambda *args: calls.append(name) or real(*args))
 
-    monkeypatch.setattr(ader3_source_nb, "advance", spy)
-    for which, method, used in (("fast", None, True), ("general", None, False), ("fast", "strang", False)):
+    spy(ader3_source_nb, "advance")
+    spy(ader3_frames_nb, "advance_frames")
+    for which, method, blocks, used in (
+        ("fast", None, "1", "advance_frames"),
+        ("fast", None, "0", "advance"),
+        ("general", None, "1", None),
+        ("fast", "strang", "1", None),
+    ):
         calls.clear()
+        monkeypatch.setenv(block_loop.ENV, blocks)
         sim = _sim(monkeypatch, _wind(cells_per_span=12, t_end_s=0.5, every_steps=10), which)
         if method is not None:
             sim.scheme.source_method = method
         list(sim.frames())
-        assert bool(calls) == used
+        assert set(calls) == ({used} if used else set())
 
 
 @pytest.mark.parametrize("T", [0.9, -0.3])
@@ -194,5 +201,33 @@ def test_forces_match_the_general_force(aero):
     ader3_source_nb._forces(Y, Z, FY, FZ, A, SP, aero_args, prm)
     ref = np.array([forcing_nb._force(y, z, aero_args, prm) for y, z in zip(Y, Z, strict=True)])
     scale = np.max(np.abs(ref)) + abs(prm[8]) + abs(prm[9])  # the total force's size
+    assert np.max(np.abs(FY - ref[:, 0])) <= 1e-14 * scale
+    assert np.max(np.abs(FZ - ref[:, 1])) <= 1e-14 * scale
+
+
+@pytest.mark.parametrize("knots", [13, 37])
+def test_forces_pieces_selected_as_searched(knots):
+    """The table's pieces evaluated at all points and selected (at most 16 pieces in a call) give the
+    numbers of the search per point (one point a call: one piece; a 37-knot table over all angles: more
+    than 16 pieces, the search), bit for bit, and `forcing_nb._force` to 1e-14."""
+    from scipy.interpolate import CubicSpline
+
+    f = Simulation(load_scenario("gallop-thesis-10ms").with_overrides(cells_per_span=8, t_end_s=0.1)).forcing
+    _, prm = f._nb_args
+    xs = np.linspace(-math.pi, math.pi, knots)
+    cl, cd = CubicSpline(xs, 0.4 * np.sin(3 * xs)), CubicSpline(xs, 1.1 + 0.2 * np.cos(xs))
+    aero = (forcing_nb.TABLE, xs, np.ascontiguousarray(cl.c), np.ascontiguousarray(cd.c), np.zeros(1), np.zeros(1))
+    rng = np.random.default_rng(5)
+    Y, Z = rng.uniform(-8.0, 8.0, 3000), rng.uniform(-8.0, 8.0, 3000)  # every direction of the relative wind
+    FY, FZ, A, SP = (np.empty(Y.size) for _ in range(4))
+    ader3_source_nb._forces(Y, Z, FY, FZ, A, SP, aero, prm)
+    one = np.empty((Y.size, 2))
+    for p in range(Y.size):
+        fy, fz, a, sp = (np.empty(1) for _ in range(4))
+        ader3_source_nb._forces(Y[p : p + 1], Z[p : p + 1], fy, fz, a, sp, aero, prm)
+        one[p] = fy[0], fz[0]
+    assert np.array_equal(FY, one[:, 0]) and np.array_equal(FZ, one[:, 1])
+    ref = np.array([forcing_nb._force(y, z, aero, prm) for y, z in zip(Y, Z, strict=True)])
+    scale = np.max(np.abs(ref)) + abs(prm[8]) + abs(prm[9])
     assert np.max(np.abs(FY - ref[:, 0])) <= 1e-14 * scale
     assert np.max(np.abs(FZ - ref[:, 1])) <= 1e-14 * scale

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from solver import Simulation, load_scenario
+from solver import Simulation, block_loop, load_scenario
 
 FIELDS = ("cable_xyz", "string_end_xyz", "string_swing_deg", "support_pull_N", "energy_J", "y_drift_star", "work_in_J")
 
@@ -35,7 +35,10 @@ def _worst(sc) -> dict[str, float]:
     ],
     ids=["slack", "wind", "unequal-spans"],
 )
-def test_compiled_frame_equals_numpy_frame(sc):
+def test_compiled_frame_equals_numpy_frame(monkeypatch, sc):
+    # the numpy frame is built from the solver's state at the frame: frame by frame (in blocks of frames
+    # the state runs ahead; those frames equal these bit for bit, tests/test_frame_blocks.py)
+    monkeypatch.setenv(block_loop.ENV, "0")
     worst = _worst(sc)
     assert max(worst.values()) < 1e-13, worst
     assert worst["cable_xyz"] == 0.0  # the same operations in the same order

@@ -26,13 +26,14 @@ way `ader3_nb` rewrites the unforced step:
 
 The aerodynamic force (`_forces`) is `forcing_nb._force`'s arithmetic but for |V_r| = sqrt(V_ry^2 +
 V_rz^2) instead of hypot and `atan2` (Cephes' atan, branch-free, so the angle loop vectorises) instead of
-libm's: both the same to an ulp or two (tested), so the forces agree to ~1e-16 of their size; the table
-piece search starts from a precomputed spacing and ends on the same piece. Results agree with
+libm's: both the same to an ulp or two (tested), so the forces agree to ~1e-16 of their size; a table's
+pieces are evaluated piece by piece at all points and selected (vectorises; the same piece as the search
+per point). Results agree with
 `ader_source_nb.advance_ader` (PREDICTOR) and the numpy `Ader.step_forced` to round-off, ~1e-14 relative
 over hundreds of steps (tests/test_ader3_forced_fast.py). Rows: 2N (N vertical, then N across-line), one
 cell size and boundary rate per row, Lambda (n_tension) a float. Measured (bench/sweep_bench.py --step):
-4.5x the general kernel's step at 2 spans x 40 cells; the force evaluations (2,160 per step, ~10 ns each)
-are two thirds of it.
+4.5x the general kernel's step at 2 spans x 40 cells with the force evaluations (2,160 per step) at ~17 ns
+each, two thirds of the step; ~8 ns each since the pieces are selected (bench/forces_bench.py).
 """
 
 from __future__ import annotations
@@ -117,12 +118,26 @@ def atan2(y, x):  # pragma: no cover - compiled
     return 0.0 if (y == 0.0 and x == 0.0) else t
 
 
+@njit(cache=True, inline="always")
+def _piece(xs, a, top):  # pragma: no cover - compiled
+    """The table piece of a (x0 <= a <= xK): the largest lo <= top with xs[lo] <= a."""
+    lo = 0
+    while lo < top and xs[lo + 1] <= a:
+        lo += 1
+    return lo
+
+
 @njit(cache=True, error_model="numpy")
 def _forces(Y, Z, FY, FZ, A, SP, aero, prm):  # pragma: no cover - compiled
     """FY, FZ = the dynamic force (f_y - f_y0, f_z - f_z0) at scaled velocities Y (across), Z (vertical) of
     flat arrays (`forcing_nb._force`, with |V_r| = sqrt(V_ry^2 + V_rz^2) for hypot and `atan2` above for
-    math.atan2: the same to an ulp); A, SP: scratch. First a vectorised loop (angle, speed), then the
-    coefficients by `forcing_nb._coeffs`' arithmetic (one piece search for both table curves)."""
+    math.atan2: the same to an ulp); A, SP: scratch. Loops that vectorise: the speeds and angles (clamped
+    to the table), their range; then, when the angles fall in at most 16 pieces of a cubic table, each of
+    those pieces evaluated at every point and taken where the angle is past its first knot (~1 ns a
+    piece and point; the pieces in increasing order, so a point ends with the piece of the scalar
+    search: the same numbers). A search per point and its gathers do not vectorise and mispredict (the
+    angles hop between pieces: alpha0 often sits on a knot), 20-30 ns a point here (bench/forces_bench.py);
+    it is kept for wider ranges. The forces last."""
     kind, xs, ccl, ccd, pcl, pcd = aero
     alpha_ref, U, rho, d, alpha0, c_star, vel_scale, force_scale, fy0, fz0 = prm
     n = Y.size
@@ -131,13 +146,13 @@ def _forces(Y, Z, FY, FZ, A, SP, aero, prm):  # pragma: no cover - compiled
             FY[p] = 0.0
             FZ[p] = 0.0
         return
-    for p in range(n):
-        vry = U - vel_scale * Y[p]
-        vrz = -(vel_scale * Z[p])
-        SP[p] = math.sqrt(vry * vry + vrz * vrz)
-        A[p] = alpha0 + atan2(vrz, vry)
     qd = 0.5 * rho * d
     if kind == POLYNOMIAL:
+        for p in range(n):
+            vry = U - vel_scale * Y[p]
+            vrz = -(vel_scale * Z[p])
+            SP[p] = math.sqrt(vry * vry + vrz * vrz)
+            A[p] = alpha0 + atan2(vrz, vry)
         for p in range(n):
             vry = U - vel_scale * Y[p]
             vrz = -(vel_scale * Z[p])
@@ -148,25 +163,48 @@ def _forces(Y, Z, FY, FZ, A, SP, aero, prm):  # pragma: no cover - compiled
         return
     x0, xK = xs[0], xs[xs.size - 1]
     top = xs.size - 2
-    inv_h = (xs.size - 1) / (xK - x0)
-    K = ccl.shape[0]
     for p in range(n):
         vry = U - vel_scale * Y[p]
         vrz = -(vel_scale * Z[p])
-        a = min(max(A[p], x0), xK)
-        lo = min(max(int((a - x0) * inv_h), 0), top)  # a guess for equal spacing, then moved
-        while lo > 0 and xs[lo] > a:
-            lo -= 1
-        while lo < top and xs[lo + 1] <= a:
-            lo += 1
-        s = a - xs[lo]
-        if K == 4:  # cubic pieces: `_poly` unrolled
-            z2 = s * s
-            z3 = z2 * s
-            cl = ((ccl[3, lo] + ccl[2, lo] * s) + ccl[1, lo] * z2) + ccl[0, lo] * z3
-            cd = ((ccd[3, lo] + ccd[2, lo] * s) + ccd[1, lo] * z2) + ccd[0, lo] * z3
-        else:
-            cl, cd = _poly(ccl, lo, s), _poly(ccd, lo, s)
+        SP[p] = math.sqrt(vry * vry + vrz * vrz)
+        A[p] = min(max(alpha0 + atan2(vrz, vry), x0), xK)
+    a_min = xK
+    a_max = x0
+    for p in range(n):
+        a_min = min(a_min, A[p])
+        a_max = max(a_max, A[p])
+    lo_min, lo_max = _piece(xs, a_min, top), _piece(xs, a_max, top)
+    if ccl.shape[0] == 4 and lo_max - lo_min < 16:  # cubic pieces, `_poly` unrolled
+        for j in range(lo_min, lo_max + 1):
+            xj = xs[j]
+            l3, l2, l1, l0 = ccl[3, j], ccl[2, j], ccl[1, j], ccl[0, j]
+            d3, d2, d1, d0 = ccd[3, j], ccd[2, j], ccd[1, j], ccd[0, j]
+            first = j == lo_min
+            for p in range(n):
+                a = A[p]
+                s = a - xj
+                z2 = s * s
+                z3 = z2 * s
+                cl = ((l3 + l2 * s) + l1 * z2) + l0 * z3
+                cd = ((d3 + d2 * s) + d1 * z2) + d0 * z3
+                take = first or a >= xj
+                FY[p] = cl if take else FY[p]  # C_L, C_D for now
+                FZ[p] = cd if take else FZ[p]
+    else:
+        inv_h = (xs.size - 1) / (xK - x0)
+        for p in range(n):
+            a = A[p]
+            lo = min(max(int((a - x0) * inv_h), 0), top)  # a guess for equal spacing, then moved
+            while lo > 0 and xs[lo] > a:
+                lo -= 1
+            while lo < top and xs[lo + 1] <= a:
+                lo += 1
+            s = a - xs[lo]
+            FY[p], FZ[p] = _poly(ccl, lo, s), _poly(ccd, lo, s)
+    for p in range(n):
+        vry = U - vel_scale * Y[p]
+        vrz = -(vel_scale * Z[p])
+        cl, cd = FY[p], FZ[p]
         q = qd * SP[p]
         FY[p] = q * (cd * vry - cl * vrz) * force_scale - fy0
         FZ[p] = q * (cd * vrz + cl * vry) * force_scale - fz0
@@ -509,10 +547,9 @@ def advance(v, w, cv, cw, C, T, n0, n, dt, ds, rate, S0, n_tension, limit, n_pul
     return done, status
 
 
-def advance_forced(scheme, T: float, n0: int, n: int, dt: float, S0: float, limit: float, n_pull: int, forcing, acc):
-    """`Ader.advance_forced` of ader3 with the sources in the predictor (called from there): `advance` with
-    the scheme's state, its arguments that stay the same kept on the scheme (for dt, the forcing, the
-    boundary rates); acc = [work, loss] accumulated in place. Returns as `Ader.advance`."""
+def static_args(scheme, dt: float, forcing) -> tuple:
+    """The arguments of `advance` that stay the same from call to call (C, ds, rates, n_tension, tabs,
+    ft, N, aero, prm), kept on the scheme for dt, the forcing and the boundary rates."""
     rates = scheme._rates()
     cached = scheme.__dict__.get("_ader3_forced")
     if cached is None or cached[0][0] != dt or cached[0][1] is not forcing or cached[0][2] is not rates:
@@ -522,7 +559,14 @@ def advance_forced(scheme, T: float, n0: int, n: int, dt: float, S0: float, limi
         static = (stencil_matrices(M), scheme.ds_rows, rates, float(scheme.tension_spans), scheme._tabs(dt), tables(dt),
                   forcing.n_spans, aero, prm)  # fmt: skip
         scheme._ader3_forced = cached = ((dt, forcing, rates), static)
-    C, ds, rates, n_tension, tabs, ft, N, aero, prm = cached[1]
+    return cached[1]
+
+
+def advance_forced(scheme, T: float, n0: int, n: int, dt: float, S0: float, limit: float, n_pull: int, forcing, acc):
+    """`Ader.advance_forced` of ader3 with the sources in the predictor (called from there): `advance` with
+    the scheme's state, its arguments that stay the same kept on the scheme (for dt, the forcing, the
+    boundary rates); acc = [work, loss] accumulated in place. Returns as `Ader.advance`."""
+    C, ds, rates, n_tension, tabs, ft, N, aero, prm = static_args(scheme, dt, forcing)
     shape = scheme.v.shape + (M,)
     cv, cw, Ts = np.empty(shape), np.empty(shape), np.empty(n)
     first = np.empty(max(n_pull - 1, 0), dtype=np.int64)

@@ -1,0 +1,133 @@
+"""Forced ader3 in blocks of frames (`solver/block_loop.py`, `ader3_frames_nb.advance_frames`) against the
+per-frame compiled loop (`compiled_loop.frames`, GALLOP_FRAME_BLOCKS=0): the same compiled functions on
+the same numbers, so frames, statistics, errors and the final state agree bit for bit."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from solver import Simulation, block_loop, load_scenario
+from solver.errors import SimulationError, StabilityError
+from solver.scenario import parse_scenario, scenario_to_dict
+from solver.schemes import kernels
+
+pytest.importorskip("numba")
+
+
+def _run(monkeypatch, sc, blocks: bool, stop_after: int | None = None, tweak=None):
+    monkeypatch.setenv(kernels.ENV, "numba")
+    monkeypatch.setenv(block_loop.ENV, "1" if blocks else "0")
+    sim = Simulation(sc)
+    if tweak is not None:
+        tweak(sim)
+    assert block_loop.applies(sim) == blocks
+    frames, error = [], None
+    try:
+        for f in sim.frames():
+            frames.append(f)
+            if stop_after is not None and len(frames) == stop_after:
+                break
+    except (StabilityError, SimulationError) as exc:
+        error = f"{type(exc).__name__}: {exc}"
+    return sim, frames, error
+
+
+def _same_frames(fa, fb) -> None:
+    assert len(fa) == len(fb) > 0
+    for x, y in zip(fa, fb, strict=True):
+        for fld in dataclasses.fields(x):
+            if not fld.compare:
+                continue
+            u, v = getattr(x, fld.name), getattr(y, fld.name)
+            if isinstance(u, np.ndarray) or isinstance(v, np.ndarray):
+                assert np.array_equal(u, v), (x.step, fld.name)
+            else:
+                assert u == v, (x.step, fld.name, u, v)
+
+
+def _compare(monkeypatch, sc, **kw):
+    a, fa, ea = _run(monkeypatch, sc, True, **kw)
+    b, fb, eb = _run(monkeypatch, sc, False, **kw)
+    _same_frames(fa, fb)
+    assert ea == eb
+    sa, sb = dataclasses.asdict(a.stats), dataclasses.asdict(b.stats)
+    sa.pop("solver_wall_s"), sb.pop("solver_wall_s")
+    assert sa == sb
+    return a, b, fa, ea
+
+
+def _wind(**kw):
+    return load_scenario("gallop-thesis-10ms").with_overrides(**({"t_end_s": 6.0} | kw))
+
+
+def _slack_case():
+    """thesis-15m (released from 15 m: goes slack, unloads a string) in the 10 m/s wind with damping."""
+    w = scenario_to_dict(load_scenario("gallop-thesis-10ms"))
+    d = scenario_to_dict(load_scenario("thesis-15m"))
+    d |= {"wind": w["wind"], "damping": w["damping"], "numerics": w["numerics"] | {"cells_per_span": 20}}
+    d["line"]["diameter_m"] = w["line"]["diameter_m"]
+    return parse_scenario(d, "slack-in-wind")
+
+
+@pytest.mark.parametrize("every", [1, 3, 7])
+def test_blocks_match_frame_by_frame(monkeypatch, every):
+    """Frames (every field, the block rows' arrays), statistics, state and accumulators bit for bit."""
+    a, b, frames, _ = _compare(monkeypatch, _wind(every_steps=every))
+    assert len(frames) > 20
+    assert np.array_equal(a.scheme.v, b.scheme.v) and np.array_equal(a.scheme.w, b.scheme.w)
+    assert a.scheme.t_star == b.scheme.t_star
+    assert (a.work_star, a.loss_star) == (b.work_star, b.loss_star) and a.work_star > 0.0
+    # the frames' arrays are rows of the FrameBlocks: several blocks, views of their rows
+    blocks = {id(f.block_row[0]) for f in frames[1:]}
+    assert all(f.cable_xyz.base is not None for f in frames[1:])
+    assert len(blocks) >= 1
+
+
+def test_calls_and_blocks_split_the_frames(monkeypatch):
+    """A call capped at a few frames and blocks of a few rows: frames cross both boundaries unchanged."""
+    monkeypatch.setattr(block_loop, "MAX_CELL_STEPS", 500)
+    a, _, frames, _ = _compare(monkeypatch, _wind(every_steps=2))
+    assert len({id(f.block_row[0]) for f in frames[1:]}) == 1  # 2 spans x 41 points: one 256-row block
+    monkeypatch.setattr(block_loop, "MAX_CELL_STEPS", 100_000)
+    sc = _wind(every_steps=1, t_end_s=30.0)
+    _, _, frames, _ = _compare(monkeypatch, sc)
+    assert len({id(f.block_row[0]) for f in frames[1:]}) >= 3  # more than 256 frames: several blocks
+
+
+def test_slack_and_unloaded_strings(monkeypatch):
+    """Slack intervals (one open at a frame is reported with it), unloaded supports: the same records."""
+    a, _, frames, _ = _compare(monkeypatch, _slack_case())
+    assert a.stats.slack_intervals_star and a.stats.unloaded_events
+    assert any(f.slack for f in frames)
+
+
+def test_unstable_and_non_finite_stop_alike(monkeypatch):
+    """A time step beyond the limit and a state made non-finite: the same frames before, the same error."""
+
+    def faster(sim):  # c dt/ds just under the limit at the start: over it once the tension swings up
+        courant = np.sqrt(sim.T0) * sim.dt_star / sim.scheme.ds_min
+        sim.dt_star *= 0.995 * sim.scheme.cfl_limit / courant
+
+    _, _, frames, error = _compare(monkeypatch, _wind(every_steps=2, t_end_s=30.0), tweak=faster)
+    assert error.startswith("StabilityError") and len(frames) > 3
+
+    def poison(sim):
+        sim.scheme.v[1, 5] = np.nan
+
+    _, _, frames, error = _compare(monkeypatch, _wind(every_steps=2), tweak=poison)
+    assert error.startswith("SimulationError") and len(frames) == 1
+
+
+def test_consumer_that_stops_early(monkeypatch):
+    """Breaking out of the loop: the frames handed out so far are the same."""
+    _, _, frames, _ = _compare(monkeypatch, _wind(every_steps=1), stop_after=40)
+    assert len(frames) == 40
+
+
+def test_schedule():
+    assert block_loop.schedule(0, 3, 10, 100) == [3, 3, 3, 1]
+    assert block_loop.schedule(4, 3, 10, 2) == [2, 3]
+    assert block_loop.schedule(10, 3, 10, 5) == []
