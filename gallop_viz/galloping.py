@@ -97,15 +97,16 @@ def dominant_loops(d: np.ndarray, max_loops: int = MAX_LOOPS) -> tuple[int, floa
     n_pts = d.shape[1]
     s = np.linspace(0.0, 1.0, n_pts)
     n_max = max(1, min(max_loops, (n_pts - 1) // 4))
-    total = float(np.trapezoid(np.sum(d * d, axis=(0, 2)), s))
+    wts = np.full(n_pts, s[1] - s[0]) if n_pts > 1 else np.zeros(1)  # the trapezoidal rule's weights
+    wts[[0, -1]] *= 0.5
+    total = float(np.sum(d * d, axis=(0, 2)) @ wts)
     if not total > 0.0:
         return 0, 0.0
-    power = []
-    for n in range(1, n_max + 1):
-        a = 2.0 * np.trapezoid(d * np.sin(n * math.pi * s)[None, :, None], s, axis=1)  # (T, 2)
-        power.append(0.5 * float(np.sum(a * a)))
+    modes = np.sin(np.arange(1, n_max + 1)[:, None] * math.pi * s[None, :]) * wts  # (n, P)
+    a = 2.0 * np.einsum("np,tpc->ntc", modes, d)  # every mode's amplitude over time at once
+    power = 0.5 * np.sum(a * a, axis=(1, 2))
     k = int(np.argmax(power))
-    return k + 1, power[k] / total
+    return k + 1, float(power[k]) / total
 
 
 @dataclass(frozen=True)
