@@ -3,6 +3,7 @@
 Imports no viewer or recording library. Entry points: `load_scenario`, `Simulation`, `solve_statics`.
 """
 
+from . import nb_cache  # noqa: F401  first: numba's cache locators for the compiled modules
 from .errors import GallopError, InputError, SimulationError, StabilityError
 from .frames import Frame, LineGeometry, RunInfo
 from .line import LineParams, Statics, solve_statics
