@@ -6,9 +6,11 @@ Each the median of --repeat interleaved runs, in one process: the bare solver (f
 scenario's cadence, no sink), CsvSink, the Rerun file sink (RerunSink on an rr.FileSink, every frame)
 and McapSink (geometry at every frame) - the defaults of `gallop run --csv / --rrd / --mcap` - then
 McapSink with geometry at every 10th frame (`--mcap-geometry-every 10`, the goldens' cadence), McapSink
-with zstd chunks (the smaller files of the previous default; lz4 now) and all three default sinks at
-once. Also the solver's compute alone (`RunStats.solver_wall_s`: no frames), what building the frames
-costs (bare wall - compute), each sink's cost per frame and the size of the files it wrote.
+with zstd chunks (smaller files; the default is uncompressed) and all three default sinks at once.
+Also the solver's compute alone (`RunStats.solver_wall_s`: without
+the frames, but for forced ader3, whose frames are built in the compiled call with the steps:
+solver/block_loop.py), the rest of the bare run (bare wall - compute: the frames and the loop), each
+sink's cost per frame and the size of the files it wrote.
 Ratio = (wall with sink) / (bare wall), of the medians and of the fastest runs (the least disturbed by
 other work on a shared machine). Takes ~30 s for thesis-8m.
 """
@@ -89,8 +91,9 @@ def main() -> None:
     sim = Simulation(sc)
     print(f"{a.scenario}: {n} frames, {sim.n_steps} steps, {sim.scheme.name} ({sim.scheme.kernels} kernels)")
     solver = statistics.median(compute)
-    print(f"solver compute of the bare run (frame building excluded): {solver * 1e3:.1f} ms")
-    print(f"building the frames: {(bare - solver) * 1e3:.1f} ms ({(bare - solver) / n * 1e6:.0f} us per frame)\n")
+    print(f"solver compute of the bare run (RunStats.solver_wall_s): {solver * 1e3:.1f} ms")
+    rest = bare - solver
+    print(f"the rest of the bare run (frames, the loop): {rest * 1e3:.1f} ms ({rest / n * 1e6:.0f} us per frame)\n")
     print(
         "| run | wall [ms], median | ratio to bare (medians) | ratio to bare (fastest runs) "
         "| per frame over bare [us] | files [MB] |\n|---|---|---|---|---|---|"
