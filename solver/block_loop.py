@@ -3,7 +3,7 @@ builds many frames (`schemes/ader3_frames_nb.advance_frames`), Python then hands
 
 The same steps, frames and statistics as `compiled_loop.frames` (bit for bit: the same compiled
 functions on the same numbers; tests/test_frame_blocks.py), without the Python between two frames. A
-call runs at most `MAX_CELL_STEPS` cell-steps (~40 ms of a forced step here) and the frames left in the
+call runs at most `MAX_CELL_STEPS` cell-steps (20-30 ms of forced steps here) and the frames left in the
 current `FrameBlock`, so a live viewer still gets frames in small bursts and a block's frames stay
 views of its rows. The generator runs that far ahead of its consumer: a consumer that stops early
 finds the solver's state (not its frames or statistics) up to one call ahead. `solver_wall_s`
