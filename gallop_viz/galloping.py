@@ -46,7 +46,7 @@ from numba import njit
 
 from solver import Frame, RunInfo, RunStats
 from solver.errors import InputError
-from solver.frames import stacked
+from solver.frames import stacked_fields
 
 from . import galloping_nb
 from .sinks import Sink
@@ -211,7 +211,8 @@ class GallopingSink(Sink):
         frames, self._pending = self._pending, []
         if not frames:
             return
-        cable = stacked(frames, "cable_xyz").astype(float, copy=False)  # (B, N, P, 3)
+        cable, pivots, ends = stacked_fields(frames, ("cable_xyz", "string_pivot_xyz", "string_end_xyz"))
+        cable = cable.astype(float, copy=False)  # (B, N, P, 3)
         b, n_spans, n_pts = cable.shape[:3]
         yz = cable[..., 1:3]  # (B, N, P, 2)
         p = np.matmul(self._dirs, np.swapaxes(yz.reshape(b, -1, 2), 1, 2)).reshape(b, len(self._dirs), n_spans, n_pts)
@@ -232,8 +233,8 @@ class GallopingSink(Sink):
             spans = np.repeat(np.array([f.section_tension_N for f in frames], dtype=float), counts, axis=1)
         else:
             spans = np.repeat(tension[:, None], n_spans, axis=1)
-        pivots = stacked(frames, "string_pivot_xyz").astype(float, copy=False).reshape(b, -1, 3)
-        ends = stacked(frames, "string_end_xyz").astype(float, copy=False).reshape(b, -1, 3)
+        pivots = pivots.astype(float, copy=False).reshape(b, -1, 3)
+        ends = ends.astype(float, copy=False).reshape(b, -1, 3)
         clamp, swings = galloping_nb.batch_extremes(np.ascontiguousarray(cable), pivots, ends, spans)
         clamp = clamp[clamp == clamp]  # not nan: every end segment has a length along the line
         if clamp.size:

@@ -30,7 +30,7 @@ from foxglove.messages import SceneUpdate
 
 from solver import Frame, RunInfo, RunStats, Scenario
 from solver.errors import InputError, SimulationError
-from solver.frames import BLOCK_FIELDS, stacked
+from solver.frames import BLOCK_FIELDS, stacked_fields
 from solver.scenario import scenario_to_dict, scenario_to_toml
 
 from . import mcap_format as fmt
@@ -206,14 +206,14 @@ class McapSink(Sink):
     def _write_pending(self) -> None:
         """Log the frames held back, in the order (and with the bytes) of logging each as it came:
         its geometry (if it has some), then its scalars. The frames' arrays are taken as their blocks'
-        rows (`stacked`) and written as records by one compiled pass (`mcap_records`), which stops at
+        rows (`stacked_fields`) and written as records by one compiled pass (`mcap_records`), which stops at
         a frame with non-finite values: it and those after it are not written (SimulationError)."""
         pending, self._pending = self._pending, []
         if not pending:
             return
         b = len(pending)
         first = self.frames - b  # index of pending[0] in the run
-        cable, pivots, ends, swing, pull = (stacked(pending, name) for name in BLOCK_FIELDS)
+        cable, pivots, ends, swing, pull = stacked_fields(pending, BLOCK_FIELDS)
         values = _values(pending)
         sections = None
         if pending[0].section_tension_N is not None:

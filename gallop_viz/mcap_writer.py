@@ -43,6 +43,7 @@ from numba import njit
 MAGIC = b"\x89MCAP0\r\n"
 COMPRESSIONS = (None, "lz4", "zstd")
 RECORD_HEAD = 1 + 8 + 2 + 4 + 8 + 8  # a message record: opcode, record length, channel, sequence, log/publish time
+_MESSAGE_INDEX = int(Opcode.MESSAGE_INDEX)
 
 
 def _compressor(name: str | None):
@@ -170,29 +171,22 @@ class McapWriter:
         if not self._used:
             return
         records = memoryview(self._buf)[: self._used]
-        channels, times, offsets = (np.concatenate(parts) for parts in zip(*self._index, strict=True))
+        parts = self._index
+        if len(parts) == 1:
+            channels, times, offsets = parts[0]
+        else:
+            channels, times, offsets = (np.concatenate(p) for p in zip(*parts, strict=True))
         data = records if self._compress is None else self._compress(records)
         comp = self.compression.encode()
         body = 8 + 8 + 8 + 4 + 4 + len(comp) + 8 + len(data)
-        t0, t1 = int(times.min()), int(times.max())
+        buf = np.empty(15 * self.sequence.size + 16 * channels.size, dtype=np.uint8)
+        end, ids, starts, t0, t1 = _message_indexes(channels, times, offsets, self.sequence.size, buf)
         head = struct.pack("<BQQQQI", Opcode.CHUNK, body, t0, t1, self._used, zlib.crc32(records))
         head += struct.pack("<I", len(comp)) + comp + struct.pack("<Q", len(data))
         chunk_at, chunk_length = self._pos, len(head) + len(data)
-        order = np.argsort(channels, kind="stable")  # the message indexes, one per channel, by channel id
-        pairs = np.empty((len(order), 2), dtype="<u8")
-        pairs[:, 0], pairs[:, 1] = times[order], offsets[order]
-        by_channel = channels[order]
-        first = np.flatnonzero(np.concatenate([[True], by_channel[1:] != by_channel[:-1]]))
-        ids, cuts = by_channel[first], [*first.tolist(), len(order)]
-        index_offsets: dict[int, int] = {}
-        pieces = []
-        at = chunk_at + chunk_length
-        for i, c in enumerate(ids.tolist()):
-            entries = pairs[cuts[i] : cuts[i + 1]].tobytes()
-            pieces.append(struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 2 + 4 + len(entries), c, len(entries)) + entries)
-            index_offsets[c] = at
-            at += len(pieces[-1])
-        index = b"".join(pieces)
+        at = chunk_at + chunk_length + end
+        index_offsets = {c: chunk_at + chunk_length + s for c, s in zip(ids.tolist(), starts.tolist(), strict=True)}
+        index = memoryview(buf)[:end]
         self._pos += os.writev(self._fh.fileno(), [head, data, index])
         if self._pos != at:
             raise OSError(f"short write to {self._fh.name}: {self._pos - chunk_at} of {at - chunk_at} bytes")
@@ -203,7 +197,7 @@ class McapWriter:
                 chunk_start_offset=chunk_at,
                 chunk_length=chunk_length,
                 message_index_offsets=index_offsets,
-                message_index_length=len(index),
+                message_index_length=end,
                 compression=self.compression,
                 compressed_size=len(data),
                 uncompressed_size=self._used,
@@ -284,6 +278,52 @@ def put_head(d, channel, sequence, t, size):  # pragma: no cover - compiled
         byte = np.uint8((ut >> np.uint64(8 * i)) & np.uint64(0xFF))
         d[15 + i] = byte
         d[23 + i] = byte
+
+
+@njit(cache=True)
+def _message_indexes(channels, times, offsets, n_ids, out):  # pragma: no cover - compiled
+    """The chunk's MessageIndex records at out[0:], one per channel with messages, by channel id, each
+    listing (log time, offset) of its messages in record order. Returns (end, the channel ids, each
+    record's offset in out, the earliest and latest log time)."""
+    count = np.zeros(n_ids, dtype=np.int64)
+    t0, t1 = times[0], times[0]
+    for k in range(channels.shape[0]):
+        count[channels[k]] += 1
+        t0 = min(t0, times[k])
+        t1 = max(t1, times[k])
+    used = 0
+    for c in range(n_ids):
+        if count[c] > 0:
+            used += 1
+    ids = np.empty(used, dtype=np.int64)
+    starts = np.empty(used, dtype=np.int64)
+    o = 0
+    j = 0
+    for c in range(n_ids):
+        if count[c] == 0:
+            continue
+        ids[j], starts[j] = c, o
+        j += 1
+        n_bytes = 16 * count[c]
+        out[o] = _MESSAGE_INDEX
+        _put_u(out, o + 1, 2 + 4 + n_bytes, 8)
+        _put_u(out, o + 9, c, 2)
+        _put_u(out, o + 11, n_bytes, 4)
+        o += 15
+        for k in range(channels.shape[0]):
+            if channels[k] == c:
+                _put_u(out, o, times[k], 8)
+                _put_u(out, o + 8, offsets[k], 8)
+                o += 16
+    return o, ids, starts, t0, t1
+
+
+@njit(cache=True, inline="always")
+def _put_u(out, o, x, n):  # pragma: no cover - compiled
+    """x as an n-byte little-endian unsigned integer at out[o]."""
+    u = np.uint64(x)
+    for i in range(n):
+        out[o + i] = np.uint8((u >> np.uint64(8 * i)) & np.uint64(0xFF))
 
 
 @njit(cache=True)

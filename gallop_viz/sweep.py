@@ -168,11 +168,11 @@ def _serial(cases: list[Case], spec: SweepSpec) -> Iterator[tuple[Case, Any]]:
         yield c, run_case(c.data, spec.base_name, spec.base_source)
 
 
-def _worker_init() -> None:
+def _worker_init(parent: int) -> None:
     """In each pool worker: leave Ctrl-C to the main process (it stops the pool), and exit when the
-    main process is gone (killed), instead of waiting forever for work that will not come."""
+    main process (pid `parent`, taken before the worker started: a worker that starts after a kill of
+    the main process exits at once) is gone, instead of waiting forever for work that will not come."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    parent = os.getppid()
 
     def watch() -> None:
         while os.getppid() == parent:
@@ -187,7 +187,7 @@ def _pool(cases: list[Case], spec: SweepSpec, workers: int) -> Iterator[tuple[Ca
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     ctx = multiprocessing.get_context("spawn")  # no fork of a process with threads (tqdm, Dask)
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),))
     done_ok = False
     try:
         todo = iter(cases)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from operator import attrgetter
 
 import numpy as np
 
@@ -157,27 +158,52 @@ class FrameBlock:
 def stacked(frames: Sequence[Frame], name: str) -> np.ndarray:
     """`np.stack([getattr(f, name) for f in frames])`, as a view of the frames' FrameBlock rows when
     they are consecutive rows of blocks (no copy for one block, one concatenation across blocks)."""
-    runs = []
+    return stacked_fields(frames, (name,))[0]
+
+
+def stacked_fields(frames: Sequence[Frame], names: Sequence[str]) -> tuple[np.ndarray, ...]:
+    """`stacked(frames, name)` for each of names: views of the block rows where every named array of a
+    run of frames is still its block's row (else copies)."""
+    rows = [f.block_row for f in frames]
+    if rows and None not in rows:  # the usual batch, consecutive rows of one block: checked at C speed
+        block, r0 = rows[0]
+        if all(br[0] is block for br in rows) and [br[1] for br in rows] == list(range(r0, r0 + len(rows))):
+            out = []
+            for name in names:
+                whole = getattr(block, name)
+                if not all(a.base is whole for a in map(attrgetter(name), frames)):
+                    break
+                out.append(whole[r0 : r0 + len(rows)])
+            else:
+                return tuple(out)
+    runs: list[tuple[FrameBlock, int, int]] = []  # (block, first row, rows)
     j = 0
     while j < len(frames):
         br = frames[j].block_row
         if br is None:
-            return np.stack([getattr(f, name) for f in frames])
+            break
         block, r0 = br
-        whole = getattr(block, name)
+        wholes = [getattr(block, name) for name in names]
         k = j
         while k < len(frames):
-            brk = frames[k].block_row
-            if brk is None or brk[0] is not block or brk[1] != r0 + k - j or getattr(frames[k], name).base is not whole:
+            f = frames[k]
+            brk = f.block_row
+            if brk is None or brk[0] is not block or brk[1] != r0 + k - j:
+                break
+            if any(getattr(f, name).base is not whole for name, whole in zip(names, wholes, strict=True)):
                 break
             k += 1
-        if k == j:  # the frame's array is not its block's (replaced): copy all
-            return np.stack([getattr(f, name) for f in frames])
-        runs.append(whole[r0 : r0 + k - j])
+        if k == j:  # the frame's arrays are not its block's (replaced): copy
+            break
+        runs.append((block, r0, k - j))
         j = k
-    if not runs:
-        return np.stack([getattr(f, name) for f in frames])
-    return runs[0] if len(runs) == 1 else np.concatenate(runs)
+    if j < len(frames) or not runs:
+        return tuple(np.stack([getattr(f, name) for f in frames]) for name in names)
+    out = []
+    for name in names:
+        parts = [getattr(block, name)[r0 : r0 + n] for block, r0, n in runs]
+        out.append(parts[0] if len(parts) == 1 else np.concatenate(parts))
+    return tuple(out)
 
 
 @dataclass(frozen=True)

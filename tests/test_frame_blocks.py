@@ -131,3 +131,28 @@ def test_schedule():
     assert block_loop.schedule(0, 3, 10, 100) == [3, 3, 3, 1]
     assert block_loop.schedule(4, 3, 10, 2) == [2, 3]
     assert block_loop.schedule(10, 3, 10, 5) == []
+
+
+def test_stacked_fields_views_copies_and_values(monkeypatch):
+    """`stacked_fields`: the block rows as views for consecutive rows of one block, one concatenation
+    across blocks, copies when a frame's array was replaced or a frame has no block; always the values of
+    `np.stack`."""
+    from solver.frames import BLOCK_FIELDS, stacked, stacked_fields
+
+    _, frames, _ = _run(monkeypatch, _wind(every_steps=1, t_end_s=24.0), True)
+    names = BLOCK_FIELDS
+    blocks = [f.block_row[0] for f in frames[1:]]
+    cut = next(i for i in range(1, len(blocks)) if blocks[i] is not blocks[i - 1]) + 1  # first frame of block 2
+
+    def check(batch, views: bool):
+        got = stacked_fields(batch, names)
+        for name, a in zip(names, got, strict=True):
+            assert np.array_equal(a, np.stack([getattr(f, name) for f in batch]))
+            assert np.array_equal(a, stacked(batch, name))
+            assert (a.base is getattr(batch[0].block_row[0], name)) == views, name
+
+    check(frames[5:40], views=True)
+    check(frames[cut - 10 : cut + 10], views=False)  # two blocks: concatenated
+    moved = dataclasses.replace(frames[7], cable_xyz=frames[7].cable_xyz.copy())  # the same block_row
+    check([*frames[5:7], moved, *frames[8:12]], views=False)
+    check([*frames[5:7], dataclasses.replace(frames[7], block_row=None)], views=False)
