@@ -18,6 +18,7 @@ import json
 import math
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -170,9 +171,18 @@ def _serial(cases: list[Case], spec: SweepSpec) -> Iterator[tuple[Case, Any]]:
 
 def _worker_init(parent: int) -> None:
     """In each pool worker: leave Ctrl-C to the main process (it stops the pool), and exit when the
-    main process (pid `parent`, taken before the worker started: a worker that starts after a kill of
-    the main process exits at once) is gone, instead of waiting forever for work that will not come."""
+    main process (pid `parent`, taken before the worker started) is gone, instead of waiting forever for
+    work that will not come: on Linux the kernel kills the worker with its parent (PR_SET_PDEATHSIG);
+    everywhere a thread checks the parent every 0.5 s (and at once: a worker that starts after a kill
+    of the main process exits)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG = 1
+        except (OSError, AttributeError):
+            pass
 
     def watch() -> None:
         while os.getppid() == parent:
