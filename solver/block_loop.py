@@ -71,10 +71,10 @@ def frames(sim) -> Iterator[Frame]:
     if slack_since is not None:
         stats.slack_intervals_star.pop()
     start = time.perf_counter()
-    head, tail, e_scale = sim._frame_consts = getattr(sim, "_frame_consts", None) or sim._frame_constants()
+    head, tail, _ = sim._frame_consts_cached()
     C, ds, rates, n_tension, tabs, ft, N, aero, prm = ader3_source_nb.static_args(scheme, dt, sim.forcing)
     pR, pL = scheme._node_powers
-    T_ref, omega, Lam = st.T_ref, st.omega_ref, sim.Lambda
+    T_ref = st.T_ref
     cap = max(1, MAX_CELL_STEPS // (scheme.v.size * every))
     n = 0
     while n < n_steps:
@@ -111,14 +111,7 @@ def frames(sim) -> Iterator[Frame]:
             T, integral, drift, work, loss = values[f]
             stats.steps, stats.t_star = n, n * dt
             t_star = n * dt
-            Tp = max(T, 0.0)
-            E = integral + 0.5 * Lam * Tp * Tp
-            frame = Frame(t_star=t_star, step=n, t_s=t_star / omega, tension_N=Tp * T_ref, tension_star=T,
-                          energy_J=E * e_scale, energy_star=E, slack=T <= 0.0, cable_xyz=cable[f],
-                          string_pivot_xyz=block.string_pivot_xyz[row0 + f], string_end_xyz=ends[f],
-                          string_swing_deg=swing[f], support_pull_N=pull[f], y_drift_star=drift,
-                          work_in_J=work * e_scale, damping_loss_J=loss * e_scale,
-                          block_row=(block, row0 + f))  # fmt: skip
+            frame = sim._frame_of_row(n, t_star, T, integral, drift, work, loss, block, row0 + f)
             solver_wall += time.perf_counter() - start
             if slack_since is not None:  # report the open interval up to now
                 stats.slack_intervals_star.append([slack_since, t_star])

@@ -326,26 +326,29 @@ class Simulation:
 
     def _frame_nb(self, step: int, t_star: float, T: float) -> Frame:
         """`frame` with the arrays built in one compiled call (`solver.frame_nb`, same formulas)."""
-        st = self.statics
-        consts = getattr(self, "_frame_consts", None)
-        if consts is None:
-            consts = self._frame_consts = self._frame_constants()
+        head, tail, _ = self._frame_consts_cached()
         v, w = self.scheme.nodes()
         block, row = self._block_row(self.scenario.line.n_spans, self.s.size)
-        cable, ends = block.cable_xyz[row], block.string_end_xyz[row]
-        swing, pull = block.string_swing_deg[row], block.support_pull_N[row]
-        head, tail, e_scale = consts
         integral, drift, work = frame_nb.frame_arrays(
             np.ascontiguousarray(v), np.ascontiguousarray(w), *head[:3], T, *head[3:], t_star, self.work_star, *tail,
-            cable, ends, swing, pull,
+            block.cable_xyz[row], block.string_end_xyz[row], block.string_swing_deg[row], block.support_pull_N[row],
         )  # fmt: skip
+        block.support_pull_N[row] *= self.statics.T_ref
+        return self._frame_of_row(step, t_star, T, integral, drift, work, self.loss_star, block, row)
+
+    def _frame_of_row(self, step: int, t_star: float, T: float, integral: float, drift: float, work: float,
+                      loss: float, block: FrameBlock, row: int) -> Frame:  # fmt: skip
+        """The Frame of block row `row`, filled by `frame_nb.frame_arrays` (pulls already in newtons),
+        from its scaled results: the energy integral, the largest drift, the work since t = 0 and the
+        damping loss (both counted for forced runs only)."""
+        st = self.statics
+        e_scale = self._frame_consts_cached()[2]
         T_ref = st.T_ref
-        pull *= T_ref
         Tp = max(T, 0.0)
         E = float(integral + 0.5 * self.Lambda * Tp * Tp)
         work_J = loss_J = 0.0
         if self.forcing is not None:
-            work_J, loss_J = work * e_scale, self.loss_star * e_scale
+            work_J, loss_J = work * e_scale, loss * e_scale
         return Frame(
             step,
             t_star / st.omega_ref,  # st.seconds
@@ -355,16 +358,23 @@ class Simulation:
             E * e_scale,
             E,
             T <= 0.0,
-            cable,
+            block.cable_xyz[row],
             block.string_pivot_xyz[row],
-            ends,
-            swing,
-            pull,
+            block.string_end_xyz[row],
+            block.string_swing_deg[row],
+            block.support_pull_N[row],
             drift,
             work_J,
             loss_J,
             block_row=(block, row),
         )
+
+    def _frame_consts_cached(self) -> tuple[tuple, tuple, float]:
+        """`_frame_constants`, computed once a run."""
+        consts = getattr(self, "_frame_consts", None)
+        if consts is None:
+            consts = self._frame_consts = self._frame_constants()
+        return consts
 
     def _frame_constants(self) -> tuple[tuple, tuple, float]:
         """What does not change during a run: the arguments of `frame_nb.frame_arrays` before T* and
