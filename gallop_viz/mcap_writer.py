@@ -261,23 +261,24 @@ class McapWriter:
         self._fh.write(summary + builder.end() + MAGIC)
 
 
+@njit(cache=True, inline="always")
+def _put_u(out, o, x, n):  # pragma: no cover - compiled
+    """x as an n-byte little-endian unsigned integer at out[o]."""
+    u = np.uint64(x)
+    for i in range(n):
+        out[o + i] = np.uint8((u >> np.uint64(8 * i)) & np.uint64(0xFF))
+
+
 @njit(cache=True)
 def put_head(d, channel, sequence, t, size):  # pragma: no cover - compiled
     """A message record's first RECORD_HEAD bytes at d[0:]: opcode, record length, channel id,
     sequence, log time and publish time (both t), for `size` bytes of data after them."""
     d[0] = 0x05
-    u = np.uint64(2 + 4 + 8 + 8 + size)
-    for i in range(8):
-        d[1 + i] = np.uint8((u >> np.uint64(8 * i)) & np.uint64(0xFF))
-    d[9] = np.uint8(channel & 0xFF)
-    d[10] = np.uint8((channel >> 8) & 0xFF)
-    for i in range(4):
-        d[11 + i] = np.uint8((sequence >> (8 * i)) & 0xFF)
-    ut = np.uint64(t)
-    for i in range(8):
-        byte = np.uint8((ut >> np.uint64(8 * i)) & np.uint64(0xFF))
-        d[15 + i] = byte
-        d[23 + i] = byte
+    _put_u(d, 1, 2 + 4 + 8 + 8 + size, 8)
+    _put_u(d, 9, channel, 2)
+    _put_u(d, 11, sequence, 4)
+    _put_u(d, 15, t, 8)
+    _put_u(d, 23, t, 8)
 
 
 @njit(cache=True)
@@ -316,14 +317,6 @@ def _message_indexes(channels, times, offsets, n_ids, out):  # pragma: no cover 
                 _put_u(out, o + 8, offsets[k], 8)
                 o += 16
     return o, ids, starts, t0, t1
-
-
-@njit(cache=True, inline="always")
-def _put_u(out, o, x, n):  # pragma: no cover - compiled
-    """x as an n-byte little-endian unsigned integer at out[o]."""
-    u = np.uint64(x)
-    for i in range(n):
-        out[o + i] = np.uint8((u >> np.uint64(8 * i)) & np.uint64(0xFF))
 
 
 @njit(cache=True)
