@@ -163,47 +163,42 @@ def stacked(frames: Sequence[Frame], name: str) -> np.ndarray:
 
 def stacked_fields(frames: Sequence[Frame], names: Sequence[str]) -> tuple[np.ndarray, ...]:
     """`stacked(frames, name)` for each of names: views of the block rows where every named array of a
-    run of frames is still its block's row (else copies)."""
+    run of frames is still its block's row (one concatenation across blocks), else copies.
+
+    The frames are cut into runs of consecutive rows of one block, checked at C speed (list comparisons,
+    `map`); a frame without a block or whose arrays were replaced makes the whole batch a plain stack."""
     rows = [f.block_row for f in frames]
-    if rows and None not in rows:  # the usual batch, consecutive rows of one block: checked at C speed
-        block, r0 = rows[0]
-        if all(br[0] is block for br in rows) and [br[1] for br in rows] == list(range(r0, r0 + len(rows))):
-            out = []
-            for name in names:
-                whole = getattr(block, name)
-                if not all(a.base is whole for a in map(attrgetter(name), frames)):
-                    break
-                out.append(whole[r0 : r0 + len(rows)])
-            else:
-                return tuple(out)
-    runs: list[tuple[FrameBlock, int, int]] = []  # (block, first row, rows)
-    j = 0
-    while j < len(frames):
-        br = frames[j].block_row
-        if br is None:
-            break
-        block, r0 = br
-        wholes = [getattr(block, name) for name in names]
-        k = j
-        while k < len(frames):
-            f = frames[k]
-            brk = f.block_row
-            if brk is None or brk[0] is not block or brk[1] != r0 + k - j:
-                break
-            if any(getattr(f, name).base is not whole for name, whole in zip(names, wholes, strict=True)):
-                break
-            k += 1
-        if k == j:  # the frame's arrays are not its block's (replaced): copy
-            break
-        runs.append((block, r0, k - j))
-        j = k
-    if j < len(frames) or not runs:
-        return tuple(np.stack([getattr(f, name) for f in frames]) for name in names)
-    out = []
+    if not rows or None in rows:
+        return _plain_stacks(frames, names)
+    runs, out = _block_runs(rows), []
     for name in names:
-        parts = [getattr(block, name)[r0 : r0 + n] for block, r0, n in runs]
+        get, parts, j = attrgetter(name), [], 0
+        for block, r0, n in runs:
+            whole = getattr(block, name)
+            if not all(a.base is whole for a in map(get, frames[j : j + n])):
+                return _plain_stacks(frames, names)
+            parts.append(whole[r0 : r0 + n])
+            j += n
         out.append(parts[0] if len(parts) == 1 else np.concatenate(parts))
     return tuple(out)
+
+
+def _plain_stacks(frames: Sequence[Frame], names: Sequence[str]) -> tuple[np.ndarray, ...]:
+    return tuple(np.stack([getattr(f, name) for f in frames]) for name in names)
+
+
+def _block_runs(rows: list[tuple[FrameBlock, int]]) -> list[tuple[FrameBlock, int, int]]:
+    """(block, first row, rows) of each run of consecutive rows of one block, in order."""
+    runs, j = [], 0
+    while j < len(rows):
+        block, r0 = rows[j]
+        n = min(len(rows) - j, block.rows - r0)
+        expect = list(zip([block] * n, range(r0, r0 + n), strict=True))
+        if rows[j : j + n] != expect:  # blocks compare by identity (eq=False); cut at the first odd row
+            n = next(i for i, (got, want) in enumerate(zip(rows[j : j + n], expect, strict=True)) if got != want)
+        runs.append((block, r0, n))
+        j += n
+    return runs
 
 
 @dataclass(frozen=True)
