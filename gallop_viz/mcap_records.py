@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from . import mcap_scalars
-from .mcap_scene import bits_and_bytes, frame_bound, scene
+from .mcap_scene import float_bits, frame_bound, scene
 from .mcap_writer import RECORD_HEAD, put_head
 
 _EXP = np.uint64(0x7FF0000000000000)
@@ -37,7 +37,7 @@ def write_frames(
     n_rec = b + int(np.count_nonzero(geo))
     rec = np.empty((3, n_rec), dtype=np.int64)
     sec = np.zeros((b, 2, 0)) if sections is None else np.ascontiguousarray(sections, dtype=float)
-    arrays = bits_and_bytes(*(np.ascontiguousarray(a, dtype=float) for a in (cable, pivots, ends)))
+    arrays = float_bits(*(np.ascontiguousarray(a, dtype=float) for a in (cable, pivots, ends)))
     vbits = np.ascontiguousarray(values, dtype=float).view(np.uint64)
     floats = [np.ascontiguousarray(a, dtype=float).reshape(b, -1).view(np.uint64) for a in (swing, pull)]
     steps, slack = np.ascontiguousarray(steps, dtype=np.int64), np.ascontiguousarray(slack, dtype=np.bool_)
@@ -60,7 +60,7 @@ def _finite(x):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _write(
-    out, o, geo, ns, v, steps, slack, cb, cr, pb, pr, eb, er, sw, pl, sec, consts, bounds, geo_id, sc_id, sequence, rec
+    out, o, geo, ns, v, steps, slack, cb, pb, eb, sw, pl, sec, consts, bounds, geo_id, sc_id, sequence, rec
 ):  # pragma: no cover - compiled
     n = 0
     h = RECORD_HEAD
@@ -69,7 +69,7 @@ def _write(
         if not ok:
             return o, n, f
         if geo[f]:
-            size = scene(out[o + h :], ns[f], cb[f], cr[f], pb[f], pr[f], eb[f], er[f], consts, bounds)
+            size = scene(out[o + h :], ns[f], cb[f], pb[f], eb[f], consts, bounds)
             put_head(out[o:], geo_id, sequence[geo_id], ns[f], size)
             rec[0, n], rec[1, n], rec[2, n] = geo_id, ns[f], o
             sequence[geo_id] += 1

@@ -120,8 +120,15 @@ class Frame:
     section_tension_N: np.ndarray | None = None
     section_tension_star: np.ndarray | None = None
     #: (block, row) when the arrays above are row `row` of a FrameBlock (frames of the compiled
-    #: path); consumers of many frames take the block's rows at once (`stacked`).
-    block_row: tuple[FrameBlock, int] | None = field(default=None, compare=False, repr=False)
+    #: path); consumers of many frames take the block's rows at once (`stacked`). Set by the solver
+    #: after construction (`in_block`); not an init field, so `dataclasses.replace` (which may swap
+    #: an array) gives a frame without it.
+    block_row: tuple[FrameBlock, int] | None = field(default=None, init=False, compare=False, repr=False)
+
+    def in_block(self, block: FrameBlock, row: int) -> Frame:
+        """This frame, marked as holding views of `block`'s row `row` (the solver's frames only)."""
+        object.__setattr__(self, "block_row", (block, row))
+        return self
 
 
 #: The per-frame arrays a FrameBlock holds, by Frame field name.
@@ -162,25 +169,20 @@ def stacked(frames: Sequence[Frame], name: str) -> np.ndarray:
 
 
 def stacked_fields(frames: Sequence[Frame], names: Sequence[str]) -> tuple[np.ndarray, ...]:
-    """`stacked(frames, name)` for each of names: views of the block rows where every named array of a
-    run of frames is still its block's row (one concatenation across blocks), else copies.
+    """`stacked(frames, name)` for each of names: views of the block rows of runs of frames that are
+    consecutive rows of one block (one concatenation across blocks), else copies.
 
-    The frames are cut into runs of consecutive rows of one block, checked at C speed (list comparisons,
-    `map`); a frame without a block or whose arrays were replaced makes the whole batch a plain stack."""
+    The frames are cut into such runs by list comparisons at C speed. A frame's `block_row` is set by
+    the solver only, with its arrays the block's rows, and `dataclasses.replace` drops it, so the
+    rows are the frames' arrays; a frame without one makes the whole batch a plain stack."""
     rows = [f.block_row for f in frames]
     if not rows or None in rows:
         return _plain_stacks(frames, names)
-    runs, out = _block_runs(rows), []
-    for name in names:
-        get, parts, j = attrgetter(name), [], 0
-        for block, r0, n in runs:
-            whole = getattr(block, name)
-            if not all(a.base is whole for a in map(get, frames[j : j + n])):
-                return _plain_stacks(frames, names)
-            parts.append(whole[r0 : r0 + n])
-            j += n
-        out.append(parts[0] if len(parts) == 1 else np.concatenate(parts))
-    return tuple(out)
+    runs = _block_runs(rows)
+    if len(runs) == 1:
+        block, r0, n = runs[0]
+        return tuple(getattr(block, name)[r0 : r0 + n] for name in names)
+    return tuple(np.concatenate([getattr(block, name)[r0 : r0 + n] for block, r0, n in runs]) for name in names)
 
 
 def _plain_stacks(frames: Sequence[Frame], names: Sequence[str]) -> tuple[np.ndarray, ...]:

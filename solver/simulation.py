@@ -366,8 +366,7 @@ class Simulation:
             drift,
             work_J,
             loss_J,
-            block_row=(block, row),
-        )
+        ).in_block(block, row)
 
     def _frame_consts_cached(self) -> tuple[tuple, tuple, float]:
         """`_frame_constants`, computed once a run."""

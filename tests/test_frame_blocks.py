@@ -153,6 +153,7 @@ def test_stacked_fields_views_copies_and_values(monkeypatch):
 
     check(frames[5:40], views=True)
     check(frames[cut - 10 : cut + 10], views=False)  # two blocks: concatenated
-    moved = dataclasses.replace(frames[7], cable_xyz=frames[7].cable_xyz.copy())  # the same block_row
+    moved = dataclasses.replace(frames[7], cable_xyz=frames[7].cable_xyz.copy())
+    assert moved.block_row is None and dataclasses.replace(frames[7]).block_row is None  # replace drops it
     check([*frames[5:7], moved, *frames[8:12]], views=False)
-    check([*frames[5:7], dataclasses.replace(frames[7], block_row=None)], views=False)
+    check([*frames[5:7], frames[0], *frames[8:12]], views=False)  # out of order: runs of one row
