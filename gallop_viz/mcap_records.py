@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from . import mcap_scalars
-from .mcap_scene import float_bits, frame_bound, scene
+from .mcap_scene import frame_bound, scene
 from .mcap_writer import RECORD_HEAD, put_head
 
 _EXP = np.uint64(0x7FF0000000000000)
@@ -26,25 +26,18 @@ def batch_bound(b: int, consts: np.ndarray, cable_shape: tuple, n_strings: int, 
     return b * per
 
 
-def write_frames(
-    out, o, geo, ns, values, steps, slack, cable, pivots, ends, swing, pull, sections, consts, bounds, ids, sequence
-):
-    """Records of the frames into out[o:] (see the module docstring). values (B, 9): mcap_scalars'
-    DOUBLES + DOUBLES_LATE; ids = (geometry channel, scalars channel); sequence: each channel's next
-    sequence number by channel id (`McapWriter.sequence`), advanced. Returns (end offset, records'
-    channels, log times and offsets, index of the first non-finite frame or -1)."""
+def write_frames(out, o, geo, ns, values, cable, pivots, ends, swing, pull, sections, consts, bounds, ids, sequence):
+    """Records of the frames into out[o:] (see the module docstring). values (B, 11): step, slack, then
+    mcap_scalars' DOUBLES + DOUBLES_LATE (`mcap_sink._values`); ids = (geometry channel, scalars
+    channel); sequence: each channel's next sequence number by channel id (`McapWriter.sequence`),
+    advanced. Returns (end offset, records' channels, log times and offsets, index of the first
+    non-finite frame or -1). The float arrays go to the compiled pass as they are (their bits are
+    viewed there): one call of few arguments a batch."""
     b = len(ns)
-    n_rec = b + int(np.count_nonzero(geo))
-    rec = np.empty((3, n_rec), dtype=np.int64)
-    sec = np.zeros((b, 2, 0)) if sections is None else np.ascontiguousarray(sections, dtype=float)
-    arrays = float_bits(*(np.ascontiguousarray(a, dtype=float) for a in (cable, pivots, ends)))
-    vbits = np.ascontiguousarray(values, dtype=float).view(np.uint64)
-    floats = [np.ascontiguousarray(a, dtype=float).reshape(b, -1).view(np.uint64) for a in (swing, pull)]
-    steps, slack = np.ascontiguousarray(steps, dtype=np.int64), np.ascontiguousarray(slack, dtype=np.bool_)
-    end, n, bad = _write(
-        out, o, geo, ns, vbits, steps, slack, *arrays, *floats, sec.view(np.uint64), consts, bounds, ids[0], ids[1],
-        sequence, rec,
-    )  # fmt: skip
+    rec = np.empty((3, b + int(np.count_nonzero(geo))), dtype=np.int64)
+    sec = np.zeros((b, 2, 0)) if sections is None else sections
+    f64 = [np.ascontiguousarray(a, dtype=float) for a in (values, cable, pivots, ends, swing, pull, sec)]
+    end, n, bad = _write(out, o, geo, ns, *f64, consts, bounds, ids[0], ids[1], sequence, rec)
     return end, rec[0, :n], rec[1, :n], rec[2, :n], bad
 
 
@@ -60,12 +53,15 @@ def _finite(x):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _write(
-    out, o, geo, ns, v, steps, slack, cb, pb, eb, sw, pl, sec, consts, bounds, geo_id, sc_id, sequence, rec
+    out, o, geo, ns, values, cable, pivots, ends, swing, pull, sections, consts, bounds, geo_id, sc_id, sequence, rec
 ):  # pragma: no cover - compiled
+    v, cb, pb, eb = values.view(np.uint64), cable.view(np.uint64), pivots.view(np.uint64), ends.view(np.uint64)
+    sw, pl, sec = swing.view(np.uint64), pull.view(np.uint64), sections.view(np.uint64)
     n = 0
     h = RECORD_HEAD
     for f in range(ns.shape[0]):
-        ok = _finite(v[f, 0:1]) and _finite(v[f, 2:5]) and _finite(cb[f]) and _finite(eb[f]) and _finite(pl[f])
+        d = v[f, 2:]  # the doubles' bits
+        ok = _finite(d[0:1]) and _finite(d[2:5]) and _finite(cb[f]) and _finite(eb[f]) and _finite(pl[f])
         if not ok:
             return o, n, f
         if geo[f]:
@@ -75,7 +71,8 @@ def _write(
             sequence[geo_id] += 1
             n += 1
             o += h + size
-        size = mcap_scalars.message(out[o + h :], steps[f], v[f], slack[f], sw[f], pl[f], sec[f])
+        step, slack = np.int64(values[f, 0]), values[f, 1] != 0.0
+        size = mcap_scalars.message(out[o + h :], step, d, slack, sw[f], pl[f], sec[f])
         put_head(out[o:], sc_id, sequence[sc_id], ns[f], size)
         rec[0, n], rec[1, n], rec[2, n] = sc_id, ns[f], o
         sequence[sc_id] += 1

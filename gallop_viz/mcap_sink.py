@@ -218,19 +218,21 @@ class McapSink(Sink):
         sections = None
         if pending[0].section_tension_N is not None:
             sections = np.stack([np.stack([f.section_tension_N, f.section_tension_star]) for f in pending])
-        geo = (first + np.arange(b)) % self.geometry_every == 0
+        if self.geometry_every == 1:
+            geo = np.ones(b, dtype=bool)
+        else:
+            geo = (first + np.arange(b)) % self.geometry_every == 0
         ns = fmt.t_ns_array(values[:, 2])
         consts, bounds = self._encoder.layout(cable.shape[1], pivots.shape[1])
         n_sec = 0 if sections is None else sections.shape[2]
         buf, o = self.writer.reserve(mcap_records.batch_bound(b, consts, cable.shape, pivots.shape[1], n_sec))
-        ids = (self.geometry, self.scalars)
+        ids, seq = (self.geometry, self.scalars), self.writer.sequence
         end, channels, times, offsets, bad = mcap_records.write_frames(
-            buf, o, geo, ns, values[:, 2:], values[:, 0], values[:, 1], cable, pivots, ends, swing, pull, sections,
-            consts, bounds, ids, self.writer.sequence,
-        )  # fmt: skip
-        self.writer.commit(end, channels, times, offsets)
+            buf, o, geo, ns, values, cable, pivots, ends, swing, pull, sections, consts, bounds, ids, seq
+        )
+        self.writer.commit(end, channels, times, offsets, ordered=True)  # the frames come in time order
         done = b if bad < 0 else bad
-        self.geometry_frames += int(geo[:done].sum())
+        self.geometry_frames += done if self.geometry_every == 1 else int(geo[:done].sum())
         if done:
             self._last, self._last_has_geometry = pending[done - 1], bool(geo[done - 1])
         if bad >= 0:

@@ -77,7 +77,7 @@ class McapWriter:
         #: next sequence number of each channel (index = channel id), advanced by the record writers
         self.sequence = np.zeros(1, dtype=np.int64)
         self._metadata_indexes: list[MetadataIndex] = []
-        self._chunk_indexes: list[ChunkIndex] = []
+        self._chunks: list[tuple] = []  # what each chunk's ChunkIndex holds, built at close (`_chunk_index`)
         self._messages = 0
         self._t_range = [0, 0]
         self._buf = np.empty(chunk_size + (chunk_size >> 2), dtype=np.uint8)
@@ -153,16 +153,19 @@ class McapWriter:
             self._buf = np.concatenate([self._buf[: self._used], np.empty(need + self.chunk_size, dtype=np.uint8)])
         return self._buf, self._used
 
-    def commit(self, end: int, channels: np.ndarray, log_times: np.ndarray, offsets: np.ndarray) -> None:
+    def commit(
+        self, end: int, channels: np.ndarray, log_times: np.ndarray, offsets: np.ndarray, ordered: bool = False
+    ) -> None:
         """The records written since `reserve` end at `end`: message k on channels[k] at log_times[k],
-        its record at offsets[k] in the chunk (sequence numbers taken from and advanced in `sequence`)."""
+        its record at offsets[k] in the chunk (sequence numbers taken from and advanced in `sequence`).
+        `ordered`: log_times do not decrease (their first and last are their range)."""
         n = len(channels)
         if not n:
             return
         log_times = np.asarray(log_times, dtype=np.int64)
         self._used = end
         self._index.append((np.asarray(channels, dtype=np.int64), log_times, np.asarray(offsets, dtype=np.int64)))
-        lo, hi = int(log_times.min()), int(log_times.max())
+        lo, hi = (int(log_times[0]), int(log_times[-1])) if ordered else (int(log_times.min()), int(log_times.max()))
         self._t_range = [lo, hi] if not self._messages else [min(lo, self._t_range[0]), max(hi, self._t_range[1])]
         self._messages += n
 
@@ -185,26 +188,29 @@ class McapWriter:
         head += struct.pack("<I", len(comp)) + comp + struct.pack("<Q", len(data))
         chunk_at, chunk_length = self._pos, len(head) + len(data)
         at = chunk_at + chunk_length + end
-        index_offsets = {c: chunk_at + chunk_length + s for c, s in zip(ids.tolist(), starts.tolist(), strict=True)}
         index = memoryview(buf)[:end]
         self._pos += os.writev(self._fh.fileno(), [head, data, index])
         if self._pos != at:
             raise OSError(f"short write to {self._fh.name}: {self._pos - chunk_at} of {at - chunk_at} bytes")
-        self._chunk_indexes.append(
-            ChunkIndex(
-                message_start_time=t0,
-                message_end_time=t1,
-                chunk_start_offset=chunk_at,
-                chunk_length=chunk_length,
-                message_index_offsets=index_offsets,
-                message_index_length=end,
-                compression=self.compression,
-                compressed_size=len(data),
-                uncompressed_size=self._used,
-            )
-        )
+        self._chunks.append((t0, t1, chunk_at, chunk_length, ids, starts, end, len(data), self._used))
         self._used = 0
         self._index = []
+
+    def _chunk_index(self, t0, t1, chunk_at, chunk_length, ids, starts, index_length, size, used) -> ChunkIndex:
+        """The ChunkIndex of a chunk written at chunk_at (its message indexes after it at `starts`)."""
+        base = chunk_at + chunk_length
+        offsets = {c: base + s for c, s in zip(ids.tolist(), starts.tolist(), strict=True)}
+        return ChunkIndex(
+            message_start_time=t0,
+            message_end_time=t1,
+            chunk_start_offset=chunk_at,
+            chunk_length=chunk_length,
+            message_index_offsets=offsets,
+            message_index_length=index_length,
+            compression=self.compression,
+            compressed_size=size,
+            uncompressed_size=used,
+        )
 
     def flush(self) -> None:
         """Close the open chunk: everything written is then with the OS (the file is unbuffered; no fsync)."""
@@ -231,7 +237,7 @@ class McapWriter:
             channel_count=len(self._channels),
             attachment_count=0,
             metadata_count=len(self._metadata_indexes),
-            chunk_count=len(self._chunk_indexes),
+            chunk_count=len(self._chunks),
             message_start_time=self._t_range[0],
             message_end_time=self._t_range[1],
             channel_message_counts={c.id: int(self.sequence[c.id]) for c in self._channels if self.sequence[c.id]},
@@ -240,7 +246,7 @@ class McapWriter:
             (Opcode.SCHEMA, self._schemas),
             (Opcode.CHANNEL, self._channels),
             (Opcode.STATISTICS, [stats]),
-            (Opcode.CHUNK_INDEX, self._chunk_indexes),
+            (Opcode.CHUNK_INDEX, [self._chunk_index(*c) for c in self._chunks]),
             (Opcode.METADATA_INDEX, self._metadata_indexes),
         )
         for opcode, records in groups:

@@ -103,9 +103,7 @@ def first_bad(frames):
     geo = np.ones(len(frames), dtype=bool)
     ns = np.arange(len(frames))
     ids, sequence = (1, 2), np.zeros(3, dtype=np.int64)  # next sequence number by channel id, as McapWriter keeps it
-    return mcap_records.write_frames(
-        out, 0, geo, ns, v[:, 2:], v[:, 0], v[:, 1], *arrays, None, consts, bounds, ids, sequence
-    )[-1]
+    return mcap_records.write_frames(out, 0, geo, ns, v, *arrays, None, consts, bounds, ids, sequence)[-1]
 
 
 def test_finite_check_equals_the_element_wise_one(wind_run):
