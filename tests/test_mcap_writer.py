@@ -94,3 +94,24 @@ def test_a_file_cut_off_reads_up_to_its_last_whole_chunk(tmp_path):
 def test_bad_compression_is_refused(tmp_path):
     with pytest.raises(ValueError, match="compression must be one of"):
         McapWriter(tmp_path / "x.mcap", compression="gzip")
+
+
+def test_chunk_indexes_and_time_range_match_the_chunks(tmp_path):
+    """Each ChunkIndex (built at close from what each chunk close kept) points at its chunk, with the
+    chunk's time range, sizes and the offsets of its message indexes; the statistics' time range is
+    that of all messages."""
+    path = tmp_path / "w.mcap"
+    msgs = write(path, None)
+    data = path.read_bytes()
+    with open(path, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert (summary.statistics.message_start_time, summary.statistics.message_end_time) == (0, 10**12)
+    assert min(m[1] for m in msgs) == 0
+    for ci in summary.chunk_indexes:
+        opcode, _, t0, t1, size = struct.unpack_from("<BQQQQ", data, ci.chunk_start_offset)
+        assert opcode == 0x06 and (t0, t1) == (ci.message_start_time, ci.message_end_time)
+        assert size == ci.uncompressed_size == ci.compressed_size
+        for channel, at in ci.message_index_offsets.items():
+            op, _, ch = struct.unpack_from("<BQH", data, at)
+            assert op == 0x07 and ch == channel
+            assert ci.chunk_start_offset + ci.chunk_length <= at

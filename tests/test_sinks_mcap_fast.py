@@ -172,3 +172,24 @@ def test_chunk_compression_changes_no_message(wind_run, tmp_path):
     assert mcap_sink.CHUNK_COMPRESSION in ("zstd", "lz4", None)
     with pytest.raises(InputError, match="compression"):
         McapSink(tmp_path / "x.mcap", compression="gzip")
+
+
+def test_time_ranges_of_a_recording_are_its_frames(wind_run, tmp_path):
+    """The batches' records are committed as ordered (their time range from their ends): the
+    statistics and every chunk index span exactly the times of the frames they hold."""
+    sim, frames = wind_run
+    path = tmp_path / "t.mcap"
+    sink = McapSink(path, flush_every_s=0.3, batch=7)
+    for _ in run_to_sinks(sim.info(), iter(frames), [sink], sim.stats):
+        pass
+    with open(path, "rb") as fh:
+        reader = make_reader(fh)
+        summary = reader.get_summary()
+        times = [m.log_time for _, ch, m in reader.iter_messages(log_time_order=False) if ch.topic != fmt.TOPIC_STATIC]
+    ns = fmt.t_ns_array([f.t_s for f in frames])
+    stats = summary.statistics
+    assert (stats.message_start_time, stats.message_end_time) == (0, int(ns[-1]))
+    assert sorted(set(times)) == ns.tolist() and len(summary.chunk_indexes) > 3
+    for ci in summary.chunk_indexes[1:]:  # the first holds the static scene at t = 0 too
+        inside = [t for t in ns.tolist() if ci.message_start_time <= t <= ci.message_end_time]
+        assert inside and inside[0] == ci.message_start_time and inside[-1] == ci.message_end_time
