@@ -230,14 +230,15 @@ class RerunSink(Sink):
             self._start_trails()
         have = kept[on[kept]]  # the kept frames logged with a trail
         rec, n = self.rec, len(frames)
-        t = np.array([f.t_s for f in frames], dtype=float)
-        steps = np.array([f.step for f in frames], dtype=np.int64)
+        # the frames' numbers in one pass: time, step, slack, tension, energy (steps < 2**53: exact)
+        nums = np.array([(f.t_s, f.step, f.slack, f.tension_N, f.energy_J) for f in frames], dtype=float)
+        t, tension, energy = nums[:, 0], nums[:, 3], nums[:, 4]
+        steps, slack = nums[:, 1].astype(np.int64), nums[:, 2] != 0.0
         idx = [_duration("sim_time", t), _Time("step", _owned(steps, pa.int64()))]
         n_spans, n_pts = shapes.shape[1:3]
         cables, buf = _buffer((n_spans, n, n_pts, 3), np.float32)  # one conversion, each span contiguous
         cables[...] = (shapes if every_one else shapes[kept]).transpose(1, 0, 2, 3)
         size = n * n_pts * 3
-        slack = np.array([bool(f.slack) for f in frames])
         colors = _Column(_COLORS, _owned(np.where(slack, _SLACK, _CABLE).astype(np.uint32), pa.uint32()))
         for k in range(n_spans):
             points = pa.Array.from_buffers(pa.float32(), size, [None, buf], offset=k * size)
@@ -253,14 +254,12 @@ class RerunSink(Sink):
             rec.send_columns("world/strings", indexes=idx, columns=[strips])
             swing = stacked(frames, "string_swing_deg").reshape(-1).astype(float, copy=False)
             rec.send_columns("strings/swing_deg", indexes=idx, columns=[_Column(_SCALARS, _scalars(swing), n_str)])
-        tension = np.array([f.tension_N for f in frames], dtype=float)
         rec.send_columns("tension/horizontal", indexes=idx, columns=[_Column(_SCALARS, _scalars(tension))])
         if self.info.sections:
             per = np.array([f.section_tension_N for f in frames], dtype=float).T  # (sections, B)
             for k in range(len(per)):
                 cols = [_Column(_SCALARS, _scalars(per[k]))]
                 rec.send_columns(f"tension/section_{k + 1}", indexes=idx, columns=cols)
-        energy = np.array([f.energy_J for f in frames], dtype=float)
         rec.send_columns("energy/total", indexes=[idx[0]], columns=[_Column(_SCALARS, _scalars(energy))])
         if slack.any():
             rec.send_columns(
