@@ -109,8 +109,8 @@ def frames(sim) -> Iterator[Frame]:
             n += k
             o += k
             T, integral, drift, work, loss = values[f]
-            stats.steps, stats.t_star = n, n * dt
             t_star = n * dt
+            stats.steps, stats.t_star = n, t_star
             frame = sim._frame_of_row(n, t_star, T, integral, drift, work, loss, block, row0 + f)
             solver_wall += time.perf_counter() - start
             if slack_since is not None:  # report the open interval up to now
