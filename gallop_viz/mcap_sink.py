@@ -11,11 +11,15 @@ guarantee is unchanged): their arrays taken as the rows of their FrameBlock (no 
 compiled pass (`mcap_records`) writes each frame's records straight into the open chunk of gallop's
 own MCAP writer (`mcap_writer`): the geometry as the bytes the Foxglove SDK writes for
 `geometry_scene` (`mcap_scene`), the scalars as protobuf `gallop.v2.Scalars` (`mcap_scalars`).
-Chunks are not compressed by default (CHUNK_COMPRESSION).
+Chunks are not compressed by default (CHUNK_COMPRESSION). Uncompressed chunks are written by a
+`mcap_thread.ChunkThread` beside the solver: the sink copies a batch's numbers into a slot, and that
+thread's compiled code, which never takes the GIL, writes the records, each chunk's CRC and the chunk
+itself (the same bytes; the solver's thread keeps ~3 us a thesis frame of the ~11).
 """
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import functools
 import json
@@ -36,6 +40,7 @@ from solver.scenario import scenario_to_dict, scenario_to_toml
 from . import mcap_format as fmt
 from . import mcap_records, mcap_scalars
 from .mcap_scene import GeometryEncoder, geometry_scene, static_scene  # noqa: F401 - geometry_scene re-exported
+from .mcap_thread import SLOT_BYTES, ChunkThread
 from .mcap_writer import COMPRESSIONS, McapWriter
 from .sinks import Sink
 
@@ -123,7 +128,8 @@ class McapSink(Sink):
     """Writes one run to `path` (overwritten). `scenario`/`overrides` are stored so the run can be
     re-run; geometry goes out every `geometry_every`-th frame (and at the last one), scalars at
     every frame. `batch`: frames held back before they are logged together (file order and bytes
-    as if logged one by one)."""
+    as if logged one by one; at most what a ChunkThread slot holds, 1 MB). `thread`: uncompressed
+    chunks written by a ChunkThread (False: on the caller's thread, the reference path)."""
 
     def __init__(
         self,
@@ -136,6 +142,7 @@ class McapSink(Sink):
         announce: bool = False,
         batch: int = 64,
         compression: str | None = CHUNK_COMPRESSION,
+        thread: bool = True,
     ) -> None:
         self.path = Path(path)
         if self.path.is_dir():
@@ -150,6 +157,8 @@ class McapSink(Sink):
         if compression not in COMPRESSIONS:
             raise InputError(f"MCAP chunk compression must be one of {', '.join(map(str, COMPRESSIONS))}")
         self.compression = compression
+        #: uncompressed chunks are written by a ChunkThread (`mcap_thread`) beside the solver
+        self.threaded = thread and compression is None
         self.writer = None
         self.frames = 0
         self.geometry_frames = 0
@@ -188,17 +197,43 @@ class McapSink(Sink):
         self._flushed_t = 0.0
         self._last: Frame | None = None
         self._last_has_geometry = False
+        self._thread: ChunkThread | None = None
+        self._held: collections.deque[tuple[int, int, list[Frame]]] = collections.deque()
+        self._failed = False
+
+    def _setup(self, frame: Frame) -> None:
+        """At the first frame: batches cut to what a ChunkThread slot holds (both paths, so they cut
+        the file into the same chunks), and the thread started."""
+        n_sec = 0 if frame.section_tension_N is None else len(frame.section_tension_N)
+        n_spans, n_pts = frame.cable_xyz.shape[:2]
+        n_str = frame.string_end_xyz.shape[0]
+        per = 11 + frame.cable_xyz.size + 8 * n_str + 2 * n_sec
+        self.batch = max(1, min(self.batch, SLOT_BYTES // (8 * per)))
+        if not self.threaded:
+            return
+        consts, bounds = self._encoder.layout(n_spans, n_str)
+        per_bytes = mcap_records.batch_bound(1, consts, frame.cable_xyz[None].shape, n_str, n_sec)
+        dims = [n_spans, n_pts, n_str, n_sec, self.geometry_every, 0, self.geometry, self.scalars, per_bytes, 0]
+        self._thread = ChunkThread(self.writer, dims, self.batch, consts, bounds)
+
+    def _flush(self) -> None:
+        if self._thread is not None:
+            self._thread.flush()
+        else:
+            self.writer.flush()
 
     def write(self, frame: Frame) -> None:
         # the time, tension and energy here; the arrays of the frames held back when they are logged
         if not math.isfinite(frame.t_s + frame.tension_N + frame.tension_star + frame.energy_J):
             self._write_pending()
             raise SimulationError(_non_finite(frame))
+        if self.frames == 0:
+            self._setup(frame)
         self._pending.append(frame)
         self.frames += 1
         if frame.t_s - self._flushed_t >= self.flush_every_s:
             self._write_pending()
-            self.writer.flush()
+            self._flush()
             self._flushed_t = frame.t_s
         elif len(self._pending) >= self.batch:
             self._write_pending()
@@ -209,6 +244,8 @@ class McapSink(Sink):
         rows (`stacked_fields`) and written as records by one compiled pass (`mcap_records`), which stops at
         a frame with non-finite values: it and those after it are not written (SimulationError)."""
         pending, self._pending = self._pending, []
+        if self._thread is not None:
+            self._reap(self._thread)
         if not pending:
             return
         b = len(pending)
@@ -218,6 +255,11 @@ class McapSink(Sink):
         sections = None
         if pending[0].section_tension_N is not None:
             sections = np.stack([np.stack([f.section_tension_N, f.section_tension_star]) for f in pending])
+        if self._thread is not None:
+            sec = np.zeros((b, 2, 0)) if sections is None else sections
+            self._thread.post(first, (values, cable, pivots, ends, swing, pull, sec))
+            self._held.append((self._thread.posted, first, pending))
+            return
         if self.geometry_every == 1:
             geo = np.ones(b, dtype=bool)
         else:
@@ -231,13 +273,34 @@ class McapSink(Sink):
             buf, o, geo, ns, values, cable, pivots, ends, swing, pull, sections, consts, bounds, ids, seq
         )
         self.writer.commit(end, channels, times, offsets, ordered=True)  # the frames come in time order
-        done = b if bad < 0 else bad
-        self.geometry_frames += done if self.geometry_every == 1 else int(geo[:done].sum())
+        self._written(first, pending, b if bad < 0 else bad)
+
+    def _written(self, first: int, frames: list[Frame], done: int) -> None:
+        """frames[:done] (the run's frames first, first + 1, ...) are in the file; a frame after them
+        was not finite (done < len(frames)): the run stops with that error."""
+        every = self.geometry_every
+        self.geometry_frames += done if every == 1 else len(range(-first % every, done, every))
         if done:
-            self._last, self._last_has_geometry = pending[done - 1], bool(geo[done - 1])
-        if bad >= 0:
-            self.frames = first + bad
-            raise SimulationError(_non_finite(pending[bad]))
+            self._last, self._last_has_geometry = frames[done - 1], (first + done - 1) % every == 0
+        if done < len(frames):
+            self.frames = first + done
+            self._failed = True
+            raise SimulationError(_non_finite(frames[done]))
+
+    def _reap(self, thread: ChunkThread) -> None:
+        """Account for the batches the thread is through with (`_written`), in order."""
+        done, bad = thread.done, thread.bad  # the thread sets bad before it counts the batch done
+        while self._held and self._held[0][0] <= done:
+            _, first, frames = self._held.popleft()
+            if not self._failed:
+                self._written(first, frames, len(frames) if bad < 0 else min(len(frames), bad - first))
+
+    def _stop_thread(self) -> None:
+        """Stop the thread (the file back to the writer) and account for all it wrote."""
+        thread, self._thread = self._thread, None
+        if thread is not None:
+            thread.stop()
+            self._reap(thread)
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         if self.writer is None:
@@ -248,7 +311,12 @@ class McapSink(Sink):
                 self._write_pending()
             except SimulationError as exc:  # a frame held back was not finite: the run failed there
                 late = exc
-                error = error or exc
+            finally:
+                try:
+                    self._stop_thread()
+                except SimulationError as exc:
+                    late = late or exc
+            error = error or late
             if self._last is not None and not self._last_has_geometry:
                 # the last frame always carries geometry, so a replay ends on the final shape
                 self.writer.add_message(self.geometry, fmt.t_ns(self._last.t_s), self._encoder.encode(self._last))

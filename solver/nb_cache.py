@@ -26,6 +26,7 @@ MODULES = (
     "gallop_viz/mcap_records.py",
     "gallop_viz/mcap_scalars.py",
     "gallop_viz/mcap_scene.py",
+    "gallop_viz/mcap_thread.py",
     "gallop_viz/mcap_writer.py",
     "solver/forcing_nb.py",
     "solver/frame_nb.py",

@@ -1,0 +1,373 @@
+"""The MCAP sink's chunk thread: frame records, chunk CRCs and writes beside the solver.
+
+The solver's thread holds the GIL all the time it computes, so a Python writer thread only waits
+(bench/RESULTS.md, session 5). This thread runs one compiled function (`serve`, `nogil`) from start
+to stop that never needs the GIL: it takes each batch of frames from a ring of slots that the sink
+fills (`ChunkThread.post`: a copy of the batch's numbers, ~5 KB a thesis frame), writes their
+message records into the open chunk (`mcap_records._write`, the same bytes as the synchronous
+path), and closes chunks as `McapWriter._close_chunk` does: the records' CRC-32 (`crc32`, compiled),
+their message indexes and one `write(2)` a chunk, called straight from the compiled code. The
+chunks it wrote go back to the `McapWriter` (`ChunkThread.stop`), which writes the rest of the file
+as before, so the file is byte for byte what the synchronous path writes (tests/test_mcap_thread.py).
+
+Hand-over between the threads is through int64 counters in `ctl` with a full memory fence around
+every publication (`fence`): the sink posts command k in slot k % SLOTS and then raises POSTED; the
+thread raises DONE after it is through with a command, and the sink reuses a slot only after that.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numba
+import numpy as np
+from numba import njit, types
+from numba.extending import intrinsic
+
+from .mcap_records import _write
+from .mcap_writer import _MESSAGE_INDEX, RECORD_HEAD, McapWriter, _message_indexes, _put_u
+
+#: ctl's entries: commands posted (sink) and done (thread); first non-finite frame (-1: none), its
+#: step and time bits; the file offset; chunks written and taken by the sink; messages written and
+#: their time range; a write error (1: a write failed or fell short); records in the open chunk.
+POSTED, DONE, BAD, BAD_STEP, BAD_T, POS, CHUNKS, DRAINED, MESSAGES, T_LO, T_HI, ERROR, NREC = range(13)
+#: commands
+FRAMES, FLUSH, STOP = 1, 2, 3
+#: slots in the ring; bytes a slot holds at most (a batch is cut to fit)
+SLOTS = 8
+SLOT_BYTES = 1 << 20
+#: chunk table rows the sink has not taken yet, at most (it takes them when half are used, and at stop)
+TABLE_ROWS = 4096
+#: a Chunk record's bytes before its records (no compression): opcode, length, start and end time,
+#: uncompressed size, CRC, compression "" and records' length
+CHUNK_HEAD = 1 + 8 + 8 + 8 + 8 + 4 + 4 + 8
+#: dims entries
+N_SPANS, N_PTS, N_STR, N_SEC, EVERY, CHUNK_SIZE, GEO_ID, SC_ID, PER_FRAME, N_IDS = range(10)
+
+_libc_write = types.ExternalFunction("write", types.intp(types.int32, types.voidptr, types.uintp))
+_usleep = types.ExternalFunction("usleep", types.int32(types.uint32))
+
+
+@intrinsic
+def fence(typingctx):
+    """A sequentially consistent memory fence (LLVM `fence seq_cst`): no load or store moves across it."""
+
+    def codegen(context, builder, signature, args):
+        builder.fence("seq_cst")
+        return context.get_dummy_value()
+
+    return types.void(), codegen
+
+
+def crc_tables() -> np.ndarray:
+    """(8, 256) uint32 tables of CRC-32 (zlib's: reflected 0xEDB88320) for slicing by 8."""
+    t = np.zeros((8, 256), dtype=np.uint32)
+    for i in range(256):
+        c = i
+        for _ in range(8):
+            c = (c >> 1) ^ 0xEDB88320 if c & 1 else c >> 1
+        t[0, i] = c
+    for k in range(1, 8):
+        t[k] = (t[k - 1] >> 8) ^ t[0, t[k - 1] & 0xFF]
+    return t
+
+
+@njit(cache=True, nogil=True)
+def crc32(data, t):  # pragma: no cover - compiled
+    """zlib.crc32(data) of uint8 data, 8 bytes a step (t: `crc_tables()`)."""
+    c = np.uint32(0xFFFFFFFF)
+    n = data.shape[0]
+    i = 0
+    while i + 8 <= n:
+        lo = c ^ (
+            np.uint32(data[i])
+            | (np.uint32(data[i + 1]) << np.uint32(8))
+            | (np.uint32(data[i + 2]) << np.uint32(16))
+            | (np.uint32(data[i + 3]) << np.uint32(24))
+        )
+        c = (
+            t[7, lo & np.uint32(0xFF)]
+            ^ t[6, (lo >> np.uint32(8)) & np.uint32(0xFF)]
+            ^ t[5, (lo >> np.uint32(16)) & np.uint32(0xFF)]
+            ^ t[4, lo >> np.uint32(24)]
+            ^ t[3, data[i + 4]]
+            ^ t[2, data[i + 5]]
+            ^ t[1, data[i + 6]]
+            ^ t[0, data[i + 7]]
+        )
+        i += 8
+    while i < n:
+        c = t[0, (c ^ np.uint32(data[i])) & np.uint32(0xFF)] ^ (c >> np.uint32(8))
+        i += 1
+    return c ^ np.uint32(0xFFFFFFFF)
+
+
+@njit(cache=True, nogil=True)
+def _write_all(fd, out, start, end):  # pragma: no cover - compiled
+    """write(2) out[start:end] to fd, again after a short write; False when a write fails."""
+    base = out.ctypes.data
+    while start < end:
+        got = _libc_write(fd, base + start, end - start)
+        if got <= 0:
+            return False
+        start += got
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _close(fd, ctl, out, used, recs, table, n_ids, tables):  # pragma: no cover - compiled
+    """Write the open chunk (records at out[CHUNK_HEAD:used], their channels, times and offsets in
+    recs[:, :ctl[NREC]]) and its message indexes, as `McapWriter._close_chunk`; its ChunkIndex
+    fields go to the next row of `table`. Returns the records' start (the chunk is empty)."""
+    nrec = ctl[NREC]
+    if used == CHUNK_HEAD:
+        return used
+    while ctl[CHUNKS] - ctl[DRAINED] >= table.shape[0]:  # the sink has not taken the rows yet
+        _usleep(100)
+        fence()
+    size = used - CHUNK_HEAD
+    channels, times, offsets = np.empty(nrec, np.int64), np.empty(nrec, np.int64), np.empty(nrec, np.int64)
+    for k in range(nrec):
+        channels[k], times[k], offsets[k] = recs[0, k], recs[1, k], recs[2, k] - CHUNK_HEAD
+    index = out[used:]
+    index_end, ids, starts, t0, t1 = _message_indexes(channels, times, offsets, n_ids, index)
+    out[0] = 0x06
+    _put_u(out, 1, 8 + 8 + 8 + 4 + 4 + 8 + size, 8)
+    _put_u(out, 9, t0, 8)
+    _put_u(out, 17, t1, 8)
+    _put_u(out, 25, size, 8)
+    _put_u(out, 33, crc32(out[CHUNK_HEAD:used], tables), 4)
+    _put_u(out, 37, 0, 4)
+    _put_u(out, 41, size, 8)
+    if not _write_all(fd, out, 0, used + index_end):
+        ctl[ERROR] = 1
+        return CHUNK_HEAD
+    row = table[ctl[CHUNKS] % table.shape[0]]
+    row[0], row[1], row[2], row[3], row[4], row[5], row[6] = t0, t1, ctl[POS], used, index_end, size, size
+    row[7] = ids.shape[0]
+    for j in range(ids.shape[0]):
+        row[8 + 2 * j], row[9 + 2 * j] = ids[j], starts[j]
+    ctl[POS] += used + index_end
+    fence()
+    ctl[CHUNKS] += 1
+    ctl[NREC] = 0
+    return CHUNK_HEAD
+
+
+@njit(cache=True, nogil=True)
+def _views(slot, b, first, dims):  # pragma: no cover - compiled
+    """The arrays of the b frames in `slot` (laid out by `ChunkThread.post`) and their log times and
+    geometry flags, as `McapSink._write_pending` hands them to `mcap_records._write`."""
+    n_spans, n_pts, n_str, n_sec = dims[N_SPANS], dims[N_PTS], dims[N_STR], dims[N_SEC]
+    o = 0
+    values = slot[o : o + b * 11].reshape((b, 11))
+    o += b * 11
+    cable = slot[o : o + b * n_spans * n_pts * 3].reshape((b, n_spans, n_pts, 3))
+    o += b * n_spans * n_pts * 3
+    pivots = slot[o : o + b * n_str * 3].reshape((b, n_str, 3))
+    o += b * n_str * 3
+    ends = slot[o : o + b * n_str * 3].reshape((b, n_str, 3))
+    o += b * n_str * 3
+    swing = slot[o : o + b * n_str].reshape((b, n_str))
+    o += b * n_str
+    pull = slot[o : o + b * n_str].reshape((b, n_str))
+    o += b * n_str
+    sections = slot[o : o + b * 2 * n_sec].reshape((b, 2, n_sec))
+    ns = np.empty(b, dtype=np.int64)
+    geo = np.empty(b, dtype=np.bool_)
+    for f in range(b):
+        ns[f] = np.int64(np.rint(values[f, 2] * 1e9))  # fmt.t_ns_array
+        geo[f] = (first + f) % dims[EVERY] == 0
+    return values, cable, pivots, ends, swing, pull, sections, ns, geo
+
+
+@njit(cache=True, nogil=True)
+def _account(ctl, rec, n, bad, first, values, recs):  # pragma: no cover - compiled
+    """After `_write` wrote n records (rec) of a batch: their index entries to recs, the message count
+    and time range (`McapWriter.commit(ordered=True)`) and a non-finite frame (ctl[BAD])."""
+    nrec = ctl[NREC]
+    for k in range(n):
+        recs[0, nrec + k], recs[1, nrec + k], recs[2, nrec + k] = rec[0, k], rec[1, k], rec[2, k]
+    ctl[NREC] = nrec + n
+    if n:
+        lo, hi = rec[1, 0], rec[1, n - 1]  # the frames come in time order
+        if ctl[MESSAGES] == 0:
+            ctl[T_LO], ctl[T_HI] = lo, hi
+        else:
+            ctl[T_LO], ctl[T_HI] = min(lo, ctl[T_LO]), max(hi, ctl[T_HI])
+        ctl[MESSAGES] += n
+    if bad >= 0:
+        ctl[BAD_STEP] = np.int64(values[bad, 0])
+        ctl[BAD_T] = values[bad, 2:3].view(np.int64)[0]
+        fence()
+        ctl[BAD] = first + bad
+
+
+@njit(cache=True, nogil=True)
+def serve(fd, ctl, cmds, slots, dims, out, recs, table, consts, bounds, sequence, tables):  # pragma: no cover
+    """The thread's whole life: run the posted commands in order until STOP (see the module
+    docstring). FRAMES: a batch's records into the open chunk, which is written first when the batch
+    would take it past the chunk size (`McapWriter.reserve`); FLUSH: write the open chunk; STOP:
+    leave the open chunk in `out` for the McapWriter. After a non-finite frame or a failed write,
+    batches are skipped."""
+    done = ctl[DONE]
+    used = CHUNK_HEAD
+    while True:
+        fence()
+        if ctl[POSTED] == done:
+            _usleep(50)
+            continue
+        fence()
+        s = done % cmds.shape[0]
+        kind = cmds[s, 0]
+        if kind == FRAMES and ctl[BAD] < 0 and ctl[ERROR] == 0:
+            b, first = cmds[s, 1], cmds[s, 2]
+            if used > CHUNK_HEAD and used - CHUNK_HEAD + b * dims[PER_FRAME] > dims[CHUNK_SIZE]:
+                used = _close(fd, ctl, out, used, recs, table, dims[N_IDS], tables)
+            if ctl[ERROR] == 0:  # the records, as McapSink._write_pending writes them
+                values, cable, pivots, ends, swing, pull, sections, ns, geo = _views(slots[s], b, first, dims)
+                rec = np.empty((3, 2 * b), dtype=np.int64)
+                used, n, bad = _write(
+                    out, used, geo, ns, values, cable, pivots, ends, swing, pull, sections, consts, bounds,
+                    dims[GEO_ID], dims[SC_ID], sequence, rec,
+                )  # fmt: skip
+                _account(ctl, rec, n, bad, first, values, recs)
+        elif kind == FLUSH and ctl[ERROR] == 0:
+            used = _close(fd, ctl, out, used, recs, table, dims[N_IDS], tables)
+        done += 1
+        fence()
+        ctl[DONE] = done
+        if kind == STOP:
+            return used
+
+
+@njit(cache=True)
+def _publish(ctl, i, value):  # pragma: no cover - compiled
+    """ctl[i] = value after every store before it is visible (fences on both sides)."""
+    fence()
+    ctl[i] = value
+    fence()
+
+
+class ChunkThread:
+    """Runs `serve` on a thread for one McapWriter from now until `stop`: the writer's open chunk is
+    written first, and the writer must not be used until `stop` hands the file back.
+    dims: (n_spans, n_points, n_strings, n_sections, geometry_every, -, geometry channel, scalars
+    channel, bytes a frame's records take at most, -) as `McapSink` lays out its frames."""
+
+    def __init__(self, writer: McapWriter, dims: list[int], b_max: int, consts: np.ndarray, bounds: np.ndarray) -> None:
+        writer.flush()
+        self.writer = writer
+        self.dims = np.array(dims, dtype=np.int64)
+        self.dims[CHUNK_SIZE], self.dims[N_IDS] = writer.chunk_size, writer.sequence.size
+        n_spans, n_pts, n_str, n_sec = dims[:4]
+        self.per = 11 + n_spans * n_pts * 3 + 8 * n_str + 2 * n_sec  # floats a frame
+        self.ctl = np.zeros(16, dtype=np.int64)
+        self.ctl[BAD] = -1
+        self.ctl[POS] = writer._pos
+        self.cmds = np.zeros((SLOTS, 4), dtype=np.int64)
+        self.slots = np.empty((SLOTS, b_max * self.per))
+        need = b_max * int(self.dims[PER_FRAME])
+        max_recs = (writer.chunk_size + need) // RECORD_HEAD + 2 * b_max + 1
+        self.out = np.empty(CHUNK_HEAD + writer.chunk_size + need + 15 * writer.sequence.size + 16 * max_recs, np.uint8)
+        self.recs = np.empty((3, max_recs), dtype=np.int64)
+        self.table = np.zeros((TABLE_ROWS, 8 + 2 * writer.sequence.size), dtype=np.int64)
+        self.posted = 0
+        self._end = CHUNK_HEAD
+        args = (writer._fh.fileno(), self.ctl, self.cmds, self.slots, self.dims, self.out, self.recs, self.table)
+        args += (consts, bounds, writer.sequence, _TABLES)
+        if not serve.signatures:  # compiled or loaded from numba's cache here, once, not on the thread
+            serve.compile(tuple(numba.typeof(a) for a in args))
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, args=args, name="gallop-mcap", daemon=True)
+        self._thread.start()
+
+    def _run(self, *args) -> None:
+        try:
+            self._end = int(serve(*args))
+        except BaseException as exc:  # noqa: BLE001 - handed to the sink's thread by `_check`
+            self._error = exc
+
+    def _check(self) -> None:
+        if self._error is not None:
+            raise RuntimeError(f"the MCAP chunk thread failed: {self._error!r}") from self._error
+
+    # -- the sink's side ------------------------------------------------------------------------
+    def _slot(self) -> int:
+        """The slot of the next command, once the thread is through with its last one."""
+        while self.posted - int(self.ctl[DONE]) >= SLOTS:
+            self._check()
+            if not self._thread.is_alive():
+                raise RuntimeError("the MCAP chunk thread stopped")
+            time.sleep(50e-6)
+        return self.posted % SLOTS
+
+    def _post(self, slot: int, kind: int, b: int = 0, first: int = 0) -> None:
+        self.cmds[slot] = (kind, b, first, 0)
+        self.posted += 1
+        _publish(self.ctl, POSTED, self.posted)
+        if self.ctl[CHUNKS] - self.ctl[DRAINED] > TABLE_ROWS // 2:
+            self._drain()
+
+    def post(self, first: int, arrays: tuple[np.ndarray, ...]) -> None:
+        """Frames first, first + 1, ... as their arrays: values (B, 11) (`mcap_sink._values`), cable,
+        pivots, ends, swing, pull and sections (B, 2, n_sections), copied into the next slot."""
+        if self.ctl[ERROR]:
+            raise OSError(f"writing {self.writer._fh.name} failed")
+        slot = self._slot()
+        row, o, b = self.slots[slot], 0, len(arrays[0])
+        for a in arrays:
+            row[o : o + a.size] = a.reshape(-1)
+            o += a.size
+        self._post(slot, FRAMES, b, first)
+
+    def flush(self) -> None:
+        self._post(self._slot(), FLUSH)
+
+    @property
+    def done(self) -> int:
+        """Commands done."""
+        return int(self.ctl[DONE])
+
+    @property
+    def bad(self) -> int:
+        """The first non-finite frame's index in the run (-1: none so far)."""
+        return int(self.ctl[BAD])
+
+    def _drain(self) -> None:
+        """Take the chunk table's new rows into the writer's chunk list."""
+        chunks, drained = int(self.ctl[CHUNKS]), int(self.ctl[DRAINED])
+        for k in range(drained, chunks):
+            r = self.table[k % TABLE_ROWS].tolist()
+            n = r[7]
+            ids, starts = np.array(r[8 : 8 + 2 * n : 2]), np.array(r[9 : 9 + 2 * n : 2])
+            self.writer._chunks.append((r[0], r[1], r[2], r[3], ids, starts, r[4], r[5], r[6]))
+        if chunks > drained:
+            _publish(self.ctl, DRAINED, chunks)
+
+    def stop(self) -> None:
+        """Run what is posted, stop the thread and hand the file back to the writer, with the open
+        chunk's records (as if the writer had written them itself)."""
+        self._post(self._slot(), STOP)
+        self._thread.join()
+        self._check()
+        self._drain()
+        w, ctl = self.writer, self.ctl
+        if ctl[ERROR]:
+            raise OSError(f"writing {w._fh.name} failed")
+        w._pos = int(ctl[POS])
+        if ctl[MESSAGES]:
+            lo, hi = int(ctl[T_LO]), int(ctl[T_HI])
+            w._t_range = [lo, hi] if not w._messages else [min(lo, w._t_range[0]), max(hi, w._t_range[1])]
+            w._messages += int(ctl[MESSAGES])
+        size, nrec = self._end - CHUNK_HEAD, int(ctl[NREC])
+        if size:
+            w.reserve(size)
+            w._buf[:size] = self.out[CHUNK_HEAD : self._end]
+            w._used = size
+            w._index = [(self.recs[0, :nrec].copy(), self.recs[1, :nrec].copy(), self.recs[2, :nrec] - CHUNK_HEAD)]
+
+
+_TABLES = crc_tables()
+assert _MESSAGE_INDEX == 0x07
