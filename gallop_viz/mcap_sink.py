@@ -299,7 +299,7 @@ class McapSink(Sink):
         """Stop the thread (the file back to the writer) and account for all it wrote."""
         thread, self._thread = self._thread, None
         if thread is not None:
-            thread.stop()
+            thread.stop(close=self.geometry_every == 1)  # no message follows: the end's last geometry
             self._reap(thread)
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:

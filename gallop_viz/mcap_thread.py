@@ -2,21 +2,24 @@
 
 The solver's thread holds the GIL all the time it computes, so a Python writer thread only waits
 (bench/RESULTS.md, session 5). This thread runs one compiled function (`serve`, `nogil`) from start
-to stop that never needs the GIL: it takes each batch of frames from a ring of slots that the sink
-fills (`ChunkThread.post`: a copy of the batch's numbers, ~5 KB a thesis frame), writes their
-message records into the open chunk (`mcap_records._write`, the same bytes as the synchronous
-path), and closes chunks as `McapWriter._close_chunk` does: the records' CRC-32 (`crc32`, compiled),
-their message indexes and one `write(2)` a chunk, called straight from the compiled code. The
-chunks it wrote go back to the `McapWriter` (`ChunkThread.stop`), which writes the rest of the file
-as before, so the file is byte for byte what the synchronous path writes (tests/test_mcap_thread.py).
+to stop that never needs the GIL: it takes each batch of frames the sink posts (`ChunkThread.post`:
+the addresses of the batch's arrays, read where they are), writes their message records into the
+open chunk (`mcap_records._write`, the same bytes as the synchronous path), and closes chunks as
+`McapWriter._close_chunk` does: the records' CRC-32 (`crc32`, compiled), their message indexes and
+one `write(2)` a chunk, called straight from the compiled code. The chunks it wrote go back to the
+`McapWriter` (`ChunkThread.stop`), which writes the rest of the file as before, so the file is byte
+for byte what the synchronous path writes (tests/test_mcap_thread.py).
 
 Hand-over between the threads is through int64 counters in `ctl` with a full memory fence around
-every publication (`fence`): the sink posts command k in slot k % SLOTS and then raises POSTED; the
-thread raises DONE after it is through with a command, and the sink reuses a slot only after that.
+every publication (`fence`): the sink posts command k in slot k % SLOTS and raises POSTED; the idle
+thread looks every TICK_MS (and at once when the sink writes to a pipe: to stop it, or when all
+slots are taken), raises DONE after it is through with a command, and the sink reuses a slot (and
+lets go of the arrays it points into) only after that.
 """
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 
@@ -34,9 +37,12 @@ from .mcap_writer import _MESSAGE_INDEX, RECORD_HEAD, McapWriter, _message_index
 POSTED, DONE, BAD, BAD_STEP, BAD_T, POS, CHUNKS, DRAINED, MESSAGES, T_LO, T_HI, ERROR, NREC = range(13)
 #: commands
 FRAMES, FLUSH, STOP = 1, 2, 3
-#: slots in the ring; bytes a slot holds at most (a batch is cut to fit)
+#: commands in flight at most; bytes of frames a command carries at most (a batch is cut to fit)
 SLOTS = 8
 SLOT_BYTES = 1 << 20
+#: how often the idle thread looks for commands [ms]: the sink wakes it through a pipe only to stop
+#: it or when it waits for it (a wake-up from the solver's core costs ~0.1 ms on this kind of VM)
+TICK_MS = 2
 #: chunk table rows the sink has not taken yet, at most (it takes them when half are used, and at stop)
 TABLE_ROWS = 4096
 #: a Chunk record's bytes before its records (no compression): opcode, length, start and end time,
@@ -44,8 +50,12 @@ TABLE_ROWS = 4096
 CHUNK_HEAD = 1 + 8 + 8 + 8 + 8 + 4 + 4 + 8
 #: dims entries
 N_SPANS, N_PTS, N_STR, N_SEC, EVERY, CHUNK_SIZE, GEO_ID, SC_ID, PER_FRAME, N_IDS = range(10)
+#: a command: kind, frames, the first's index, then the addresses of the frames' arrays (`post`)
+KIND, COUNT, FIRST, ARRAYS = 0, 1, 2, 3
 
 _libc_write = types.ExternalFunction("write", types.intp(types.int32, types.voidptr, types.uintp))
+_libc_read = types.ExternalFunction("read", types.intp(types.int32, types.voidptr, types.uintp))
+_libc_poll = types.ExternalFunction("poll", types.int32(types.voidptr, types.uint64, types.int32))
 _usleep = types.ExternalFunction("usleep", types.int32(types.uint32))
 
 
@@ -58,6 +68,18 @@ def fence(typingctx):
         return context.get_dummy_value()
 
     return types.void(), codegen
+
+
+@intrinsic
+def _f64s(typingctx, address):
+    """The float64 pointer at an integer address (to view the sink's arrays with numba.carray)."""
+    if not isinstance(address, types.Integer):
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+    return types.CPointer(types.float64)(address), codegen
 
 
 def crc_tables() -> np.ndarray:
@@ -156,24 +178,18 @@ def _close(fd, ctl, out, used, recs, table, n_ids, tables):  # pragma: no cover 
 
 
 @njit(cache=True, nogil=True)
-def _views(slot, b, first, dims):  # pragma: no cover - compiled
-    """The arrays of the b frames in `slot` (laid out by `ChunkThread.post`) and their log times and
-    geometry flags, as `McapSink._write_pending` hands them to `mcap_records._write`."""
+def _views(cmd, dims):  # pragma: no cover - compiled
+    """The arrays of a FRAMES command's b frames (the sink's own memory, `ChunkThread.post`) and their
+    log times and geometry flags, as `McapSink._write_pending` hands them to `mcap_records._write`."""
+    b, first, a = cmd[COUNT], cmd[FIRST], ARRAYS
     n_spans, n_pts, n_str, n_sec = dims[N_SPANS], dims[N_PTS], dims[N_STR], dims[N_SEC]
-    o = 0
-    values = slot[o : o + b * 11].reshape((b, 11))
-    o += b * 11
-    cable = slot[o : o + b * n_spans * n_pts * 3].reshape((b, n_spans, n_pts, 3))
-    o += b * n_spans * n_pts * 3
-    pivots = slot[o : o + b * n_str * 3].reshape((b, n_str, 3))
-    o += b * n_str * 3
-    ends = slot[o : o + b * n_str * 3].reshape((b, n_str, 3))
-    o += b * n_str * 3
-    swing = slot[o : o + b * n_str].reshape((b, n_str))
-    o += b * n_str
-    pull = slot[o : o + b * n_str].reshape((b, n_str))
-    o += b * n_str
-    sections = slot[o : o + b * 2 * n_sec].reshape((b, 2, n_sec))
+    values = numba.carray(_f64s(cmd[a]), (b, 11))
+    cable = numba.carray(_f64s(cmd[a + 1]), (b, n_spans, n_pts, 3))
+    pivots = numba.carray(_f64s(cmd[a + 2]), (b, n_str, 3))
+    ends = numba.carray(_f64s(cmd[a + 3]), (b, n_str, 3))
+    swing = numba.carray(_f64s(cmd[a + 4]), (b, n_str))
+    pull = numba.carray(_f64s(cmd[a + 5]), (b, n_str))
+    sections = numba.carray(_f64s(cmd[a + 6]), (b, 2, n_sec))
     ns = np.empty(b, dtype=np.int64)
     geo = np.empty(b, dtype=np.bool_)
     for f in range(b):
@@ -205,35 +221,40 @@ def _account(ctl, rec, n, bad, first, values, recs):  # pragma: no cover - compi
 
 
 @njit(cache=True, nogil=True)
-def serve(fd, ctl, cmds, slots, dims, out, recs, table, consts, bounds, sequence, tables):  # pragma: no cover
+def serve(fd, wake, ctl, cmds, dims, out, recs, table, consts, bounds, sequence, tables):  # pragma: no cover
     """The thread's whole life: run the posted commands in order until STOP (see the module
-    docstring). FRAMES: a batch's records into the open chunk, which is written first when the batch
-    would take it past the chunk size (`McapWriter.reserve`); FLUSH: write the open chunk; STOP:
-    leave the open chunk in `out` for the McapWriter. After a non-finite frame or a failed write,
-    batches are skipped."""
+    docstring), in poll(2) on the pipe `wake` for TICK_MS at a time while there are none. FRAMES: a
+    batch's records into the open chunk, which is written first when the batch would take it past the
+    chunk size (`McapWriter.reserve`); FLUSH: write the open chunk; STOP: leave the open chunk in `out`
+    for the McapWriter (or write it first: STOP with a count of 1). After a non-finite frame or a failed
+    write, batches are skipped."""
     done = ctl[DONE]
     used = CHUNK_HEAD
+    ticks = np.empty(64, dtype=np.uint8)
+    pfd = np.zeros(2, dtype=np.int32)
     while True:
         fence()
         if ctl[POSTED] == done:
-            _usleep(50)
+            pfd[0], pfd[1] = wake, 1  # struct pollfd {fd, events = POLLIN, revents = 0}
+            if _libc_poll(pfd.ctypes.data, 1, TICK_MS) > 0:
+                _libc_read(wake, ticks.ctypes.data, 64)
             continue
         fence()
-        s = done % cmds.shape[0]
-        kind = cmds[s, 0]
+        cmd = cmds[done % cmds.shape[0]]
+        kind = cmd[KIND]
         if kind == FRAMES and ctl[BAD] < 0 and ctl[ERROR] == 0:
-            b, first = cmds[s, 1], cmds[s, 2]
+            b, first = cmd[COUNT], cmd[FIRST]
             if used > CHUNK_HEAD and used - CHUNK_HEAD + b * dims[PER_FRAME] > dims[CHUNK_SIZE]:
                 used = _close(fd, ctl, out, used, recs, table, dims[N_IDS], tables)
             if ctl[ERROR] == 0:  # the records, as McapSink._write_pending writes them
-                values, cable, pivots, ends, swing, pull, sections, ns, geo = _views(slots[s], b, first, dims)
+                values, cable, pivots, ends, swing, pull, sections, ns, geo = _views(cmd, dims)
                 rec = np.empty((3, 2 * b), dtype=np.int64)
                 used, n, bad = _write(
                     out, used, geo, ns, values, cable, pivots, ends, swing, pull, sections, consts, bounds,
                     dims[GEO_ID], dims[SC_ID], sequence, rec,
                 )  # fmt: skip
                 _account(ctl, rec, n, bad, first, values, recs)
-        elif kind == FLUSH and ctl[ERROR] == 0:
+        elif (kind == FLUSH or (kind == STOP and cmd[COUNT] == 1)) and ctl[ERROR] == 0:
             used = _close(fd, ctl, out, used, recs, table, dims[N_IDS], tables)
         done += 1
         fence()
@@ -244,7 +265,7 @@ def serve(fd, ctl, cmds, slots, dims, out, recs, table, consts, bounds, sequence
 
 @njit(cache=True)
 def _publish(ctl, i, value):  # pragma: no cover - compiled
-    """ctl[i] = value after every store before it is visible (fences on both sides)."""
+    """ctl[i] = value once every store before it is visible (fences on both sides)."""
     fence()
     ctl[i] = value
     fence()
@@ -261,13 +282,11 @@ class ChunkThread:
         self.writer = writer
         self.dims = np.array(dims, dtype=np.int64)
         self.dims[CHUNK_SIZE], self.dims[N_IDS] = writer.chunk_size, writer.sequence.size
-        n_spans, n_pts, n_str, n_sec = dims[:4]
-        self.per = 11 + n_spans * n_pts * 3 + 8 * n_str + 2 * n_sec  # floats a frame
         self.ctl = np.zeros(16, dtype=np.int64)
         self.ctl[BAD] = -1
         self.ctl[POS] = writer._pos
-        self.cmds = np.zeros((SLOTS, 4), dtype=np.int64)
-        self.slots = np.empty((SLOTS, b_max * self.per))
+        self.cmds = np.zeros((SLOTS, ARRAYS + 7), dtype=np.int64)
+        self._arrays: list[tuple | None] = [None] * SLOTS  # what each command's addresses point into
         need = b_max * int(self.dims[PER_FRAME])
         max_recs = (writer.chunk_size + need) // RECORD_HEAD + 2 * b_max + 1
         self.out = np.empty(CHUNK_HEAD + writer.chunk_size + need + 15 * writer.sequence.size + 16 * max_recs, np.uint8)
@@ -275,7 +294,9 @@ class ChunkThread:
         self.table = np.zeros((TABLE_ROWS, 8 + 2 * writer.sequence.size), dtype=np.int64)
         self.posted = 0
         self._end = CHUNK_HEAD
-        args = (writer._fh.fileno(), self.ctl, self.cmds, self.slots, self.dims, self.out, self.recs, self.table)
+        self._wake_r, self._wake_w = os.pipe()
+        os.set_blocking(self._wake_w, False)
+        args = (writer._fh.fileno(), self._wake_r, self.ctl, self.cmds, self.dims, self.out, self.recs, self.table)
         args += (consts, bounds, writer.sequence, _TABLES)
         if not serve.signatures:  # compiled or loaded from numba's cache here, once, not on the thread
             serve.compile(tuple(numba.typeof(a) for a in args))
@@ -295,32 +316,42 @@ class ChunkThread:
 
     # -- the sink's side ------------------------------------------------------------------------
     def _slot(self) -> int:
-        """The slot of the next command, once the thread is through with its last one."""
+        """The slot of the next command, once the thread is through with the one before in it."""
         while self.posted - int(self.ctl[DONE]) >= SLOTS:
             self._check()
             if not self._thread.is_alive():
                 raise RuntimeError("the MCAP chunk thread stopped")
+            self._wake()
             time.sleep(50e-6)
         return self.posted % SLOTS
 
+    def _wake(self) -> None:
+        try:
+            os.write(self._wake_w, b"\x01")
+        except BlockingIOError:  # the pipe is full of wake-ups the thread has not read: it is awake
+            pass
+
     def _post(self, slot: int, kind: int, b: int = 0, first: int = 0) -> None:
-        self.cmds[slot] = (kind, b, first, 0)
+        self.cmds[slot, :ARRAYS] = (kind, b, first)
         self.posted += 1
         _publish(self.ctl, POSTED, self.posted)
-        if self.ctl[CHUNKS] - self.ctl[DRAINED] > TABLE_ROWS // 2:
+        if kind == STOP:
+            self._wake()
+        elif self.ctl[CHUNKS] - self.ctl[DRAINED] > TABLE_ROWS // 2:
             self._drain()
 
     def post(self, first: int, arrays: tuple[np.ndarray, ...]) -> None:
         """Frames first, first + 1, ... as their arrays: values (B, 11) (`mcap_sink._values`), cable,
-        pivots, ends, swing, pull and sections (B, 2, n_sections), copied into the next slot."""
+        pivots, ends, swing, pull and sections (B, 2, n_sections). The thread reads them where they are
+        (float64, C order; kept alive here until it is through): they must not change meanwhile,
+        as a frame's arrays never do once the solver handed it out."""
         if self.ctl[ERROR]:
             raise OSError(f"writing {self.writer._fh.name} failed")
         slot = self._slot()
-        row, o, b = self.slots[slot], 0, len(arrays[0])
-        for a in arrays:
-            row[o : o + a.size] = a.reshape(-1)
-            o += a.size
-        self._post(slot, FRAMES, b, first)
+        arrays = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
+        self._arrays[slot] = arrays
+        self.cmds[slot, ARRAYS:] = [a.ctypes.data for a in arrays]
+        self._post(slot, FRAMES, len(arrays[0]), first)
 
     def flush(self) -> None:
         self._post(self._slot(), FLUSH)
@@ -346,11 +377,15 @@ class ChunkThread:
         if chunks > drained:
             _publish(self.ctl, DRAINED, chunks)
 
-    def stop(self) -> None:
+    def stop(self, close: bool = False) -> None:
         """Run what is posted, stop the thread and hand the file back to the writer, with the open
-        chunk's records (as if the writer had written them itself)."""
-        self._post(self._slot(), STOP)
+        chunk's records (as if the writer had written them itself); `close`: write that chunk first
+        (when no message is to follow in it)."""
+        self._post(self._slot(), STOP, int(close))
         self._thread.join()
+        self._arrays = [None] * SLOTS
+        os.close(self._wake_r)
+        os.close(self._wake_w)
         self._check()
         self._drain()
         w, ctl = self.writer, self.ctl
