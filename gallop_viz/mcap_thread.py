@@ -11,10 +11,10 @@ one `write(2)` a chunk, called straight from the compiled code. The chunks it wr
 for byte what the synchronous path writes (tests/test_mcap_thread.py).
 
 Hand-over between the threads is through int64 counters in `ctl` with a full memory fence around
-every publication (`fence`): the sink posts command k in slot k % SLOTS and raises POSTED; the idle
-thread looks every TICK_MS (and at once when the sink writes to a pipe: to stop it, or when all
-slots are taken), raises DONE after it is through with a command, and the sink reuses a slot (and
-lets go of the arrays it points into) only after that.
+every publication (`fence`): the sink posts command k in slot k % SLOTS, raises POSTED and writes a
+byte to a pipe that the idle thread sleeps on (poll(2)); the thread raises DONE after it is through
+with a command, and the sink reuses a slot (and lets go of the arrays it points into) only after
+that. (Waking the thread for every batch measured 1-3 % faster than letting it look every 2 ms.)
 """
 
 from __future__ import annotations
@@ -40,9 +40,9 @@ FRAMES, FLUSH, STOP = 1, 2, 3
 #: commands in flight at most; bytes of frames a command carries at most (a batch is cut to fit)
 SLOTS = 8
 SLOT_BYTES = 1 << 20
-#: how often the idle thread looks for commands [ms]: the sink wakes it through a pipe only to stop
-#: it or when it waits for it (a wake-up from the solver's core costs ~0.1 ms on this kind of VM)
-TICK_MS = 2
+#: the idle thread sleeps in poll(2) on a pipe the sink writes a byte to after each command, and
+#: looks at the commands at least this often [ms] (a safety net: no wake-up can be lost anyway)
+TICK_MS = 50
 #: chunk table rows the sink has not taken yet, at most (it takes them when half are used, and at stop)
 TABLE_ROWS = 4096
 #: a Chunk record's bytes before its records (no compression): opcode, length, start and end time,
@@ -335,9 +335,8 @@ class ChunkThread:
         self.cmds[slot, :ARRAYS] = (kind, b, first)
         self.posted += 1
         _publish(self.ctl, POSTED, self.posted)
-        if kind == STOP:
-            self._wake()
-        elif self.ctl[CHUNKS] - self.ctl[DRAINED] > TABLE_ROWS // 2:
+        self._wake()
+        if self.ctl[CHUNKS] - self.ctl[DRAINED] > TABLE_ROWS // 2:
             self._drain()
 
     def post(self, first: int, arrays: tuple[np.ndarray, ...]) -> None:
