@@ -12,9 +12,9 @@ compiled pass (`mcap_records`) writes each frame's records straight into the ope
 own MCAP writer (`mcap_writer`): the geometry as the bytes the Foxglove SDK writes for
 `geometry_scene` (`mcap_scene`), the scalars as protobuf `gallop.v2.Scalars` (`mcap_scalars`).
 Chunks are not compressed by default (CHUNK_COMPRESSION). Uncompressed chunks are written by a
-`mcap_thread.ChunkThread` beside the solver: the sink copies a batch's numbers into a slot, and that
-thread's compiled code, which never takes the GIL, writes the records, each chunk's CRC and the chunk
-itself (the same bytes; the solver's thread keeps ~3 us a thesis frame of the ~11).
+`mcap_thread.ChunkThread` beside the solver: the sink hands it a batch's arrays (by address; they
+stay as they are), and that thread's compiled code, which never takes the GIL, writes the records,
+each chunk's CRC and the chunk itself: the same bytes as `thread=False`, which writes them here.
 """
 
 from __future__ import annotations
@@ -299,7 +299,9 @@ class McapSink(Sink):
         """Stop the thread (the file back to the writer) and account for all it wrote."""
         thread, self._thread = self._thread, None
         if thread is not None:
-            thread.stop(close=self.geometry_every == 1)  # no message follows: the end's last geometry
+            # with geometry at every frame, no message follows in the open chunk (see `end`): the
+            # thread writes it; otherwise the writer gets it back open, as the synchronous path has it
+            thread.stop(close=self.geometry_every == 1)
             self._reap(thread)
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:

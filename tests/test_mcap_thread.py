@@ -89,6 +89,14 @@ def test_big_frames_are_batched_to_fit_a_slot(tmp_path):
     assert len(list(open_recording(tmp_path / "a.mcap").frames())) == len(frames)
 
 
+def test_one_span_without_strings(tmp_path):
+    """A line of one span has no suspension strings: empty string arrays go through the thread too."""
+    sc = load_scenario("thesis-8m").with_overrides(t_end_s=4.0, cells_per_span=30)
+    sc = dataclasses.replace(sc, line=dataclasses.replace(sc.line, n_spans=1), initial=(sc.initial[0],))
+    assert record(tmp_path, sc, True, flush_every_s=0.5) == record(tmp_path, sc, False, flush_every_s=0.5)
+    assert len(open_recording(tmp_path / f"{sc.name}-True.mcap").scalars) > 100
+
+
 def test_a_non_finite_frame_posted_to_the_thread_ends_the_run_there(tmp_path):
     """The bad frame is found on the thread; the sink raises at a later batch, and the file holds
     the frames before it, as the synchronous path's does."""
