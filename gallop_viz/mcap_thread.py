@@ -29,12 +29,12 @@ from numba import njit, types
 from numba.extending import intrinsic
 
 from .mcap_records import _write
-from .mcap_writer import _MESSAGE_INDEX, RECORD_HEAD, McapWriter, _message_indexes, _put_u
+from .mcap_writer import RECORD_HEAD, McapWriter, _message_indexes, _put_u
 
-#: ctl's entries: commands posted (sink) and done (thread); first non-finite frame (-1: none), its
-#: step and time bits; the file offset; chunks written and taken by the sink; messages written and
-#: their time range; a write error (1: a write failed or fell short); records in the open chunk.
-POSTED, DONE, BAD, BAD_STEP, BAD_T, POS, CHUNKS, DRAINED, MESSAGES, T_LO, T_HI, ERROR, NREC = range(13)
+#: ctl's entries: commands posted (sink) and done (thread); the first non-finite frame's index in the
+#: run (-1: none); the file offset; chunks written and taken by the sink; messages written and their
+#: time range; a write error (1: a write failed or fell short); records in the open chunk.
+POSTED, DONE, BAD, POS, CHUNKS, DRAINED, MESSAGES, T_LO, T_HI, ERROR, NREC = range(11)
 #: commands
 FRAMES, FLUSH, STOP = 1, 2, 3
 #: commands in flight at most; bytes of frames a command carries at most (a batch is cut to fit)
@@ -199,7 +199,7 @@ def _views(cmd, dims):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _account(ctl, rec, n, bad, first, values, recs):  # pragma: no cover - compiled
+def _account(ctl, rec, n, bad, first, recs):  # pragma: no cover - compiled
     """After `_write` wrote n records (rec) of a batch: their index entries to recs, the message count
     and time range (`McapWriter.commit(ordered=True)`) and a non-finite frame (ctl[BAD])."""
     nrec = ctl[NREC]
@@ -214,8 +214,6 @@ def _account(ctl, rec, n, bad, first, values, recs):  # pragma: no cover - compi
             ctl[T_LO], ctl[T_HI] = min(lo, ctl[T_LO]), max(hi, ctl[T_HI])
         ctl[MESSAGES] += n
     if bad >= 0:
-        ctl[BAD_STEP] = np.int64(values[bad, 0])
-        ctl[BAD_T] = values[bad, 2:3].view(np.int64)[0]
         fence()
         ctl[BAD] = first + bad
 
@@ -253,7 +251,7 @@ def serve(fd, wake, ctl, cmds, dims, out, recs, table, consts, bounds, sequence,
                     out, used, geo, ns, values, cable, pivots, ends, swing, pull, sections, consts, bounds,
                     dims[GEO_ID], dims[SC_ID], sequence, rec,
                 )  # fmt: skip
-                _account(ctl, rec, n, bad, first, values, recs)
+                _account(ctl, rec, n, bad, first, recs)
         elif (kind == FLUSH or (kind == STOP and cmd[COUNT] == 1)) and ctl[ERROR] == 0:
             used = _close(fd, ctl, out, used, recs, table, dims[N_IDS], tables)
         done += 1
@@ -404,4 +402,3 @@ class ChunkThread:
 
 
 _TABLES = crc_tables()
-assert _MESSAGE_INDEX == 0x07
