@@ -276,13 +276,14 @@ class ChunkThread:
     channel, bytes a frame's records take at most, -) as `McapSink` lays out its frames."""
 
     def __init__(self, writer: McapWriter, dims: list[int], b_max: int, consts: np.ndarray, bounds: np.ndarray) -> None:
-        writer.flush()
+        fd, pos = writer.hand_over()
         self.writer = writer
+        self._chunks: list[tuple] = []  # the ChunkIndex fields of the chunks written, for the writer
         self.dims = np.array(dims, dtype=np.int64)
         self.dims[CHUNK_SIZE], self.dims[N_IDS] = writer.chunk_size, writer.sequence.size
         self.ctl = np.zeros(16, dtype=np.int64)
         self.ctl[BAD] = -1
-        self.ctl[POS] = writer._pos
+        self.ctl[POS] = pos
         self.cmds = np.zeros((SLOTS, ARRAYS + 7), dtype=np.int64)
         self._arrays: list[tuple | None] = [None] * SLOTS  # what each command's addresses point into
         need = b_max * int(self.dims[PER_FRAME])
@@ -294,7 +295,7 @@ class ChunkThread:
         self._end = CHUNK_HEAD
         self._wake_r, self._wake_w = os.pipe()
         os.set_blocking(self._wake_w, False)
-        args = (writer._fh.fileno(), self._wake_r, self.ctl, self.cmds, self.dims, self.out, self.recs, self.table)
+        args = (fd, self._wake_r, self.ctl, self.cmds, self.dims, self.out, self.recs, self.table)
         args += (consts, bounds, writer.sequence, _TABLES)
         if not serve.signatures:  # compiled or loaded from numba's cache here, once, not on the thread
             serve.compile(tuple(numba.typeof(a) for a in args))
@@ -343,7 +344,7 @@ class ChunkThread:
         (float64, C order; kept alive here until it is through): they must not change meanwhile,
         as a frame's arrays never do once the solver handed it out."""
         if self.ctl[ERROR]:
-            raise OSError(f"writing {self.writer._fh.name} failed")
+            raise OSError(f"writing {self.writer.name} failed")
         slot = self._slot()
         arrays = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
         self._arrays[slot] = arrays
@@ -370,7 +371,7 @@ class ChunkThread:
             r = self.table[k % TABLE_ROWS].tolist()
             n = r[7]
             ids, starts = np.array(r[8 : 8 + 2 * n : 2]), np.array(r[9 : 9 + 2 * n : 2])
-            self.writer._chunks.append((r[0], r[1], r[2], r[3], ids, starts, r[4], r[5], r[6]))
+            self._chunks.append((r[0], r[1], r[2], r[3], ids, starts, r[4], r[5], r[6]))
         if chunks > drained:
             _publish(self.ctl, DRAINED, chunks)
 
@@ -385,20 +386,14 @@ class ChunkThread:
         os.close(self._wake_w)
         self._check()
         self._drain()
-        w, ctl = self.writer, self.ctl
+        ctl = self.ctl
         if ctl[ERROR]:
-            raise OSError(f"writing {w._fh.name} failed")
-        w._pos = int(ctl[POS])
-        if ctl[MESSAGES]:
-            lo, hi = int(ctl[T_LO]), int(ctl[T_HI])
-            w._t_range = [lo, hi] if not w._messages else [min(lo, w._t_range[0]), max(hi, w._t_range[1])]
-            w._messages += int(ctl[MESSAGES])
-        size, nrec = self._end - CHUNK_HEAD, int(ctl[NREC])
-        if size:
-            w.reserve(size)
-            w._buf[:size] = self.out[CHUNK_HEAD : self._end]
-            w._used = size
-            w._index = [(self.recs[0, :nrec].copy(), self.recs[1, :nrec].copy(), self.recs[2, :nrec] - CHUNK_HEAD)]
+            raise OSError(f"writing {self.writer.name} failed")
+        nrec, recs = int(ctl[NREC]), self.recs
+        index = (recs[0, :nrec].copy(), recs[1, :nrec].copy(), recs[2, :nrec] - CHUNK_HEAD)
+        t_range = (int(ctl[T_LO]), int(ctl[T_HI]))
+        records = self.out[CHUNK_HEAD : self._end]
+        self.writer.take_back(int(ctl[POS]), self._chunks, int(ctl[MESSAGES]), t_range, records, index)
 
 
 _TABLES = crc_tables()

@@ -216,6 +216,35 @@ class McapWriter:
         """Close the open chunk: everything written is then with the OS (the file is unbuffered; no fsync)."""
         self._close_chunk()
 
+    @property
+    def name(self) -> str:
+        return self._fh.name
+
+    def hand_over(self) -> tuple[int, int]:
+        """Close the open chunk and lend the file to a writer of chunks elsewhere (`mcap_thread`): the
+        file descriptor and the offset its next chunk goes to. Nothing may be written here until
+        `take_back`; the channels' `sequence` is that writer's to advance meanwhile."""
+        self._close_chunk()
+        return self._fh.fileno(), self._pos
+
+    def take_back(self, pos: int, chunks: list[tuple], messages: int, t_range: tuple[int, int],
+                  records: np.ndarray, index: tuple[np.ndarray, np.ndarray, np.ndarray]) -> None:  # fmt: skip
+        """The file back from `hand_over`'s borrower, which wrote chunks up to offset `pos` (`chunks`:
+        each one's ChunkIndex fields, as `_close_chunk` keeps them) holding `messages` messages in
+        `t_range` [ns], and left a chunk open: its message `records` and their (channels, log times,
+        offsets), as if they had been written here."""
+        self._pos = pos
+        self._chunks.extend(chunks)
+        if messages:
+            lo, hi = t_range
+            self._t_range = [lo, hi] if not self._messages else [min(lo, self._t_range[0]), max(hi, self._t_range[1])]
+            self._messages += messages
+        if records.size:
+            self.reserve(records.size)
+            self._buf[: records.size] = records
+            self._used = records.size
+            self._index = [index]
+
     def close(self) -> None:
         """Write the last chunk, the summary section and the footer; close the file."""
         if self._fh.closed:
