@@ -79,7 +79,7 @@ def stats_json(stats: RunStats | None, info: RunInfo) -> str:
     """RunStats as stored (scaled fields as the solver keeps them, plus SI copies)."""
     if stats is None:
         return "{}"
-    d = dataclasses.asdict(stats)
+    d = {f.name: getattr(stats, f.name) for f in dataclasses.fields(stats)}  # asdict (a deep copy) as JSON
     to_s = 1.0 / info.omega_ref
     d["tension_min_N"] = max(stats.tension_min_star, 0.0) * info.T_ref_N
     d["tension_max_N"] = stats.tension_max_star * info.T_ref_N

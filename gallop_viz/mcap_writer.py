@@ -28,7 +28,6 @@ from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import (
     Channel,
-    ChunkIndex,
     DataEnd,
     Footer,
     Header,
@@ -196,21 +195,16 @@ class McapWriter:
         self._used = 0
         self._index = []
 
-    def _chunk_index(self, t0, t1, chunk_at, chunk_length, ids, starts, index_length, size, used) -> ChunkIndex:
-        """The ChunkIndex of a chunk written at chunk_at (its message indexes after it at `starts`)."""
+    def _chunk_index(self, t0, t1, chunk_at, chunk_length, ids, starts, index_length, size, used) -> bytes:
+        """The ChunkIndex record of a chunk written at chunk_at (its message indexes after it at
+        `starts`), packed here: the bytes `mcap.records.ChunkIndex.write` gives, at ~1/10 of its cost
+        (a 1-hour run closes ~3600 chunks)."""
         base = chunk_at + chunk_length
-        offsets = {c: base + s for c, s in zip(ids.tolist(), starts.tolist(), strict=True)}
-        return ChunkIndex(
-            message_start_time=t0,
-            message_end_time=t1,
-            chunk_start_offset=chunk_at,
-            chunk_length=chunk_length,
-            message_index_offsets=offsets,
-            message_index_length=index_length,
-            compression=self.compression,
-            compressed_size=size,
-            uncompressed_size=used,
-        )
+        entries = [struct.pack("<HQ", c, base + s) for c, s in zip(ids.tolist(), starts.tolist(), strict=True)]
+        comp = self.compression.encode()
+        body = struct.pack("<QQQQI", t0, t1, chunk_at, chunk_length, 10 * len(entries)) + b"".join(entries)
+        body += struct.pack("<QI", index_length, len(comp)) + comp + struct.pack("<QQ", size, used)
+        return struct.pack("<BQ", Opcode.CHUNK_INDEX, len(body)) + body
 
     def flush(self) -> None:
         """Close the open chunk: everything written is then with the OS (the file is unbuffered; no fsync)."""
@@ -271,11 +265,12 @@ class McapWriter:
             message_end_time=self._t_range[1],
             channel_message_counts={c.id: int(self.sequence[c.id]) for c in self._channels if self.sequence[c.id]},
         )
+        chunk_indexes = [_Packed(b"".join(self._chunk_index(*c) for c in self._chunks))] if self._chunks else []
         groups = (
             (Opcode.SCHEMA, self._schemas),
             (Opcode.CHANNEL, self._channels),
             (Opcode.STATISTICS, [stats]),
-            (Opcode.CHUNK_INDEX, [self._chunk_index(*c) for c in self._chunks]),
+            (Opcode.CHUNK_INDEX, chunk_indexes),
             (Opcode.METADATA_INDEX, self._metadata_indexes),
         )
         for opcode, records in groups:
@@ -294,6 +289,16 @@ class McapWriter:
         builder = RecordBuilder()
         Footer(summary_start=start, summary_offset_start=offset_start, summary_crc=crc).write(builder)
         self._fh.write(summary + builder.end() + MAGIC)
+
+
+class _Packed:
+    """Records already packed, written to a RecordBuilder as they are."""
+
+    def __init__(self, data: bytes) -> None:
+        self.data = data
+
+    def write(self, builder: RecordBuilder) -> None:
+        builder.write(self.data)
 
 
 @njit(cache=True, inline="always")

@@ -10,8 +10,9 @@ import zlib
 
 import numpy as np
 import pytest
+from mcap.data_stream import RecordBuilder
 from mcap.reader import make_reader
-from mcap.records import Chunk, DataEnd, Footer, MessageIndex
+from mcap.records import Chunk, ChunkIndex, DataEnd, Footer, MessageIndex
 from mcap.stream_reader import StreamReader
 
 from gallop_viz.mcap_writer import McapWriter
@@ -115,3 +116,30 @@ def test_chunk_indexes_and_time_range_match_the_chunks(tmp_path):
             op, _, ch = struct.unpack_from("<BQH", data, at)
             assert op == 0x07 and ch == channel
             assert ci.chunk_start_offset + ci.chunk_length <= at
+
+
+@pytest.mark.parametrize("compression", [None, "zstd"])
+def test_packed_chunk_indexes_are_the_mcap_packages_bytes(tmp_path, compression):
+    """The writer packs its ChunkIndex records itself: the bytes `mcap.records.ChunkIndex.write` gives
+    for the same fields."""
+    w = McapWriter(tmp_path / "p.mcap", compression=compression, chunk_size=2000)
+    schema = w.add_schema("s", "jsonschema", b"{}")
+    a, b = w.add_channel("/a", "json", schema), w.add_channel("/b", "json", schema)
+    for i in range(400):
+        w.add_message(a if i % 3 else b, 1000 * i, b'{"i": %d}' % i)
+    w.close()
+    assert len(w._chunks) > 5 and any(len(c[4]) == 2 for c in w._chunks)
+    for t0, t1, at, length, ids, starts, index_length, size, used in w._chunks:
+        builder = RecordBuilder()
+        ChunkIndex(
+            message_start_time=t0,
+            message_end_time=t1,
+            chunk_start_offset=at,
+            chunk_length=length,
+            message_index_offsets={c: at + length + s for c, s in zip(ids.tolist(), starts.tolist(), strict=True)},
+            message_index_length=index_length,
+            compression=compression or "",
+            compressed_size=size,
+            uncompressed_size=used,
+        ).write(builder)
+        assert w._chunk_index(t0, t1, at, length, ids, starts, index_length, size, used) == builder.end()
