@@ -197,7 +197,7 @@ class McapWriter:
 
     def _chunk_index(self, t0, t1, chunk_at, chunk_length, ids, starts, index_length, size, used) -> bytes:
         """The ChunkIndex record of a chunk written at chunk_at (its message indexes after it at
-        `starts`), packed here: the bytes `mcap.records.ChunkIndex.write` gives, at ~1/10 of its cost
+        `starts`), packed here: the bytes `mcap.records.ChunkIndex.write` gives, at half its cost
         (a 1-hour run closes ~3600 chunks)."""
         base = chunk_at + chunk_length
         entries = [struct.pack("<HQ", c, base + s) for c, s in zip(ids.tolist(), starts.tolist(), strict=True)]
