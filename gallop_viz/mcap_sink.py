@@ -213,8 +213,9 @@ class McapSink(Sink):
             return
         consts, bounds = self._encoder.layout(n_spans, n_str)
         per_bytes = mcap_records.batch_bound(1, consts, frame.cable_xyz[None].shape, n_str, n_sec)
-        dims = [n_spans, n_pts, n_str, n_sec, self.geometry_every, 0, self.geometry, self.scalars, per_bytes, 0]
-        self._thread = ChunkThread(self.writer, dims, self.batch, consts, bounds)
+        ids = (self.geometry, self.scalars)
+        shape = (n_spans, n_pts, n_str, n_sec)
+        self._thread = ChunkThread(self.writer, shape, self.geometry_every, ids, per_bytes, self.batch, consts, bounds)
 
     def _flush(self) -> None:
         if self._thread is not None:

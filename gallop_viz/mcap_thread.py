@@ -272,21 +272,25 @@ def _publish(ctl, i, value):  # pragma: no cover - compiled
 class ChunkThread:
     """Runs `serve` on a thread for one McapWriter from now until `stop`: the writer's open chunk is
     written first, and the writer must not be used until `stop` hands the file back.
-    dims: (n_spans, n_points, n_strings, n_sections, geometry_every, -, geometry channel, scalars
-    channel, bytes a frame's records take at most, -) as `McapSink` lays out its frames."""
+    shape: (spans, points a span, strings, tension sections) of every frame; ids: the (geometry,
+    scalars) channels; per_frame: the bytes a frame's records take at most; b_max: frames a batch
+    at most; consts, bounds: `GeometryEncoder.layout` of the frames."""
 
-    def __init__(self, writer: McapWriter, dims: list[int], b_max: int, consts: np.ndarray, bounds: np.ndarray) -> None:
+    def __init__(
+        self, writer: McapWriter, shape: tuple[int, int, int, int], geometry_every: int, ids: tuple[int, int],
+        per_frame: int, b_max: int, consts: np.ndarray, bounds: np.ndarray,
+    ) -> None:  # fmt: skip
         fd, pos = writer.hand_over()
         self.writer = writer
         self._chunks: list[tuple] = []  # the ChunkIndex fields of the chunks written, for the writer
-        self.dims = np.array(dims, dtype=np.int64)
-        self.dims[CHUNK_SIZE], self.dims[N_IDS] = writer.chunk_size, writer.sequence.size
+        dims = [*shape, geometry_every, writer.chunk_size, *ids, per_frame, writer.sequence.size]
+        self.dims = np.array(dims, dtype=np.int64)  # in the order of N_SPANS ... N_IDS
         self.ctl = np.zeros(16, dtype=np.int64)
         self.ctl[BAD] = -1
         self.ctl[POS] = pos
         self.cmds = np.zeros((SLOTS, ARRAYS + 7), dtype=np.int64)
         self._arrays: list[tuple | None] = [None] * SLOTS  # what each command's addresses point into
-        need = b_max * int(self.dims[PER_FRAME])
+        need = b_max * per_frame
         max_recs = (writer.chunk_size + need) // RECORD_HEAD + 2 * b_max + 1
         self.out = np.empty(CHUNK_HEAD + writer.chunk_size + need + 15 * writer.sequence.size + 16 * max_recs, np.uint8)
         self.recs = np.empty((3, max_recs), dtype=np.int64)

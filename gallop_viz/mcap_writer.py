@@ -165,6 +165,10 @@ class McapWriter:
         self._used = end
         self._index.append((np.asarray(channels, dtype=np.int64), log_times, np.asarray(offsets, dtype=np.int64)))
         lo, hi = (int(log_times[0]), int(log_times[-1])) if ordered else (int(log_times.min()), int(log_times.max()))
+        self._count(n, lo, hi)
+
+    def _count(self, n: int, lo: int, hi: int) -> None:
+        """n more messages (n > 0), their log times within [lo, hi] [ns]: the statistics' count and range."""
         self._t_range = [lo, hi] if not self._messages else [min(lo, self._t_range[0]), max(hi, self._t_range[1])]
         self._messages += n
 
@@ -230,9 +234,7 @@ class McapWriter:
         self._pos = pos
         self._chunks.extend(chunks)
         if messages:
-            lo, hi = t_range
-            self._t_range = [lo, hi] if not self._messages else [min(lo, self._t_range[0]), max(hi, self._t_range[1])]
-            self._messages += messages
+            self._count(messages, *t_range)
         if records.size:
             self.reserve(records.size)
             self._buf[: records.size] = records
