@@ -3,8 +3,11 @@
     python bench/sinks_bench.py [--scenario thesis-8m] [--repeat 3] [--t-end SECONDS]
 
 Each the median of --repeat interleaved runs, in one process: the bare solver (frames built at the
-scenario's cadence, no sink), CsvSink, the Rerun file sink (RerunSink on an rr.FileSink, every frame)
-and McapSink (geometry at every frame) - the defaults of `gallop run --csv / --rrd / --mcap` - then
+scenario's cadence, no sink), CsvSink, the Rerun file sink (RerunProcessSink: RerunSink in the Rerun
+worker process, every frame, its worker started before the runs as `gallop` starts it first) and
+McapSink (geometry at every frame) - the defaults of `gallop run --csv / --rrd / --mcap` - then
+RerunSink in the solver's process (`rerun-in-process`, on an rr.FileSink: the API for a caller's own
+RecordingStream, and the web viewer's path),
 McapSink with geometry at every 10th frame (`--mcap-geometry-every 10`, the goldens' cadence), McapSink
 with zstd chunks (smaller files; the default is uncompressed) and all three default sinks at once.
 Also the solver's compute alone (`RunStats.solver_wall_s`: without
@@ -29,6 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import rerun as rr  # noqa: E402
 
 from gallop_viz.mcap_sink import McapSink  # noqa: E402
+from gallop_viz.rerun_proc import RerunProcessSink, start_worker  # noqa: E402
 from gallop_viz.rerun_sink import RerunSink  # noqa: E402
 from gallop_viz.sinks import CsvSink, run_to_sinks  # noqa: E402
 from solver import Simulation, load_scenario  # noqa: E402
@@ -38,6 +42,8 @@ def make(kind: str, tmp: Path, sc) -> list:
     if kind == "csv":
         return [CsvSink(tmp / "run.csv")]
     if kind == "rerun":
+        return [RerunProcessSink(rrd=tmp / "run.rrd")]
+    if kind == "rerun-in-process":
         rec = rr.RecordingStream("gallop-bench", recording_id=f"bench-{time.time_ns()}")
         rec.set_sinks(rr.FileSink(str(tmp / "run.rrd")))
         return [RerunSink(rec, every=1)]
@@ -74,13 +80,15 @@ def main() -> None:
     sc = load_scenario(a.scenario)
     if a.t_end is not None:  # a longer run: the sinks' start and end costs weigh less
         sc = sc.with_overrides(t_end_s=a.t_end)
-    kinds = ("bare", "csv", "mcap", "mcap-none", "mcap-zstd", "mcap-geo10", "rerun", "all")
+    kinds = ("bare", "csv", "mcap", "mcap-none", "mcap-zstd", "mcap-geo10", "rerun", "rerun-in-process", "all")
+    start_worker()
     walls: dict[str, list[float]] = {k: [] for k in kinds}
     sizes: dict[str, int] = {}
     compute: list[float] = []
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
-        timed(sc, "bare", tmp)  # warm-up (kernels, imports)
+        timed(sc, "bare", tmp)  # warm-up (kernels, imports; the Rerun worker's first run)
+        timed(sc, "rerun", tmp)
         for _ in range(a.repeat):
             for k in kinds:  # interleaved, so drifts of the shared machine hit every sink alike
                 w, c, n, sizes[k] = timed(sc, k, tmp)

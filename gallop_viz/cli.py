@@ -103,7 +103,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 #: Modules that add options to `gallop run` and turn them into sinks: each has
 #: `add_run_arguments(parser)` and `make_sinks(args, info) -> list[Sink]`, and may have
-#: `after_run(args)`, called once the summary is printed (live viewers wait there for Ctrl-C).
+#: `before_run(args)`, called first (to start helper processes early), and `after_run(args)`,
+#: called once the summary is printed (live viewers wait there for Ctrl-C).
 RUN_OPTION_MODULES: list[str] = ["gallop_viz.record", "gallop_viz.live", "gallop_viz.galloping"]
 #: Modules that add subcommands: each has `register(subparsers)`, setting `func` on its parser
 #: (a function `(args) -> int` exit status).
@@ -137,6 +138,9 @@ def run_overrides(args: argparse.Namespace) -> dict:
 
 def cmd_run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
+    for mod in _plugins(RUN_OPTION_MODULES):
+        if hasattr(mod, "before_run"):
+            mod.before_run(args)
     scenario = load_scenario(args.scenario).with_overrides(**run_overrides(args))
     sim = Simulation(scenario)
     info = sim.info()

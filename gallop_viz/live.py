@@ -293,32 +293,51 @@ def _open_viser(session: LiveSession, args, info: RunInfo, pacer: Pacer, path: P
         session.keep_open = True
 
 
+def _rerun_in_worker(args: argparse.Namespace) -> bool:
+    """Rerun goes through the worker process (`rerun_proc`) for a file and the native viewer; the
+    web viewer's gRPC server lives in this process (it keeps serving after the run)."""
+    rrd = getattr(args, "rrd", None)
+    if getattr(args, "viewer", None) != "rerun":
+        return rrd is not None
+    return has_display() and not getattr(args, "web", False)
+
+
 def _open_rerun(session: LiveSession, args, rrd_path: Path | None, every: int, live: bool) -> None:
+    if not live or (has_display() and not args.web):
+        from .rerun_proc import RerunProcessSink
+
+        grpc = None
+        if live:
+            port = args.port or RERUN_GRPC_PORT
+            proc = _start_native_viewer(port)
+            grpc = f"rerun+http://127.0.0.1:{port}/proxy"
+            session.urls.append("native Rerun viewer" + (" (started)" if proc else f" on port {port}"))
+        session.sinks.append(RerunProcessSink(rrd=rrd_path, grpc=grpc, every=every))
+        return
     import rerun as rr
 
     from .rerun_sink import RerunSink
 
     rec = rr.RecordingStream("gallop", recording_id=str(uuid.uuid4()))
-    sinks = [rr.FileSink(str(rrd_path))] if rrd_path is not None else []
-    close_on_end = True
-    if live and has_display() and not args.web:
-        port = args.port or RERUN_GRPC_PORT
-        proc = _start_native_viewer(port)
-        sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{port}/proxy"))
-        session.urls.append("native Rerun viewer" + (" (started)" if proc else f" on port {port}"))
-    elif live:
-        web_port = _pick_port(args.port, RERUN_WEB_PORT, "rerun web viewer")
-        grpc_port = RERUN_GRPC_PORT if port_is_free(RERUN_GRPC_PORT) and RERUN_GRPC_PORT != web_port else free_port()
-        server = rr.GrpcServerSink(bind_ip="127.0.0.1", port=grpc_port)
-        sinks.append(server)
-        web = RerunWebViewer(grpc_url=server.uri, web_port=web_port)
-        session._closers.append(web.close)
-        session.urls.append(web.url)
-        session.keep_open = True
-        close_on_end = False
-    rec.set_sinks(*sinks)
+    web_port = _pick_port(args.port, RERUN_WEB_PORT, "rerun web viewer")
+    grpc_port = RERUN_GRPC_PORT if port_is_free(RERUN_GRPC_PORT) and RERUN_GRPC_PORT != web_port else free_port()
+    server = rr.GrpcServerSink(bind_ip="127.0.0.1", port=grpc_port)
+    web = RerunWebViewer(grpc_url=server.uri, web_port=web_port)
+    session._closers.append(web.close)
+    session.urls.append(web.url)
+    session.keep_open = True
+    rec.set_sinks(*([rr.FileSink(str(rrd_path))] if rrd_path is not None else []), server)
     session._closers.append(rec.disconnect)
-    session.sinks.append(RerunSink(rec, every=every, close_on_end=close_on_end))
+    session.sinks.append(RerunSink(rec, every=every, close_on_end=False))
+
+
+def before_run(args: argparse.Namespace) -> None:
+    """The plugin hook called first by `gallop run`: start the Rerun worker process now, so its
+    imports (~1-2 s) overlap the scenario's set-up."""
+    if _rerun_in_worker(args):
+        from .rerun_proc import start_worker
+
+        start_worker()
 
 
 def make_sinks(args: argparse.Namespace, info: RunInfo) -> list[Sink]:

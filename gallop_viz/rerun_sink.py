@@ -51,7 +51,7 @@ from rerun.encodings import Vec3DBatch
 from rerun_bindings import finalize_deferred_sinks
 
 from solver import Frame, RunInfo, RunStats
-from solver.frames import stacked
+from solver.frames import stacked, stacked_fields
 
 from . import drawing
 from .galloping import Trails, wind_arrow, wind_of
@@ -212,26 +212,45 @@ class RerunSink(Sink):
 
     def flush(self) -> None:
         """Send the buffered frames as one batch of columns (the trails see every frame up to the
-        newest kept one; the frames skipped after it wait for the next batch). Each array goes to
-        Arrow once, in Arrow's own memory (`_owned`), float32 points and float64 scalars as Rerun
-        stores them; the time columns are built once for all the entities."""
+        newest kept one; the frames skipped after it wait for the next batch)."""
         if not self._kept:
             return
         upto = self._kept[-1] + 1
         seen, self._pending = self._pending[:upto], self._pending[upto:]
         kept, self._kept = self._kept, []
-        every_one = len(kept) == len(seen)
-        frames = seen if every_one else [seen[j] for j in kept]
-        kept = np.array(kept)
+        frames = seen if len(kept) == len(seen) else [seen[j] for j in kept]
         shapes = stacked(seen, "cable_xyz").astype(float, copy=False)  # (B', N, M + 1, 3), the block's rows
-        batch = self.trails.update_many(seen, xyz=shapes)  # keeps `shapes` until its next update
+        # the frames' numbers in one pass: time, step, slack, tension, energy (steps < 2**53: exact)
+        nums = np.array([(f.t_s, f.step, f.slack, f.tension_N, f.energy_J) for f in frames], dtype=float)
+        strings = None
+        if frames[0].string_pivot_xyz.shape[0]:
+            strings = stacked_fields(frames, ("string_pivot_xyz", "string_end_xyz", "string_swing_deg"))
+        per = np.array([f.section_tension_N for f in frames], dtype=float).T if self.info.sections else None
+        self.log_batch(shapes, np.array(kept), nums, strings, per)
+
+    def log_batch(
+        self,
+        shapes: np.ndarray,
+        kept: np.ndarray,
+        nums: np.ndarray,
+        strings: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+        sections: np.ndarray | None,
+    ) -> None:
+        """Log one batch from its arrays (what `flush` gathers from the frames, and the Rerun worker
+        process of `rerun_proc` from shared memory): `shapes` (B', N, M + 1, 3) the cable of every
+        frame since the last batch, the trails see them all; `kept` (B,) the indices of those logged;
+        per logged frame `nums` (B, 5) time [s], step, slack, tension [N], energy [J], `strings` its
+        strings' pivots and ends (B, K, 3) and swing (B, K) [deg] (None without strings) and
+        `sections` (sections, B) each section's tension [N] (None on a line of one section).
+        Each array goes to Arrow once, in Arrow's own memory (`_owned`), float32 points and float64
+        scalars as Rerun stores them; the time columns are built once for all the entities."""
+        every_one = len(kept) == len(shapes)
+        batch = self.trails.update_many(None, xyz=shapes)  # keeps `shapes` until its next update
         on = batch.moving | self._trails_on
         if on.any() and not self._trails_on:
             self._start_trails()
         have = kept[on[kept]]  # the kept frames logged with a trail
-        rec, n = self.rec, len(frames)
-        # the frames' numbers in one pass: time, step, slack, tension, energy (steps < 2**53: exact)
-        nums = np.array([(f.t_s, f.step, f.slack, f.tension_N, f.energy_J) for f in frames], dtype=float)
+        rec, n = self.rec, len(kept)
         t, tension, energy = nums[:, 0], nums[:, 3], nums[:, 4]
         steps, slack = nums[:, 1].astype(np.int64), nums[:, 2] != 0.0
         idx = [_duration("sim_time", t), _Time("step", _owned(steps, pa.int64()))]
@@ -244,21 +263,21 @@ class RerunSink(Sink):
             points = pa.Array.from_buffers(pa.float32(), size, [None, buf], offset=k * size)
             strips = _Column(_STRIPS, _list(_offsets(n, n_pts), points))
             rec.send_columns(span_path(k + 1), indexes=idx, columns=[strips, colors])
-        n_str = frames[0].string_pivot_xyz.shape[0]
-        if n_str:
+        if strings is not None:
+            pivots, ends, swing = strings
+            n_str = pivots.shape[1]
             segs, buf = _buffer((n * n_str, 2, 3), np.float32)  # (B (N - 1), 2, 3)
-            segs[:, 0] = stacked(frames, "string_pivot_xyz").reshape(-1, 3)
-            segs[:, 1] = stacked(frames, "string_end_xyz").reshape(-1, 3)
+            segs[:, 0] = pivots.reshape(-1, 3)
+            segs[:, 1] = ends.reshape(-1, 3)
             points = pa.Array.from_buffers(pa.float32(), segs.size, [None, buf])
             strips = _Column(_STRIPS, _list(_offsets(n * n_str, 2), points), n_str)
             rec.send_columns("world/strings", indexes=idx, columns=[strips])
-            swing = stacked(frames, "string_swing_deg").reshape(-1).astype(float, copy=False)
+            swing = swing.reshape(-1).astype(float, copy=False)
             rec.send_columns("strings/swing_deg", indexes=idx, columns=[_Column(_SCALARS, _scalars(swing), n_str)])
         rec.send_columns("tension/horizontal", indexes=idx, columns=[_Column(_SCALARS, _scalars(tension))])
-        if self.info.sections:
-            per = np.array([f.section_tension_N for f in frames], dtype=float).T  # (sections, B)
-            for k in range(len(per)):
-                cols = [_Column(_SCALARS, _scalars(per[k]))]
+        if sections is not None:
+            for k in range(len(sections)):
+                cols = [_Column(_SCALARS, _scalars(sections[k]))]
                 rec.send_columns(f"tension/section_{k + 1}", indexes=idx, columns=cols)
         rec.send_columns("energy/total", indexes=[idx[0]], columns=[_Column(_SCALARS, _scalars(energy))])
         if slack.any():

@@ -3,12 +3,33 @@
 Imports no viewer or recording library. Entry points: `load_scenario`, `Simulation`, `solve_statics`.
 """
 
+import importlib
+
 from . import nb_cache  # noqa: F401  first: numba's cache locators for the compiled modules
 from .errors import GallopError, InputError, SimulationError, StabilityError
 from .frames import Frame, LineGeometry, RunInfo
-from .line import LineParams, Statics, solve_statics
-from .scenario import Scenario, load_scenario, shipped_names
-from .simulation import RunStats, Simulation
+from .stats import RunStats
+
+#: Loaded on first use (PEP 562): `import solver` and the frame types stay light (no scipy, no
+#: kernels) for processes that only read frames, such as the Rerun worker.
+_LAZY = {
+    "LineParams": "line",
+    "Statics": "line",
+    "solve_statics": "line",
+    "Scenario": "scenario",
+    "load_scenario": "scenario",
+    "shipped_names": "scenario",
+    "Simulation": "simulation",
+}
+
+
+def __getattr__(name: str):
+    if name not in _LAZY:
+        raise AttributeError(f"module 'solver' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    globals()[name] = value
+    return value
+
 
 __version__ = "0.1.0"
 

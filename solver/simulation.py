@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -26,33 +25,13 @@ from .forcing import Forcing, energy_star_3d
 from .frames import Frame, FrameBlock, LineGeometry, RunInfo
 from .line import Statics, solve_statics, static_Y
 from .scenario import InitialShape, Scenario
+from .stats import RunStats  # noqa: F401 - re-exported (it lived here)
 
 #: Default output cadence when a scenario gives none [s of simulated time].
 DEFAULT_EVERY_S = 0.02
 #: Forced runs (wind) gain energy, so the energy bound on the tension does not hold: their time step
 #: is taken at this multiple of the static tension under wind (or at the energy bound if larger).
 FORCED_TENSION_HEADROOM = 2.0
-
-
-@dataclass
-class RunStats:
-    """Quantities tracked at every step (not only at frames)."""
-
-    steps: int = 0
-    t_star: float = 0.0
-    tension_min_star: float = math.inf
-    tension_max_star: float = -math.inf
-    slack_intervals_star: list[list[float]] = field(default_factory=list)
-    unloaded_events: list[tuple[float, int]] = field(default_factory=list)  # (t*, support k)
-    wall_s: float = 0.0
-    solver_wall_s: float = 0.0
-    #: Lines of several tension sections: each section's extreme tensions [N] (empty otherwise).
-    section_tension_max_N: list[float] = field(default_factory=list)
-    section_tension_min_N: list[float] = field(default_factory=list)
-
-    @property
-    def slack_time_star(self) -> float:
-        return sum(b - a for a, b in self.slack_intervals_star)
 
 
 def initial_Y(shape: InitialShape, s: np.ndarray, statics: Statics, span: int = 0) -> np.ndarray:

@@ -1,0 +1,316 @@
+"""Rerun in a process of its own beside the solver: `RerunProcessSink` hands each batch of frames to
+a worker process (`rerun_worker`), which logs them with `RerunSink` into its own recording stream.
+
+Why: in the solver's process the Rerun SDK costs ~10 ms a run whatever its length (the blueprint,
+the static entities, the end's flush and disconnect) and ~10 us a frame of Python and Arrow building
+on the solver's thread (bench/RESULTS.md). Here that thread only posts, per batch, where the
+frames' arrays are; the worker, on the other core, reads them straight from the solver's memory
+(`process_vm_readv`, Linux's cross-memory attach, as MPI libraries use it between processes) and
+does the rest. Where the kernel does not allow that read, the arrays' bytes go through the socket
+instead ("inline"). The recording holds the same data as `RerunSink` writes in the solver's process:
+the same code logs it (tests/test_rerun_proc.py reads both back).
+
+    sink = RerunProcessSink(rrd="run.rrd")                  # and/or grpc="rerun+http://127.0.0.1:9876/proxy"
+
+The worker is started once a process (`start_worker()`, which `gallop run` calls first, so the
+worker's imports - rerun, pyarrow, ~1-2 s - overlap the solver's set-up) and serves one run after
+another. Messages are pickles on a Unix SOCK_SEQPACKET socket pair. The arrays of a batch stay
+referenced here until the worker says it has read them (`free`). `end` returns once the worker has
+closed the recording: the .rrd file is complete.
+"""
+
+from __future__ import annotations
+
+import atexit
+import ctypes
+import os
+import pickle
+import socket
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from solver import Frame, RunInfo, RunStats
+from solver.frames import stacked_fields
+
+from .sinks import Sink
+
+#: The frames' arrays a batch carries (float64, C order), by Frame field name.
+FIELDS = ("cable_xyz", "string_pivot_xyz", "string_end_xyz", "string_swing_deg")
+#: A batch's numbers per frame, in this order (then each section's tension [N]); `kept` is 1.0 for
+#: the frames to log (every `every`-th and the last), 0.0 for those only the trails see.
+NUMBERS = ("t_s", "step", "slack", "tension_N", "energy_J", "kept")
+#: Batches handed over and not yet read by the worker, at most.
+IN_FLIGHT = 16
+#: The longest message sent in one piece [bytes] (a receive buffer this size is allocated per call).
+PIECE = 1 << 16
+
+
+class WorkerError(RuntimeError):
+    """The Rerun worker process failed or died."""
+
+
+def field_shapes(info: RunInfo, n: int) -> dict[str, tuple[int, ...]]:
+    """The shapes of a batch of n frames' arrays (FIELDS)."""
+    k = len(info.geometry.string_towers) if info.n_spans > 1 else 0
+    return {
+        "cable_xyz": (n, info.n_spans, info.cells_per_span + 1, 3),
+        "string_pivot_xyz": (n, k, 3),
+        "string_end_xyz": (n, k, 3),
+        "string_swing_deg": (n, k),
+    }
+
+
+# -- messages -------------------------------------------------------------------------------------
+def send(sock: socket.socket, message: tuple) -> None:
+    """A pickled message; one longer than PIECE goes as a header with its length, then pieces (a
+    pickle never starts with a zero byte)."""
+    data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+    if len(data) <= PIECE:
+        sock.send(data)
+        return
+    sock.send(b"\0" + struct.pack("<Q", len(data)))
+    for at in range(0, len(data), PIECE):
+        sock.send(data[at : at + PIECE])
+
+
+def receive(sock: socket.socket, wait: bool = True) -> tuple | None:
+    """One message; None once the other end is gone. `wait` False: BlockingIOError if there is none."""
+    data = sock.recv(PIECE, 0 if wait else socket.MSG_DONTWAIT)
+    if not data:
+        return None
+    if data[0] == 0:  # a long message: its pieces follow
+        (size,) = struct.unpack("<Q", data[1:9])
+        parts, got = [], 0
+        while got < size:
+            part = sock.recv(PIECE)
+            if not part:
+                return None
+            parts.append(part)
+            got += len(part)
+        data = b"".join(parts)
+    return pickle.loads(data)
+
+
+# -- cross-memory attach ----------------------------------------------------------------------------
+class _IoVec(ctypes.Structure):
+    _fields_ = [("base", ctypes.c_void_p), ("len", ctypes.c_size_t)]
+
+
+def _libc_readv():
+    libc = ctypes.CDLL(None, use_errno=True)
+    f = libc.process_vm_readv
+    f.argtypes = [ctypes.c_int, ctypes.POINTER(_IoVec), ctypes.c_ulong, ctypes.POINTER(_IoVec), ctypes.c_ulong]
+    f.argtypes += [ctypes.c_ulong]
+    f.restype = ctypes.c_ssize_t
+    return f
+
+
+def read_remote(pid: int, remote: list[tuple[int, int]], local: list[np.ndarray]) -> None:
+    """Copy the (address, bytes) regions of process `pid` into the arrays `local` (one each, as
+    long). OSError naming the errno if the kernel refuses or reads short."""
+    n = len(remote)
+    if not n:
+        return
+    lv, rv = (_IoVec * n)(), (_IoVec * n)()
+    total = 0
+    for j, ((addr, size), out) in enumerate(zip(remote, local, strict=True)):
+        lv[j].base, lv[j].len = out.ctypes.data, size
+        rv[j].base, rv[j].len = addr, size
+        total += size
+    got = _READV(pid, lv, n, rv, n, 0)
+    if got != total:
+        err = ctypes.get_errno()
+        raise OSError(err, f"process_vm_readv read {got} of {total} bytes: {os.strerror(err)}")
+
+
+_READV = _libc_readv()
+
+
+# -- the worker process -----------------------------------------------------------------------------
+class RerunWorker:
+    """A worker process serving runs one after another (see the module's docstring)."""
+
+    def __init__(self) -> None:
+        ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        root = str(Path(__file__).resolve().parents[1])
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")])))
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "gallop_viz.rerun_worker", str(theirs.fileno()), str(os.getpid())],
+            pass_fds=(theirs.fileno(),),
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            env=env,
+        )
+        theirs.close()
+        self.sock = ours
+        self.busy = False  # a run is open
+        #: The worker reads the frames from this process's memory; False once it found it may not
+        #: (it then asks for each batch's bytes: `resend`).
+        self.cma = True
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def close(self, timeout: float = 10.0) -> None:
+        """Ask the worker to quit once its work is done, and wait for it (killed after `timeout` s)."""
+        if self.proc.poll() is None:
+            try:
+                send(self.sock, ("quit",))
+                self.proc.wait(timeout)
+            except (OSError, subprocess.TimeoutExpired):
+                self.proc.kill()
+                self.proc.wait()
+        self.sock.close()
+
+    def died(self) -> WorkerError:
+        code = self.proc.poll()
+        why = f"exit code {code}" if code is not None else "it closed its socket"
+        return WorkerError(f"the Rerun worker process stopped ({why})")
+
+
+_worker: RerunWorker | None = None
+
+
+def start_worker() -> RerunWorker:
+    """The process's Rerun worker, started on first use (and again if it died or is busy with
+    another run)."""
+    global _worker
+    if _worker is None or not _worker.alive() or _worker.busy:
+        if _worker is not None and not _worker.busy:
+            _worker.close()
+        _worker = RerunWorker()
+    return _worker
+
+
+@atexit.register
+def _stop_worker() -> None:
+    if _worker is not None:
+        _worker.close()
+
+
+class RerunProcessSink(Sink):
+    """`RerunSink` in the worker process, into a .rrd file (`rrd`) and/or a viewer's gRPC server
+    (`grpc`, a `rerun+http://...` URL). `every` and `max_latency_s` as `RerunSink`'s; `batch`: frames
+    handed over at once (small, so the worker is never far behind and the end waits little)."""
+
+    def __init__(
+        self,
+        rrd: str | Path | None = None,
+        grpc: str | None = None,
+        every: int = 1,
+        batch: int = 64,
+        max_latency_s: float = 0.1,
+        worker: RerunWorker | None = None,
+    ) -> None:
+        if every < 1:
+            raise ValueError("every must be >= 1")
+        if rrd is None and grpc is None:
+            raise ValueError("RerunProcessSink needs rrd= or grpc=")
+        self.targets = [("file", str(rrd))] * (rrd is not None) + [("grpc", grpc)] * (grpc is not None)
+        self.every, self.batch, self.max_latency_s = every, batch, max_latency_s
+        self.worker = worker
+        self.logged = 0  # frames handed over to be logged
+        self._pending: list[Frame] = []
+        self._kept: list[int] = []  # indices into _pending of the frames to log
+        self._seen = 0
+        self._since = 0.0
+        self._held: dict[int, tuple] = {}  # batch number -> its arrays, until the worker has read them
+        self._sent = 0
+        self._open = False
+
+    def begin(self, info: RunInfo) -> None:
+        w = self.worker = self.worker if self.worker is not None else start_worker()
+        if not w.alive():
+            raise w.died()
+        self.info = info
+        self._n_sec = len(info.sections)
+        send(w.sock, ("begin", self.targets, info))
+        w.busy = self._open = True
+
+    def write(self, frame: Frame) -> None:
+        pending = self._pending
+        pending.append(frame)
+        if self._seen % self.every == 0:
+            self._kept.append(len(pending) - 1)
+        self._seen += 1
+        if len(pending) == 1:
+            self._since = time.monotonic()
+        elif len(pending) >= self.batch or time.monotonic() - self._since >= self.max_latency_s:
+            self._send()
+
+    def _send(self) -> None:
+        """Hand the frames up to the newest kept one over (those after it wait: the trails see every
+        frame, in order)."""
+        if not self._kept:
+            return
+        upto = self._kept[-1] + 1
+        frames, self._pending = self._pending[:upto], self._pending[upto:]
+        kept, self._kept = self._kept, [j - upto for j in self._kept if j >= upto]
+        n = len(frames)
+        nums = np.empty((n, len(NUMBERS) + self._n_sec))
+        nums[:, :5] = [(f.t_s, f.step, f.slack, f.tension_N, f.energy_J) for f in frames]
+        nums[:, 5] = 0.0
+        nums[kept, 5] = 1.0
+        if self._n_sec:
+            nums[:, len(NUMBERS) :] = [f.section_tension_N for f in frames]
+        arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in stacked_fields(frames, FIELDS)]
+        self._room()
+        seq, self._sent = self._sent, self._sent + 1
+        if self.worker.cma:  # the worker reads them where they are: keep them until it has
+            self._held[seq] = (n, nums, arrays)
+            send(self.worker.sock, ("frames", seq, n, nums, [(a.ctypes.data, a.nbytes) for a in arrays]))
+        else:
+            send(self.worker.sock, ("frames", seq, n, nums, arrays))
+        self.logged += len(kept)
+
+    def _room(self) -> None:
+        """Read the worker's replies so far; wait for one while IN_FLIGHT batches are unread."""
+        while True:
+            try:
+                message = receive(self.worker.sock, wait=len(self._held) >= IN_FLIGHT)
+            except BlockingIOError:
+                return
+            self._reply(message)
+
+    def _reply(self, message: tuple | None) -> None:
+        if message is None:
+            raise self.worker.died()
+        if message[0] == "free":
+            self._held.pop(message[1], None)
+        elif message[0] == "resend" and message[1] in self._held:
+            # the worker may not read our memory: the bytes of every batch it has not read, in order
+            # (it answers `resend` to the others too; those are done already)
+            self.worker.cma = False
+            for seq, (n, nums, arrays) in sorted(self._held.items()):
+                send(self.worker.sock, ("frames", seq, n, nums, arrays))
+            self._held.clear()
+        elif message[0] == "failed":
+            raise WorkerError(f"the Rerun worker: {message[1]}")
+
+    def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
+        if not self._open:
+            return
+        self._open = False
+        w = self.worker
+        try:
+            if self._pending and (not self._kept or self._kept[-1] != len(self._pending) - 1):
+                self._kept.append(len(self._pending) - 1)  # the last frame is always logged
+            self._send()
+            while self._held:  # every batch read (or its bytes resent) before the end
+                self._reply(receive(w.sock))
+            send(w.sock, ("end", None if error is None else repr(error)))
+            while True:
+                message = receive(w.sock)
+                if message is not None and message[0] == "done":
+                    if message[1]:
+                        raise WorkerError(f"the Rerun worker: {message[1]}")
+                    break
+                self._reply(message)
+        finally:
+            w.busy = False
+            self._held.clear()

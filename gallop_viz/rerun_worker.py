@@ -1,0 +1,129 @@
+"""The Rerun worker process of `rerun_proc`: `python -m gallop_viz.rerun_worker FD PID`, FD its end of
+the socket pair, PID the solver's process.
+
+Serves runs one after another until told to quit or the socket closes. Per run: `begin` (targets,
+RunInfo) opens a `rr.RecordingStream` on the targets and a `RerunSink` on it; `frames` reads a
+batch's arrays from the solver's memory (`process_vm_readv`), answers `free` (the solver may drop
+them; `resend` instead if the kernel refuses the read: the bytes then come in a message) and logs
+the batch (`RerunSink.log_batch`); `end` closes the recording and answers `done`. A failure is
+reported once (`failed`), the run's later batches are dropped, and `end` still answers, with the
+error.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import sys
+import traceback
+import uuid
+
+import numpy as np
+
+from .rerun_proc import NUMBERS, field_shapes, read_remote, receive, send
+
+
+class _Run:
+    def __init__(self, pid: int, targets, info) -> None:
+        import rerun as rr
+
+        from .rerun_sink import RerunSink
+
+        self.pid, self.info = pid, info
+        self.rec = rr.RecordingStream("gallop", recording_id=str(uuid.uuid4()))
+        self.rec.set_sinks(*[rr.FileSink(where) if kind == "file" else rr.GrpcSink(where) for kind, where in targets])
+        self.sink = RerunSink(self.rec)
+        self.sink.begin(info)
+        self.error: str | None = None
+
+    def frames(self, sock: socket.socket, seq: int, n: int, nums: np.ndarray, arrays) -> None:
+        if isinstance(arrays[0], tuple):  # (address, bytes) in the solver's process
+            where = arrays
+            arrays = [np.empty(shape) for shape in field_shapes(self.info, n).values()]
+            try:
+                if not _cma[0]:
+                    raise PermissionError("forced inline")
+                read_remote(self.pid, where, arrays)
+            except OSError:  # not allowed here (ptrace rules, seccomp): ask for the bytes
+                _cma[0] = False
+                send(sock, ("resend", seq))
+                return
+            send(sock, ("free", seq))
+        if self.error is not None:
+            return
+        cable, pivots, ends, swing = arrays
+        kept = np.flatnonzero(nums[:, 5])
+        if not len(kept):
+            return
+        strings = (pivots[kept], ends[kept], swing[kept]) if pivots.shape[1] else None
+        sections = np.ascontiguousarray(nums[kept, len(NUMBERS) :].T) if self.info.sections else None
+        if self.sink.logged == 0:
+            self.sink._log_static_tension(float(nums[kept[0], 0]))
+        self.sink.log_batch(cable, kept, nums[kept, :5], strings, sections)
+
+    def end(self, error: str | None) -> None:
+        self.sink.end(None, RuntimeError(error) if error else None)
+
+
+#: May this process read the solver's memory? False after a refusal (ptrace rules, seccomp), or
+#: from the start with GALLOP_RERUN_INLINE=1 (tests of the fallback).
+_cma = [not os.environ.get("GALLOP_RERUN_INLINE")]
+
+
+class _Failed:
+    """A run whose begin failed: drops its frames, ends with the error."""
+
+    def __init__(self, error: str) -> None:
+        self.error = error
+
+    def frames(self, sock: socket.socket, seq: int, n: int, nums, arrays) -> None:
+        if isinstance(arrays[0], tuple):
+            send(sock, ("free", seq))  # (a refused read is not retried: the bytes are not needed)
+
+    def end(self, error: str | None) -> None:
+        pass
+
+
+def serve(sock: socket.socket, pid: int) -> None:
+    run: _Run | _Failed | None = None
+    while True:
+        message = receive(sock)
+        if message is None or message[0] == "quit":
+            if run is not None and message is None:
+                run.end("the solver's process went away")
+            return
+        kind = message[0]
+        try:
+            if kind == "begin":
+                run = None
+                run = _Run(pid, *message[1:])
+            elif kind == "frames" and run is not None:
+                run.frames(sock, *message[1:])
+            elif kind == "end":
+                failed = run.error if run is not None else "no run was begun"
+                if run is not None:
+                    done, run = run, None
+                    done.end(message[1])
+                send(sock, ("done", failed))
+        except Exception as exc:  # report once; the run's later batches are dropped, `end` answers
+            text = f"{type(exc).__name__}: {exc}"
+            traceback.print_exc(file=sys.stderr)
+            if kind == "end":
+                send(sock, ("done", text))
+            elif run is None:
+                run = _Failed(text)
+                send(sock, ("failed", text))
+            elif run.error is None:
+                run.error = text
+                send(sock, ("failed", text))
+
+
+def main() -> None:
+    fd, pid = map(int, sys.argv[1:3])
+    from . import rerun_sink  # noqa: F401 - the imports (~1 s) before the first run, not in it
+
+    serve(socket.socket(fileno=fd), pid)
+
+
+if __name__ == "__main__":
+    main()

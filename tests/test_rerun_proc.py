@@ -1,0 +1,173 @@
+"""RerunProcessSink: the worker process writes the recording RerunSink writes in the solver's process
+(read back column by column), by reading the solver's memory or, where it may not, from the bytes
+sent to it; its failures reach the solver's side as one clear error, and a dead worker is replaced."""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import pytest
+import rerun as rr
+
+from gallop_viz import rerun_proc
+from gallop_viz.rerun_proc import RerunProcessSink, RerunWorker, WorkerError, start_worker
+from gallop_viz.rerun_sink import RerunSink
+from gallop_viz.sinks import run_to_sinks
+from solver import Simulation, load_scenario
+from tests.test_rerun_sink import read_columns
+from tests.test_sink_batching import without_start_time
+
+
+def frames_of(name: str, t_end_s: float):
+    sim = Simulation(load_scenario(name).with_overrides(t_end_s=t_end_s))
+    return sim.info(), list(sim.frames())
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return {
+        "wind": frames_of("gallop-thesis-10ms", 4.0),  # 3-D, galloping trails
+        "slack": frames_of("thesis-asym", 1.0),  # 2-D, slack instants
+        "sections": frames_of("line-sections", 0.5),  # tension sections, strings only at suspension towers
+    }
+
+
+def in_process(info, frames, path, **kw):
+    rec = rr.RecordingStream("gallop-test", recording_id="in-process")
+    rec.set_sinks(rr.FileSink(str(path)))
+    for _ in run_to_sinks(info, iter(frames), [RerunSink(rec, **kw)]):
+        pass
+    return without_start_time(read_columns(path))
+
+
+def in_worker(info, frames, path, **kw):
+    for _ in run_to_sinks(info, iter(frames), [RerunProcessSink(rrd=path, **kw)]):
+        pass
+    return without_start_time(read_columns(path))  # complete once the run is over
+
+
+@pytest.mark.parametrize(
+    "which, kw",
+    [("wind", {}), ("slack", {}), ("sections", {}), ("wind", {"every": 3}), ("slack", {"batch": 7, "every": 2})],
+)
+def test_the_worker_writes_what_the_sink_writes_in_process(runs, which, kw, tmp_path):
+    info, frames = runs[which]
+    want = in_process(info, frames, tmp_path / "here.rrd", every=kw.get("every", 1))
+    got = in_worker(info, frames, tmp_path / "there.rrd", **kw)
+    assert got == want
+    n = len(want["/tension/horizontal"]["sim_time"])
+    every = kw.get("every", 1)
+    assert n == len(frames[::every]) + ((len(frames) - 1) % every != 0)
+    if which == "wind":
+        assert "/world/span_01/ellipse" in got
+    if which == "sections":
+        assert "/tension/section_2" in got
+
+
+def test_runs_one_after_another_share_the_worker(runs, tmp_path):
+    info, frames = runs["slack"]
+    first = start_worker()
+    a = in_worker(info, frames, tmp_path / "a.rrd")
+    b = in_worker(info, frames, tmp_path / "b.rrd")
+    assert a == b and start_worker() is first and first.cma
+
+
+def test_a_worker_that_may_not_read_our_memory_gets_the_bytes(runs, tmp_path, monkeypatch):
+    """GALLOP_RERUN_INLINE makes the worker act as where the kernel refuses process_vm_readv: it
+    asks for every batch again (`resend`), and the recording is the same."""
+    info, frames = runs["wind"]
+    monkeypatch.setenv("GALLOP_RERUN_INLINE", "1")
+    worker = RerunWorker()
+    try:
+        sink = RerunProcessSink(rrd=tmp_path / "inline.rrd", worker=worker, batch=16)
+        for _ in run_to_sinks(info, iter(frames), [sink]):
+            pass
+        assert not worker.cma  # the next runs send the bytes at once
+        got = without_start_time(read_columns(tmp_path / "inline.rrd"))
+        assert got == in_process(info, frames, tmp_path / "here.rrd")
+    finally:
+        worker.close()
+
+
+def test_a_worker_that_dies_is_an_error_and_is_replaced(runs, tmp_path):
+    info, frames = runs["wind"]
+    worker = start_worker()
+    sink = RerunProcessSink(rrd=tmp_path / "dead.rrd", batch=4)
+    gen = run_to_sinks(info, iter(frames), [sink])
+    with pytest.raises(WorkerError, match=r"the Rerun worker process stopped \(exit code -9\)"):
+        for k, _ in enumerate(gen):
+            if k == 10:
+                os.kill(worker.proc.pid, signal.SIGKILL)
+                worker.proc.wait()
+    assert start_worker() is not worker
+    got = in_worker(info, frames[:30], tmp_path / "after.rrd")
+    assert len(got["/tension/horizontal"]["sim_time"]) == 30
+
+
+def test_a_failure_in_the_worker_reaches_the_solver_side(runs, tmp_path):
+    info, frames = runs["slack"]
+    folder = tmp_path / "not-a-file.rrd"
+    folder.mkdir()  # the worker's FileSink cannot open it
+    with pytest.raises(WorkerError, match="the Rerun worker: "):
+        for _ in run_to_sinks(info, iter(frames), [RerunProcessSink(rrd=folder)]):
+            pass
+    got = in_worker(info, frames, tmp_path / "next.rrd")  # the worker serves the next run
+    assert len(got["/tension/horizontal"]["sim_time"]) == len(frames)
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="every must be >= 1"):
+        RerunProcessSink(rrd="x.rrd", every=0)
+    with pytest.raises(ValueError, match="needs rrd= or grpc="):
+        RerunProcessSink()
+
+
+def test_long_messages_go_in_pieces():
+    import socket
+
+    a, b = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+    big = ("x", bytes(range(256)) * 400)  # ~100 kB: two pieces and a header
+    rerun_proc.send(a, big)
+    rerun_proc.send(a, ("small",))
+    assert rerun_proc.receive(b) == big and rerun_proc.receive(b) == ("small",)
+    with pytest.raises(BlockingIOError):
+        rerun_proc.receive(b, wait=False)
+    a.close()
+    assert rerun_proc.receive(b) is None
+
+
+@pytest.mark.parametrize(
+    "argv, display, want",
+    [
+        (["run", "thesis-8m", "--rrd", "x.rrd"], False, True),
+        (["run", "thesis-8m", "--rrd=x.rrd", "--csv", "a.csv"], False, True),
+        (["replay", "a.mcap", "--rrd", "x.rrd"], False, True),
+        (["run", "thesis-8m", "--viewer", "rerun"], True, True),
+        (["run", "thesis-8m", "--viewer", "rerun"], False, False),  # the web viewer: in this process
+        (["run", "thesis-8m", "--viewer", "rerun", "--web", "--rrd", "x.rrd"], True, False),
+        (["run", "thesis-8m", "--viewer", "viser"], True, False),
+        (["run", "thesis-8m", "--mcap"], False, False),
+        (["compare", "a.rrd", "b.rrd"], False, False),
+        ([], False, False),
+    ],
+)
+def test_the_command_starts_the_worker_first_when_it_will_use_it(argv, display, want, monkeypatch):
+    import argparse
+
+    from gallop_viz import live
+    from gallop_viz.launch import wants_rerun_worker
+
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    if display:
+        monkeypatch.setenv("DISPLAY", ":0")
+    else:
+        monkeypatch.delenv("DISPLAY", raising=False)
+    assert wants_rerun_worker(argv) is want
+    if argv and argv[0] == "run":  # the guess agrees with what `gallop run` then does
+        args = argparse.Namespace(
+            rrd="x.rrd" if any(a.startswith("--rrd") for a in argv) else None,
+            viewer=argv[argv.index("--viewer") + 1] if "--viewer" in argv else None,
+            web="--web" in argv,
+        )
+        assert live._rerun_in_worker(args) is want
