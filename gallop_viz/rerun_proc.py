@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import operator
 import os
 import pickle
 import socket
@@ -35,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from solver import Frame, RunInfo, RunStats
-from solver.frames import stacked_fields
+from solver.frames import block_runs, stacked_fields
 
 from .sinks import Sink
 
@@ -48,6 +49,9 @@ NUMBERS = ("t_s", "step", "slack", "tension_N", "energy_J", "kept")
 IN_FLIGHT = 16
 #: The longest message sent in one piece [bytes] (a receive buffer this size is allocated per call).
 PIECE = 1 << 16
+
+
+_NUMBERS_OF = operator.attrgetter(*NUMBERS[:5])
 
 
 class WorkerError(RuntimeError):
@@ -110,19 +114,20 @@ def _libc_readv():
     return f
 
 
-def read_remote(pid: int, remote: list[tuple[int, int]], local: list[np.ndarray]) -> None:
-    """Copy the (address, bytes) regions of process `pid` into the arrays `local` (one each, as
-    long). OSError naming the errno if the kernel refuses or reads short."""
-    n = len(remote)
-    if not n:
-        return
-    lv, rv = (_IoVec * n)(), (_IoVec * n)()
+def read_remote(pid: int, remote: list[list[tuple[int, int]]], local: list[np.ndarray]) -> None:
+    """Fill each array of `local` from its list of (address, bytes) segments in process `pid`, in
+    order (one `process_vm_readv`). OSError naming the errno if the kernel refuses or reads short."""
+    segments = [seg for segs in remote for seg in segs]
+    lv, rv = (_IoVec * max(1, len(local)))(), (_IoVec * max(1, len(segments)))()
+    for j, out in enumerate(local):
+        lv[j].base, lv[j].len = out.ctypes.data, out.nbytes
     total = 0
-    for j, ((addr, size), out) in enumerate(zip(remote, local, strict=True)):
-        lv[j].base, lv[j].len = out.ctypes.data, size
+    for j, (addr, size) in enumerate(segments):
         rv[j].base, rv[j].len = addr, size
         total += size
-    got = _READV(pid, lv, n, rv, n, 0)
+    if total != sum(out.nbytes for out in local):
+        raise ValueError(f"{total} bytes to read into {sum(out.nbytes for out in local)}")
+    got = _READV(pid, lv, len(local), rv, len(segments), 0) if total else 0
     if got != total:
         err = ctypes.get_errno()
         raise OSError(err, f"process_vm_readv read {got} of {total} bytes: {os.strerror(err)}")
@@ -193,6 +198,25 @@ def _stop_worker() -> None:
         _worker.close()
 
 
+def _segments(runs: list, name: str) -> list[tuple[int, int]]:
+    """(address, bytes) of the rows of field `name` in each run of block rows (`block_runs`)."""
+    out = []
+    for block, r0, n in runs:
+        a = getattr(block, name)
+        row = a.strides[0]
+        out.append((a.__array_interface__["data"][0] + r0 * row, n * row))
+    return out
+
+
+def _readable(block) -> bool:
+    """Are the block's FIELDS float64 in C order (rows read as byte ranges)?"""
+    return all((a := getattr(block, name)).dtype == np.float64 and a.flags.c_contiguous for name in FIELDS)
+
+
+def _arrays(frames: list[Frame]) -> list[np.ndarray]:
+    return [np.ascontiguousarray(a, dtype=np.float64) for a in stacked_fields(frames, FIELDS)]
+
+
 class RerunProcessSink(Sink):
     """`RerunSink` in the worker process, into a .rrd file (`rrd`) and/or a viewer's gRPC server
     (`grpc`, a `rerun+http://...` URL). `every` and `max_latency_s` as `RerunSink`'s; `batch`: frames
@@ -253,24 +277,27 @@ class RerunProcessSink(Sink):
         kept, self._kept = self._kept, [j - upto for j in self._kept if j >= upto]
         n = len(frames)
         nums = np.empty((n, len(NUMBERS) + self._n_sec))
-        nums[:, :5] = [(f.t_s, f.step, f.slack, f.tension_N, f.energy_J) for f in frames]
+        nums[:, :5] = list(map(_NUMBERS_OF, frames))
         nums[:, 5] = 0.0
         nums[kept, 5] = 1.0
         if self._n_sec:
             nums[:, len(NUMBERS) :] = [f.section_tension_N for f in frames]
-        arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in stacked_fields(frames, FIELDS)]
         self._room()
         seq, self._sent = self._sent, self._sent + 1
-        if self.worker.cma:  # the worker reads them where they are: keep them until it has
-            self._held[seq] = (n, nums, arrays)
-            send(self.worker.sock, ("frames", seq, n, nums, [(a.ctypes.data, a.nbytes) for a in arrays]))
-        else:
-            send(self.worker.sock, ("frames", seq, n, nums, arrays))
+        runs = block_runs(frames) if self.worker.cma else []
+        if not all(_readable(block) for block, _, _ in runs):
+            runs = []
+        if runs:  # the worker reads the block rows where they are: keep the frames until it has
+            self._held[seq] = (n, nums, frames)
+            send(self.worker.sock, ("frames", seq, n, nums, [_segments(runs, name) for name in FIELDS]))
+        else:  # frames not in blocks, or a worker that may not read our memory: the bytes
+            send(self.worker.sock, ("frames", seq, n, nums, _arrays(frames)))
         self.logged += len(kept)
 
     def _room(self) -> None:
-        """Read the worker's replies so far; wait for one while IN_FLIGHT batches are unread."""
-        while True:
+        """Once half of IN_FLIGHT batches are unread, read the worker's replies so far (waiting for
+        one while all IN_FLIGHT are): fewer calls than a look per batch."""
+        while len(self._held) >= IN_FLIGHT // 2:
             try:
                 message = receive(self.worker.sock, wait=len(self._held) >= IN_FLIGHT)
             except BlockingIOError:
@@ -286,8 +313,8 @@ class RerunProcessSink(Sink):
             # the worker may not read our memory: the bytes of every batch it has not read, in order
             # (it answers `resend` to the others too; those are done already)
             self.worker.cma = False
-            for seq, (n, nums, arrays) in sorted(self._held.items()):
-                send(self.worker.sock, ("frames", seq, n, nums, arrays))
+            for seq, (n, nums, frames) in sorted(self._held.items()):
+                send(self.worker.sock, ("frames", seq, n, nums, _arrays(frames)))
             self._held.clear()
         elif message[0] == "failed":
             raise WorkerError(f"the Rerun worker: {message[1]}")

@@ -37,7 +37,7 @@ class _Run:
         self.error: str | None = None
 
     def frames(self, sock: socket.socket, seq: int, n: int, nums: np.ndarray, arrays) -> None:
-        if isinstance(arrays[0], tuple):  # (address, bytes) in the solver's process
+        if isinstance(arrays[0], list):  # each array's (address, bytes) segments in the solver's process
             where = arrays
             arrays = [np.empty(shape) for shape in field_shapes(self.info, n).values()]
             try:
@@ -77,7 +77,7 @@ class _Failed:
         self.error = error
 
     def frames(self, sock: socket.socket, seq: int, n: int, nums, arrays) -> None:
-        if isinstance(arrays[0], tuple):
+        if isinstance(arrays[0], list):
             send(sock, ("free", seq))  # (a refused read is not retried: the bytes are not needed)
 
     def end(self, error: str | None) -> None:

@@ -174,10 +174,9 @@ def stacked_fields(frames: Sequence[Frame], names: Sequence[str]) -> tuple[np.nd
     The frames are cut into such runs by list comparisons at C speed. A frame's `block_row` is set by
     the solver only, with its arrays the block's rows, and `dataclasses.replace` drops it, so the
     rows are the frames' arrays; a frame without one makes the whole batch a plain stack."""
-    rows = [f.block_row for f in frames]
-    if not rows or None in rows:
+    runs = block_runs(frames)
+    if not runs:
         return _plain_stacks(frames, names)
-    runs = _block_runs(rows)
     if len(runs) == 1:
         block, r0, n = runs[0]
         return tuple(getattr(block, name)[r0 : r0 + n] for name in names)
@@ -188,8 +187,12 @@ def _plain_stacks(frames: Sequence[Frame], names: Sequence[str]) -> tuple[np.nda
     return tuple(np.stack([getattr(f, name) for f in frames]) for name in names)
 
 
-def _block_runs(rows: list[tuple[FrameBlock, int]]) -> list[tuple[FrameBlock, int, int]]:
-    """(block, first row, rows) of each run of consecutive rows of one block, in order."""
+def block_runs(frames: Sequence[Frame]) -> list[tuple[FrameBlock, int, int]]:
+    """(block, first row, rows) of each run of the frames that are consecutive rows of one block, in
+    order; [] when a frame is not a block's row (or there are none)."""
+    rows = [f.block_row for f in frames]
+    if not rows or None in rows:
+        return []
     runs, j = [], 0
     while j < len(rows):
         block, r0 = rows[j]
