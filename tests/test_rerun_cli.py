@@ -143,3 +143,27 @@ def test_headless_rerun_serves_the_web_viewer_on_loopback_and_exits_on_ctrl_c(tm
     assert p.returncode in (0, 130)
     time.sleep(0.5)
     assert not _listening(web) and not _listening(grpc_port)
+
+
+def test_sigkill_of_gallop_leaves_a_closed_rrd_written_by_the_rerun_worker(tmp_path):
+    """The Rerun worker process outlives a killed `gallop`: it logs what it was handed and closes
+    the file (a SIGKILL gives the solver's side no chance to)."""
+    rrd = tmp_path / "killed.rrd"
+    p = subprocess.Popen(
+        [GALLOP, "run", "thesis-8m", "--rrd", str(rrd), "--speed", "4", "--no-progress"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        env=headless_env(),
+    )
+    time.sleep(4.0)
+    children = Path(f"/proc/{p.pid}/task/{p.pid}/children").read_text().split()
+    assert children, "no Rerun worker process under gallop"
+    p.kill()
+    p.wait(10)
+    deadline = time.monotonic() + 30
+    while any(Path(f"/proc/{c}").exists() for c in children) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(Path(f"/proc/{c}").exists() for c in children), "the worker did not finish"
+    steps = read_columns(rrd)["/tension/horizontal"]["step"]
+    assert 10 < len(steps) < 1001
+    assert steps == list(range(0, 10 * len(steps), 10))

@@ -4,6 +4,7 @@ sent to it; its failures reach the solver's side as one clear error, and a dead 
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import signal
 
@@ -63,6 +64,15 @@ def test_the_worker_writes_what_the_sink_writes_in_process(runs, which, kw, tmp_
         assert "/world/span_01/ellipse" in got
     if which == "sections":
         assert "/tension/section_2" in got
+
+
+def test_frames_outside_frame_blocks_go_as_bytes(runs, tmp_path):
+    """Frames that are not a FrameBlock's rows (here `dataclasses.replace` copies, as a replay
+    makes) are sent as bytes; the recording is the same."""
+    info, frames = runs["slack"]
+    loose = [dataclasses.replace(f) for f in frames]
+    assert all(f.block_row is None for f in loose)
+    assert in_worker(info, loose, tmp_path / "loose.rrd") == in_worker(info, frames, tmp_path / "rows.rrd")
 
 
 def test_runs_one_after_another_share_the_worker(runs, tmp_path):
