@@ -220,14 +220,15 @@ def _arrays(frames: list[Frame]) -> list[np.ndarray]:
 class RerunProcessSink(Sink):
     """`RerunSink` in the worker process, into a .rrd file (`rrd`) and/or a viewer's gRPC server
     (`grpc`, a `rerun+http://...` URL). `every` and `max_latency_s` as `RerunSink`'s; `batch`: frames
-    handed over at once (small, so the worker is never far behind and the end waits little)."""
+    handed over at once (128: the end waits for the last one; 64 and 256 measured no faster, and the
+    worker's memory grows with the number of chunks: bench/RESULTS.md, session 7)."""
 
     def __init__(
         self,
         rrd: str | Path | None = None,
         grpc: str | None = None,
         every: int = 1,
-        batch: int = 64,
+        batch: int = 128,
         max_latency_s: float = 0.1,
         worker: RerunWorker | None = None,
     ) -> None:
