@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from solver import Frame, RunInfo, RunStats
+from solver.errors import GallopError
 from solver.frames import block_runs, stacked_fields
 
 from .sinks import Sink
@@ -54,7 +55,7 @@ PIECE = 1 << 16
 _NUMBERS_OF = operator.attrgetter(*NUMBERS[:5])
 
 
-class WorkerError(RuntimeError):
+class WorkerError(GallopError):
     """The Rerun worker process failed or died."""
 
 
@@ -179,6 +180,7 @@ class RerunWorker:
 
 
 _worker: RerunWorker | None = None
+_started: list[RerunWorker] = []
 
 
 def start_worker() -> RerunWorker:
@@ -189,13 +191,15 @@ def start_worker() -> RerunWorker:
         if _worker is not None and not _worker.busy:
             _worker.close()
         _worker = RerunWorker()
+        _started.append(_worker)
     return _worker
 
 
 @atexit.register
-def _stop_worker() -> None:
-    if _worker is not None:
-        _worker.close()
+def _stop_workers() -> None:
+    """At exit: each worker finishes what it was handed (closing its file) and quits."""
+    for w in _started:
+        w.close()
 
 
 def _segments(runs: list, name: str) -> list[tuple[int, int]]:
@@ -254,7 +258,7 @@ class RerunProcessSink(Sink):
             raise w.died()
         self.info = info
         self._n_sec = len(info.sections)
-        send(w.sock, ("begin", self.targets, info))
+        self._post(("begin", self.targets, info))
         w.busy = self._open = True
 
     def write(self, frame: Frame) -> None:
@@ -290,24 +294,40 @@ class RerunProcessSink(Sink):
             runs = []
         if runs:  # the worker reads the block rows where they are: keep the frames until it has
             self._held[seq] = (n, nums, frames)
-            send(self.worker.sock, ("frames", seq, n, nums, [_segments(runs, name) for name in FIELDS]))
+            self._post(("frames", seq, n, nums, [_segments(runs, name) for name in FIELDS]))
         else:  # frames not in blocks, or a worker that may not read our memory: the bytes
-            send(self.worker.sock, ("frames", seq, n, nums, _arrays(frames)))
+            self._post(("frames", seq, n, nums, _arrays(frames)))
         self.logged += len(kept)
+
+    def _post(self, message: tuple) -> None:
+        try:
+            send(self.worker.sock, message)
+        except OSError:
+            raise self.worker.died() from None
+
+    def _get(self, wait: bool = True) -> tuple:
+        """The worker's next reply (BlockingIOError if `wait` is False and there is none)."""
+        try:
+            message = receive(self.worker.sock, wait)
+        except BlockingIOError:
+            raise
+        except OSError:
+            message = None
+        if message is None:
+            raise self.worker.died()
+        return message
 
     def _room(self) -> None:
         """Once half of IN_FLIGHT batches are unread, read the worker's replies so far (waiting for
         one while all IN_FLIGHT are): fewer calls than a look per batch."""
         while len(self._held) >= IN_FLIGHT // 2:
             try:
-                message = receive(self.worker.sock, wait=len(self._held) >= IN_FLIGHT)
+                message = self._get(wait=len(self._held) >= IN_FLIGHT)
             except BlockingIOError:
                 return
             self._reply(message)
 
-    def _reply(self, message: tuple | None) -> None:
-        if message is None:
-            raise self.worker.died()
+    def _reply(self, message: tuple) -> None:
         if message[0] == "free":
             self._held.pop(message[1], None)
         elif message[0] == "resend" and message[1] in self._held:
@@ -315,30 +335,42 @@ class RerunProcessSink(Sink):
             # (it answers `resend` to the others too; those are done already)
             self.worker.cma = False
             for seq, (n, nums, frames) in sorted(self._held.items()):
-                send(self.worker.sock, ("frames", seq, n, nums, _arrays(frames)))
+                self._post(("frames", seq, n, nums, _arrays(frames)))
             self._held.clear()
         elif message[0] == "failed":
             raise WorkerError(f"the Rerun worker: {message[1]}")
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
+        """Hand the last frames over and wait until the worker has closed the recording; a failure
+        the worker reported is raised once it has (WorkerError)."""
         if not self._open:
             return
         self._open = False
-        w = self.worker
+        w, failure = self.worker, None
         try:
-            if self._pending and (not self._kept or self._kept[-1] != len(self._pending) - 1):
-                self._kept.append(len(self._pending) - 1)  # the last frame is always logged
-            self._send()
-            while self._held:  # every batch read (or its bytes resent) before the end
-                self._reply(receive(w.sock))
-            send(w.sock, ("end", None if error is None else repr(error)))
+            try:
+                if self._pending and (not self._kept or self._kept[-1] != len(self._pending) - 1):
+                    self._kept.append(len(self._pending) - 1)  # the last frame is always logged
+                self._send()
+                while self._held:  # every batch read (or its bytes resent) before the end
+                    self._reply(self._get())
+            except WorkerError as exc:
+                if not w.alive():
+                    raise
+                failure, self._held = exc, {}  # the worker drops the rest; it still closes the file
+            self._post(("end", None if error is None else repr(error)))
             while True:
-                message = receive(w.sock)
-                if message is not None and message[0] == "done":
-                    if message[1]:
-                        raise WorkerError(f"the Rerun worker: {message[1]}")
+                message = self._get()
+                if message[0] == "done":
                     break
-                self._reply(message)
+                if message[0] == "failed":
+                    failure = failure or WorkerError(f"the Rerun worker: {message[1]}")
+                else:
+                    self._reply(message)
+            if failure is None and message[1]:
+                failure = WorkerError(f"the Rerun worker: {message[1]}")
+            if failure is not None:
+                raise failure
         finally:
             w.busy = False
             self._held.clear()

@@ -88,9 +88,9 @@ def serve(sock: socket.socket, pid: int) -> None:
     run: _Run | _Failed | None = None
     while True:
         message = receive(sock)
-        if message is None or message[0] == "quit":
-            if run is not None and message is None:
-                run.end("the solver's process went away")
+        if message is None or message[0] == "quit":  # a run still open is closed with what it has
+            if run is not None:
+                run.end("the solver's process went away" if message is None else "the solver's process quit")
             return
         kind = message[0]
         try:

@@ -190,7 +190,9 @@ def run_to_sinks(
     """Feed every frame to every sink; yields each frame after the sinks saw it (for progress).
 
     `end` is called on every sink however the loop stops (exhausted, exception, Ctrl-C, or the
-    caller closing the generator); the stopping exception is passed on and re-raised.
+    caller closing the generator); the stopping exception is passed on and re-raised. A sink whose
+    `end` fails does not keep the others from theirs; its error is raised after them (unless the
+    run was already stopped by one).
     """
     for s in sinks:
         s.begin(info)
@@ -204,5 +206,11 @@ def run_to_sinks(
         error = exc
         raise
     finally:
+        failed: Exception | None = None
         for s in sinks:
-            s.end(stats, error)
+            try:
+                s.end(stats, error)
+            except Exception as exc:  # the other sinks still close their files
+                failed = failed or exc
+        if failed is not None and error is None:
+            raise failed

@@ -126,6 +126,32 @@ def test_a_failure_in_the_worker_reaches_the_solver_side(runs, tmp_path):
     assert len(got["/tension/horizontal"]["sim_time"]) == len(frames)
 
 
+def test_a_failing_worker_does_not_keep_the_other_sinks_from_closing(runs, tmp_path):
+    from gallop_viz.sinks import CsvSink
+
+    info, frames = runs["slack"]
+    folder = tmp_path / "dir.rrd"
+    folder.mkdir()
+    table = tmp_path / "rows.csv"
+    with pytest.raises(WorkerError, match="the Rerun worker: "):
+        for _ in run_to_sinks(info, iter(frames), [RerunProcessSink(rrd=folder), CsvSink(table)]):
+            pass
+    assert len(table.read_text().splitlines()) == len(frames) + 1  # header and every frame
+
+
+def test_a_worker_told_to_quit_mid_run_closes_the_file_with_what_it_has(runs, tmp_path):
+    info, frames = runs["slack"]
+    worker = RerunWorker()
+    sink = RerunProcessSink(rrd=tmp_path / "quit.rrd", worker=worker, batch=10)
+    sink.begin(info)
+    for f in frames[:35]:
+        sink.write(f)
+    worker.close()  # as at the exit of the solver's process
+    assert worker.proc.returncode == 0
+    steps = read_columns(tmp_path / "quit.rrd")["/tension/horizontal"]["step"]
+    assert steps == [f.step for f in frames[:30]]  # the batches handed over; 5 frames were still held
+
+
 def test_bad_arguments():
     with pytest.raises(ValueError, match="every must be >= 1"):
         RerunProcessSink(rrd="x.rrd", every=0)
