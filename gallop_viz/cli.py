@@ -18,7 +18,7 @@ import time
 from collections.abc import Sequence
 
 from solver import GallopError, InputError, Simulation, load_scenario, schemes, shipped_names
-from solver.errors import SimulationError, StabilityError
+from solver.errors import StabilityError
 
 from .argtypes import finite_float, int_at_least
 from .progress import Progress
@@ -156,7 +156,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         for frame in run_to_sinks(info, sim.frames(), sinks, sim.stats):
             progress.update(frame.step, frame.t_s, frame.tension_N)
-    except (SimulationError, StabilityError) as exc:
+    except GallopError as exc:  # the solver's (non-finite values, instability) or a sink's (a worker died)
+        if summary.last is None:
+            raise
         failure = exc
     except KeyboardInterrupt:
         interrupted = True

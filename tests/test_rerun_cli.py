@@ -167,3 +167,23 @@ def test_sigkill_of_gallop_leaves_a_closed_rrd_written_by_the_rerun_worker(tmp_p
     steps = read_columns(rrd)["/tension/horizontal"]["step"]
     assert 10 < len(steps) < 1001
     assert steps == list(range(0, 10 * len(steps), 10))
+
+
+def test_a_killed_rerun_worker_is_a_one_line_error_and_the_csv_keeps_its_rows(tmp_path):
+    rrd, table = tmp_path / "w.rrd", tmp_path / "w.csv"
+    p = subprocess.Popen(
+        [GALLOP, "run", "thesis-8m", "--rrd", str(rrd), "--csv", str(table), "--speed", "4", "--no-progress"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=headless_env(),
+    )
+    time.sleep(4.0)
+    (worker,) = Path(f"/proc/{p.pid}/task/{p.pid}/children").read_text().split()
+    os.kill(int(worker), signal.SIGKILL)
+    out, err = p.communicate(timeout=30)
+    assert p.returncode == 1
+    assert err.startswith("gallop: error: the Rerun worker process stopped (exit code -9)") and err.count("\n") == 1
+    assert "frames up to t = " in err and "Traceback" not in err
+    rows = table.read_text().splitlines()
+    assert 10 < len(rows) - 1 < 1001 and "peak tension" in out.lower()
