@@ -48,6 +48,9 @@ FIELDS = ("cable_xyz", "string_pivot_xyz", "string_end_xyz", "string_swing_deg")
 NUMBERS = ("t_s", "step", "slack", "tension_N", "energy_J", "kept")
 #: Batches handed over and not yet read by the worker, at most.
 IN_FLIGHT = 16
+#: Runs a worker serves before a fresh one takes over: the Rerun SDK keeps each recording's threads
+#: and ~1.8 MB after it is closed (rerun-io/rerun#2116), 4 threads a run here.
+RUNS_PER_WORKER = 16
 #: The longest message sent in one piece [bytes] (a receive buffer this size is allocated per call).
 PIECE = 1 << 16
 
@@ -155,9 +158,18 @@ class RerunWorker:
         theirs.close()
         self.sock = ours
         self.busy = False  # a run is open
+        self.runs = 0  # runs served
         #: The worker reads the frames from this process's memory; False once it found it may not
         #: (it then asks for each batch's bytes: `resend`).
         self.cma = True
+
+    def retire(self) -> None:
+        """Ask the worker to quit once its work is done, without waiting (the exit waits)."""
+        if self.proc.poll() is None:
+            try:
+                send(self.sock, ("quit",))
+            except OSError:
+                pass
 
     def alive(self) -> bool:
         return self.proc.poll() is None
@@ -184,12 +196,13 @@ _started: list[RerunWorker] = []
 
 
 def start_worker() -> RerunWorker:
-    """The process's Rerun worker, started on first use (and again if it died or is busy with
-    another run)."""
+    """The process's Rerun worker, started on first use, and again if it died, is busy with another
+    run or has served RUNS_PER_WORKER runs (then the old one quits once idle)."""
     global _worker
-    if _worker is None or not _worker.alive() or _worker.busy:
-        if _worker is not None and not _worker.busy:
-            _worker.close()
+    w = _worker
+    if w is None or not w.alive() or w.busy or w.runs >= RUNS_PER_WORKER:
+        if w is not None and not w.busy:
+            w.retire()
         _worker = RerunWorker()
         _started.append(_worker)
     return _worker
@@ -373,4 +386,7 @@ class RerunProcessSink(Sink):
                 raise failure
         finally:
             w.busy = False
+            w.runs += 1
             self._held.clear()
+            if w is _worker and w.runs >= RUNS_PER_WORKER:
+                start_worker()  # the next worker imports now, not in the next run

@@ -83,6 +83,23 @@ def test_runs_one_after_another_share_the_worker(runs, tmp_path):
     assert a == b and start_worker() is first and first.cma
 
 
+def test_a_worker_is_replaced_after_its_runs(runs, tmp_path, monkeypatch):
+    """The Rerun SDK keeps each closed recording's threads: after RUNS_PER_WORKER runs a new worker
+    takes over (started at once) and the old one quits."""
+    info, frames = runs["slack"]
+    monkeypatch.setattr(rerun_proc, "RUNS_PER_WORKER", 2)
+    first = start_worker()
+    first.runs = 0
+    in_worker(info, frames[:20], tmp_path / "1.rrd")
+    assert start_worker() is first
+    in_worker(info, frames[:20], tmp_path / "2.rrd")
+    second = start_worker()
+    assert second is not first and second.alive() and second.runs == 0
+    assert first.proc.wait(30) == 0
+    got = in_worker(info, frames[:20], tmp_path / "3.rrd")
+    assert got == in_worker(info, frames[:20], tmp_path / "1.rrd")
+
+
 def test_a_worker_that_may_not_read_our_memory_gets_the_bytes(runs, tmp_path, monkeypatch):
     """GALLOP_RERUN_INLINE makes the worker act as where the kernel refuses process_vm_readv: it
     asks for every batch again (`resend`), and the recording is the same."""
