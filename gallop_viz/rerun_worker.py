@@ -90,7 +90,10 @@ def serve(sock: socket.socket, pid: int) -> None:
         message = receive(sock)
         if message is None or message[0] == "quit":  # a run still open is closed with what it has
             if run is not None:
-                run.end("the solver's process went away" if message is None else "the solver's process quit")
+                try:
+                    run.end("the solver's process went away" if message is None else "the solver's process quit")
+                except Exception as exc:  # nobody is left to tell but stderr
+                    sys.stderr.write(f"gallop: rerun worker: closing the recording failed: {exc}\n")
             return
         kind = message[0]
         try:
@@ -107,7 +110,8 @@ def serve(sock: socket.socket, pid: int) -> None:
                 send(sock, ("done", failed))
         except Exception as exc:  # report once; the run's later batches are dropped, `end` answers
             text = f"{type(exc).__name__}: {exc}"
-            traceback.print_exc(file=sys.stderr)
+            if os.environ.get("GALLOP_RERUN_DEBUG"):  # the solver's side shows `text` as one line
+                traceback.print_exc(file=sys.stderr)
             if kind == "end":
                 send(sock, ("done", text))
             elif run is None:
