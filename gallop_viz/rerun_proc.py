@@ -12,11 +12,12 @@ the same code logs it (tests/test_rerun_proc.py reads both back).
 
     sink = RerunProcessSink(rrd="run.rrd")                  # and/or grpc="rerun+http://127.0.0.1:9876/proxy"
 
-The worker is started once a process (`start_worker()`, which `gallop run` calls first, so the
-worker's imports - rerun, pyarrow, ~1-2 s - overlap the solver's set-up) and serves one run after
-another. Messages are pickles on a Unix SOCK_SEQPACKET socket pair. The arrays of a batch stay
-referenced here until the worker says it has read them (`free`). `end` returns once the worker has
-closed the recording: the .rrd file is complete.
+The worker is started once a process (`start_worker()`, which the `gallop` command calls first,
+`launch.py`, so the worker's imports - rerun, pyarrow, ~1.5 s - overlap the solver's set-up) and
+serves one run after another (RUNS_PER_WORKER). Messages are pickles on a Unix SOCK_SEQPACKET
+socket pair. The frames of a batch stay referenced here until the worker says it has read them
+(`free`; IN_FLIGHT batches at most, BATCH_BYTES each). `end` returns once the worker has closed the
+recording: the .rrd file is complete.
 """
 
 from __future__ import annotations
@@ -48,6 +49,9 @@ FIELDS = ("cable_xyz", "string_pivot_xyz", "string_end_xyz", "string_swing_deg")
 NUMBERS = ("t_s", "step", "slack", "tension_N", "energy_J", "kept")
 #: Batches handed over and not yet read by the worker, at most.
 IN_FLIGHT = 16
+#: At most this much frame data in a batch [bytes]: IN_FLIGHT batches held here stay under 64 MB on
+#: long lines (a 100-span line's frame is ~0.24 MB).
+BATCH_BYTES = 4 << 20
 #: Runs a worker serves before a fresh one takes over: the Rerun SDK keeps each recording's threads
 #: and ~1.8 MB after it is closed (rerun-io/rerun#2116), 4 threads a run here.
 RUNS_PER_WORKER = 16
@@ -60,6 +64,12 @@ _NUMBERS_OF = operator.attrgetter(*NUMBERS[:5])
 
 class WorkerError(GallopError):
     """The Rerun worker process failed or died."""
+
+
+def batch_frames(info: RunInfo, batch: int) -> int:
+    """Frames in a batch: `batch`, fewer where that would pass BATCH_BYTES (at least one)."""
+    per_frame = 8 * sum(int(np.prod(shape)) for shape in field_shapes(info, 1).values())
+    return max(1, min(batch, BATCH_BYTES // per_frame))
 
 
 def field_shapes(info: RunInfo, n: int) -> dict[str, tuple[int, ...]]:
@@ -263,6 +273,7 @@ class RerunProcessSink(Sink):
         self._since = 0.0
         self._held: dict[int, tuple] = {}  # batch number -> its arrays, until the worker has read them
         self._sent = 0
+        self._cap = batch
         self._open = False
 
     def begin(self, info: RunInfo) -> None:
@@ -271,6 +282,7 @@ class RerunProcessSink(Sink):
             raise w.died()
         self.info = info
         self._n_sec = len(info.sections)
+        self._cap = batch_frames(info, self.batch)
         self._post(("begin", self.targets, info))
         w.busy = self._open = True
 
@@ -282,7 +294,7 @@ class RerunProcessSink(Sink):
         self._seen += 1
         if len(pending) == 1:
             self._since = time.monotonic()
-        elif len(pending) >= self.batch or time.monotonic() - self._since >= self.max_latency_s:
+        elif len(pending) >= self._cap or time.monotonic() - self._since >= self.max_latency_s:
             self._send()
 
     def _send(self) -> None:

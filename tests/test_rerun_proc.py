@@ -169,6 +169,15 @@ def test_a_worker_told_to_quit_mid_run_closes_the_file_with_what_it_has(runs, tm
     assert steps == [f.step for f in frames[:30]]  # the batches handed over; 5 frames were still held
 
 
+def test_batches_of_long_lines_are_capped_by_bytes(runs):
+    info, _ = runs["slack"]
+    assert rerun_proc.batch_frames(info, 128) == 128  # 2 spans: ~5 kB a frame
+    long_line = dataclasses.replace(info, n_spans=100, cells_per_span=100)  # 1 string (the geometry's)
+    per_frame = 8 * (100 * 101 * 3 + 3 + 3 + 1)
+    n = rerun_proc.batch_frames(long_line, 128)
+    assert n == rerun_proc.BATCH_BYTES // per_frame == 17
+
+
 def test_bad_arguments():
     with pytest.raises(ValueError, match="every must be >= 1"):
         RerunProcessSink(rrd="x.rrd", every=0)
