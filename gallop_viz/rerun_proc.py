@@ -220,8 +220,11 @@ def start_worker() -> RerunWorker:
 
 @atexit.register
 def _stop_workers() -> None:
-    """At exit: each worker finishes what it was handed (closing its file) and quits."""
+    """At exit: each worker finishes what it was handed (closing its file) and quits; one that never
+    served a run (the command stopped on bad input) is stopped at once, mid-import."""
     for w in _started:
+        if w.runs == 0 and not w.busy and w.alive():
+            w.proc.terminate()
         w.close()
 
 
