@@ -312,7 +312,7 @@ def _open_rerun(session: LiveSession, args, rrd_path: Path | None, every: int, l
             proc = _start_native_viewer(port)
             grpc = f"rerun+http://127.0.0.1:{port}/proxy"
             session.urls.append("native Rerun viewer" + (" (started)" if proc else f" on port {port}"))
-        session.sinks.append(RerunProcessSink(rrd=rrd_path, grpc=grpc, every=every))
+        session.sinks.append(RerunProcessSink(rrd=rrd_path, grpc=grpc, every=every, announce=True))
         return
     import rerun as rr
 

@@ -261,12 +261,15 @@ class RerunProcessSink(Sink):
         batch: int = 128,
         max_latency_s: float = 0.1,
         worker: RerunWorker | None = None,
+        announce: bool = False,
     ) -> None:
         if every < 1:
             raise ValueError("every must be >= 1")
         if rrd is None and grpc is None:
             raise ValueError("RerunProcessSink needs rrd= or grpc=")
+        self.rrd = None if rrd is None else Path(rrd)
         self.targets = [("file", str(rrd))] * (rrd is not None) + [("grpc", grpc)] * (grpc is not None)
+        self.announce = announce  # print the .rrd's path, frames and size once it is closed
         self.every, self.batch, self.max_latency_s = every, batch, max_latency_s
         self.worker = worker
         self.logged = 0  # frames handed over to be logged
@@ -399,6 +402,8 @@ class RerunProcessSink(Sink):
                 failure = WorkerError(f"the Rerun worker: {message[1]}")
             if failure is not None:
                 raise failure
+            if self.announce and self.rrd is not None:
+                print(f"rrd          {self.rrd} ({self.logged} frames, {self.rrd.stat().st_size / 1e6:.2f} MB)")
         finally:
             w.busy = False
             w.runs += 1

@@ -37,6 +37,7 @@ def test_rrd_and_csv_hold_the_same_frames(tmp_path):
     assert r.returncode == 0, r.stderr
     with open(table) as fh:
         rows = list(csv.DictReader(fh))
+    assert f"rrd          {rrd} ({len(rows)} frames, " in r.stdout  # announced once the worker closed it
     cols = read_columns(rrd)
     tension = cols["/tension/horizontal"]
     assert tension["step"] == [int(row["step"]) for row in rows]
