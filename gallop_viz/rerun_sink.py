@@ -199,8 +199,6 @@ class RerunSink(Sink):
         kept.append(len(self._pending) - 1)
         if len(kept) == 1:
             self._buf_since = time.monotonic()
-            if self.logged == 0:
-                self._log_static_tension(frame.t_s)
         if len(kept) >= self.batch or time.monotonic() - self._buf_since >= self.max_latency_s:
             self.flush()
 
@@ -237,13 +235,15 @@ class RerunSink(Sink):
         sections: np.ndarray | None,
     ) -> None:
         """Log one batch from its arrays (what `flush` gathers from the frames, and the Rerun worker
-        process of `rerun_proc` from shared memory): `shapes` (B', N, M + 1, 3) the cable of every
+        process of `rerun_proc` reads from the solver's memory): `shapes` (B', N, M + 1, 3) the cable of every
         frame since the last batch, the trails see them all; `kept` (B,) the indices of those logged;
         per logged frame `nums` (B, 5) time [s], step, slack, tension [N], energy [J], `strings` its
         strings' pivots and ends (B, K, 3) and swing (B, K) [deg] (None without strings) and
         `sections` (sections, B) each section's tension [N] (None on a line of one section).
         Each array goes to Arrow once, in Arrow's own memory (`_owned`), float32 points and float64
         scalars as Rerun stores them; the time columns are built once for all the entities."""
+        if self.logged == 0:  # the static tension's first point, at the first logged frame
+            self._log_static_tension(float(nums[0, 0]))
         every_one = len(kept) == len(shapes)
         batch = self.trails.update_many(None, xyz=shapes)  # keeps `shapes` until its next update
         on = batch.moving | self._trails_on

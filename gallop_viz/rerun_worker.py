@@ -57,8 +57,6 @@ class _Run:
             return
         strings = (pivots[kept], ends[kept], swing[kept]) if pivots.shape[1] else None
         sections = np.ascontiguousarray(nums[kept, len(NUMBERS) :].T) if self.info.sections else None
-        if self.sink.logged == 0:
-            self.sink._log_static_tension(float(nums[kept[0], 0]))
         self.sink.log_batch(cable, kept, nums[kept, :5], strings, sections)
 
     def end(self, error: str | None) -> None:
