@@ -4,25 +4,24 @@ the command line will need it, so that its imports (~1.5 s) overlap this process
 
 from __future__ import annotations
 
-import os
+import argparse
 import sys
 from collections.abc import Sequence
 
 
 def wants_rerun_worker(argv: Sequence[str]) -> bool:
-    """`gallop run|replay ... --rrd PATH`, or `--viewer rerun` with a display and without --web (the
-    cases `live._rerun_in_worker` sends through the worker; a wrong guess only starts it for
-    nothing)."""
+    """`gallop run|replay ...` whose options `live.rerun_in_worker` sends through the worker (`--rrd`,
+    or `--viewer rerun` with a display and without --web), read from the raw arguments: a wrong guess
+    only starts the worker for nothing."""
     if not argv or argv[0] not in ("run", "replay"):
         return False
+    from .live import rerun_in_worker  # light: no rerun, no scipy
+
     rrd = any(a == "--rrd" or a.startswith("--rrd=") for a in argv)
-    viewer = "--viewer=rerun" in argv or any(
-        a == "--viewer" and b == "rerun" for a, b in zip(argv, argv[1:], strict=False)
-    )
-    if viewer:
-        display = sys.platform in ("darwin", "win32") or os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-        return bool(display) and "--web" not in argv
-    return rrd
+    pairs = zip(argv, argv[1:], strict=False)
+    viewer = "--viewer=rerun" in argv or any(a == "--viewer" and b == "rerun" for a, b in pairs)
+    args = argparse.Namespace(rrd="PATH" if rrd else None, viewer="rerun" if viewer else None, web="--web" in argv)
+    return rerun_in_worker(args)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

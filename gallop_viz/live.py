@@ -293,7 +293,7 @@ def _open_viser(session: LiveSession, args, info: RunInfo, pacer: Pacer, path: P
         session.keep_open = True
 
 
-def _rerun_in_worker(args: argparse.Namespace) -> bool:
+def rerun_in_worker(args: argparse.Namespace) -> bool:
     """Rerun goes through the worker process (`rerun_proc`) for a file and the native viewer; the
     web viewer's gRPC server lives in this process (it keeps serving after the run)."""
     rrd = getattr(args, "rrd", None)
@@ -303,7 +303,7 @@ def _rerun_in_worker(args: argparse.Namespace) -> bool:
 
 
 def _open_rerun(session: LiveSession, args, rrd_path: Path | None, every: int, live: bool) -> None:
-    if not live or (has_display() and not args.web):
+    if rerun_in_worker(args):
         from .rerun_proc import RerunProcessSink
 
         grpc = None
@@ -334,7 +334,7 @@ def _open_rerun(session: LiveSession, args, rrd_path: Path | None, every: int, l
 def before_run(args: argparse.Namespace) -> None:
     """The plugin hook called first by `gallop run`: start the Rerun worker process now, so its
     imports (~1-2 s) overlap the scenario's set-up."""
-    if _rerun_in_worker(args):
+    if rerun_in_worker(args):
         from .rerun_proc import start_worker
 
         start_worker()

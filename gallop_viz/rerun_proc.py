@@ -186,13 +186,12 @@ class RerunWorker:
 
     def close(self, timeout: float = 10.0) -> None:
         """Ask the worker to quit once its work is done, and wait for it (killed after `timeout` s)."""
-        if self.proc.poll() is None:
-            try:
-                send(self.sock, ("quit",))
-                self.proc.wait(timeout)
-            except (OSError, subprocess.TimeoutExpired):
-                self.proc.kill()
-                self.proc.wait()
+        self.retire()
+        try:
+            self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
         self.sock.close()
 
     def died(self) -> WorkerError:
@@ -277,7 +276,7 @@ class RerunProcessSink(Sink):
         self._kept: list[int] = []  # indices into _pending of the frames to log
         self._seen = 0
         self._since = 0.0
-        self._held: dict[int, tuple] = {}  # batch number -> its arrays, until the worker has read them
+        self._held: dict[int, tuple] = {}  # batch number -> (numbers, frames), until the worker has read them
         self._sent = 0
         self._cap = batch
         self._open = False
@@ -310,7 +309,7 @@ class RerunProcessSink(Sink):
             return
         upto = self._kept[-1] + 1
         frames, self._pending = self._pending[:upto], self._pending[upto:]
-        kept, self._kept = self._kept, [j - upto for j in self._kept if j >= upto]
+        kept, self._kept = self._kept, []
         n = len(frames)
         nums = np.empty((n, len(NUMBERS) + self._n_sec))
         nums[:, :5] = list(map(_NUMBERS_OF, frames))
@@ -324,7 +323,7 @@ class RerunProcessSink(Sink):
         if not all(_readable(block) for block, _, _ in runs):
             runs = []
         if runs:  # the worker reads the block rows where they are: keep the frames until it has
-            self._held[seq] = (n, nums, frames)
+            self._held[seq] = (nums, frames)
             self._post(("frames", seq, n, nums, [_segments(runs, name) for name in FIELDS]))
         else:  # frames not in blocks, or a worker that may not read our memory: the bytes
             self._post(("frames", seq, n, nums, _arrays(frames)))
@@ -365,8 +364,8 @@ class RerunProcessSink(Sink):
             # the worker may not read our memory: the bytes of every batch it has not read, in order
             # (it answers `resend` to the others too; those are done already)
             self.worker.cma = False
-            for seq, (n, nums, frames) in sorted(self._held.items()):
-                self._post(("frames", seq, n, nums, _arrays(frames)))
+            for seq, (nums, frames) in sorted(self._held.items()):
+                self._post(("frames", seq, len(frames), nums, _arrays(frames)))
             self._held.clear()
         elif message[0] == "failed":
             raise WorkerError(f"the Rerun worker: {message[1]}")

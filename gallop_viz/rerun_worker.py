@@ -40,12 +40,13 @@ class _Run:
         if isinstance(arrays[0], list):  # each array's (address, bytes) segments in the solver's process
             where = arrays
             arrays = [np.empty(shape) for shape in field_shapes(self.info, n).values()]
+            global _cma
             try:
-                if not _cma[0]:
+                if not _cma:
                     raise PermissionError("forced inline")
                 read_remote(self.pid, where, arrays)
             except OSError:  # not allowed here (ptrace rules, seccomp): ask for the bytes
-                _cma[0] = False
+                _cma = False
                 send(sock, ("resend", seq))
                 return
             send(sock, ("free", seq))
@@ -65,7 +66,7 @@ class _Run:
 
 #: May this process read the solver's memory? False after a refusal (ptrace rules, seccomp), or
 #: from the start with GALLOP_RERUN_INLINE=1 (tests of the fallback).
-_cma = [not os.environ.get("GALLOP_RERUN_INLINE")]
+_cma = not os.environ.get("GALLOP_RERUN_INLINE")
 
 
 class _Failed:

@@ -232,4 +232,4 @@ def test_the_command_starts_the_worker_first_when_it_will_use_it(argv, display, 
             viewer=argv[argv.index("--viewer") + 1] if "--viewer" in argv else None,
             web="--web" in argv,
         )
-        assert live._rerun_in_worker(args) is want
+        assert live.rerun_in_worker(args) is want
