@@ -34,7 +34,7 @@ from foxglove.messages import SceneUpdate
 
 from solver import Frame, RunInfo, RunStats, Scenario
 from solver.errors import InputError, SimulationError
-from solver.frames import BLOCK_FIELDS, stacked_fields
+from solver.frames import BLOCK_FIELDS, stacked, stacked_fields
 from solver.scenario import scenario_to_dict, scenario_to_toml
 
 from . import mcap_format as fmt
@@ -88,15 +88,9 @@ def stats_json(stats: RunStats | None, info: RunInfo) -> str:
 
 
 def _values(frames: list[Frame]) -> np.ndarray:
-    """(B, 11): step, slack, then mcap_scalars.DOUBLES + DOUBLES_LATE of each frame."""
-    return np.array(
-        [
-            (f.step, f.slack, f.t_s, f.t_star, f.tension_N, f.tension_star, f.energy_J, f.energy_star, f.y_drift_star)
-            + (f.work_in_J, f.damping_loss_J)
-            for f in frames
-        ],
-        dtype=float,
-    )
+    """(B, 11): step, slack, then mcap_scalars.DOUBLES + DOUBLES_LATE of each frame: their
+    `frames.SCALARS`, the rows of their FrameBlocks where they are some."""
+    return stacked(frames, "scalars")
 
 
 def _non_finite(f: Frame) -> str:
@@ -251,8 +245,7 @@ class McapSink(Sink):
             return
         b = len(pending)
         first = self.frames - b  # index of pending[0] in the run
-        cable, pivots, ends, swing, pull = stacked_fields(pending, BLOCK_FIELDS)
-        values = _values(pending)
+        cable, pivots, ends, swing, pull, values = stacked_fields(pending, (*BLOCK_FIELDS, "scalars"))  # _values
         sections = None
         if pending[0].section_tension_N is not None:
             sections = np.stack([np.stack([f.section_tension_N, f.section_tension_star]) for f in pending])

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import atexit
 import ctypes
-import operator
 import os
 import pickle
 import socket
@@ -38,15 +37,16 @@ import numpy as np
 
 from solver import Frame, RunInfo, RunStats
 from solver.errors import GallopError
-from solver.frames import block_runs, stacked_fields
+from solver.frames import SCALARS, block_runs, stacked_fields
 
 from .sinks import Sink
 
-#: The frames' arrays a batch carries (float64, C order), by Frame field name.
-FIELDS = ("cable_xyz", "string_pivot_xyz", "string_end_xyz", "string_swing_deg")
-#: A batch's numbers per frame, in this order (then each section's tension [N]); `kept` is 1.0 for
-#: the frames to log (every `every`-th and the last), 0.0 for those only the trails see.
-NUMBERS = ("t_s", "step", "slack", "tension_N", "energy_J", "kept")
+#: The frames' arrays a batch carries (float64, C order), by Frame field name (`scalars`: the
+#: numbers of solver.frames.SCALARS).
+FIELDS = ("cable_xyz", "string_pivot_xyz", "string_end_xyz", "string_swing_deg", "scalars")
+#: The columns of `scalars` that `RerunSink.log_batch` takes as its `nums`: time [s], step, slack,
+#: tension [N], energy [J].
+LOG_NUMBERS = [SCALARS.index(name) for name in ("t_s", "step", "slack", "tension_N", "energy_J")]
 #: Batches handed over and not yet read by the worker, at most.
 IN_FLIGHT = 16
 #: At most this much frame data in a batch [bytes]: IN_FLIGHT batches held here stay under 64 MB on
@@ -57,9 +57,6 @@ BATCH_BYTES = 4 << 20
 RUNS_PER_WORKER = 16
 #: The longest message sent in one piece [bytes] (a receive buffer this size is allocated per call).
 PIECE = 1 << 16
-
-
-_NUMBERS_OF = operator.attrgetter(*NUMBERS[:5])
 
 
 class WorkerError(GallopError):
@@ -80,6 +77,7 @@ def field_shapes(info: RunInfo, n: int) -> dict[str, tuple[int, ...]]:
         "string_pivot_xyz": (n, k, 3),
         "string_end_xyz": (n, k, 3),
         "string_swing_deg": (n, k),
+        "scalars": (n, len(SCALARS)),
     }
 
 
@@ -273,10 +271,9 @@ class RerunProcessSink(Sink):
         self.worker = worker
         self.logged = 0  # frames handed over to be logged
         self._pending: list[Frame] = []
-        self._kept: list[int] = []  # indices into _pending of the frames to log
-        self._seen = 0
+        self._seen = 0  # frames handed over before _pending[0]
         self._since = 0.0
-        self._held: dict[int, tuple] = {}  # batch number -> (numbers, frames), until the worker has read them
+        self._held: dict[int, tuple] = {}  # batch number -> (kept, sections, frames), until the worker has read them
         self._sent = 0
         self._cap = batch
         self._open = False
@@ -294,40 +291,38 @@ class RerunProcessSink(Sink):
     def write(self, frame: Frame) -> None:
         pending = self._pending
         pending.append(frame)
-        if self._seen % self.every == 0:
-            self._kept.append(len(pending) - 1)
-        self._seen += 1
-        if len(pending) == 1:
+        n = len(pending)
+        if n == 1:
             self._since = time.monotonic()
-        elif len(pending) >= self._cap or time.monotonic() - self._since >= self.max_latency_s:
+        elif n >= self._cap or time.monotonic() - self._since >= self.max_latency_s:
             self._send()
 
-    def _send(self) -> None:
-        """Hand the frames up to the newest kept one over (those after it wait: the trails see every
-        frame, in order)."""
-        if not self._kept:
+    def _send(self, last: bool = False) -> None:
+        """Hand the frames up to the newest kept one over (every `every`-th of the run; those after it
+        wait: the trails see every frame, in order); `last`: up to the last frame, kept too."""
+        pending, seen, every = self._pending, self._seen, self.every
+        n = len(pending)
+        upto = n if last else n - (seen + n - 1) % every  # just after the newest kept frame
+        if upto <= 0:
             return
-        upto = self._kept[-1] + 1
-        frames, self._pending = self._pending[:upto], self._pending[upto:]
-        kept, self._kept = self._kept, []
-        n = len(frames)
-        nums = np.empty((n, len(NUMBERS) + self._n_sec))
-        nums[:, :5] = list(map(_NUMBERS_OF, frames))
-        nums[:, 5] = 0.0
-        nums[kept, 5] = 1.0
-        if self._n_sec:
-            nums[:, len(NUMBERS) :] = [f.section_tension_N for f in frames]
+        frames, self._pending = pending[:upto], pending[upto:]
+        kept = None  # all of them
+        if every > 1:
+            kept = list(range(-seen % every, upto, every))
+            if last and (not kept or kept[-1] != upto - 1):
+                kept.append(upto - 1)  # the last frame is always logged
+        self._seen = seen + upto
+        sections = np.array([f.section_tension_N for f in frames], dtype=float) if self._n_sec else None
         self._room()
         seq, self._sent = self._sent, self._sent + 1
         runs = block_runs(frames) if self.worker.cma else []
-        if not all(_readable(block) for block, _, _ in runs):
-            runs = []
-        if runs:  # the worker reads the block rows where they are: keep the frames until it has
-            self._held[seq] = (nums, frames)
-            self._post(("frames", seq, n, nums, [_segments(runs, name) for name in FIELDS]))
+        if runs and all(_readable(block) for block, _, _ in runs):
+            # the worker reads the block rows where they are: keep the frames until it has
+            self._held[seq] = (kept, sections, frames)
+            self._post(("frames", seq, upto, kept, sections, [_segments(runs, name) for name in FIELDS]))
         else:  # frames not in blocks, or a worker that may not read our memory: the bytes
-            self._post(("frames", seq, n, nums, _arrays(frames)))
-        self.logged += len(kept)
+            self._post(("frames", seq, upto, kept, sections, _arrays(frames)))
+        self.logged += upto if kept is None else len(kept)
 
     def _post(self, message: tuple) -> None:
         try:
@@ -364,8 +359,8 @@ class RerunProcessSink(Sink):
             # the worker may not read our memory: the bytes of every batch it has not read, in order
             # (it answers `resend` to the others too; those are done already)
             self.worker.cma = False
-            for seq, (nums, frames) in sorted(self._held.items()):
-                self._post(("frames", seq, len(frames), nums, _arrays(frames)))
+            for seq, (kept, sections, frames) in sorted(self._held.items()):
+                self._post(("frames", seq, len(frames), kept, sections, _arrays(frames)))
             self._held.clear()
         elif message[0] == "failed":
             raise WorkerError(f"the Rerun worker: {message[1]}")
@@ -379,9 +374,7 @@ class RerunProcessSink(Sink):
         w, failure = self.worker, None
         try:
             try:
-                if self._pending and (not self._kept or self._kept[-1] != len(self._pending) - 1):
-                    self._kept.append(len(self._pending) - 1)  # the last frame is always logged
-                self._send()
+                self._send(last=True)
                 while self._held:  # every batch read (or its bytes resent) before the end
                     self._reply(self._get())
             except WorkerError as exc:

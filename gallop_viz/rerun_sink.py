@@ -51,10 +51,11 @@ from rerun.encodings import Vec3DBatch
 from rerun_bindings import finalize_deferred_sinks
 
 from solver import Frame, RunInfo, RunStats
-from solver.frames import stacked, stacked_fields
+from solver.frames import stacked_fields
 
 from . import drawing
 from .galloping import Trails, wind_arrow, wind_of
+from .rerun_proc import LOG_NUMBERS
 from .sinks import Sink
 
 # Negative radii are UI points in Rerun: a line 600 m away stays visible at any zoom.
@@ -217,9 +218,10 @@ class RerunSink(Sink):
         seen, self._pending = self._pending[:upto], self._pending[upto:]
         kept, self._kept = self._kept, []
         frames = seen if len(kept) == len(seen) else [seen[j] for j in kept]
-        shapes = stacked(seen, "cable_xyz").astype(float, copy=False)  # (B', N, M + 1, 3), the block's rows
-        # the frames' numbers in one pass: time, step, slack, tension, energy (steps < 2**53: exact)
-        nums = np.array([(f.t_s, f.step, f.slack, f.tension_N, f.energy_J) for f in frames], dtype=float)
+        shapes, numbers = stacked_fields(seen, ("cable_xyz", "scalars"))  # (B', N, M + 1, 3): the block's rows
+        shapes = shapes.astype(float, copy=False)
+        # the frames' numbers: time, step, slack, tension, energy (log_batch's nums)
+        nums = numbers[:, LOG_NUMBERS] if len(kept) == len(seen) else numbers[np.ix_(kept, LOG_NUMBERS)]
         strings = None
         if frames[0].string_pivot_xyz.shape[0]:
             strings = stacked_fields(frames, ("string_pivot_xyz", "string_end_xyz", "string_swing_deg"))

@@ -20,7 +20,7 @@ import uuid
 
 import numpy as np
 
-from .rerun_proc import NUMBERS, field_shapes, read_remote, receive, send
+from .rerun_proc import LOG_NUMBERS, field_shapes, read_remote, receive, send
 
 
 class _Run:
@@ -36,7 +36,10 @@ class _Run:
         self.sink.begin(info)
         self.error: str | None = None
 
-    def frames(self, sock: socket.socket, seq: int, n: int, nums: np.ndarray, arrays) -> None:
+    def frames(self, sock: socket.socket, seq: int, n: int, kept, sections, arrays) -> None:
+        """A batch of n frames: `kept` the indices of those to log (None: all), `sections` (n, sections)
+        each one's section tensions [N] (None on a line of one section), `arrays` the FIELDS' arrays
+        or, for each, its (address, bytes) segments in the solver's process."""
         if isinstance(arrays[0], list):  # each array's (address, bytes) segments in the solver's process
             where = arrays
             arrays = [np.empty(shape) for shape in field_shapes(self.info, n).values()]
@@ -52,13 +55,14 @@ class _Run:
             send(sock, ("free", seq))
         if self.error is not None:
             return
-        cable, pivots, ends, swing = arrays
-        kept = np.flatnonzero(nums[:, 5])
+        cable, pivots, ends, swing, scalars = arrays
+        kept = np.arange(n) if kept is None else np.asarray(kept, dtype=np.int64)
         if not len(kept):
             return
         strings = (pivots[kept], ends[kept], swing[kept]) if pivots.shape[1] else None
-        sections = np.ascontiguousarray(nums[kept, len(NUMBERS) :].T) if self.info.sections else None
-        self.sink.log_batch(cable, kept, nums[kept, :5], strings, sections)
+        if sections is not None:
+            sections = np.ascontiguousarray(sections[kept].T)
+        self.sink.log_batch(cable, kept, scalars[np.ix_(kept, LOG_NUMBERS)], strings, sections)
 
     def end(self, error: str | None) -> None:
         self.sink.end(None, RuntimeError(error) if error else None)
@@ -75,7 +79,7 @@ class _Failed:
     def __init__(self, error: str) -> None:
         self.error = error
 
-    def frames(self, sock: socket.socket, seq: int, n: int, nums, arrays) -> None:
+    def frames(self, sock: socket.socket, seq: int, n: int, kept, sections, arrays) -> None:
         if isinstance(arrays[0], list):
             send(sock, ("free", seq))  # (a refused read is not retried: the bytes are not needed)
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from solver import Frame, RunInfo, RunStats
 from solver.errors import InputError
-from solver.frames import stacked
+from solver.frames import SCALARS, stacked_fields
 
 
 class Sink:
@@ -93,21 +93,24 @@ def frame_row(f: Frame, first: Frame | None = None) -> list[str]:
 _ROW = "%.9g,%.9g,%d,%.9g,%.12g,%.12g,%.12g,%d,%.6g,%.6g,%.6g,%.6g,%.3g,%.6g,%.6g,%.12g,%.12g,%.6g"
 
 
+#: Columns of a frame's `scalars` (solver.frames.SCALARS) in CSV_COLUMNS order: the first eight, then
+#: y_drift_star, work_in_J and damping_loss_J.
+_CSV_NUMBERS = [SCALARS.index(name) for name in (*CSV_COLUMNS[:5], "energy_J", "energy_star", "slack")]
+_CSV_LATE = [SCALARS.index(name) for name in ("y_drift_star", "work_in_J", "damping_loss_J")]
+
+
 def frame_lines(frames: list[Frame], first: Frame | None = None) -> list[str]:
     """`",".join(frame_row(f, first))` for each frame (the same text), the numbers of all the frames
     taken at once: the extremes from their stacked arrays, one formatting per row."""
     if not frames:
         return []
     first = frames[0] if first is None else first
-    cables = stacked(frames, "cable_xyz")
+    names = ("cable_xyz", "string_swing_deg", "support_pull_N", "scalars")
+    cables, swing, pull, numbers = stacked_fields(frames, names)
     b = len(frames)
     y, z = cables[..., 1].reshape(b, -1), cables[..., 2].reshape(b, -1)
-    swing, pull = stacked(frames, "string_swing_deg"), stacked(frames, "support_pull_N")
-    v = np.array(
-        [(f.t_s, f.t_star, f.step, f.tension_N, f.tension_star, f.energy_J, f.energy_star, f.slack) for f in frames],
-        dtype=float,
-    )
-    wl = np.array([(f.y_drift_star, f.work_in_J, f.damping_loss_J) for f in frames], dtype=float)
+    v = numbers[:, _CSV_NUMBERS]  # t_s, t_star, step, tension_N, tension_star, energy_J, energy_star, slack
+    wl = numbers[:, _CSV_LATE]  # y_drift_star, work_in_J, damping_loss_J
     work, loss = wl[:, 1], wl[:, 2]
     balance = v[:, 5] - first.energy_J - (work - first.work_in_J)
     balance += loss - first.damping_loss_J

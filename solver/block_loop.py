@@ -71,10 +71,9 @@ def frames(sim) -> Iterator[Frame]:
     if slack_since is not None:
         stats.slack_intervals_star.pop()
     start = time.perf_counter()
-    head, tail, _ = sim._frame_consts_cached()
+    head, tail, units = sim._frame_consts_cached()
     C, ds, rates, n_tension, tabs, ft, N, aero, prm = ader3_source_nb.static_args(scheme, dt, sim.forcing)
     pR, pL = scheme._node_powers
-    T_ref = st.T_ref
     cap = max(1, MAX_CELL_STEPS // (scheme.v.size * every))
     n = 0
     while n < n_steps:
@@ -83,15 +82,15 @@ def frames(sim) -> Iterator[Frame]:
         F = len(ks)
         rows = slice(row0, row0 + F)
         cable, ends = block.cable_xyz[rows], block.string_end_xyz[rows]
-        swing, pull = block.string_swing_deg[rows], block.support_pull_N[rows]
+        swing, pull, scal = block.string_swing_deg[rows], block.support_pull_N[rows], block.scalars[rows]
         acc = np.array([sim.work_star, sim.loss_star])
-        Ts, out = np.empty(sum(ks)), np.empty((F, 5))
+        Ts = np.empty(sum(ks))
         firsts = np.empty((F, max(n_spans - 1, 0)), dtype=np.int64)
         shape = scheme.v.shape + (3,)
         cv, cw = np.empty(shape), np.empty(shape)
         f_done, status, done = ader3_frames_nb.advance_frames(
             scheme.v, scheme.w, cv, cw, C, T, n, np.array(ks, dtype=np.int64), dt, ds, rates, st.S0, n_tension, limit,
-            n_spans, tabs, ft, N, aero, prm, acc, pR, pL, head, tail, cable, ends, swing, pull, Ts, firsts, out,
+            n_spans, tabs, ft, N, aero, prm, acc, pR, pL, head, tail, units, cable, ends, swing, pull, scal, Ts, firsts,
         )  # fmt: skip
         sim.work_star, sim.loss_star = float(acc[0]), float(acc[1])
         steps = sum(ks[:f_done]) + (done + (status == 2) if status else 0)
@@ -99,8 +98,6 @@ def frames(sim) -> Iterator[Frame]:
             scheme.t_star = (n + steps - 1) * dt + dt
             scheme._coef = (cv, cw)
         sim._row = row0 + f_done - 1
-        pull[:f_done] *= T_ref
-        values = out[:f_done].tolist()
         o = 0
         for f in range(f_done):
             k = ks[f]
@@ -108,10 +105,9 @@ def frames(sim) -> Iterator[Frame]:
             unloaded_events(stats, firsts[f], n, dt, unloaded)
             n += k
             o += k
-            T, integral, drift, work, loss = values[f]
             t_star = n * dt
             stats.steps, stats.t_star = n, t_star
-            frame = sim._frame_of_row(n, t_star, T, integral, drift, work, loss, block, row0 + f)
+            frame = sim._frame_of_row(block, row0 + f)
             solver_wall += time.perf_counter() - start
             if slack_since is not None:  # report the open interval up to now
                 stats.slack_intervals_star.append([slack_since, t_star])
@@ -122,7 +118,7 @@ def frames(sim) -> Iterator[Frame]:
         if status:
             slack_since = track(stats, Ts[o : o + done], n + 1, dt, slack_since)
             unloaded_events(stats, firsts[f_done], n, dt, unloaded)
-            stop(sim, status, n, done, float(Ts[o + done - 1]) if done else T)
+            stop(sim, status, n, done, float(Ts[o + done - 1]) if o + done else T)
         T = float(Ts[-1])
     if slack_since is not None:
         stats.slack_intervals_star.append([slack_since, n_steps * dt])

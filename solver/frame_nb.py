@@ -25,11 +25,15 @@ def _trapezoid(dens, i, h):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def frame_arrays(v, w, N, forced, ds, T, sigma, lengths, s, L, xs, ys, a, tower_x, rate, mu, t_star, work0,
-                 Y0, Z0, fz0, fy0, cable, ends, swing, pull):  # fmt: skip  # pragma: no cover - compiled
-    """Fill cable (N, M+1, 3), ends (N-1, 3), swing (N-1,), pull (N-1,) (scaled: times T_ref outside).
+                 Y0, Z0, fz0, fy0, cable, ends, swing, pull, scal, step, loss, units):  # fmt: skip  # pragma: no cover
+    """Fill cable (N, M+1, 3), ends (N-1, 3), swing (N-1,), pull (N-1,) [N] and scal (11,), the frame's
+    numbers in `frames.SCALARS` order (what `Simulation._frame_of_row` builds the Frame from).
     v, w: node values (N rows, or 2N when forced: vertical then across); ds: cell size per row (N,);
-    sigma, lengths: per span; rate: boundary rate per row (v = rate t*). Returns (energy integral,
-    largest |drift|, static work of the mean wind since t = 0 (forced), all scaled)."""
+    sigma, lengths: per span; rate: boundary rate per row (v = rate t*); step: the frame's step;
+    loss: the damping loss since t = 0 (scaled); units: (T_ref [N], omega_ref [1/s], Lambda, energy
+    scale [J]). Returns (energy integral, largest |drift|, static work of the mean wind since t = 0
+    (forced), all scaled)."""
+    T_ref, omega_ref, Lambda, e_scale = units[0], units[1], units[2], units[3]
     rows, n1 = w.shape
     Y = np.empty((rows, n1))
     drift_max = 0.0
@@ -72,7 +76,7 @@ def frame_arrays(v, w, N, forced, ds, T, sigma, lengths, s, L, xs, ys, a, tower_
         ends[k, 1] = 0.0
         ends[k, 2] = lift
         swing[k] = math.degrees(math.asin(min(max(delta / a, -1.0), 1.0)))
-        pull[k] = Tp * (w[k, n1 - 1] - w[k + 1, 0])
+        pull[k] = Tp * (w[k, n1 - 1] - w[k + 1, 0]) * T_ref
     for n in range(N):
         for j in range(n1):
             cable[n, j, 0] = tower_x[n] + L * lengths[n] * s[j] + xs * Xe[n, j]
@@ -95,4 +99,18 @@ def frame_arrays(v, w, N, forced, ds, T, sigma, lengths, s, L, xs, ys, a, tower_
             for j in range(n1):
                 dens[n, j] = fz0 * (Y[n, j] - Y0[n, j]) + fy0 * (Y[N + n, j] - Z0[n, j])
             work += _trapezoid(dens, n, ds[n])
-    return energy, drift_max, work + work0
+    work += work0
+    # the frame's numbers (Simulation._frame_of_row, MODEL.md section 3: E = integral + Lambda T+^2 / 2)
+    E = energy + 0.5 * Lambda * Tp * Tp
+    scal[0] = step
+    scal[1] = 1.0 if T <= 0.0 else 0.0
+    scal[2] = t_star / omega_ref
+    scal[3] = t_star
+    scal[4] = Tp * T_ref
+    scal[5] = T
+    scal[6] = E * e_scale
+    scal[7] = E
+    scal[8] = drift_max
+    scal[9] = work * e_scale if forced else 0.0
+    scal[10] = loss * e_scale if forced else 0.0
+    return energy, drift_max, work

@@ -129,6 +129,28 @@ class Frame:
         object.__setattr__(self, "block_row", (block, row))
         return self
 
+    @property
+    def scalars(self) -> np.ndarray:
+        """(11,) float64: the frame's numbers in SCALARS order (step and slack as 0/1 too), what a
+        FrameBlock's `scalars` row holds."""
+        return np.array([getattr(self, name) for name in SCALARS], dtype=float)
+
+
+#: The numbers of a frame in a FrameBlock's `scalars` row, in this order (steps < 2**53 are exact).
+SCALARS = (
+    "step",
+    "slack",
+    "t_s",
+    "t_star",
+    "tension_N",
+    "tension_star",
+    "energy_J",
+    "energy_star",
+    "y_drift_star",
+    "work_in_J",
+    "damping_loss_J",
+)
+
 
 #: The per-frame arrays a FrameBlock holds, by Frame field name.
 BLOCK_FIELDS = ("cable_xyz", "string_pivot_xyz", "string_end_xyz", "string_swing_deg", "support_pull_N")
@@ -138,13 +160,15 @@ BLOCK_FIELDS = ("cable_xyz", "string_pivot_xyz", "string_end_xyz", "string_swing
 class FrameBlock:
     """The arrays of `rows` consecutive frames of one run, one row each (the solver fills row j and
     hands out Frames whose arrays are views of it): cable_xyz (R, N, M + 1, 3), string_pivot_xyz and
-    string_end_xyz (R, K, 3), string_swing_deg and support_pull_N (R, K)."""
+    string_end_xyz (R, K, 3), string_swing_deg and support_pull_N (R, K); scalars (R, 11) the frames'
+    numbers (SCALARS), from which their Frames were built, so sinks take a batch's numbers as rows too."""
 
     cable_xyz: np.ndarray
     string_pivot_xyz: np.ndarray
     string_end_xyz: np.ndarray
     string_swing_deg: np.ndarray
     support_pull_N: np.ndarray
+    scalars: np.ndarray
 
     @staticmethod
     def empty(rows: int, n_spans: int, n_points: int, n_strings: int) -> FrameBlock:
@@ -154,6 +178,7 @@ class FrameBlock:
             np.empty((rows, n_strings, 3)),
             np.empty((rows, n_strings)),
             np.empty((rows, n_strings)),
+            np.empty((rows, len(SCALARS))),
         )
 
     @property

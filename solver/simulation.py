@@ -304,39 +304,31 @@ class Simulation:
         )
 
     def _frame_nb(self, step: int, t_star: float, T: float) -> Frame:
-        """`frame` with the arrays built in one compiled call (`solver.frame_nb`, same formulas)."""
-        head, tail, _ = self._frame_consts_cached()
+        """`frame` with the arrays and numbers built in one compiled call (`solver.frame_nb`, same formulas)."""
+        head, tail, units = self._frame_consts_cached()
         v, w = self.scheme.nodes()
         block, row = self._block_row(self.scenario.line.n_spans, self.s.size)
-        integral, drift, work = frame_nb.frame_arrays(
+        frame_nb.frame_arrays(
             np.ascontiguousarray(v), np.ascontiguousarray(w), *head[:3], T, *head[3:], t_star, self.work_star, *tail,
             block.cable_xyz[row], block.string_end_xyz[row], block.string_swing_deg[row], block.support_pull_N[row],
+            block.scalars[row], step, self.loss_star, units,
         )  # fmt: skip
-        block.support_pull_N[row] *= self.statics.T_ref
-        return self._frame_of_row(step, t_star, T, integral, drift, work, self.loss_star, block, row)
+        return self._frame_of_row(block, row)
 
-    def _frame_of_row(self, step: int, t_star: float, T: float, integral: float, drift: float, work: float,
-                      loss: float, block: FrameBlock, row: int) -> Frame:  # fmt: skip
-        """The Frame of block row `row`, filled by `frame_nb.frame_arrays` (pulls already in newtons),
-        from its scaled results: the energy integral, the largest drift, the work since t = 0 and the
-        damping loss (both counted for forced runs only)."""
-        st = self.statics
-        e_scale = self._frame_consts_cached()[2]
-        T_ref = st.T_ref
-        Tp = max(T, 0.0)
-        E = float(integral + 0.5 * self.Lambda * Tp * Tp)
-        work_J = loss_J = 0.0
-        if self.forcing is not None:
-            work_J, loss_J = work * e_scale, loss * e_scale
+    @staticmethod
+    def _frame_of_row(block: FrameBlock, row: int) -> Frame:
+        """The Frame of block row `row`, filled by `frame_nb.frame_arrays`: its numbers are the row's
+        `scalars` (frames.SCALARS), its arrays views of the row."""
+        step, slack, t_s, t_star, T_N, T, E_J, E, drift, work_J, loss_J = block.scalars[row].tolist()
         return Frame(
-            step,
-            t_star / st.omega_ref,  # st.seconds
+            int(step),
+            t_s,
             t_star,
-            Tp * T_ref,
+            T_N,
             T,
-            E * e_scale,
+            E_J,
             E,
-            T <= 0.0,
+            slack != 0.0,
             block.cable_xyz[row],
             block.string_pivot_xyz[row],
             block.string_end_xyz[row],
@@ -347,16 +339,16 @@ class Simulation:
             loss_J,
         ).in_block(block, row)
 
-    def _frame_consts_cached(self) -> tuple[tuple, tuple, float]:
+    def _frame_consts_cached(self) -> tuple[tuple, tuple, np.ndarray]:
         """`_frame_constants`, computed once a run."""
         consts = getattr(self, "_frame_consts", None)
         if consts is None:
             consts = self._frame_consts = self._frame_constants()
         return consts
 
-    def _frame_constants(self) -> tuple[tuple, tuple, float]:
-        """What does not change during a run: the arguments of `frame_nb.frame_arrays` before T* and
-        those after the work, and the energy scale [J]."""
+    def _frame_constants(self) -> tuple[tuple, tuple, np.ndarray]:
+        """What does not change during a run: the arguments of `frame_nb.frame_arrays` before T*, those
+        after the work and its `units` (T_ref [N], omega_ref [1/s], Lambda, the energy scale [J])."""
         st, p, g = self.statics, self.scenario.line, self.geometry
         N = p.n_spans
         forced = self.forcing is not None
@@ -368,7 +360,8 @@ class Simulation:
             rate = np.full(N, 8.0 * st.mu)
         head = (N, forced, np.ascontiguousarray(self.scheme.ds_rows[:N]), st.sigma, self.lengths, self.s, st.L)
         head += (st.x_scale_m, st.y_scale_m, p.string_length, np.ascontiguousarray(g.tower_top[:, 0]), rate, st.mu)
-        return head, (Y0, Z0, fz0, fy0), st.energy_scale_J
+        units = np.array([st.T_ref, st.omega_ref, self.Lambda, st.energy_scale_J], dtype=float)
+        return head, (Y0, Z0, fz0, fy0), units
 
     def _block_row(self, n_spans: int, n_points: int) -> tuple[FrameBlock, int]:
         """The FrameBlock and row for the next frame: a new block (of ~1 MB, at most 256 frames) when

@@ -157,3 +157,36 @@ def test_stacked_fields_views_copies_and_values(monkeypatch):
     assert moved.block_row is None and dataclasses.replace(frames[7]).block_row is None  # replace drops it
     check([*frames[5:7], moved, *frames[8:12]], views=False)
     check([*frames[5:7], frames[0], *frames[8:12]], views=False)  # out of order: runs of one row
+
+
+@pytest.mark.parametrize(
+    "name, blocks", [("gallop-thesis-10ms", True), ("gallop-thesis-10ms", False), ("thesis-8m", False)]
+)
+def test_block_scalars_are_the_frames_numbers(monkeypatch, name, blocks):
+    """A FrameBlock's `scalars` row is its frame's numbers (solver.frames.SCALARS), filled in compiled
+    code (`frame_nb.frame_arrays`) for the block loop and the per-frame compiled loop alike, and the
+    numbers are those of the numpy reference frame to round-off; a replaced frame (no block) stacks
+    its own numbers."""
+    from solver.frames import SCALARS, stacked
+
+    sc = load_scenario(name).with_overrides(t_end_s=6.0)
+    if name == "thesis-8m":
+        assert not block_loop.applies(Simulation(sc))  # unforced: the per-frame compiled loop
+        monkeypatch.setenv(kernels.ENV, "numba")
+        frames = list(Simulation(sc).frames())
+    else:
+        _, frames, _ = _run(monkeypatch, sc, blocks)
+    for f in frames:
+        block, row = f.block_row
+        want = [float(getattr(f, n)) for n in SCALARS]
+        assert block.scalars[row].tolist() == want and f.scalars.tolist() == want
+        assert type(f.step) is int and type(f.slack) is bool
+    monkeypatch.setenv(kernels.ENV, "numpy")
+    ref = list(Simulation(sc).frames())
+    assert all(f.block_row is None for f in ref)
+    got, exp = stacked(frames, "scalars"), stacked(ref, "scalars")
+    assert got.shape == exp.shape == (len(ref), len(SCALARS))
+    assert np.array_equal(got[:, :2], exp[:, :2])  # step, slack
+    assert np.allclose(got[:, 2:], exp[:, 2:], rtol=1e-9, atol=1e-9 * np.abs(exp[:, 2:]).max(axis=0) + 1e-12)
+    moved = [dataclasses.replace(f, tension_N=f.tension_N + 1.0) for f in frames[:3]]
+    assert np.array_equal(stacked(moved, "scalars")[:, SCALARS.index("tension_N")], got[:3, 4] + 1.0)

@@ -22,14 +22,15 @@ from .upwind_nb import OK
 
 @njit(cache=True)
 def advance_frames(v, w, cv, cw, C, T, n0, ks, dt, ds, rate, S0, n_tension, limit, n_pull, tabs, ft, N, aero, prm, acc,
-                   pR, pL, fhead, ftail, cable, ends, swing, pull, Ts, firsts, out):  # fmt: skip  # pragma: no cover
+                   pR, pL, fhead, ftail, units, cable, ends, swing, pull, scal,
+                   Ts, firsts):  # fmt: skip  # pragma: no cover
     """Frames after ks[0], ks[0] + ks[1], ... steps from step n0 (state v, w; T the tension at n0):
     per frame f the steps by `ader3_source_nb.advance` (acc = [work, loss] accumulated), then the frame
-    into cable[f], ends[f], swing[f], pull[f] (scaled pulls) and out[f] = (T*, energy integral, largest
-    |drift|, work since t = 0, loss), all at the frame's step. Ts gets the tension of every step (the
-    steps of frame f after those of the frames before it), firsts[f, k] the index within frame f's
-    steps of the first step with support k + 1 pulling upwards (-1: none). fhead, ftail: the constant
-    arguments of `frame_nb.frame_arrays` (`Simulation._frame_constants`). Returns (frames done, status,
+    into cable[f], ends[f], swing[f], pull[f] [N] and its numbers into scal[f] (`frames.SCALARS`), all
+    at the frame's step. Ts gets the tension of every step (the steps of frame f after those of the
+    frames before it), firsts[f, k] the index within frame f's steps of the first step with support
+    k + 1 pulling upwards (-1: none). fhead, ftail, units: the constant arguments of
+    `frame_nb.frame_arrays` (`Simulation._frame_constants`). Returns (frames done, status,
     steps done in the frame that stopped): a stop (UNSTABLE, NONFINITE) leaves the state as
     `ader3_source_nb.advance` does and the frames before it built; cv, cw the coefficients of the final
     state when status is OK."""
@@ -60,12 +61,6 @@ def advance_frames(v, w, cv, cw, C, T, n0, ks, dt, ds, rate, S0, n_tension, limi
             vn[i, 0] = vb
             vn[i, nc] = vb
         t_star = n * dt
-        integral, drift, work = frame_arrays(vn, wn, Nf, forced, ds_f, T, sigma, lengths, s, L, xs, ys, a, tower_x,
-                                             frate, mu, t_star, acc[0], Y0, Z0, fz0, fy0, cable[f], ends[f], swing[f],
-                                             pull[f])  # fmt: skip
-        out[f, 0] = T
-        out[f, 1] = integral
-        out[f, 2] = drift
-        out[f, 3] = work
-        out[f, 4] = acc[1]
+        frame_arrays(vn, wn, Nf, forced, ds_f, T, sigma, lengths, s, L, xs, ys, a, tower_x, frate, mu, t_star, acc[0],
+                     Y0, Z0, fz0, fy0, cable[f], ends[f], swing[f], pull[f], scal[f], n, acc[1], units)  # fmt: skip
     return ks.size, OK, 0
