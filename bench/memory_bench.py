@@ -51,8 +51,10 @@ def main() -> None:
         else:
             worker = start_worker()
             warm = Simulation(sc.with_overrides(t_end_s=0.5))  # the worker's imports done before the run
-            for _ in run_to_sinks(warm.info(), warm.frames(), [RerunProcessSink(rrd=Path(tmp) / "warm.rrd")]):
+            warm_sink = RerunProcessSink(rrd=Path(tmp) / "warm.rrd")
+            for _ in run_to_sinks(warm.info(), warm.frames(), [warm_sink]):
                 pass
+            warm_sink.wait()
             sink = RerunProcessSink(rrd=path, worker=worker)
 
         def sample(t: float) -> tuple[float, float, float]:
@@ -63,6 +65,7 @@ def main() -> None:
         for i, f in enumerate(run_to_sinks(sim.info(), sim.frames(), [sink], sim.stats)):
             if i % max(1, n_frames // 20) == 0:
                 samples.append(sample(f.t_s))
+        sink.wait()  # the .rrd complete (McapSink's file is at its end)
         wall = time.perf_counter() - t0
         size = path.stat().st_size / 2**20
         samples.append(sample(sim.stats.t_star and sim.statics.seconds(sim.stats.t_star)))

@@ -15,7 +15,9 @@ the frames, but for forced ader3, whose frames are built in the compiled call wi
 solver/block_loop.py), the rest of the bare run (bare wall - compute: the frames and the loop), each
 sink's cost per frame and the size of the files it wrote.
 Ratio = (wall with sink) / (bare wall), of the medians and of the fastest runs (the least disturbed by
-other work on a shared machine). Takes ~30 s for thesis-8m.
+other work on a shared machine); the wall ends when `run_to_sinks` returns. The Rerun worker then still
+closes its .rrd beside the caller (`RerunProcessSink.wait`): the column "until the files are complete"
+counts that too. Takes ~30 s for thesis-8m.
 """
 
 from __future__ import annotations
@@ -60,7 +62,10 @@ def make(kind: str, tmp: Path, sc) -> list:
     return []
 
 
-def timed(sc, kind: str, tmp: Path) -> tuple[float, float, int, int]:
+def timed(sc, kind: str, tmp: Path) -> tuple[float, float, float, int, int]:
+    """(the run's wall, the wall until every file is complete, the solver's compute, frames, bytes):
+    the run ends when `run_to_sinks` returns; the Rerun worker may then still close its .rrd, which
+    `wait` waits for (the other sinks' files are complete at their `end`)."""
     for old in tmp.iterdir():
         old.unlink()
     sim = Simulation(sc)
@@ -68,7 +73,10 @@ def timed(sc, kind: str, tmp: Path) -> tuple[float, float, int, int]:
     t0 = time.perf_counter()
     n = sum(1 for _ in run_to_sinks(sim.info(), sim.frames(), sinks, sim.stats))
     wall = time.perf_counter() - t0
-    return wall, sim.stats.solver_wall_s, n, sum(p.stat().st_size for p in tmp.iterdir())
+    for s in sinks:
+        s.wait()
+    closed = time.perf_counter() - t0
+    return wall, closed, sim.stats.solver_wall_s, n, sum(p.stat().st_size for p in tmp.iterdir())
 
 
 def main() -> None:
@@ -83,6 +91,7 @@ def main() -> None:
     kinds = ("bare", "csv", "mcap", "mcap-none", "mcap-zstd", "mcap-geo10", "rerun", "rerun-in-process", "all")
     start_worker()
     walls: dict[str, list[float]] = {k: [] for k in kinds}
+    closed: dict[str, list[float]] = {k: [] for k in kinds}
     sizes: dict[str, int] = {}
     compute: list[float] = []
     with tempfile.TemporaryDirectory() as t:
@@ -91,8 +100,9 @@ def main() -> None:
         timed(sc, "rerun", tmp)
         for _ in range(a.repeat):
             for k in kinds:  # interleaved, so drifts of the shared machine hit every sink alike
-                w, c, n, sizes[k] = timed(sc, k, tmp)
+                w, wc, c, n, sizes[k] = timed(sc, k, tmp)
                 walls[k].append(w)
+                closed[k].append(wc)
                 if k == "bare":
                     compute.append(c)
     bare, bare_min = statistics.median(walls["bare"]), min(walls["bare"])
@@ -104,12 +114,14 @@ def main() -> None:
     print(f"the rest of the bare run (frames, the loop): {rest * 1e3:.1f} ms ({rest / n * 1e6:.0f} us per frame)\n")
     print(
         "| run | wall [ms], median | ratio to bare (medians) | ratio to bare (fastest runs) "
-        "| per frame over bare [us] | files [MB] |\n|---|---|---|---|---|---|"
+        "| per frame over bare [us] | until the files are complete: ratio (medians, fastest) | files [MB] |"
+        "\n|---|---|---|---|---|---|---|"
     )
     for k in kinds:
         m, lo = statistics.median(walls[k]), min(walls[k])
+        mc, loc = statistics.median(closed[k]), min(closed[k])
         row = f"| {k} | {m * 1e3:.0f} | {m / bare:.2f} | {lo / bare_min:.2f} | {(m - bare) / n * 1e6:.0f} "
-        print(row + f"| {sizes[k] / 1e6:.2f} |")
+        print(row + f"| {mc / bare:.2f}, {loc / bare_min:.2f} | {sizes[k] / 1e6:.2f} |")
 
 
 if __name__ == "__main__":

@@ -164,6 +164,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         interrupted = True
     finally:
         progress.close()
+    for sink in sinks:  # files finished beside the run (the Rerun worker's .rrd), complete before we go on
+        try:
+            sink.wait()
+        except GallopError as exc:
+            if summary.last is None:
+                raise
+            failure = failure or exc
+        except KeyboardInterrupt:  # the worker still closes its file; the exit waits for it
+            interrupted = True
+            break
     sim.stats.wall_s = time.perf_counter() - start
     try:
         if summary.frames:

@@ -6,28 +6,34 @@ the static entities, the end's flush and disconnect) and ~10 us a frame of Pytho
 on the solver's thread (bench/RESULTS.md). Here that thread only posts, per batch, where the
 frames' arrays are; the worker, on the other core, reads them straight from the solver's memory
 (`process_vm_readv`, Linux's cross-memory attach, as MPI libraries use it between processes) and
-does the rest. Where the kernel does not allow that read, the arrays' bytes go through the socket
-instead ("inline"). The recording holds the same data as `RerunSink` writes in the solver's process:
-the same code logs it (tests/test_rerun_proc.py reads both back).
+does the rest. Where the kernel does not allow that read (the worker finds out once, at its start:
+`hello`), the arrays' bytes go through the socket instead ("inline"). The recording holds the same
+data as `RerunSink` writes in the solver's process: the same code logs it (tests/test_rerun_proc.py
+reads both back).
 
     sink = RerunProcessSink(rrd="run.rrd")                  # and/or grpc="rerun+http://127.0.0.1:9876/proxy"
+    for _ in run_to_sinks(info, sim.frames(), [sink]): ...
+    sink.wait()                                             # the .rrd is complete
+
+`end` returns once every frame is handed over, without waiting for the worker to log the last
+batches and close the recording (the Rerun SDK's flush, disconnect and footer, ~3 ms a file): that
+goes on beside the caller, who may already start the next run. `wait()` returns once the file is
+complete (and raises the worker's failure, if any); `gallop run` waits before it names the file,
+and the process's exit waits for every worker. The frames of a batch stay referenced here (by the
+run's `RunHandle`, however long the sink lives) until the worker says it has read them (`free`;
+IN_FLIGHT batches at most, BATCH_BYTES each).
 
 The worker is started once a process (`start_worker()`, which the `gallop` command calls first,
 `launch.py`, so the worker's imports - rerun, pyarrow, ~1.5 s - overlap the solver's set-up) and
-serves one run after another (RUNS_PER_WORKER). Messages are pickles on a Unix SOCK_SEQPACKET
-socket pair. The frames of a batch stay referenced here until the worker says it has read them
-(`free`; IN_FLIGHT batches at most, BATCH_BYTES each). `end` returns once the worker has closed the
-recording: the .rrd file is complete.
+serves one run after another (RUNS_PER_WORKER). The messages: `rerun_ipc`.
 """
 
 from __future__ import annotations
 
 import atexit
-import ctypes
 import os
-import pickle
+import secrets
 import socket
-import struct
 import subprocess
 import sys
 import time
@@ -37,17 +43,12 @@ import numpy as np
 
 from solver import Frame, RunInfo, RunStats
 from solver.errors import GallopError
-from solver.frames import SCALARS, block_runs, stacked_fields
+from solver.frames import block_runs, stacked_fields
 
+from .rerun_ipc import FIELDS, field_shapes, receive, send
 from .sinks import Sink
 
-#: The frames' arrays a batch carries (float64, C order), by Frame field name (`scalars`: the
-#: numbers of solver.frames.SCALARS).
-FIELDS = ("cable_xyz", "string_pivot_xyz", "string_end_xyz", "string_swing_deg", "scalars")
-#: The columns of `scalars` that `RerunSink.log_batch` takes as its `nums`: time [s], step, slack,
-#: tension [N], energy [J].
-LOG_NUMBERS = [SCALARS.index(name) for name in ("t_s", "step", "slack", "tension_N", "energy_J")]
-#: Batches handed over and not yet read by the worker, at most.
+#: Batches handed over and not yet read by the worker, at most (a run's).
 IN_FLIGHT = 16
 #: At most this much frame data in a batch [bytes]: IN_FLIGHT batches held here stay under 64 MB on
 #: long lines (a 100-span line's frame is ~0.24 MB).
@@ -55,8 +56,6 @@ BATCH_BYTES = 4 << 20
 #: Runs a worker serves before a fresh one takes over: the Rerun SDK keeps each recording's threads
 #: and ~1.8 MB after it is closed (rerun-io/rerun#2116), 4 threads a run here.
 RUNS_PER_WORKER = 16
-#: The longest message sent in one piece [bytes] (a receive buffer this size is allocated per call).
-PIECE = 1 << 16
 
 
 class WorkerError(GallopError):
@@ -69,86 +68,41 @@ def batch_frames(info: RunInfo, batch: int) -> int:
     return max(1, min(batch, BATCH_BYTES // per_frame))
 
 
-def field_shapes(info: RunInfo, n: int) -> dict[str, tuple[int, ...]]:
-    """The shapes of a batch of n frames' arrays (FIELDS)."""
-    k = len(info.geometry.string_towers) if info.n_spans > 1 else 0
-    return {
-        "cable_xyz": (n, info.n_spans, info.cells_per_span + 1, 3),
-        "string_pivot_xyz": (n, k, 3),
-        "string_end_xyz": (n, k, 3),
-        "string_swing_deg": (n, k),
-        "scalars": (n, len(SCALARS)),
-    }
-
-
-# -- messages -------------------------------------------------------------------------------------
-def send(sock: socket.socket, message: tuple) -> None:
-    """A pickled message; one longer than PIECE goes as a header with its length, then pieces (a
-    pickle never starts with a zero byte)."""
-    data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
-    if len(data) <= PIECE:
-        sock.send(data)
-        return
-    sock.send(b"\0" + struct.pack("<Q", len(data)))
-    for at in range(0, len(data), PIECE):
-        sock.send(data[at : at + PIECE])
-
-
-def receive(sock: socket.socket, wait: bool = True) -> tuple | None:
-    """One message; None once the other end is gone. `wait` False: BlockingIOError if there is none."""
-    data = sock.recv(PIECE, 0 if wait else socket.MSG_DONTWAIT)
-    if not data:
-        return None
-    if data[0] == 0:  # a long message: its pieces follow
-        (size,) = struct.unpack("<Q", data[1:9])
-        parts, got = [], 0
-        while got < size:
-            part = sock.recv(PIECE)
-            if not part:
-                return None
-            parts.append(part)
-            got += len(part)
-        data = b"".join(parts)
-    return pickle.loads(data)
-
-
-# -- cross-memory attach ----------------------------------------------------------------------------
-class _IoVec(ctypes.Structure):
-    _fields_ = [("base", ctypes.c_void_p), ("len", ctypes.c_size_t)]
-
-
-def _libc_readv():
-    libc = ctypes.CDLL(None, use_errno=True)
-    f = libc.process_vm_readv
-    f.argtypes = [ctypes.c_int, ctypes.POINTER(_IoVec), ctypes.c_ulong, ctypes.POINTER(_IoVec), ctypes.c_ulong]
-    f.argtypes += [ctypes.c_ulong]
-    f.restype = ctypes.c_ssize_t
-    return f
-
-
-def read_remote(pid: int, remote: list[list[tuple[int, int]]], local: list[np.ndarray]) -> None:
-    """Fill each array of `local` from its list of (address, bytes) segments in process `pid`, in
-    order (one `process_vm_readv`). OSError naming the errno if the kernel refuses or reads short."""
-    segments = [seg for segs in remote for seg in segs]
-    lv, rv = (_IoVec * max(1, len(local)))(), (_IoVec * max(1, len(segments)))()
-    for j, out in enumerate(local):
-        lv[j].base, lv[j].len = out.ctypes.data, out.nbytes
-    total = 0
-    for j, (addr, size) in enumerate(segments):
-        rv[j].base, rv[j].len = addr, size
-        total += size
-    if total != sum(out.nbytes for out in local):
-        raise ValueError(f"{total} bytes to read into {sum(out.nbytes for out in local)}")
-    got = _READV(pid, lv, len(local), rv, len(segments), 0) if total else 0
-    if got != total:
-        err = ctypes.get_errno()
-        raise OSError(err, f"process_vm_readv read {got} of {total} bytes: {os.strerror(err)}")
-
-
-_READV = _libc_readv()
-
-
 # -- the worker process -----------------------------------------------------------------------------
+class RunHandle:
+    """One run handed to a worker: the frames of its batches the worker has not read yet (kept alive
+    here), and once the worker has closed its recording `done`, with its failure if any."""
+
+    def __init__(self, number: int) -> None:
+        self.number = number
+        self.held: dict[int, list[Frame]] = {}  # batch number -> its frames
+        self.done = False
+        self.failure: str | None = None
+
+
+#: The worker's first lines, run before any import of gallop_viz (numba, numpy: ~0.35 s): it tries to
+#: read the int64 VALUE at PROBE in this process (`process_vm_readv`; GALLOP_RERUN_INLINE=1 acts as a
+#: refusal, for the tests of the bytes path) and says whether it may (`hello`, within ~30 ms), then
+#: imports the rest (`rerun_worker.main`).
+_BOOT = """
+import ctypes, os, pickle, socket, sys
+fd, pid, probe, value = map(int, sys.argv[1:5])
+class IoVec(ctypes.Structure):
+    _fields_ = [("base", ctypes.c_void_p), ("len", ctypes.c_size_t)]
+got = ctypes.c_int64(0)
+local, remote = IoVec(ctypes.addressof(got), 8), IoVec(probe, 8)
+readv = ctypes.CDLL(None, use_errno=True).process_vm_readv
+readv.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_ulong, ctypes.c_void_p, ctypes.c_ulong, ctypes.c_ulong]
+readv.restype = ctypes.c_ssize_t
+may = not os.environ.get("GALLOP_RERUN_INLINE")
+may = may and readv(pid, ctypes.addressof(local), 1, ctypes.addressof(remote), 1, 0) == 8 and got.value == value
+sock = socket.socket(fileno=fd)
+sock.send(pickle.dumps(("hello", may)))
+from gallop_viz.rerun_worker import main
+main(sock, pid)
+"""
+
+
 class RerunWorker:
     """A worker process serving runs one after another (see the module's docstring)."""
 
@@ -156,8 +110,11 @@ class RerunWorker:
         ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
         root = str(Path(__file__).resolve().parents[1])
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")])))
+        #: 8 bytes the worker reads at its start, to learn whether it may read this process's memory
+        self._probe = np.array([secrets.randbits(63)], dtype=np.int64)
+        argv = [str(theirs.fileno()), str(os.getpid()), str(self._probe.ctypes.data), str(int(self._probe[0]))]
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "gallop_viz.rerun_worker", str(theirs.fileno()), str(os.getpid())],
+            [sys.executable, "-c", _BOOT, *argv],
             pass_fds=(theirs.fileno(),),
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
@@ -165,11 +122,67 @@ class RerunWorker:
         )
         theirs.close()
         self.sock = ours
-        self.busy = False  # a run is open
-        self.runs = 0  # runs served
-        #: The worker reads the frames from this process's memory; False once it found it may not
-        #: (it then asks for each batch's bytes: `resend`).
-        self.cma = True
+        self.busy = False  # a run is open (begun, not ended)
+        self.runs = 0  # runs begun
+        #: May the worker read this process's memory (its `hello`)? None until it has said.
+        self.cma: bool | None = None
+        self._handles: dict[int, RunHandle] = {}  # runs not done yet
+
+    def open_run(self) -> RunHandle:
+        handle = self._handles[self.runs] = RunHandle(self.runs)
+        self.runs += 1
+        self.busy = True
+        return handle
+
+    def post(self, message: tuple) -> None:
+        try:
+            send(self.sock, message)
+        except OSError:
+            raise self.died() from None
+
+    def pump(self, wait: bool = False) -> None:
+        """Take the worker's replies so far; `wait`: block until there is at least one."""
+        while True:
+            try:
+                message = receive(self.sock, wait)
+            except BlockingIOError:
+                return
+            except OSError:
+                message = None
+            if message is None:
+                self._handles.clear()  # nothing will be read any more
+                raise self.died()
+            self._take(message)
+            wait = False
+
+    def may_read(self) -> bool:
+        """The worker's `hello`: may it read this process's memory (waits for it the first time)?"""
+        while self.cma is None:
+            self.pump(wait=True)
+        return self.cma
+
+    def _take(self, message: tuple) -> None:
+        kind = message[0]
+        if kind == "hello":
+            self.cma = bool(message[1])
+            return
+        handle = self._handles.get(message[1])
+        if handle is None:
+            return
+        if kind == "free":
+            handle.held.pop(message[2], None)
+        elif kind == "failed":
+            handle.failure = handle.failure or message[2]
+        elif kind == "done":
+            handle.failure = handle.failure or message[2]
+            handle.done = True
+            handle.held.clear()
+            del self._handles[handle.number]
+
+    def wait(self, handle: RunHandle) -> None:
+        """Until the worker has closed `handle`'s recording (WorkerError if it died first)."""
+        while not handle.done:
+            self.pump(wait=True)
 
     def retire(self) -> None:
         """Ask the worker to quit once its work is done, without waiting (the exit waits)."""
@@ -190,6 +203,7 @@ class RerunWorker:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait()
+        self._handles.clear()
         self.sock.close()
 
     def died(self) -> WorkerError:
@@ -199,28 +213,39 @@ class RerunWorker:
 
 
 _worker: RerunWorker | None = None
+_spare: RerunWorker | None = None  # the next worker, started a run before it takes over
 _started: list[RerunWorker] = []
 
 
 def start_worker() -> RerunWorker:
     """The process's Rerun worker, started on first use, and again if it died, is busy with another
-    run or has served RUNS_PER_WORKER runs (then the old one quits once idle)."""
-    global _worker
+    run or has served RUNS_PER_WORKER runs (then the old one quits once its work is done, and the
+    spare started during its last run takes over)."""
+    global _worker, _spare
     w = _worker
     if w is None or not w.alive() or w.busy or w.runs >= RUNS_PER_WORKER:
         if w is not None and not w.busy:
             w.retire()
-        _worker = RerunWorker()
-        _started.append(_worker)
+        if _spare is not None and _spare.alive():
+            _worker, _spare = _spare, None
+        else:
+            _worker = RerunWorker()
+            _started.append(_worker)
+    for old in _started:  # retired ones: take their last replies (their runs' frames may go)
+        if old is not _worker and old._handles and old.sock.fileno() >= 0:
+            try:
+                old.pump()
+            except WorkerError:
+                pass
     return _worker
 
 
 @atexit.register
 def _stop_workers() -> None:
-    """At exit: each worker finishes what it was handed (closing its file) and quits; one that never
+    """At exit: each worker finishes what it was handed (closing its files) and quits; one that never
     served a run (the command stopped on bad input) is stopped at once, mid-import."""
     for w in _started:
-        if w.runs == 0 and not w.busy and w.alive():
+        if w.runs == 0 and w.alive():
             w.proc.terminate()
         w.close()
 
@@ -247,8 +272,9 @@ def _arrays(frames: list[Frame]) -> list[np.ndarray]:
 class RerunProcessSink(Sink):
     """`RerunSink` in the worker process, into a .rrd file (`rrd`) and/or a viewer's gRPC server
     (`grpc`, a `rerun+http://...` URL). `every` and `max_latency_s` as `RerunSink`'s; `batch`: frames
-    handed over at once (128: the end waits for the last one; 64 and 256 measured no faster, and the
-    worker's memory grows with the number of chunks: bench/RESULTS.md, session 7)."""
+    handed over at once (64 and 256 measured no faster than 128, and the worker's memory grows with
+    the number of chunks: bench/RESULTS.md, session 7). `end` returns once every frame is handed
+    over; `wait()` once the worker has closed the recording (see the module's docstring)."""
 
     def __init__(
         self,
@@ -266,27 +292,32 @@ class RerunProcessSink(Sink):
             raise ValueError("RerunProcessSink needs rrd= or grpc=")
         self.rrd = None if rrd is None else Path(rrd)
         self.targets = [("file", str(rrd))] * (rrd is not None) + [("grpc", grpc)] * (grpc is not None)
-        self.announce = announce  # print the .rrd's path, frames and size once it is closed
+        self.announce = announce  # `wait` prints the .rrd's path, frames and size once it is closed
         self.every, self.batch, self.max_latency_s = every, batch, max_latency_s
         self.worker = worker
         self.logged = 0  # frames handed over to be logged
         self._pending: list[Frame] = []
         self._seen = 0  # frames handed over before _pending[0]
         self._since = 0.0
-        self._held: dict[int, tuple] = {}  # batch number -> (kept, sections, frames), until the worker has read them
         self._sent = 0
         self._cap = batch
+        self._run: RunHandle | None = None
         self._open = False
 
     def begin(self, info: RunInfo) -> None:
+        global _spare
         w = self.worker = self.worker if self.worker is not None else start_worker()
         if not w.alive():
             raise w.died()
+        if w is _worker and w.runs == RUNS_PER_WORKER - 1 and _spare is None:
+            _spare = RerunWorker()  # its imports (~1.5 s) during this run, the worker's last
+            _started.append(_spare)
         self.info = info
         self._n_sec = len(info.sections)
         self._cap = batch_frames(info, self.batch)
-        self._post(("begin", self.targets, info))
-        w.busy = self._open = True
+        self._run = w.open_run()
+        self._open = True
+        w.post(("begin", self._run.number, self.targets, info))
 
     def write(self, frame: Frame) -> None:
         pending = self._pending
@@ -313,92 +344,56 @@ class RerunProcessSink(Sink):
                 kept.append(upto - 1)  # the last frame is always logged
         self._seen = seen + upto
         sections = np.array([f.section_tension_N for f in frames], dtype=float) if self._n_sec else None
+        w, run = self.worker, self._run
         self._room()
         seq, self._sent = self._sent, self._sent + 1
-        runs = block_runs(frames) if self.worker.cma else []
+        runs = block_runs(frames) if w.may_read() else []
         if runs and all(_readable(block) for block, _, _ in runs):
-            # the worker reads the block rows where they are: keep the frames until it has
-            self._held[seq] = (kept, sections, frames)
-            self._post(("frames", seq, upto, kept, sections, [_segments(runs, name) for name in FIELDS]))
+            # the worker reads the block rows where they are: the frames stay here until it has
+            run.held[seq] = frames
+            w.post(("frames", run.number, seq, upto, kept, sections, [_segments(runs, name) for name in FIELDS]))
         else:  # frames not in blocks, or a worker that may not read our memory: the bytes
-            self._post(("frames", seq, upto, kept, sections, _arrays(frames)))
+            w.post(("frames", run.number, seq, upto, kept, sections, _arrays(frames)))
         self.logged += upto if kept is None else len(kept)
 
-    def _post(self, message: tuple) -> None:
-        try:
-            send(self.worker.sock, message)
-        except OSError:
-            raise self.worker.died() from None
-
-    def _get(self, wait: bool = True) -> tuple:
-        """The worker's next reply (BlockingIOError if `wait` is False and there is none)."""
-        try:
-            message = receive(self.worker.sock, wait)
-        except BlockingIOError:
-            raise
-        except OSError:
-            message = None
-        if message is None:
-            raise self.worker.died()
-        return message
-
     def _room(self) -> None:
-        """Once half of IN_FLIGHT batches are unread, read the worker's replies so far (waiting for
-        one while all IN_FLIGHT are): fewer calls than a look per batch."""
-        while len(self._held) >= IN_FLIGHT // 2:
-            try:
-                message = self._get(wait=len(self._held) >= IN_FLIGHT)
-            except BlockingIOError:
-                return
-            self._reply(message)
-
-    def _reply(self, message: tuple) -> None:
-        if message[0] == "free":
-            self._held.pop(message[1], None)
-        elif message[0] == "resend" and message[1] in self._held:
-            # the worker may not read our memory: the bytes of every batch it has not read, in order
-            # (it answers `resend` to the others too; those are done already)
-            self.worker.cma = False
-            for seq, (kept, sections, frames) in sorted(self._held.items()):
-                self._post(("frames", seq, len(frames), kept, sections, _arrays(frames)))
-            self._held.clear()
-        elif message[0] == "failed":
-            raise WorkerError(f"the Rerun worker: {message[1]}")
+        """Once half of IN_FLIGHT batches are unread, take the worker's replies so far (waiting while
+        all IN_FLIGHT are): fewer calls than a look per batch. A failure it reported stops the run."""
+        run, w = self._run, self.worker
+        if len(run.held) >= IN_FLIGHT // 2:
+            w.pump()
+            while len(run.held) >= IN_FLIGHT:
+                w.pump(wait=True)
+        if run.failure is not None:
+            raise WorkerError(f"the Rerun worker: {run.failure}")
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
-        """Hand the last frames over and wait until the worker has closed the recording; a failure
-        the worker reported is raised once it has (WorkerError)."""
+        """Hand the last frames over and tell the worker the run is over; the worker then logs what
+        it still has and closes the recording while the caller goes on (`wait` waits for that). A
+        failure the worker reported already is raised here (WorkerError)."""
         if not self._open:
             return
         self._open = False
-        w, failure = self.worker, None
+        w, run = self.worker, self._run
         try:
             try:
                 self._send(last=True)
-                while self._held:  # every batch read (or its bytes resent) before the end
-                    self._reply(self._get())
-            except WorkerError as exc:
-                if not w.alive():
-                    raise
-                failure, self._held = exc, {}  # the worker drops the rest; it still closes the file
-            self._post(("end", None if error is None else repr(error)))
-            while True:
-                message = self._get()
-                if message[0] == "done":
-                    break
-                if message[0] == "failed":
-                    failure = failure or WorkerError(f"the Rerun worker: {message[1]}")
-                else:
-                    self._reply(message)
-            if failure is None and message[1]:
-                failure = WorkerError(f"the Rerun worker: {message[1]}")
-            if failure is not None:
-                raise failure
-            if self.announce and self.rrd is not None:
-                print(f"rrd          {self.rrd} ({self.logged} frames, {self.rrd.stat().st_size / 1e6:.2f} MB)")
+            finally:
+                w.post(("end", run.number, None if error is None else repr(error)))
         finally:
             w.busy = False
-            w.runs += 1
-            self._held.clear()
-            if w is _worker and w.runs >= RUNS_PER_WORKER:
-                start_worker()  # the next worker imports now, not in the next run
+        if run.failure is not None:
+            raise WorkerError(f"the Rerun worker: {run.failure}")
+
+    def wait(self) -> None:
+        """Return once the worker has closed the recording (the .rrd complete); WorkerError if it
+        failed or died. With `announce`, names the file then."""
+        run = self._run
+        if run is None or run.done and run.failure is None and not self.announce:
+            return
+        self.worker.wait(run)
+        if run.failure is not None:
+            raise WorkerError(f"the Rerun worker: {run.failure}")
+        if self.announce and self.rrd is not None:
+            self.announce = False
+            print(f"rrd          {self.rrd} ({self.logged} frames, {self.rrd.stat().st_size / 1e6:.2f} MB)")

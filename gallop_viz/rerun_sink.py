@@ -55,7 +55,7 @@ from solver.frames import stacked_fields
 
 from . import drawing
 from .galloping import Trails, wind_arrow, wind_of
-from .rerun_proc import LOG_NUMBERS
+from .rerun_ipc import LOG_NUMBERS
 from .sinks import Sink
 
 # Negative radii are UI points in Rerun: a line 600 m away stays visible at any zoom.

@@ -1,13 +1,13 @@
-"""The Rerun worker process of `rerun_proc`: `python -m gallop_viz.rerun_worker FD PID`, FD its end of
-the socket pair, PID the solver's process.
+"""The Rerun worker process of `rerun_proc`, started as `python -c rerun_proc._BOOT FD PID PROBE VALUE`
+(FD its end of the socket pair, PID the solver's process, PROBE the address there of an int64 holding
+VALUE): the boot lines say whether it may read the solver's memory (`hello`), then `main` imports
+Rerun and serves runs one after another until told to quit or the socket closes.
 
-Serves runs one after another until told to quit or the socket closes. Per run: `begin` (targets,
-RunInfo) opens a `rr.RecordingStream` on the targets and a `RerunSink` on it; `frames` reads a
-batch's arrays from the solver's memory (`process_vm_readv`), answers `free` (the solver may drop
-them; `resend` instead if the kernel refuses the read: the bytes then come in a message) and logs
-the batch (`RerunSink.log_batch`); `end` closes the recording and answers `done`. A failure is
-reported once (`failed`), the run's later batches are dropped, and `end` still answers, with the
-error.
+Per run: `begin` (targets, RunInfo) opens a `rr.RecordingStream` on the targets and a `RerunSink` on
+it; `frames` reads a batch's arrays from the solver's memory, answers `free` (the solver may drop
+them) and logs the batch (`RerunSink.log_batch`); `end` closes the recording and answers `done`. A
+failure is reported once (`failed`), the run's later batches are dropped, and `end` still answers,
+with the error. The messages: `rerun_ipc`.
 """
 
 from __future__ import annotations
@@ -20,16 +20,16 @@ import uuid
 
 import numpy as np
 
-from .rerun_proc import LOG_NUMBERS, field_shapes, read_remote, receive, send
+from .rerun_ipc import LOG_NUMBERS, field_shapes, read_remote, receive, send
 
 
 class _Run:
-    def __init__(self, pid: int, targets, info) -> None:
+    def __init__(self, pid: int, number: int, targets, info) -> None:
         import rerun as rr
 
         from .rerun_sink import RerunSink
 
-        self.pid, self.info = pid, info
+        self.pid, self.number, self.info = pid, number, info
         self.rec = rr.RecordingStream("gallop", recording_id=str(uuid.uuid4()))
         self.rec.set_sinks(*[rr.FileSink(where) if kind == "file" else rr.GrpcSink(where) for kind, where in targets])
         self.sink = RerunSink(self.rec)
@@ -43,16 +43,10 @@ class _Run:
         if isinstance(arrays[0], list):  # each array's (address, bytes) segments in the solver's process
             where = arrays
             arrays = [np.empty(shape) for shape in field_shapes(self.info, n).values()]
-            global _cma
             try:
-                if not _cma:
-                    raise PermissionError("forced inline")
                 read_remote(self.pid, where, arrays)
-            except OSError:  # not allowed here (ptrace rules, seccomp): ask for the bytes
-                _cma = False
-                send(sock, ("resend", seq))
-                return
-            send(sock, ("free", seq))
+            finally:
+                send(sock, ("free", self.number, seq))  # (a failed read is not retried: the run fails)
         if self.error is not None:
             return
         cable, pivots, ends, swing, scalars = arrays
@@ -68,23 +62,26 @@ class _Run:
         self.sink.end(None, RuntimeError(error) if error else None)
 
 
-#: May this process read the solver's memory? False after a refusal (ptrace rules, seccomp), or
-#: from the start with GALLOP_RERUN_INLINE=1 (tests of the fallback).
-_cma = not os.environ.get("GALLOP_RERUN_INLINE")
-
-
 class _Failed:
     """A run whose begin failed: drops its frames, ends with the error."""
 
-    def __init__(self, error: str) -> None:
-        self.error = error
+    def __init__(self, number: int, error: str) -> None:
+        self.number, self.error = number, error
 
     def frames(self, sock: socket.socket, seq: int, n: int, kept, sections, arrays) -> None:
         if isinstance(arrays[0], list):
-            send(sock, ("free", seq))  # (a refused read is not retried: the bytes are not needed)
+            send(sock, ("free", self.number, seq))  # (the bytes are not needed)
 
     def end(self, error: str | None) -> None:
         pass
+
+
+def _close(run, why: str) -> None:
+    """Close a run the solver's side will not end (it went away, quit, or began another)."""
+    try:
+        run.end(why)
+    except Exception as exc:  # nobody is left to tell but stderr
+        sys.stderr.write(f"gallop: rerun worker: closing the recording failed: {exc}\n")
 
 
 def serve(sock: socket.socket, pid: int) -> None:
@@ -93,44 +90,42 @@ def serve(sock: socket.socket, pid: int) -> None:
         message = receive(sock)
         if message is None or message[0] == "quit":  # a run still open is closed with what it has
             if run is not None:
-                try:
-                    run.end("the solver's process went away" if message is None else "the solver's process quit")
-                except Exception as exc:  # nobody is left to tell but stderr
-                    sys.stderr.write(f"gallop: rerun worker: closing the recording failed: {exc}\n")
+                _close(run, "the solver's process went away" if message is None else "the solver's process quit")
             return
-        kind = message[0]
+        kind, number = message[0], message[1]
         try:
             if kind == "begin":
-                run = None
-                run = _Run(pid, *message[1:])
-            elif kind == "frames" and run is not None:
-                run.frames(sock, *message[1:])
-            elif kind == "end":
-                failed = run.error if run is not None else "no run was begun"
                 if run is not None:
+                    _close(run, "the solver's side began another run")
+                run = None
+                run = _Run(pid, number, *message[2:])
+            elif kind == "frames" and run is not None and run.number == number:
+                run.frames(sock, *message[2:])
+            elif kind == "frames" and isinstance(message[6][0], list):  # no such run here: drop it
+                send(sock, ("free", number, message[2]))
+            elif kind == "end":
+                failed = "no run was begun"
+                if run is not None and run.number == number:
                     done, run = run, None
-                    done.end(message[1])
-                send(sock, ("done", failed))
+                    failed = done.error
+                    done.end(message[2])
+                send(sock, ("done", number, failed))
         except Exception as exc:  # report once; the run's later batches are dropped, `end` answers
             text = f"{type(exc).__name__}: {exc}"
             if os.environ.get("GALLOP_RERUN_DEBUG"):  # the solver's side shows `text` as one line
                 traceback.print_exc(file=sys.stderr)
             if kind == "end":
-                send(sock, ("done", text))
+                send(sock, ("done", number, text))
             elif run is None:
-                run = _Failed(text)
-                send(sock, ("failed", text))
+                run = _Failed(number, text)
+                send(sock, ("failed", number, text))
             elif run.error is None:
                 run.error = text
-                send(sock, ("failed", text))
+                send(sock, ("failed", number, text))
 
 
-def main() -> None:
-    fd, pid = map(int, sys.argv[1:3])
-    from . import rerun_sink  # noqa: F401 - the imports (~1 s) before the first run, not in it
+def main(sock: socket.socket, pid: int) -> None:
+    """After `rerun_proc._BOOT` has said `hello`: the imports (~1 s) before the first run, then serve."""
+    from . import rerun_sink  # noqa: F401
 
-    serve(socket.socket(fileno=fd), pid)
-
-
-if __name__ == "__main__":
-    main()
+    serve(sock, pid)

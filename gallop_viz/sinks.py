@@ -31,6 +31,10 @@ class Sink:
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         """Called once at the end; `error` is the exception that stopped the run, if any."""
 
+    def wait(self) -> None:
+        """Return once what the sink was given is in place (its files complete). A sink that finishes
+        beside the caller after `end` (the Rerun worker's) waits here; `run_to_sinks` does not call it."""
+
 
 CSV_COLUMNS = (
     "t_s",

@@ -11,7 +11,7 @@ import signal
 import pytest
 import rerun as rr
 
-from gallop_viz import rerun_proc
+from gallop_viz import rerun_ipc, rerun_proc
 from gallop_viz.rerun_proc import RerunProcessSink, RerunWorker, WorkerError, start_worker
 from gallop_viz.rerun_sink import RerunSink
 from gallop_viz.sinks import run_to_sinks
@@ -43,9 +43,11 @@ def in_process(info, frames, path, **kw):
 
 
 def in_worker(info, frames, path, **kw):
-    for _ in run_to_sinks(info, iter(frames), [RerunProcessSink(rrd=path, **kw)]):
+    sink = RerunProcessSink(rrd=path, **kw)
+    for _ in run_to_sinks(info, iter(frames), [sink]):
         pass
-    return without_start_time(read_columns(path))  # complete once the run is over
+    sink.wait()
+    return without_start_time(read_columns(path))  # complete once `wait` returns
 
 
 @pytest.mark.parametrize(
@@ -83,26 +85,63 @@ def test_runs_one_after_another_share_the_worker(runs, tmp_path):
     assert a == b and start_worker() is first and first.cma
 
 
+def test_runs_go_on_while_the_worker_closes_the_last(runs, tmp_path):
+    """`end` returns once every frame is handed over; the next run can begin on the same worker at
+    once, and `wait` on each gives its complete file (the recording RerunSink writes in process)."""
+    info, frames = runs["wind"]
+    worker = start_worker()
+    sinks = [RerunProcessSink(rrd=tmp_path / f"{k}.rrd") for k in range(3)]
+    for sink in sinks:
+        for _ in run_to_sinks(info, iter(frames), [sink]):
+            pass
+        assert sink.worker is worker and not worker.busy
+    for sink in sinks:
+        sink.wait()
+        assert sink._run.done and not sink._run.held  # every batch read, its frames let go
+    want = in_process(info, frames, tmp_path / "here.rrd")
+    assert all(without_start_time(read_columns(tmp_path / f"{k}.rrd")) == want for k in range(3))
+
+
+def test_waiting_on_a_worker_that_died_before_closing_is_an_error(runs, tmp_path):
+    info, frames = runs["slack"]
+    worker = RerunWorker()
+    sink = RerunProcessSink(rrd=tmp_path / "stopped.rrd", worker=worker)
+    try:
+        sink.begin(info)
+        for f in frames:
+            sink.write(f)
+        worker.may_read()
+        os.kill(worker.proc.pid, signal.SIGSTOP)  # it cannot close the file now
+        sink.end(None)  # hands everything over and returns
+        os.kill(worker.proc.pid, signal.SIGKILL)
+        with pytest.raises(WorkerError, match=r"the Rerun worker process stopped \(exit code -9\)"):
+            sink.wait()
+    finally:
+        worker.close()
+
+
 def test_a_worker_is_replaced_after_its_runs(runs, tmp_path, monkeypatch):
     """The Rerun SDK keeps each closed recording's threads: after RUNS_PER_WORKER runs a new worker
-    takes over (started at once) and the old one quits."""
+    takes over (started as the last run began) and the old one quits."""
     info, frames = runs["slack"]
     monkeypatch.setattr(rerun_proc, "RUNS_PER_WORKER", 2)
     first = start_worker()
     first.runs = 0
     in_worker(info, frames[:20], tmp_path / "1.rrd")
-    assert start_worker() is first
+    assert start_worker() is first and rerun_proc._spare is None
     in_worker(info, frames[:20], tmp_path / "2.rrd")
+    spare = rerun_proc._spare  # started as the worker's last run began, to import meanwhile
+    assert spare is not None and spare is not first
     second = start_worker()
-    assert second is not first and second.alive() and second.runs == 0
+    assert second is spare and second.alive() and second.runs == 0 and rerun_proc._spare is None
     assert first.proc.wait(30) == 0
     got = in_worker(info, frames[:20], tmp_path / "3.rrd")
     assert got == in_worker(info, frames[:20], tmp_path / "1.rrd")
 
 
 def test_a_worker_that_may_not_read_our_memory_gets_the_bytes(runs, tmp_path, monkeypatch):
-    """GALLOP_RERUN_INLINE makes the worker act as where the kernel refuses process_vm_readv: it
-    asks for every batch again (`resend`), and the recording is the same."""
+    """GALLOP_RERUN_INLINE makes the worker act as where the kernel refuses process_vm_readv: its
+    `hello` says so, every batch goes as bytes, and the recording is the same."""
     info, frames = runs["wind"]
     monkeypatch.setenv("GALLOP_RERUN_INLINE", "1")
     worker = RerunWorker()
@@ -110,7 +149,8 @@ def test_a_worker_that_may_not_read_our_memory_gets_the_bytes(runs, tmp_path, mo
         sink = RerunProcessSink(rrd=tmp_path / "inline.rrd", worker=worker, batch=16)
         for _ in run_to_sinks(info, iter(frames), [sink]):
             pass
-        assert not worker.cma  # the next runs send the bytes at once
+        sink.wait()
+        assert worker.cma is False
         got = without_start_time(read_columns(tmp_path / "inline.rrd"))
         assert got == in_process(info, frames, tmp_path / "here.rrd")
     finally:
@@ -136,9 +176,11 @@ def test_a_failure_in_the_worker_reaches_the_solver_side(runs, tmp_path):
     info, frames = runs["slack"]
     folder = tmp_path / "not-a-file.rrd"
     folder.mkdir()  # the worker's FileSink cannot open it
+    sink = RerunProcessSink(rrd=folder)
     with pytest.raises(WorkerError, match="the Rerun worker: "):
-        for _ in run_to_sinks(info, iter(frames), [RerunProcessSink(rrd=folder)]):
+        for _ in run_to_sinks(info, iter(frames), [sink]):
             pass
+        sink.wait()  # (a short run: the failure comes with the close)
     got = in_worker(info, frames, tmp_path / "next.rrd")  # the worker serves the next run
     assert len(got["/tension/horizontal"]["sim_time"]) == len(frames)
 
@@ -150,9 +192,11 @@ def test_a_failing_worker_does_not_keep_the_other_sinks_from_closing(runs, tmp_p
     folder = tmp_path / "dir.rrd"
     folder.mkdir()
     table = tmp_path / "rows.csv"
-    with pytest.raises(WorkerError, match="the Rerun worker: "):
-        for _ in run_to_sinks(info, iter(frames), [RerunProcessSink(rrd=folder), CsvSink(table)]):
-            pass
+    sink = RerunProcessSink(rrd=folder)
+    with pytest.raises(WorkerError, match="the Rerun worker: "):  # raised by the Rerun sink's `end`
+        for k, _ in enumerate(run_to_sinks(info, iter(frames), [sink, CsvSink(table)])):
+            while k == len(frames) - 1 and sink._run.failure is None:  # the worker's report has come
+                sink.worker.pump(wait=True)
     assert len(table.read_text().splitlines()) == len(frames) + 1  # header and every frame
 
 
@@ -190,13 +234,13 @@ def test_long_messages_go_in_pieces():
 
     a, b = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
     big = ("x", bytes(range(256)) * 400)  # ~100 kB: two pieces and a header
-    rerun_proc.send(a, big)
-    rerun_proc.send(a, ("small",))
-    assert rerun_proc.receive(b) == big and rerun_proc.receive(b) == ("small",)
+    rerun_ipc.send(a, big)
+    rerun_ipc.send(a, ("small",))
+    assert rerun_ipc.receive(b) == big and rerun_ipc.receive(b) == ("small",)
     with pytest.raises(BlockingIOError):
-        rerun_proc.receive(b, wait=False)
+        rerun_ipc.receive(b, wait=False)
     a.close()
-    assert rerun_proc.receive(b) is None
+    assert rerun_ipc.receive(b) is None
 
 
 @pytest.mark.parametrize(
