@@ -227,13 +227,13 @@ class McapSink(Sink):
         self._pending.append(frame)
         self.frames += 1
         if frame.t_s - self._flushed_t >= self.flush_every_s:
-            self._write_pending()
+            self._write_pending(wake=False)  # the flush wakes the chunk thread for both
             self._flush()
             self._flushed_t = frame.t_s
         elif len(self._pending) >= self.batch:
             self._write_pending()
 
-    def _write_pending(self) -> None:
+    def _write_pending(self, wake: bool = True) -> None:
         """Log the frames held back, in the order (and with the bytes) of logging each as it came:
         its geometry (if it has some), then its scalars. The frames' arrays are taken as their blocks'
         rows (`stacked_fields`) and written as records by one compiled pass (`mcap_records`), which stops at
@@ -251,7 +251,7 @@ class McapSink(Sink):
             sections = np.stack([np.stack([f.section_tension_N, f.section_tension_star]) for f in pending])
         if self._thread is not None:
             sec = np.zeros((b, 2, 0)) if sections is None else sections
-            self._thread.post(first, (values, cable, pivots, ends, swing, pull, sec))
+            self._thread.post(first, (values, cable, pivots, ends, swing, pull, sec), wake)
             self._held.append((self._thread.posted, first, pending))
             return
         if self.geometry_every == 1:

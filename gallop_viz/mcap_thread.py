@@ -334,26 +334,28 @@ class ChunkThread:
         except BlockingIOError:  # the pipe is full of wake-ups the thread has not read: it is awake
             pass
 
-    def _post(self, slot: int, kind: int, b: int = 0, first: int = 0) -> None:
+    def _post(self, slot: int, kind: int, b: int = 0, first: int = 0, wake: bool = True) -> None:
         self.cmds[slot, :ARRAYS] = (kind, b, first)
         self.posted += 1
         _publish(self.ctl, POSTED, self.posted)
-        self._wake()
+        if wake:
+            self._wake()
         if self.ctl[CHUNKS] - self.ctl[DRAINED] > TABLE_ROWS // 2:
             self._drain()
 
-    def post(self, first: int, arrays: tuple[np.ndarray, ...]) -> None:
+    def post(self, first: int, arrays: tuple[np.ndarray, ...], wake: bool = True) -> None:
         """Frames first, first + 1, ... as their arrays: values (B, 11) (`mcap_sink._values`), cable,
         pivots, ends, swing, pull and sections (B, 2, n_sections). The thread reads them where they are
         (float64, C order; kept alive here until it is through): they must not change meanwhile,
-        as a frame's arrays never do once the solver handed it out."""
+        as a frame's arrays never do once the solver handed it out. `wake` False: a command posted
+        next (a flush) wakes the thread for both."""
         if self.ctl[ERROR]:
             raise OSError(f"writing {self.writer.name} failed")
         slot = self._slot()
         arrays = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
         self._arrays[slot] = arrays
         self.cmds[slot, ARRAYS:] = [a.ctypes.data for a in arrays]
-        self._post(slot, FRAMES, len(arrays[0]), first)
+        self._post(slot, FRAMES, len(arrays[0]), first, wake)
 
     def flush(self) -> None:
         self._post(self._slot(), FLUSH)
