@@ -80,13 +80,19 @@ class RunHandle:
         self.failure: str | None = None
 
 
-#: The worker's first lines, run before any import of gallop_viz (numba, numpy: ~0.35 s): it tries to
-#: read the int64 VALUE at PROBE in this process (`process_vm_readv`; GALLOP_RERUN_INLINE=1 acts as a
-#: refusal, for the tests of the bytes path) and says whether it may (`hello`, within ~30 ms), then
-#: imports the rest (`rerun_worker.main`).
+#: The worker's niceness: where its threads and the solver's share a core, the solver goes first (the
+#: worker still has any core of its own to itself; a worker that falls IN_FLIGHT batches behind makes
+#: the solver wait). On 2 cores it halved the disturbed runs (bench/RESULTS.md, session 8).
+WORKER_NICE = 10
+#: The worker's first lines, run before any import of gallop_viz (numba, numpy: ~0.35 s): it lowers
+#: its priority (WORKER_NICE; the Rerun SDK's threads inherit it), tries to read the int64 VALUE at
+#: PROBE in this process (`process_vm_readv`; GALLOP_RERUN_INLINE=1 acts as a refusal, for the tests
+#: of the bytes path) and says whether it may (`hello`, within ~30 ms), then imports the rest
+#: (`rerun_worker.main`).
 _BOOT = """
 import ctypes, os, pickle, socket, sys
-fd, pid, probe, value = map(int, sys.argv[1:5])
+fd, pid, probe, value, nice = map(int, sys.argv[1:6])
+os.nice(nice)
 class IoVec(ctypes.Structure):
     _fields_ = [("base", ctypes.c_void_p), ("len", ctypes.c_size_t)]
 got = ctypes.c_int64(0)
@@ -112,9 +118,9 @@ class RerunWorker:
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")])))
         #: 8 bytes the worker reads at its start, to learn whether it may read this process's memory
         self._probe = np.array([secrets.randbits(63)], dtype=np.int64)
-        argv = [str(theirs.fileno()), str(os.getpid()), str(self._probe.ctypes.data), str(int(self._probe[0]))]
+        argv = [theirs.fileno(), os.getpid(), self._probe.ctypes.data, int(self._probe[0]), WORKER_NICE]
         self.proc = subprocess.Popen(
-            [sys.executable, "-c", _BOOT, *argv],
+            [sys.executable, "-c", _BOOT, *map(str, argv)],
             pass_fds=(theirs.fileno(),),
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,

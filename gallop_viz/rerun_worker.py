@@ -1,6 +1,6 @@
-"""The Rerun worker process of `rerun_proc`, started as `python -c rerun_proc._BOOT FD PID PROBE VALUE`
+"""The Rerun worker process of `rerun_proc`, started as `python -c rerun_proc._BOOT FD PID PROBE VALUE NICE`
 (FD its end of the socket pair, PID the solver's process, PROBE the address there of an int64 holding
-VALUE): the boot lines say whether it may read the solver's memory (`hello`), then `main` imports
+VALUE, NICE its niceness): the boot lines say whether it may read the solver's memory (`hello`), then `main` imports
 Rerun and serves runs one after another until told to quit or the socket closes.
 
 Per run: `begin` (targets, RunInfo) opens a `rr.RecordingStream` on the targets and a `RerunSink` on
