@@ -213,7 +213,10 @@ class RerunWorker:
         self.sock.close()
 
     def died(self) -> WorkerError:
-        code = self.proc.poll()
+        try:  # its socket closes a moment before its exit status is there
+            code = self.proc.wait(0.5)
+        except subprocess.TimeoutExpired:
+            code = None
         why = f"exit code {code}" if code is not None else "it closed its socket"
         return WorkerError(f"the Rerun worker process stopped ({why})")
 
