@@ -34,13 +34,13 @@ from foxglove.messages import SceneUpdate
 
 from solver import Frame, RunInfo, RunStats, Scenario
 from solver.errors import InputError, SimulationError
-from solver.frames import BLOCK_FIELDS, stacked, stacked_fields
+from solver.frames import BLOCK_FIELDS, FrameBlock, block_runs, stacked, stacked_fields
 from solver.scenario import scenario_to_dict, scenario_to_toml
 
 from . import mcap_format as fmt
 from . import mcap_records, mcap_scalars
 from .mcap_scene import GeometryEncoder, geometry_scene, static_scene  # noqa: F401 - geometry_scene re-exported
-from .mcap_thread import SLOT_BYTES, ChunkThread
+from .mcap_thread import SLOT_BYTES, SLOTS, ChunkThread
 from .mcap_writer import COMPRESSIONS, McapWriter
 from .sinks import Sink
 
@@ -91,6 +91,22 @@ def _values(frames: list[Frame]) -> np.ndarray:
     """(B, 11): step, slack, then mcap_scalars.DOUBLES + DOUBLES_LATE of each frame: their
     `frames.SCALARS`, the rows of their FrameBlocks where they are some."""
     return stacked(frames, "scalars")
+
+
+#: The block fields of a batch in the order of `ChunkThread.post`'s arrays (then the sections, none in a block).
+_POST_FIELDS = ("scalars", *BLOCK_FIELDS)
+
+
+def _row_addresses(block: FrameBlock, r0: int, n: int) -> list[int] | None:
+    """The addresses of rows r0.. of the block's fields in `ChunkThread.post`'s order (sections: 0,
+    no bytes), or None when a field cannot be read as raw rows."""
+    out = []
+    for name in _POST_FIELDS:
+        at = block.row_address(name)
+        if at is None:
+            return None
+        out.append(at[0] + r0 * at[1])
+    return [*out, 0]
 
 
 def _non_finite(f: Frame) -> str:
@@ -239,12 +255,19 @@ class McapSink(Sink):
         rows (`stacked_fields`) and written as records by one compiled pass (`mcap_records`), which stops at
         a frame with non-finite values: it and those after it are not written (SimulationError)."""
         pending, self._pending = self._pending, []
-        if self._thread is not None:
+        if self._thread is not None and len(self._held) >= SLOTS // 2:
             self._reap(self._thread)
         if not pending:
             return
         b = len(pending)
         first = self.frames - b  # index of pending[0] in the run
+        if self._thread is not None:
+            runs = block_runs(pending)
+            if len(runs) == 1 and (addresses := _row_addresses(*runs[0])) is not None:
+                # consecutive rows of one block: the thread reads them there (no views built)
+                self._thread.post_addresses(first, b, addresses, runs[0][0], wake)
+                self._held.append((self._thread.posted, first, pending))
+                return
         cable, pivots, ends, swing, pull, values = stacked_fields(pending, (*BLOCK_FIELDS, "scalars"))  # _values
         sections = None
         if pending[0].section_tension_N is not None:

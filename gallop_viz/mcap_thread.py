@@ -349,13 +349,18 @@ class ChunkThread:
         (float64, C order; kept alive here until it is through): they must not change meanwhile,
         as a frame's arrays never do once the solver handed it out. `wake` False: a command posted
         next (a flush) wakes the thread for both."""
+        arrays = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
+        self.post_addresses(first, len(arrays[0]), [a.ctypes.data for a in arrays], arrays, wake)
+
+    def post_addresses(self, first: int, b: int, addresses: list[int], keep: object, wake: bool = True) -> None:
+        """`post` of b frames by the addresses of their arrays (float64, C order, in `post`'s order),
+        which `keep` holds (kept here until the thread is through with them)."""
         if self.ctl[ERROR]:
             raise OSError(f"writing {self.writer.name} failed")
         slot = self._slot()
-        arrays = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
-        self._arrays[slot] = arrays
-        self.cmds[slot, ARRAYS:] = [a.ctypes.data for a in arrays]
-        self._post(slot, FRAMES, len(arrays[0]), first, wake)
+        self._arrays[slot] = keep
+        self.cmds[slot, ARRAYS:] = addresses
+        self._post(slot, FRAMES, b, first, wake)
 
     def flush(self) -> None:
         self._post(self._slot(), FLUSH)

@@ -263,15 +263,14 @@ def _segments(runs: list, name: str) -> list[tuple[int, int]]:
     """(address, bytes) of the rows of field `name` in each run of block rows (`block_runs`)."""
     out = []
     for block, r0, n in runs:
-        a = getattr(block, name)
-        row = a.strides[0]
-        out.append((a.__array_interface__["data"][0] + r0 * row, n * row))
+        base, row = block.row_address(name)
+        out.append((base + r0 * row, n * row))
     return out
 
 
 def _readable(block) -> bool:
     """Are the block's FIELDS float64 in C order (rows read as byte ranges)?"""
-    return all((a := getattr(block, name)).dtype == np.float64 and a.flags.c_contiguous for name in FIELDS)
+    return all(block.row_address(name) is not None for name in FIELDS)
 
 
 def _arrays(frames: list[Frame]) -> list[np.ndarray]:

@@ -185,6 +185,17 @@ class FrameBlock:
     def rows(self) -> int:
         return self.cable_xyz.shape[0]
 
+    def row_address(self, name: str) -> tuple[int, int] | None:
+        """(address of row 0, bytes per row) of field `name`, for readers of raw memory (the sinks'
+        threads and processes), who read rows r0 .. r0 + n - 1 as one byte range; None unless the
+        field is float64 in C order. Looked up once a block (its arrays never move)."""
+        known = self.__dict__.setdefault("_row_addresses", {})
+        if name not in known:
+            a = getattr(self, name)
+            ok = a.dtype == np.float64 and a.flags.c_contiguous
+            known[name] = (a.__array_interface__["data"][0], a.strides[0]) if ok else None
+        return known[name]
+
 
 def stacked(frames: Sequence[Frame], name: str) -> np.ndarray:
     """`np.stack([getattr(f, name) for f in frames])`, as a view of the frames' FrameBlock rows when
