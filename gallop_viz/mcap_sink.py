@@ -243,21 +243,23 @@ class McapSink(Sink):
         self._pending.append(frame)
         self.frames += 1
         if frame.t_s - self._flushed_t >= self.flush_every_s:
-            self._write_pending(wake=False)  # the flush wakes the chunk thread for both
-            self._flush()
+            self._write_pending(flush=True)
             self._flushed_t = frame.t_s
         elif len(self._pending) >= self.batch:
             self._write_pending()
 
-    def _write_pending(self, wake: bool = True) -> None:
+    def _write_pending(self, flush: bool = False) -> None:
         """Log the frames held back, in the order (and with the bytes) of logging each as it came:
         its geometry (if it has some), then its scalars. The frames' arrays are taken as their blocks'
         rows (`stacked_fields`) and written as records by one compiled pass (`mcap_records`), which stops at
-        a frame with non-finite values: it and those after it are not written (SimulationError)."""
+        a frame with non-finite values: it and those after it are not written (SimulationError).
+        `flush`: then write the open chunk to the file (the crash-safety flush)."""
         pending, self._pending = self._pending, []
         if self._thread is not None and len(self._held) >= SLOTS // 2:
             self._reap(self._thread)
         if not pending:
+            if flush:
+                self._flush()
             return
         b = len(pending)
         first = self.frames - b  # index of pending[0] in the run
@@ -265,7 +267,7 @@ class McapSink(Sink):
             runs = block_runs(pending)
             if len(runs) == 1 and (addresses := _row_addresses(*runs[0])) is not None:
                 # consecutive rows of one block: the thread reads them there (no views built)
-                self._thread.post_addresses(first, b, addresses, runs[0][0], wake)
+                self._thread.post_addresses(first, b, addresses, runs[0][0], flush)
                 self._held.append((self._thread.posted, first, pending))
                 return
         cable, pivots, ends, swing, pull, values = stacked_fields(pending, (*BLOCK_FIELDS, "scalars"))  # _values
@@ -274,7 +276,7 @@ class McapSink(Sink):
             sections = np.stack([np.stack([f.section_tension_N, f.section_tension_star]) for f in pending])
         if self._thread is not None:
             sec = np.zeros((b, 2, 0)) if sections is None else sections
-            self._thread.post(first, (values, cable, pivots, ends, swing, pull, sec), wake)
+            self._thread.post(first, (values, cable, pivots, ends, swing, pull, sec), flush)
             self._held.append((self._thread.posted, first, pending))
             return
         if self.geometry_every == 1:
@@ -291,6 +293,8 @@ class McapSink(Sink):
         )
         self.writer.commit(end, channels, times, offsets, ordered=True)  # the frames come in time order
         self._written(first, pending, b if bad < 0 else bad)
+        if flush:
+            self.writer.flush()
 
     def _written(self, first: int, frames: list[Frame], done: int) -> None:
         """frames[:done] (the run's frames first, first + 1, ...) are in the file; a frame after them

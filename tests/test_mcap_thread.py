@@ -9,6 +9,7 @@ import dataclasses
 import functools
 import math
 import os
+import time
 import re
 import zlib
 
@@ -132,6 +133,8 @@ def test_a_failing_write_on_the_thread_raises(tmp_path):
     with pytest.raises(OSError, match=r"writing .*full\.mcap failed"):  # at the batch after the flush
         for f in frames[5:]:
             sink.write(f)
+            while sink._thread.done < sink._thread.posted:  # the thread through with what it has
+                time.sleep(1e-4)
     assert sink.frames < len(frames)
     with pytest.raises(OSError):  # the file cannot be closed either
         sink.end(None)
