@@ -240,12 +240,14 @@ def start_worker() -> RerunWorker:
         else:
             _worker = RerunWorker()
             _started.append(_worker)
-    for old in _started:  # retired ones: take their last replies (their runs' frames may go)
-        if old is not _worker and old._handles and old.sock.fileno() >= 0:
-            try:
-                old.pump()
-            except WorkerError:
-                pass
+    for old in [w for w in _started if w is not _worker and w is not _spare]:  # the retired ones
+        try:
+            old.pump()  # their last replies: their runs' frames may go
+        except (WorkerError, OSError):
+            pass
+        if not old._handles and not old.alive():  # through with everything: let it go
+            old.close()
+            _started.remove(old)
     return _worker
 
 

@@ -9,8 +9,8 @@ import dataclasses
 import functools
 import math
 import os
-import time
 import re
+import time
 import zlib
 
 import numpy as np
