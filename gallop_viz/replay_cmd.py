@@ -103,6 +103,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
         try:
             for _ in replay(rec, sinks):
                 pass
+            for sink in sinks:  # files finished beside the replay (the Rerun worker's .rrd)
+                sink.wait()
         except KeyboardInterrupt:
             interrupted = True
         if summary.frames:

@@ -98,3 +98,17 @@ def test_replay_cli_writes_the_same_csv_as_the_run(tmp_path, capsys):
     for key in ("tension ", "slack ", "displacement ", "energy "):
         line = next(ln for ln in run_out.splitlines() if ln.startswith(key))
         assert line in replay_out.splitlines()
+
+
+def test_replay_to_rrd_names_the_file_once_it_is_complete(tmp_path, capsys):
+    """`gallop replay X.mcap --rrd Y.rrd`: the Rerun worker closes the .rrd after the replay's frames;
+    the command waits for that, then names it, and the file holds every frame."""
+    from tests.test_rerun_sink import read_columns
+
+    path, live, _ = _live(tmp_path)
+    rrd = tmp_path / "replay.rrd"
+    assert main(["replay", str(path), "--rrd", str(rrd)]) == 0
+    out = capsys.readouterr().out
+    assert f"rrd          {rrd} ({len(live.frames)} frames" in out
+    steps = read_columns(rrd)["/tension/horizontal"]["step"]
+    assert steps == [f.step for f in live.frames]
