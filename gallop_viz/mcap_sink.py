@@ -34,13 +34,13 @@ from foxglove.messages import SceneUpdate
 
 from solver import Frame, RunInfo, RunStats, Scenario
 from solver.errors import InputError, SimulationError
-from solver.frames import BLOCK_FIELDS, FrameBlock, block_runs, stacked, stacked_fields
+from solver.frames import BLOCK_FIELDS, stacked, stacked_fields
 from solver.scenario import scenario_to_dict, scenario_to_toml
 
 from . import mcap_format as fmt
 from . import mcap_records, mcap_scalars
 from .mcap_scene import GeometryEncoder, geometry_scene, static_scene  # noqa: F401 - geometry_scene re-exported
-from .mcap_thread import SLOT_BYTES, SLOTS, ChunkThread
+from .mcap_thread import SLOT_BYTES, ChunkThread
 from .mcap_writer import COMPRESSIONS, McapWriter
 from .sinks import Sink
 
@@ -91,22 +91,6 @@ def _values(frames: list[Frame]) -> np.ndarray:
     """(B, 11): step, slack, then mcap_scalars.DOUBLES + DOUBLES_LATE of each frame: their
     `frames.SCALARS`, the rows of their FrameBlocks where they are some."""
     return stacked(frames, "scalars")
-
-
-#: The block fields of a batch in the order of `ChunkThread.post`'s arrays (then the sections, none in a block).
-_POST_FIELDS = ("scalars", *BLOCK_FIELDS)
-
-
-def _row_addresses(block: FrameBlock, r0: int, n: int) -> list[int] | None:
-    """The addresses of rows r0.. of the block's fields in `ChunkThread.post`'s order (sections: 0,
-    no bytes), or None when a field cannot be read as raw rows."""
-    out = []
-    for name in _POST_FIELDS:
-        at = block.row_address(name)
-        if at is None:
-            return None
-        out.append(at[0] + r0 * at[1])
-    return [*out, 0]
 
 
 def _non_finite(f: Frame) -> str:
@@ -243,40 +227,31 @@ class McapSink(Sink):
         self._pending.append(frame)
         self.frames += 1
         if frame.t_s - self._flushed_t >= self.flush_every_s:
-            self._write_pending(flush=True)
+            self._write_pending()
+            self._flush()
             self._flushed_t = frame.t_s
         elif len(self._pending) >= self.batch:
             self._write_pending()
 
-    def _write_pending(self, flush: bool = False) -> None:
+    def _write_pending(self) -> None:
         """Log the frames held back, in the order (and with the bytes) of logging each as it came:
         its geometry (if it has some), then its scalars. The frames' arrays are taken as their blocks'
         rows (`stacked_fields`) and written as records by one compiled pass (`mcap_records`), which stops at
-        a frame with non-finite values: it and those after it are not written (SimulationError).
-        `flush`: then write the open chunk to the file (the crash-safety flush)."""
+        a frame with non-finite values: it and those after it are not written (SimulationError)."""
         pending, self._pending = self._pending, []
-        if self._thread is not None and len(self._held) >= SLOTS // 2:
+        if self._thread is not None:
             self._reap(self._thread)
         if not pending:
-            if flush:
-                self._flush()
             return
         b = len(pending)
         first = self.frames - b  # index of pending[0] in the run
-        if self._thread is not None:
-            runs = block_runs(pending)
-            if len(runs) == 1 and (addresses := _row_addresses(*runs[0])) is not None:
-                # consecutive rows of one block: the thread reads them there (no views built)
-                self._thread.post_addresses(first, b, addresses, runs[0][0], flush)
-                self._held.append((self._thread.posted, first, pending))
-                return
         cable, pivots, ends, swing, pull, values = stacked_fields(pending, (*BLOCK_FIELDS, "scalars"))  # _values
         sections = None
         if pending[0].section_tension_N is not None:
             sections = np.stack([np.stack([f.section_tension_N, f.section_tension_star]) for f in pending])
         if self._thread is not None:
             sec = np.zeros((b, 2, 0)) if sections is None else sections
-            self._thread.post(first, (values, cable, pivots, ends, swing, pull, sec), flush)
+            self._thread.post(first, (values, cable, pivots, ends, swing, pull, sec))
             self._held.append((self._thread.posted, first, pending))
             return
         if self.geometry_every == 1:
@@ -293,8 +268,6 @@ class McapSink(Sink):
         )
         self.writer.commit(end, channels, times, offsets, ordered=True)  # the frames come in time order
         self._written(first, pending, b if bad < 0 else bad)
-        if flush:
-            self.writer.flush()
 
     def _written(self, first: int, frames: list[Frame], done: int) -> None:
         """frames[:done] (the run's frames first, first + 1, ...) are in the file; a frame after them

@@ -35,8 +35,8 @@ from .mcap_writer import RECORD_HEAD, McapWriter, _message_indexes, _put_u
 #: run (-1: none); the file offset; chunks written and taken by the sink; messages written and their
 #: time range; a write error (1: a write failed or fell short); records in the open chunk.
 POSTED, DONE, BAD, POS, CHUNKS, DRAINED, MESSAGES, T_LO, T_HI, ERROR, NREC = range(11)
-#: commands (FRAMES_FLUSH: FRAMES, then FLUSH)
-FRAMES, FLUSH, STOP, FRAMES_FLUSH = 1, 2, 3, 4
+#: commands
+FRAMES, FLUSH, STOP = 1, 2, 3
 #: commands in flight at most; bytes of frames a command carries at most (a batch is cut to fit)
 SLOTS = 8
 SLOT_BYTES = 1 << 20
@@ -223,9 +223,9 @@ def serve(fd, wake, ctl, cmds, dims, out, recs, table, consts, bounds, sequence,
     """The thread's whole life: run the posted commands in order until STOP (see the module
     docstring), in poll(2) on the pipe `wake` for TICK_MS at a time while there are none. FRAMES: a
     batch's records into the open chunk, which is written first when the batch would take it past the
-    chunk size (`McapWriter.reserve`); FLUSH: write the open chunk; FRAMES_FLUSH: both; STOP: leave the
-    open chunk in `out` for the McapWriter (or write it first: STOP with a count of 1). After a
-    non-finite frame or a failed write, batches are skipped (flushes are not)."""
+    chunk size (`McapWriter.reserve`); FLUSH: write the open chunk; STOP: leave the open chunk in `out`
+    for the McapWriter (or write it first: STOP with a count of 1). After a non-finite frame or a failed
+    write, batches are skipped."""
     done = ctl[DONE]
     used = CHUNK_HEAD
     ticks = np.empty(64, dtype=np.uint8)
@@ -240,7 +240,7 @@ def serve(fd, wake, ctl, cmds, dims, out, recs, table, consts, bounds, sequence,
         fence()
         cmd = cmds[done % cmds.shape[0]]
         kind = cmd[KIND]
-        if (kind == FRAMES or kind == FRAMES_FLUSH) and ctl[BAD] < 0 and ctl[ERROR] == 0:
+        if kind == FRAMES and ctl[BAD] < 0 and ctl[ERROR] == 0:
             b, first = cmd[COUNT], cmd[FIRST]
             if used > CHUNK_HEAD and used - CHUNK_HEAD + b * dims[PER_FRAME] > dims[CHUNK_SIZE]:
                 used = _close(fd, ctl, out, used, recs, table, dims[N_IDS], tables)
@@ -252,7 +252,7 @@ def serve(fd, wake, ctl, cmds, dims, out, recs, table, consts, bounds, sequence,
                     dims[GEO_ID], dims[SC_ID], sequence, rec,
                 )  # fmt: skip
                 _account(ctl, rec, n, bad, first, recs)
-        if (kind == FLUSH or kind == FRAMES_FLUSH or (kind == STOP and cmd[COUNT] == 1)) and ctl[ERROR] == 0:
+        elif (kind == FLUSH or (kind == STOP and cmd[COUNT] == 1)) and ctl[ERROR] == 0:
             used = _close(fd, ctl, out, used, recs, table, dims[N_IDS], tables)
         done += 1
         fence()
@@ -342,24 +342,18 @@ class ChunkThread:
         if self.ctl[CHUNKS] - self.ctl[DRAINED] > TABLE_ROWS // 2:
             self._drain()
 
-    def post(self, first: int, arrays: tuple[np.ndarray, ...], flush: bool = False) -> None:
+    def post(self, first: int, arrays: tuple[np.ndarray, ...]) -> None:
         """Frames first, first + 1, ... as their arrays: values (B, 11) (`mcap_sink._values`), cable,
         pivots, ends, swing, pull and sections (B, 2, n_sections). The thread reads them where they are
         (float64, C order; kept alive here until it is through): they must not change meanwhile,
-        as a frame's arrays never do once the solver handed it out. `flush`: then write the chunk (as
-        `flush` does)."""
-        arrays = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
-        self.post_addresses(first, len(arrays[0]), [a.ctypes.data for a in arrays], arrays, flush)
-
-    def post_addresses(self, first: int, b: int, addresses: list[int], keep: object, flush: bool = False) -> None:
-        """`post` of b frames by the addresses of their arrays (float64, C order, in `post`'s order),
-        which `keep` holds (kept here until the thread is through with them)."""
+        as a frame's arrays never do once the solver handed it out."""
         if self.ctl[ERROR]:
             raise OSError(f"writing {self.writer.name} failed")
         slot = self._slot()
-        self._arrays[slot] = keep
-        self.cmds[slot, ARRAYS:] = addresses
-        self._post(slot, FRAMES_FLUSH if flush else FRAMES, b, first)
+        arrays = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
+        self._arrays[slot] = arrays
+        self.cmds[slot, ARRAYS:] = [a.ctypes.data for a in arrays]
+        self._post(slot, FRAMES, len(arrays[0]), first)
 
     def flush(self) -> None:
         self._post(self._slot(), FLUSH)

@@ -186,8 +186,8 @@ class FrameBlock:
         return self.cable_xyz.shape[0]
 
     def row_address(self, name: str) -> tuple[int, int] | None:
-        """(address of row 0, bytes per row) of field `name`, for readers of raw memory (the sinks'
-        threads and processes), who read rows r0 .. r0 + n - 1 as one byte range; None unless the
+        """(address of row 0, bytes per row) of field `name`, for readers of raw memory (the Rerun
+        worker process), who read rows r0 .. r0 + n - 1 as one byte range; None unless the
         field is float64 in C order. Looked up once a block (its arrays never move)."""
         known = self.__dict__.setdefault("_row_addresses", {})
         if name not in known:
