@@ -43,7 +43,7 @@ import numpy as np
 
 from solver import Frame, RunInfo, RunStats
 from solver.errors import GallopError
-from solver.frames import block_runs, stacked_fields
+from solver.frames import FrameBlock, row_runs, stacked_fields
 
 from .rerun_ipc import FIELDS, field_shapes, receive, send
 from .sinks import Sink
@@ -75,7 +75,7 @@ class RunHandle:
 
     def __init__(self, number: int) -> None:
         self.number = number
-        self.held: dict[int, list[Frame]] = {}  # batch number -> its frames
+        self.held: dict[int, list[FrameBlock]] = {}  # batch number -> the blocks holding its frames
         self.done = False
         self.failure: str | None = None
 
@@ -275,7 +275,9 @@ def _readable(block) -> bool:
     return all(block.row_address(name) is not None for name in FIELDS)
 
 
-def _arrays(frames: list[Frame]) -> list[np.ndarray]:
+def _arrays(items: list) -> list[np.ndarray]:
+    """The FIELDS' arrays of a batch of frames or (block, row)s, stacked (C order, float64)."""
+    frames = [Frame.of_row(*x) if isinstance(x, tuple) else x for x in items]
     return [np.ascontiguousarray(a, dtype=np.float64) for a in stacked_fields(frames, FIELDS)]
 
 
@@ -313,6 +315,8 @@ class RerunProcessSink(Sink):
         self._cap = batch
         self._run: RunHandle | None = None
         self._open = False
+        self._n_sec = 0
+        self._whole = False  # frames kept whole (not FrameBlock rows): their batches go as bytes
 
     def begin(self, info: RunInfo) -> None:
         global _spare
@@ -330,8 +334,13 @@ class RerunProcessSink(Sink):
         w.post(("begin", self._run.number, self.targets, info))
 
     def write(self, frame: Frame) -> None:
+        # a FrameBlock's row is kept as (block, row), and the frame goes at once (as in a run without
+        # sinks: Python frees it while its memory is still in cache); other frames are kept whole
         pending = self._pending
-        pending.append(frame)
+        row = frame.block_row
+        if row is None or self._n_sec:
+            row, self._whole = frame, True
+        pending.append(row)
         n = len(pending)
         if n == 1:
             self._since = time.monotonic()
@@ -346,24 +355,24 @@ class RerunProcessSink(Sink):
         upto = n if last else n - (seen + n - 1) % every  # just after the newest kept frame
         if upto <= 0:
             return
-        frames, self._pending = pending[:upto], pending[upto:]
+        items, self._pending = pending[:upto], pending[upto:]  # frames or their (block, row)
         kept = None  # all of them
         if every > 1:
             kept = list(range(-seen % every, upto, every))
             if last and (not kept or kept[-1] != upto - 1):
                 kept.append(upto - 1)  # the last frame is always logged
         self._seen = seen + upto
-        sections = np.array([f.section_tension_N for f in frames], dtype=float) if self._n_sec else None
+        sections = np.array([f.section_tension_N for f in items], dtype=float) if self._n_sec else None
         w, run = self.worker, self._run
         self._room()
         seq, self._sent = self._sent, self._sent + 1
-        runs = block_runs(frames) if w.may_read() else []
+        runs = row_runs(items) if w.may_read() and not self._whole else []
         if runs and all(_readable(block) for block, _, _ in runs):
-            # the worker reads the block rows where they are: the frames stay here until it has
-            run.held[seq] = frames
+            # the worker reads the block rows where they are: the blocks stay here until it has
+            run.held[seq] = [block for block, _, _ in runs]
             w.post(("frames", run.number, seq, upto, kept, sections, [_segments(runs, name) for name in FIELDS]))
         else:  # frames not in blocks, or a worker that may not read our memory: the bytes
-            w.post(("frames", run.number, seq, upto, kept, sections, _arrays(frames)))
+            w.post(("frames", run.number, seq, upto, kept, sections, _arrays(items)))
         self.logged += upto if kept is None else len(kept)
 
     def _room(self) -> None:

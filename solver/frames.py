@@ -129,6 +129,30 @@ class Frame:
         object.__setattr__(self, "block_row", (block, row))
         return self
 
+    @staticmethod
+    def of_row(block: FrameBlock, row: int) -> Frame:
+        """The Frame of block row `row`: its numbers are the row's `scalars` (SCALARS, written by
+        `frame_nb.frame_arrays`), its arrays views of the row."""
+        step, slack, t_s, t_star, T_N, T, E_J, E, drift, work_J, loss_J = block.scalars[row].tolist()
+        return Frame(
+            int(step),
+            t_s,
+            t_star,
+            T_N,
+            T,
+            E_J,
+            E,
+            slack != 0.0,
+            block.cable_xyz[row],
+            block.string_pivot_xyz[row],
+            block.string_end_xyz[row],
+            block.string_swing_deg[row],
+            block.support_pull_N[row],
+            drift,
+            work_J,
+            loss_J,
+        ).in_block(block, row)
+
     @property
     def scalars(self) -> np.ndarray:
         """(11,) float64: the frame's numbers in SCALARS order (step and slack as 0/1 too), what a
@@ -226,7 +250,12 @@ def _plain_stacks(frames: Sequence[Frame], names: Sequence[str]) -> tuple[np.nda
 def block_runs(frames: Sequence[Frame]) -> list[tuple[FrameBlock, int, int]]:
     """(block, first row, rows) of each run of the frames that are consecutive rows of one block, in
     order; [] when a frame is not a block's row (or there are none)."""
-    rows = [f.block_row for f in frames]
+    return row_runs([f.block_row for f in frames])
+
+
+def row_runs(rows: Sequence[tuple[FrameBlock, int] | None]) -> list[tuple[FrameBlock, int, int]]:
+    """`block_runs` of frames given by their `block_row`s (a consumer may keep those and let the
+    frames go)."""
     if not rows or None in rows:
         return []
     runs, j = [], 0

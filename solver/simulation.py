@@ -315,29 +315,8 @@ class Simulation:
         )  # fmt: skip
         return self._frame_of_row(block, row)
 
-    @staticmethod
-    def _frame_of_row(block: FrameBlock, row: int) -> Frame:
-        """The Frame of block row `row`, filled by `frame_nb.frame_arrays`: its numbers are the row's
-        `scalars` (frames.SCALARS), its arrays views of the row."""
-        step, slack, t_s, t_star, T_N, T, E_J, E, drift, work_J, loss_J = block.scalars[row].tolist()
-        return Frame(
-            int(step),
-            t_s,
-            t_star,
-            T_N,
-            T,
-            E_J,
-            E,
-            slack != 0.0,
-            block.cable_xyz[row],
-            block.string_pivot_xyz[row],
-            block.string_end_xyz[row],
-            block.string_swing_deg[row],
-            block.support_pull_N[row],
-            drift,
-            work_J,
-            loss_J,
-        ).in_block(block, row)
+    #: The Frame of a FrameBlock row filled by `frame_nb.frame_arrays` (`Frame.of_row`).
+    _frame_of_row = staticmethod(Frame.of_row)
 
     def _frame_consts_cached(self) -> tuple[tuple, tuple, np.ndarray]:
         """`_frame_constants`, computed once a run."""
