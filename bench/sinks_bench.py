@@ -96,8 +96,8 @@ def main() -> None:
     compute: list[float] = []
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
-        timed(sc, "bare", tmp)  # warm-up (kernels, imports; the Rerun worker's first run)
-        timed(sc, "rerun", tmp)
+        for k in kinds:  # warm-up: kernels, imports, the MCAP thread's compiled code, the Rerun worker's first run
+            timed(sc, k, tmp)
         for _ in range(a.repeat):
             for k in kinds:  # interleaved, so drifts of the shared machine hit every sink alike
                 w, wc, c, n, sizes[k] = timed(sc, k, tmp)
