@@ -85,8 +85,10 @@ class _IoVec(ctypes.Structure):
 
 
 def _libc_readv():
-    libc = ctypes.CDLL(None, use_errno=True)
-    f = libc.process_vm_readv
+    """libc's process_vm_readv (Linux), or None where there is none (then every read is refused)."""
+    f = getattr(ctypes.CDLL(None, use_errno=True), "process_vm_readv", None)
+    if f is None:
+        return None
     f.argtypes = [ctypes.c_int, ctypes.POINTER(_IoVec), ctypes.c_ulong, ctypes.POINTER(_IoVec), ctypes.c_ulong]
     f.argtypes += [ctypes.c_ulong]
     f.restype = ctypes.c_ssize_t
@@ -106,6 +108,8 @@ def read_remote(pid: int, remote: list[list[tuple[int, int]]], local: list[np.nd
         total += size
     if total != sum(out.nbytes for out in local):
         raise ValueError(f"{total} bytes to read into {sum(out.nbytes for out in local)}")
+    if _READV is None:
+        raise OSError("process_vm_readv is not available here")
     got = _READV(pid, lv, len(local), rv, len(segments), 0) if total else 0
     if got != total:
         err = ctypes.get_errno()

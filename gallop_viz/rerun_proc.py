@@ -97,11 +97,12 @@ class IoVec(ctypes.Structure):
     _fields_ = [("base", ctypes.c_void_p), ("len", ctypes.c_size_t)]
 got = ctypes.c_int64(0)
 local, remote = IoVec(ctypes.addressof(got), 8), IoVec(probe, 8)
-readv = ctypes.CDLL(None, use_errno=True).process_vm_readv
-readv.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_ulong, ctypes.c_void_p, ctypes.c_ulong, ctypes.c_ulong]
-readv.restype = ctypes.c_ssize_t
-may = not os.environ.get("GALLOP_RERUN_INLINE")
-may = may and readv(pid, ctypes.addressof(local), 1, ctypes.addressof(remote), 1, 0) == 8 and got.value == value
+readv = getattr(ctypes.CDLL(None, use_errno=True), "process_vm_readv", None)  # Linux only
+may = readv is not None and not os.environ.get("GALLOP_RERUN_INLINE")
+if may:
+    readv.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_ulong, ctypes.c_void_p, ctypes.c_ulong, ctypes.c_ulong]
+    readv.restype = ctypes.c_ssize_t
+    may = readv(pid, ctypes.addressof(local), 1, ctypes.addressof(remote), 1, 0) == 8 and got.value == value
 sock = socket.socket(fileno=fd)
 sock.send(pickle.dumps(("hello", may)))
 from gallop_viz.rerun_worker import main
