@@ -79,6 +79,11 @@ class RunHandle:
         self.done = False
         self.failure: str | None = None
 
+    def check(self) -> None:
+        """Raise the failure the worker reported for this run, if any (WorkerError)."""
+        if self.failure is not None:
+            raise WorkerError(f"the Rerun worker: {self.failure}")
+
 
 #: The worker's niceness: where its threads and the solver's share a core, the solver goes first (the
 #: worker still has any core of its own to itself; a worker that falls IN_FLIGHT batches behind makes
@@ -309,7 +314,7 @@ class RerunProcessSink(Sink):
         self.every, self.batch, self.max_latency_s = every, batch, max_latency_s
         self.worker = worker
         self.logged = 0  # frames handed over to be logged
-        self._pending: list[Frame] = []
+        self._pending: list[Frame | tuple[FrameBlock, int]] = []  # frames, or FrameBlock frames' rows
         self._seen = 0  # frames handed over before _pending[0]
         self._since = 0.0
         self._sent = 0
@@ -384,8 +389,7 @@ class RerunProcessSink(Sink):
             w.pump()
             while len(run.held) >= IN_FLIGHT:
                 w.pump(wait=True)
-        if run.failure is not None:
-            raise WorkerError(f"the Rerun worker: {run.failure}")
+        run.check()
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         """Hand the last frames over and tell the worker the run is over; the worker then logs what
@@ -402,8 +406,7 @@ class RerunProcessSink(Sink):
                 w.post(("end", run.number, None if error is None else repr(error)))
         finally:
             w.busy = False
-        if run.failure is not None:
-            raise WorkerError(f"the Rerun worker: {run.failure}")
+        run.check()
 
     def wait(self) -> None:
         """Return once the worker has closed the recording (the .rrd complete); WorkerError if it
@@ -412,8 +415,7 @@ class RerunProcessSink(Sink):
         if run is None or run.done and run.failure is None and not self.announce:
             return
         self.worker.wait(run)
-        if run.failure is not None:
-            raise WorkerError(f"the Rerun worker: {run.failure}")
+        run.check()
         if self.announce and self.rrd is not None:
             self.announce = False
             print(f"rrd          {self.rrd} ({self.logged} frames, {self.rrd.stat().st_size / 1e6:.2f} MB)")

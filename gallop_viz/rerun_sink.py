@@ -217,11 +217,12 @@ class RerunSink(Sink):
         upto = self._kept[-1] + 1
         seen, self._pending = self._pending[:upto], self._pending[upto:]
         kept, self._kept = self._kept, []
-        frames = seen if len(kept) == len(seen) else [seen[j] for j in kept]
+        every_one = len(kept) == len(seen)
+        frames = seen if every_one else [seen[j] for j in kept]
         shapes, numbers = stacked_fields(seen, ("cable_xyz", "scalars"))  # (B', N, M + 1, 3): the block's rows
         shapes = shapes.astype(float, copy=False)
         # the frames' numbers: time, step, slack, tension, energy (log_batch's nums)
-        nums = numbers[:, LOG_NUMBERS] if len(kept) == len(seen) else numbers[np.ix_(kept, LOG_NUMBERS)]
+        nums = numbers[:, LOG_NUMBERS] if every_one else numbers[np.ix_(kept, LOG_NUMBERS)]
         strings = None
         if frames[0].string_pivot_xyz.shape[0]:
             strings = stacked_fields(frames, ("string_pivot_xyz", "string_end_xyz", "string_swing_deg"))

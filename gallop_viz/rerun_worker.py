@@ -63,14 +63,10 @@ class _Run:
 
 
 class _Failed:
-    """A run whose begin failed: drops its frames, ends with the error."""
+    """A run whose begin failed: its frames are dropped (`serve`), it ends with the error."""
 
     def __init__(self, number: int, error: str) -> None:
         self.number, self.error = number, error
-
-    def frames(self, sock: socket.socket, seq: int, n: int, kept, sections, arrays) -> None:
-        if isinstance(arrays[0], list):
-            send(sock, ("free", self.number, seq))  # (the bytes are not needed)
 
     def end(self, error: str | None) -> None:
         pass
@@ -99,10 +95,10 @@ def serve(sock: socket.socket, pid: int) -> None:
                     _close(run, "the solver's side began another run")
                 run = None
                 run = _Run(pid, number, *message[2:])
-            elif kind == "frames" and run is not None and run.number == number:
+            elif kind == "frames" and isinstance(run, _Run) and run.number == number:
                 run.frames(sock, *message[2:])
-            elif kind == "frames" and isinstance(message[6][0], list):  # no such run here: drop it
-                send(sock, ("free", number, message[2]))
+            elif kind == "frames" and isinstance(message[6][0], list):  # not logged (no such run, or
+                send(sock, ("free", number, message[2]))  # its begin failed): the rows may go
             elif kind == "end":
                 failed = "no run was begun"
                 if run is not None and run.number == number:

@@ -107,7 +107,7 @@ def frames(sim) -> Iterator[Frame]:
             o += k
             t_star = n * dt
             stats.steps, stats.t_star = n, t_star
-            frame = sim._frame_of_row(block, row0 + f)
+            frame = Frame.of_row(block, row0 + f)
             solver_wall += time.perf_counter() - start
             if slack_since is not None:  # report the open interval up to now
                 stats.slack_intervals_star.append([slack_since, t_star])

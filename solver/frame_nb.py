@@ -27,7 +27,7 @@ def _trapezoid(dens, i, h):  # pragma: no cover - compiled
 def frame_arrays(v, w, N, forced, ds, T, sigma, lengths, s, L, xs, ys, a, tower_x, rate, mu, t_star, work0,
                  Y0, Z0, fz0, fy0, cable, ends, swing, pull, scal, step, loss, units):  # fmt: skip  # pragma: no cover
     """Fill cable (N, M+1, 3), ends (N-1, 3), swing (N-1,), pull (N-1,) [N] and scal (11,), the frame's
-    numbers in `frames.SCALARS` order (what `Simulation._frame_of_row` builds the Frame from).
+    numbers in `frames.SCALARS` order (what `Frame.of_row` builds the Frame from).
     v, w: node values (N rows, or 2N when forced: vertical then across); ds: cell size per row (N,);
     sigma, lengths: per span; rate: boundary rate per row (v = rate t*); step: the frame's step;
     loss: the damping loss since t = 0 (scaled); units: (T_ref [N], omega_ref [1/s], Lambda, energy
@@ -100,7 +100,7 @@ def frame_arrays(v, w, N, forced, ds, T, sigma, lengths, s, L, xs, ys, a, tower_
                 dens[n, j] = fz0 * (Y[n, j] - Y0[n, j]) + fy0 * (Y[N + n, j] - Z0[n, j])
             work += _trapezoid(dens, n, ds[n])
     work += work0
-    # the frame's numbers (Simulation._frame_of_row, MODEL.md section 3: E = integral + Lambda T+^2 / 2)
+    # the frame's numbers (Frame.of_row, MODEL.md section 3: E = integral + Lambda T+^2 / 2)
     E = energy + 0.5 * Lambda * Tp * Tp
     scal[0] = step
     scal[1] = 1.0 if T <= 0.0 else 0.0

@@ -313,10 +313,7 @@ class Simulation:
             block.cable_xyz[row], block.string_end_xyz[row], block.string_swing_deg[row], block.support_pull_N[row],
             block.scalars[row], step, self.loss_star, units,
         )  # fmt: skip
-        return self._frame_of_row(block, row)
-
-    #: The Frame of a FrameBlock row filled by `frame_nb.frame_arrays` (`Frame.of_row`).
-    _frame_of_row = staticmethod(Frame.of_row)
+        return Frame.of_row(block, row)
 
     def _frame_consts_cached(self) -> tuple[tuple, tuple, np.ndarray]:
         """`_frame_constants`, computed once a run."""
