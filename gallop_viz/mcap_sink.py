@@ -12,9 +12,11 @@ compiled pass (`mcap_records`) writes each frame's records straight into the ope
 own MCAP writer (`mcap_writer`): the geometry as the bytes the Foxglove SDK writes for
 `geometry_scene` (`mcap_scene`), the scalars as protobuf `gallop.v2.Scalars` (`mcap_scalars`).
 Chunks are not compressed by default (CHUNK_COMPRESSION). Uncompressed chunks are written by a
-`mcap_thread.ChunkThread` beside the solver: the sink hands it a batch's arrays (by address; they
-stay as they are), and that thread's compiled code, which never takes the GIL, writes the records,
-each chunk's CRC and the chunk itself: the same bytes as `thread=False`, which writes them here.
+`mcap_thread.ChunkThread` beside the solver: the sink tells it where the frames' rows are (their
+FrameBlocks' rows as the solver wrote them; a frame of its own arrays is copied into rows of the
+sink's) and how many are ready, and that thread's compiled code, which never takes the GIL, cuts
+them into the same batches, writes the records, each chunk's CRC and the chunk itself: the same
+bytes as `thread=False`, which writes them here.
 """
 
 from __future__ import annotations
@@ -34,13 +36,13 @@ from foxglove.messages import SceneUpdate
 
 from solver import Frame, RunInfo, RunStats, Scenario
 from solver.errors import InputError, SimulationError
-from solver.frames import BLOCK_FIELDS, stacked, stacked_fields
+from solver.frames import BLOCK_FIELDS, FrameBlock, stacked, stacked_fields
 from solver.scenario import scenario_to_dict, scenario_to_toml
 
 from . import mcap_format as fmt
 from . import mcap_records, mcap_scalars
 from .mcap_scene import GeometryEncoder, geometry_scene, static_scene  # noqa: F401 - geometry_scene re-exported
-from .mcap_thread import SLOT_BYTES, ChunkThread
+from .mcap_thread import SEGMENT_FIELDS, SLOT_BYTES, ChunkThread
 from .mcap_writer import COMPRESSIONS, McapWriter
 from .sinks import Sink
 
@@ -96,6 +98,12 @@ def _values(frames: list[Frame]) -> np.ndarray:
 def _non_finite(f: Frame) -> str:
     return f"non-finite values in the frame at t = {f.t_s:.4g} s (step {f.step})"
 
+
+#: frames between two counts of the frames ready to the chunk thread (and looks at what it found)
+READY_EVERY = 8
+
+#: rows of the sink's own FrameBlocks, which hold the frames that are no block's rows (chunk thread)
+STAGING_ROWS = 64
 
 #: Simulated time between two flushes of the file [s] (issue 5: a kill loses at most about a second).
 FLUSH_EVERY_S = 1.0
@@ -192,11 +200,10 @@ class McapSink(Sink):
         self._last: Frame | None = None
         self._last_has_geometry = False
         self._thread: ChunkThread | None = None
-        self._held: collections.deque[tuple[int, int, list[Frame]]] = collections.deque()
         self._failed = False
 
     def _setup(self, frame: Frame) -> None:
-        """At the first frame: batches cut to what a ChunkThread slot holds (both paths, so they cut
+        """At the first frame: batches cut to what a ChunkThread batch holds (both paths, so they cut
         the file into the same chunks), and the thread started."""
         n_sec = 0 if frame.section_tension_N is None else len(frame.section_tension_N)
         n_spans, n_pts = frame.cable_xyz.shape[:2]
@@ -209,21 +216,34 @@ class McapSink(Sink):
         per_bytes = mcap_records.batch_bound(1, consts, frame.cable_xyz[None].shape, n_str, n_sec)
         ids = (self.geometry, self.scalars)
         shape = (n_spans, n_pts, n_str, n_sec)
-        self._thread = ChunkThread(self.writer, shape, self.geometry_every, ids, per_bytes, self.batch, consts, bounds)
+        every = self.geometry_every
+        self._thread = ChunkThread(
+            self.writer, shape, every, ids, per_bytes, self.batch, self.flush_every_s, consts, bounds
+        )
+        #: the segments posted to the thread and not done: (its number, first frame, block, first row,
+        #: section tensions), kept (with their rows) until the thread is through with them
+        self._segments: collections.deque[tuple[int, int, FrameBlock, int, np.ndarray]] = collections.deque()
+        self._seg_block: FrameBlock | None = None
+        self._seg_row = self._seg_r0 = 0
+        self._sections = np.zeros((0, 2, n_sec))
+        self._staging: FrameBlock | None = None
+        self._staged = 0
+        self._ready_at = READY_EVERY
 
     def _flush(self) -> None:
-        if self._thread is not None:
-            self._thread.flush()
-        else:
-            self.writer.flush()
+        self.writer.flush()
 
     def write(self, frame: Frame) -> None:
         # the time, tension and energy here; the arrays of the frames held back when they are logged
         if not math.isfinite(frame.t_s + frame.tension_N + frame.tension_star + frame.energy_J):
-            self._write_pending()
+            if self._thread is None:
+                self._write_pending()
             raise SimulationError(_non_finite(frame))
         if self.frames == 0:
             self._setup(frame)
+        if self._thread is not None:
+            self._stream(frame)
+            return
         self._pending.append(frame)
         self.frames += 1
         if frame.t_s - self._flushed_t >= self.flush_every_s:
@@ -233,14 +253,74 @@ class McapSink(Sink):
         elif len(self._pending) >= self.batch:
             self._write_pending()
 
+    # -- the chunk thread's frames --------------------------------------------------------------
+    def _stream(self, frame: Frame) -> None:
+        """The frame to the chunk thread: the next row of the segment it is writing, or a new one."""
+        block_row = frame.block_row
+        if block_row is None:  # a frame of its own arrays (the numpy path, a replaced frame)
+            block_row = self._stage(frame)
+        block, row = block_row
+        if block is not self._seg_block or row != self._seg_row:
+            self._segment(block, row)
+        if self._sections.shape[2]:
+            self._sections[row - self._seg_r0] = frame.section_tension_N, frame.section_tension_star
+        self._seg_row = row + 1
+        self.frames += 1
+        if self.frames >= self._ready_at:
+            self._ready_at = self.frames + READY_EVERY
+            self._thread.ready(self.frames)
+            self._look()
+
+    def _stage(self, frame: Frame) -> tuple[FrameBlock, int]:
+        """The frame copied into the next row of the sink's own FrameBlock."""
+        block, row = self._staging, self._staged
+        if block is None or row == block.rows:
+            n_spans, n_pts = frame.cable_xyz.shape[:2]
+            block, row = FrameBlock.empty(STAGING_ROWS, n_spans, n_pts, frame.string_end_xyz.shape[0]), 0
+            self._staging = block
+        for name in BLOCK_FIELDS:
+            getattr(block, name)[row] = getattr(frame, name)
+        block.scalars[row] = frame.scalars
+        self._staged = row + 1
+        return block, row
+
+    def _segment(self, block: FrameBlock, row: int) -> None:
+        """Post frames self.frames, ... as block's rows from `row` on (a new segment)."""
+        thread = self._thread
+        while self._segments and self._segments[0][0] < thread.done:
+            self._segments.popleft()  # the thread is through with their rows
+        sections = np.zeros((block.rows - row, 2, self._sections.shape[2]))
+        arrays = tuple(getattr(block, name) for name in SEGMENT_FIELDS) + (sections,)
+        if not thread.segment(self.frames, row, arrays):  # the thread halted
+            self._look()
+            raise SimulationError("the MCAP chunk thread stopped writing")
+        self._segments.append((thread.posted - 1, self.frames, block, row, sections))
+        self._seg_block, self._seg_r0, self._sections = block, row, sections
+
+    def _frame_at(self, i: int) -> Frame:
+        """Frame i of the run from the segments not done (its rows, with its numbers)."""
+        for _, first, block, row, _ in reversed(self._segments):
+            if first <= i:
+                return Frame.of_row(block, row + i - first)
+        raise AssertionError(f"frame {i} is in no segment held")
+
+    def _look(self) -> None:
+        """Raise what the thread found: a non-finite frame (the run stops there: SimulationError),
+        a failed write (OSError), its own failure."""
+        thread = self._thread
+        thread.check()
+        bad = thread.bad
+        if bad >= 0 and not self._failed:
+            self._failed = True
+            self.frames = bad
+            raise SimulationError(_non_finite(self._frame_at(bad)))
+
     def _write_pending(self) -> None:
         """Log the frames held back, in the order (and with the bytes) of logging each as it came:
         its geometry (if it has some), then its scalars. The frames' arrays are taken as their blocks'
         rows (`stacked_fields`) and written as records by one compiled pass (`mcap_records`), which stops at
         a frame with non-finite values: it and those after it are not written (SimulationError)."""
         pending, self._pending = self._pending, []
-        if self._thread is not None:
-            self._reap(self._thread)
         if not pending:
             return
         b = len(pending)
@@ -249,11 +329,6 @@ class McapSink(Sink):
         sections = None
         if pending[0].section_tension_N is not None:
             sections = np.stack([np.stack([f.section_tension_N, f.section_tension_star]) for f in pending])
-        if self._thread is not None:
-            sec = np.zeros((b, 2, 0)) if sections is None else sections
-            self._thread.post(first, (values, cable, pivots, ends, swing, pull, sec))
-            self._held.append((self._thread.posted, first, pending))
-            return
         if self.geometry_every == 1:
             geo = np.ones(b, dtype=bool)
         else:
@@ -281,22 +356,27 @@ class McapSink(Sink):
             self._failed = True
             raise SimulationError(_non_finite(frames[done]))
 
-    def _reap(self, thread: ChunkThread) -> None:
-        """Account for the batches the thread is through with (`_written`), in order."""
-        done, bad = thread.done, thread.bad  # the thread sets bad before it counts the batch done
-        while self._held and self._held[0][0] <= done:
-            _, first, frames = self._held.popleft()
-            if not self._failed:
-                self._written(first, frames, len(frames) if bad < 0 else min(len(frames), bad - first))
-
     def _stop_thread(self) -> None:
-        """Stop the thread (the file back to the writer) and account for all it wrote."""
+        """Stop the thread (the file back to the writer) and account for the frames it wrote."""
         thread, self._thread = self._thread, None
-        if thread is not None:
-            # with geometry at every frame, no message follows in the open chunk (see `end`): the
-            # thread writes it; otherwise the writer gets it back open, as the synchronous path has it
-            thread.stop(close=self.geometry_every == 1)
-            self._reap(thread)
+        if thread is None:
+            return
+        # with geometry at every frame, no message follows in the open chunk (see `end`): the
+        # thread writes it; otherwise the writer gets it back open, as the synchronous path has it
+        try:
+            thread.stop(self.frames, close=self.geometry_every == 1)
+            bad = thread.bad
+            done = self.frames if bad < 0 else min(bad, self.frames)
+            every = self.geometry_every
+            self.geometry_frames = (done + every - 1) // every
+            if done:
+                self._last, self._last_has_geometry = self._frame_at(done - 1), (done - 1) % every == 0
+            if bad >= 0 and not self._failed:
+                self._failed = True
+                self.frames = bad
+                raise SimulationError(_non_finite(self._frame_at(bad)))
+        finally:
+            self._segments.clear()
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         if self.writer is None:

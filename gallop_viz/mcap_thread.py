@@ -2,60 +2,78 @@
 
 The solver's thread holds the GIL all the time it computes, so a Python writer thread only waits
 (bench/RESULTS.md, session 5). This thread runs one compiled function (`serve`, `nogil`) from start
-to stop that never needs the GIL: it takes each batch of frames the sink posts (`ChunkThread.post`:
-the addresses of the batch's arrays, read where they are), writes their message records into the
-open chunk (`mcap_records._write`, the same bytes as the synchronous path), and closes chunks as
-`McapWriter._close_chunk` does: the records' CRC-32 (`crc32`, compiled), their message indexes and
-one `write(2)` a chunk, called straight from the compiled code. The chunks it wrote go back to the
-`McapWriter` (`ChunkThread.stop`), which writes the rest of the file as before, so the file is byte
-for byte what the synchronous path writes (tests/test_mcap_thread.py).
+to stop that never needs the GIL. It reads the frames where the solver wrote them: the sink posts a
+*segment* (`ChunkThread.segment`) whenever a frame is not the next row of the FrameBlock before it
+(a new block, about every 256 frames; or the sink's own staging rows), with the addresses of that
+row's arrays, and publishes the count of frames ready every few frames (`ChunkThread.ready`). The
+thread cuts the frames into the batches the synchronous path cuts (`McapSink.write`: `batch` frames,
+or up to the frame `flush_every_s` of simulated time after the last flush, which then closes the
+chunk), writes their message records into the open chunk (`mcap_records._write`, the same bytes), and
+closes chunks as `McapWriter._close_chunk` does: the records' CRC-32 (zlib's own `crc32`, called
+through its address, ~2x the speed of the compiled `crc32` kept for where libz cannot be loaded), their
+message indexes and one `write(2)` a chunk, called straight from the compiled code. The chunks it
+wrote go back to the `McapWriter` (`ChunkThread.stop`), which writes the rest of the file as before,
+so the file is byte for byte what the synchronous path writes (tests/test_mcap_thread.py).
 
 Hand-over between the threads is through int64 counters in `ctl` with a full memory fence around
-every publication (`fence`): the sink posts command k in slot k % SLOTS, raises POSTED and writes a
-byte to a pipe that the idle thread sleeps on (poll(2)); the thread raises DONE after it is through
-with a command, and the sink reuses a slot (and lets go of the arrays it points into) only after
-that. (Waking the thread for every batch measured 1-3 % faster than letting it look every 2 ms.)
+every publication (`fence`): segment k goes in slot k % SLOTS before POSTED counts it, READY counts
+the frames whose rows are written, STOP asks the thread to write the rest and return. The thread
+counts a segment DONE once it wrote a frame after it (so the last frame written and the first not
+written are always in segments not done), and the sink lets go of a segment's rows and reuses its
+slot only after that. While frames come, the thread looks for them every TICK_US; with none, less
+and less often (at most every IDLE_MS), and then the next frames, segment or STOP wake it at once
+(a byte on a pipe it polls).
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import os
 import threading
 import time
 
 import numba
 import numpy as np
+from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
 from .mcap_records import _write
 from .mcap_writer import RECORD_HEAD, McapWriter, _message_indexes, _put_u
 
-#: ctl's entries: commands posted (sink) and done (thread); the first non-finite frame's index in the
+#: ctl's entries: segments posted (sink) and done (thread); the first non-finite frame's index in the
 #: run (-1: none); the file offset; chunks written and taken by the sink; messages written and their
-#: time range; a write error (1: a write failed or fell short); records in the open chunk.
-POSTED, DONE, BAD, POS, CHUNKS, DRAINED, MESSAGES, T_LO, T_HI, ERROR, NREC = range(11)
-#: commands
-FRAMES, FLUSH, STOP = 1, 2, 3
-#: commands in flight at most; bytes of frames a command carries at most (a batch is cut to fit)
+#: time range; a write error (1: a write failed or fell short); records in the open chunk; frames
+#: ready (sink); stop (sink: 1, leave the open chunk to the McapWriter; 2, write it first); how long
+#: the thread sleeps now [us] (0: awake); 1 once it runs `serve`.
+POSTED, DONE, BAD, POS, CHUNKS, DRAINED, MESSAGES, T_LO, T_HI, ERROR, NREC, READY, STOP, SLEEP, LIVE = range(15)
+#: segments in flight at most; bytes of frames a batch carries at most (the sink cuts batches to fit)
 SLOTS = 8
 SLOT_BYTES = 1 << 20
-#: the idle thread sleeps in poll(2) on a pipe the sink writes a byte to after each command, and
-#: looks at the commands at least this often [ms] (a safety net: no wake-up can be lost anyway)
-TICK_MS = 50
+#: while frames come, the thread looks for more every TICK_US [us]; with none, ever less often, up
+#: to every IDLE_MS [ms] (and the sink wakes it when it has more)
+TICK_US = 200
+IDLE_MS = 20
 #: chunk table rows the sink has not taken yet, at most (it takes them when half are used, and at stop)
 TABLE_ROWS = 4096
 #: a Chunk record's bytes before its records (no compression): opcode, length, start and end time,
 #: uncompressed size, CRC, compression "" and records' length
 CHUNK_HEAD = 1 + 8 + 8 + 8 + 8 + 4 + 4 + 8
 #: dims entries
-N_SPANS, N_PTS, N_STR, N_SEC, EVERY, CHUNK_SIZE, GEO_ID, SC_ID, PER_FRAME, N_IDS = range(10)
-#: a command: kind, frames, the first's index, then the addresses of the frames' arrays (`post`)
-KIND, COUNT, FIRST, ARRAYS = 0, 1, 2, 3
+#: (ZCRC: the address of libz's crc32, 0 where there is none)
+N_SPANS, N_PTS, N_STR, N_SEC, EVERY, CHUNK_SIZE, GEO_ID, SC_ID, PER_FRAME, N_IDS, BATCH, ZCRC = range(12)
+#: a segment: its first frame's index in the run, then the addresses of that frame's rows: values
+#: (FrameBlock.scalars), cable, pivots, string ends, swing, pulls and section tensions (SEGMENT_FIELDS)
+FIRST, ARRAYS = 0, 1
+#: the FrameBlock fields of a segment's rows, in the order of its addresses (the sections come last)
+SEGMENT_FIELDS = ("scalars", "cable_xyz", "string_pivot_xyz", "string_end_xyz", "string_swing_deg", "support_pull_N")
+#: no segment after it: frames up to here may be in it
+_OPEN = 1 << 62
 
 _libc_write = types.ExternalFunction("write", types.intp(types.int32, types.voidptr, types.uintp))
 _libc_read = types.ExternalFunction("read", types.intp(types.int32, types.voidptr, types.uintp))
-_libc_poll = types.ExternalFunction("poll", types.int32(types.voidptr, types.uint64, types.int32))
+_libc_ppoll = types.ExternalFunction("ppoll", types.int32(types.voidptr, types.uint64, types.voidptr, types.voidptr))
 _usleep = types.ExternalFunction("usleep", types.int32(types.uint32))
 
 
@@ -80,6 +98,45 @@ def _f64s(typingctx, address):
         return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
 
     return types.CPointer(types.float64)(address), codegen
+
+
+@intrinsic
+def _call_crc(typingctx, fn, crc, address, n):
+    """zlib's `uLong crc32(uLong crc, const Bytef *buf, uInt len)` at address fn, called."""
+    if not all(isinstance(a, types.Integer) for a in (fn, crc, address, n)):
+        return None
+
+    def codegen(context, builder, signature, args):
+        i8p, i32, i64 = ir.IntType(8).as_pointer(), ir.IntType(32), ir.IntType(64)
+        f = builder.inttoptr(args[0], ir.FunctionType(i64, [i64, i8p, i32]).as_pointer())
+        buf = builder.inttoptr(args[2], i8p)
+        return builder.call(f, [args[1], buf, builder.trunc(args[3], i32)])
+
+    return types.uint64(types.int64, types.uint64, types.int64, types.int64), codegen
+
+
+def zlib_crc32_address() -> int:
+    """The address of libz's crc32 (0 where libz cannot be loaded)."""
+    try:
+        lib = ctypes.CDLL(ctypes.util.find_library("z") or "libz.so.1")
+        return ctypes.cast(lib.crc32, ctypes.c_void_p).value or 0
+    except (OSError, AttributeError):
+        return 0
+
+
+@njit(cache=True, nogil=True)
+def chunk_crc(data, zcrc, t):  # pragma: no cover - compiled
+    """zlib.crc32(data) of uint8 data: by libz's crc32 at address zcrc (`zlib_crc32_address`), a GB at
+    a time, or by `crc32` (t: `crc_tables()`) where zcrc is 0."""
+    if zcrc == 0:
+        return crc32(data, t)
+    c = np.uint64(0)
+    base, n, i = data.ctypes.data, data.shape[0], 0
+    while i < n:
+        step = min(n - i, 1 << 30)
+        c = _call_crc(zcrc, c, base + i, step)
+        i += step
+    return np.uint32(c)
 
 
 def crc_tables() -> np.ndarray:
@@ -138,7 +195,7 @@ def _write_all(fd, out, start, end):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _close(fd, ctl, out, used, recs, table, n_ids, tables):  # pragma: no cover - compiled
+def _close(fd, ctl, out, used, recs, table, n_ids, tables, zcrc):  # pragma: no cover - compiled
     """Write the open chunk (records at out[CHUNK_HEAD:used], their channels, times and offsets in
     recs[:, :ctl[NREC]]) and its message indexes, as `McapWriter._close_chunk`; its ChunkIndex
     fields go to the next row of `table`. Returns the records' start (the chunk is empty)."""
@@ -159,7 +216,7 @@ def _close(fd, ctl, out, used, recs, table, n_ids, tables):  # pragma: no cover 
     _put_u(out, 9, t0, 8)
     _put_u(out, 17, t1, 8)
     _put_u(out, 25, size, 8)
-    _put_u(out, 33, crc32(out[CHUNK_HEAD:used], tables), 4)
+    _put_u(out, 33, chunk_crc(out[CHUNK_HEAD:used], zcrc, tables), 4)
     _put_u(out, 37, 0, 4)
     _put_u(out, 41, size, 8)
     if not _write_all(fd, out, 0, used + index_end):
@@ -178,24 +235,39 @@ def _close(fd, ctl, out, used, recs, table, n_ids, tables):  # pragma: no cover 
 
 
 @njit(cache=True, nogil=True)
-def _views(cmd, dims):  # pragma: no cover - compiled
-    """The arrays of a FRAMES command's b frames (the sink's own memory, `ChunkThread.post`) and their
-    log times and geometry flags, as `McapSink._write_pending` hands them to `mcap_records._write`."""
-    b, first, a = cmd[COUNT], cmd[FIRST], ARRAYS
+def _views(cmd, dims, lo, hi):  # pragma: no cover - compiled
+    """The arrays of frames lo .. hi - 1 of the segment `cmd` (rows where the solver or the sink wrote
+    them, `ChunkThread.segment`) and their log times and geometry flags, as `McapSink._write_pending`
+    hands a batch to `mcap_records._write`."""
+    b, r = hi - lo, lo - cmd[FIRST]
     n_spans, n_pts, n_str, n_sec = dims[N_SPANS], dims[N_PTS], dims[N_STR], dims[N_SEC]
-    values = numba.carray(_f64s(cmd[a]), (b, 11))
-    cable = numba.carray(_f64s(cmd[a + 1]), (b, n_spans, n_pts, 3))
-    pivots = numba.carray(_f64s(cmd[a + 2]), (b, n_str, 3))
-    ends = numba.carray(_f64s(cmd[a + 3]), (b, n_str, 3))
-    swing = numba.carray(_f64s(cmd[a + 4]), (b, n_str))
-    pull = numba.carray(_f64s(cmd[a + 5]), (b, n_str))
-    sections = numba.carray(_f64s(cmd[a + 6]), (b, 2, n_sec))
+    a = ARRAYS
+    values = numba.carray(_f64s(cmd[a] + 8 * 11 * r), (b, 11))
+    cable = numba.carray(_f64s(cmd[a + 1] + 8 * n_spans * n_pts * 3 * r), (b, n_spans, n_pts, 3))
+    pivots = numba.carray(_f64s(cmd[a + 2] + 8 * n_str * 3 * r), (b, n_str, 3))
+    ends = numba.carray(_f64s(cmd[a + 3] + 8 * n_str * 3 * r), (b, n_str, 3))
+    swing = numba.carray(_f64s(cmd[a + 4] + 8 * n_str * r), (b, n_str))
+    pull = numba.carray(_f64s(cmd[a + 5] + 8 * n_str * r), (b, n_str))
+    sections = numba.carray(_f64s(cmd[a + 6] + 8 * 2 * n_sec * r), (b, 2, n_sec))
     ns = np.empty(b, dtype=np.int64)
     geo = np.empty(b, dtype=np.bool_)
     for f in range(b):
         ns[f] = np.int64(np.rint(values[f, 2] * 1e9))  # fmt.t_ns_array
-        geo[f] = (first + f) % dims[EVERY] == 0
+        geo[f] = (lo + f) % dims[EVERY] == 0
     return values, cable, pivots, ends, swing, pull, sections, ns, geo
+
+
+@njit(cache=True, nogil=True)
+def _seg_end(cmds, s, posted):  # pragma: no cover - compiled
+    """The index of the first frame after segment s (_OPEN while no segment follows it)."""
+    return cmds[(s + 1) % cmds.shape[0], FIRST] if s + 1 < posted else _OPEN
+
+
+@njit(cache=True, nogil=True)
+def _t_s(cmds, s, i):  # pragma: no cover - compiled
+    """The time [s] of frame i, in segment s (its values' third entry)."""
+    cmd = cmds[s % cmds.shape[0]]
+    return numba.carray(_f64s(cmd[ARRAYS] + 8 * 11 * (i - cmd[FIRST])), 11)[2]
 
 
 @njit(cache=True, nogil=True)
@@ -219,46 +291,114 @@ def _account(ctl, rec, n, bad, first, recs):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def serve(fd, wake, ctl, cmds, dims, out, recs, table, consts, bounds, sequence, tables):  # pragma: no cover
-    """The thread's whole life: run the posted commands in order until STOP (see the module
-    docstring), in poll(2) on the pipe `wake` for TICK_MS at a time while there are none. FRAMES: a
-    batch's records into the open chunk, which is written first when the batch would take it past the
-    chunk size (`McapWriter.reserve`); FLUSH: write the open chunk; STOP: leave the open chunk in `out`
-    for the McapWriter (or write it first: STOP with a count of 1). After a non-finite frame or a failed
-    write, batches are skipped."""
-    done = ctl[DONE]
+def _batch(
+    fd, ctl, cmds, posted, seg, lo, hi, dims, out, used, recs, table, consts, bounds, sequence, tables
+):  # pragma: no cover - compiled
+    """Frames lo .. hi - 1 (from segment seg on) as one batch of `McapSink._write_pending`: the open
+    chunk written first when the batch would take it past the chunk size (`McapWriter.reserve`), then
+    their records, a segment's part at a time (the same bytes as one pass), up to a non-finite frame
+    (ctl[BAD]) or a failed write. Returns (the open chunk's end, the segment of frame hi - 1)."""
+    if used > CHUNK_HEAD and used - CHUNK_HEAD + (hi - lo) * dims[PER_FRAME] > dims[CHUNK_SIZE]:
+        used = _close(fd, ctl, out, used, recs, table, dims[N_IDS], tables, dims[ZCRC])
+    i = lo
+    while i < hi and ctl[ERROR] == 0 and ctl[BAD] < 0:
+        while i >= _seg_end(cmds, seg, posted):
+            seg += 1
+        top = min(hi, _seg_end(cmds, seg, posted))
+        values, cable, pivots, ends, swing, pull, sections, ns, geo = _views(cmds[seg % cmds.shape[0]], dims, i, top)
+        rec = np.empty((3, 2 * (top - i)), dtype=np.int64)
+        used, n, bad = _write(
+            out, used, geo, ns, values, cable, pivots, ends, swing, pull, sections, consts, bounds,
+            dims[GEO_ID], dims[SC_ID], sequence, rec,
+        )  # fmt: skip
+        _account(ctl, rec, n, bad, i, recs)
+        i = top
+    return used, seg
+
+
+@njit(cache=True, nogil=True)
+def serve(fd, wake, ctl, cmds, dims, flush_s, out, recs, table, consts, bounds, sequence, tables):  # pragma: no cover
+    """The thread's whole life (see the module docstring): the frames ready, cut into the batches of
+    `McapSink.write` - `dims[BATCH]` frames, or up to the frame flush_s[0] seconds after the last
+    flush (the batch's records then close the chunk) - written as they are complete; at STOP, the
+    rest as the last batch, and the open chunk left in `out` for the McapWriter (or written first:
+    STOP = 2). After a non-finite frame or a failed write, nothing more is written. Returns the open
+    chunk's end in `out`."""
     used = CHUNK_HEAD
+    lo = scan = 0  # the next batch's first frame; the frames looked at for its end
+    seg = sseg = done = 0  # the segments of frames lo and scan; segments done
+    flushed = 0.0
+    idle = seen = 0  # sleeps since frames last came; frames ready when the thread last looked
     ticks = np.empty(64, dtype=np.uint8)
     pfd = np.zeros(2, dtype=np.int32)
+    wait = np.zeros(2, dtype=np.int64)  # struct timespec
+    _publish(ctl, LIVE, 1)
     while True:
         fence()
-        if ctl[POSTED] == done:
-            pfd[0], pfd[1] = wake, 1  # struct pollfd {fd, events = POLLIN, revents = 0}
-            if _libc_poll(pfd.ctypes.data, 1, TICK_MS) > 0:
-                _libc_read(wake, ticks.ctypes.data, 64)
+        stop, posted, ready = ctl[STOP], ctl[POSTED], ctl[READY]
+        fence()
+        if ready != seen:
+            idle, seen = 0, ready
+        live = ctl[BAD] < 0 and ctl[ERROR] == 0
+        hi, flush = -1, False
+        while live and scan < ready:
+            while scan >= _seg_end(cmds, sseg, posted):
+                sseg += 1
+            t = _t_s(cmds, sseg, scan)
+            scan += 1
+            if t - flushed >= flush_s[0]:
+                hi, flush, flushed = scan, True, t
+                break
+            if scan - lo >= dims[BATCH]:
+                hi = scan
+                break
+        if hi < 0 and stop and live and lo < ready:
+            hi = ready
+        if hi >= 0:
+            used, seg = _batch(
+                fd, ctl, cmds, posted, seg, lo, hi, dims, out, used, recs, table, consts, bounds, sequence, tables
+            )
+            if flush and ctl[ERROR] == 0:
+                used = _close(fd, ctl, out, used, recs, table, dims[N_IDS], tables, dims[ZCRC])
+            lo = hi
+            while ctl[BAD] < 0 and done + 1 < posted and cmds[(done + 1) % cmds.shape[0], FIRST] < lo:
+                done += 1  # a frame after segment `done` is written
+            fence()
+            ctl[DONE] = done
+            idle = 0
             continue
-        fence()
-        cmd = cmds[done % cmds.shape[0]]
-        kind = cmd[KIND]
-        if kind == FRAMES and ctl[BAD] < 0 and ctl[ERROR] == 0:
-            b, first = cmd[COUNT], cmd[FIRST]
-            if used > CHUNK_HEAD and used - CHUNK_HEAD + b * dims[PER_FRAME] > dims[CHUNK_SIZE]:
-                used = _close(fd, ctl, out, used, recs, table, dims[N_IDS], tables)
-            if ctl[ERROR] == 0:  # the records, as McapSink._write_pending writes them
-                values, cable, pivots, ends, swing, pull, sections, ns, geo = _views(cmd, dims)
-                rec = np.empty((3, 2 * b), dtype=np.int64)
-                used, n, bad = _write(
-                    out, used, geo, ns, values, cable, pivots, ends, swing, pull, sections, consts, bounds,
-                    dims[GEO_ID], dims[SC_ID], sequence, rec,
-                )  # fmt: skip
-                _account(ctl, rec, n, bad, first, recs)
-        elif (kind == FLUSH or (kind == STOP and cmd[COUNT] == 1)) and ctl[ERROR] == 0:
-            used = _close(fd, ctl, out, used, recs, table, dims[N_IDS], tables)
-        done += 1
-        fence()
-        ctl[DONE] = done
-        if kind == STOP:
+        if stop:
+            if stop == 2 and ctl[ERROR] == 0:
+                used = _close(fd, ctl, out, used, recs, table, dims[N_IDS], tables, dims[ZCRC])
+            fence()
+            ctl[DONE] = posted
             return used
+        us = min(TICK_US << min(idle, 10), IDLE_MS * 1000)
+        wait[0], wait[1] = 0, us * 1000
+        ctl[SLEEP] = us
+        idle += 1
+        pfd[0], pfd[1] = wake, 1  # struct pollfd {fd, events = POLLIN, revents = 0}
+        if _libc_ppoll(pfd.ctypes.data, 1, wait.ctypes.data, 0) > 0:
+            _libc_read(wake, ticks.ctypes.data, 64)
+            idle = 0
+        ctl[SLEEP] = 0
+
+
+@njit(cache=True)
+def _post(ctl, cmds, first, row, values, cable, pivots, ends, swing, pull, sections):  # pragma: no cover
+    """Segment ctl[POSTED]: frames first, ... as rows `row`, ... of the arrays (`ChunkThread.segment`)."""
+    cmd = cmds[ctl[POSTED] % cmds.shape[0]]
+    cmd[FIRST] = first
+    cmd[ARRAYS] = values.ctypes.data + row * values.strides[0]
+    cmd[ARRAYS + 1] = cable.ctypes.data + row * cable.strides[0]
+    cmd[ARRAYS + 2] = pivots.ctypes.data + row * pivots.strides[0]
+    cmd[ARRAYS + 3] = ends.ctypes.data + row * ends.strides[0]
+    cmd[ARRAYS + 4] = swing.ctypes.data + row * swing.strides[0]
+    cmd[ARRAYS + 5] = pull.ctypes.data + row * pull.strides[0]
+    cmd[ARRAYS + 6] = sections.ctypes.data
+    fence()
+    ctl[POSTED] += 1
+    fence()
 
 
 @njit(cache=True)
@@ -274,22 +414,22 @@ class ChunkThread:
     written first, and the writer must not be used until `stop` hands the file back.
     shape: (spans, points a span, strings, tension sections) of every frame; ids: the (geometry,
     scalars) channels; per_frame: the bytes a frame's records take at most; b_max: frames a batch
-    at most; consts, bounds: `GeometryEncoder.layout` of the frames."""
+    (`McapSink.batch`); flush_every_s: simulated time between flushes (`McapSink.flush_every_s`);
+    consts, bounds: `GeometryEncoder.layout` of the frames."""
 
     def __init__(
         self, writer: McapWriter, shape: tuple[int, int, int, int], geometry_every: int, ids: tuple[int, int],
-        per_frame: int, b_max: int, consts: np.ndarray, bounds: np.ndarray,
+        per_frame: int, b_max: int, flush_every_s: float, consts: np.ndarray, bounds: np.ndarray,
     ) -> None:  # fmt: skip
         fd, pos = writer.hand_over()
         self.writer = writer
         self._chunks: list[tuple] = []  # the ChunkIndex fields of the chunks written, for the writer
-        dims = [*shape, geometry_every, writer.chunk_size, *ids, per_frame, writer.sequence.size]
-        self.dims = np.array(dims, dtype=np.int64)  # in the order of N_SPANS ... N_IDS
+        dims = [*shape, geometry_every, writer.chunk_size, *ids, per_frame, writer.sequence.size, b_max, _ZCRC]
+        self.dims = np.array(dims, dtype=np.int64)  # in the order of N_SPANS ... ZCRC
         self.ctl = np.zeros(16, dtype=np.int64)
         self.ctl[BAD] = -1
         self.ctl[POS] = pos
         self.cmds = np.zeros((SLOTS, ARRAYS + 7), dtype=np.int64)
-        self._arrays: list[tuple | None] = [None] * SLOTS  # what each command's addresses point into
         need = b_max * per_frame
         max_recs = (writer.chunk_size + need) // RECORD_HEAD + 2 * b_max + 1
         self.out = np.empty(CHUNK_HEAD + writer.chunk_size + need + 15 * writer.sequence.size + 16 * max_recs, np.uint8)
@@ -299,34 +439,63 @@ class ChunkThread:
         self._end = CHUNK_HEAD
         self._wake_r, self._wake_w = os.pipe()
         os.set_blocking(self._wake_w, False)
-        args = (fd, self._wake_r, self.ctl, self.cmds, self.dims, self.out, self.recs, self.table)
-        args += (consts, bounds, writer.sequence, _TABLES)
+        args = (fd, self._wake_r, self.ctl, self.cmds, self.dims, np.array([flush_every_s]), self.out, self.recs)
+        args += (self.table, consts, bounds, writer.sequence, _TABLES)
         if not serve.signatures:  # compiled or loaded from numba's cache here, once, not on the thread
             serve.compile(tuple(numba.typeof(a) for a in args))
         self._error: BaseException | None = None
         self._thread = threading.Thread(target=self._run, args=args, name="gallop-mcap", daemon=True)
         self._thread.start()
+        # the thread needs the GIL to enter `serve`, and the solver's thread may keep it for a switch
+        # interval (5 ms) once it runs: it gives it up here until the thread is in
+        while not self.ctl[LIVE] and self._thread.is_alive():
+            time.sleep(20e-6)
 
     def _run(self, *args) -> None:
         try:
             self._end = int(serve(*args))
-        except BaseException as exc:  # noqa: BLE001 - handed to the sink's thread by `_check`
+        except BaseException as exc:  # noqa: BLE001 - handed to the sink's thread by `check`
             self._error = exc
 
-    def _check(self) -> None:
+    def check(self) -> None:
+        """Raise what stopped the thread: RuntimeError (it failed), OSError (a write failed)."""
         if self._error is not None:
             raise RuntimeError(f"the MCAP chunk thread failed: {self._error!r}") from self._error
+        if self.ctl[ERROR]:
+            raise OSError(f"writing {self.writer.name} failed")
 
     # -- the sink's side ------------------------------------------------------------------------
-    def _slot(self) -> int:
-        """The slot of the next command, once the thread is through with the one before in it."""
+    @property
+    def halted(self) -> bool:
+        """The thread writes no more: a frame was not finite, or a write failed."""
+        return bool(self.ctl[BAD] >= 0 or self.ctl[ERROR])
+
+    def segment(self, first: int, row: int, arrays: tuple[np.ndarray, ...]) -> bool:
+        """Frames first, first + 1, ... are rows row, row + 1, ... of `arrays` (a FrameBlock's
+        SEGMENT_FIELDS, float64 in C order) until the next segment, their section tensions rows 0, 1,
+        ... of arrays[6] (B, 2, sections). The rows must stay where they are, unchanged, until `done`
+        passes this segment (`posted` - 1 now). Waits while SLOTS segments are in flight; False (nothing
+        posted) when the thread halted."""
         while self.posted - int(self.ctl[DONE]) >= SLOTS:
-            self._check()
+            if self.halted or self._error is not None:
+                return False
             if not self._thread.is_alive():
                 raise RuntimeError("the MCAP chunk thread stopped")
             self._wake()
             time.sleep(50e-6)
-        return self.posted % SLOTS
+        _post(self.ctl, self.cmds, first, row, *arrays)
+        self.posted += 1
+        if self.ctl[SLEEP] > TICK_US:  # the thread sleeps long: wake it (busy, it looks every TICK_US)
+            self._wake()
+        if self.ctl[CHUNKS] - self.ctl[DRAINED] > TABLE_ROWS // 2:
+            self._drain()
+        return True
+
+    def ready(self, frames: int) -> None:
+        """The rows of the run's first `frames` frames are written (in segments posted before)."""
+        _publish(self.ctl, READY, frames)
+        if self.ctl[SLEEP] > TICK_US:  # the thread sleeps long (no frames came for a while): wake it
+            self._wake()
 
     def _wake(self) -> None:
         try:
@@ -334,33 +503,9 @@ class ChunkThread:
         except BlockingIOError:  # the pipe is full of wake-ups the thread has not read: it is awake
             pass
 
-    def _post(self, slot: int, kind: int, b: int = 0, first: int = 0) -> None:
-        self.cmds[slot, :ARRAYS] = (kind, b, first)
-        self.posted += 1
-        _publish(self.ctl, POSTED, self.posted)
-        self._wake()
-        if self.ctl[CHUNKS] - self.ctl[DRAINED] > TABLE_ROWS // 2:
-            self._drain()
-
-    def post(self, first: int, arrays: tuple[np.ndarray, ...]) -> None:
-        """Frames first, first + 1, ... as their arrays: values (B, 11) (`mcap_sink._values`), cable,
-        pivots, ends, swing, pull and sections (B, 2, n_sections). The thread reads them where they are
-        (float64, C order; kept alive here until it is through): they must not change meanwhile,
-        as a frame's arrays never do once the solver handed it out."""
-        if self.ctl[ERROR]:
-            raise OSError(f"writing {self.writer.name} failed")
-        slot = self._slot()
-        arrays = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
-        self._arrays[slot] = arrays
-        self.cmds[slot, ARRAYS:] = [a.ctypes.data for a in arrays]
-        self._post(slot, FRAMES, len(arrays[0]), first)
-
-    def flush(self) -> None:
-        self._post(self._slot(), FLUSH)
-
     @property
     def done(self) -> int:
-        """Commands done."""
+        """Segments done: the thread reads no more of their rows."""
         return int(self.ctl[DONE])
 
     @property
@@ -379,20 +524,19 @@ class ChunkThread:
         if chunks > drained:
             _publish(self.ctl, DRAINED, chunks)
 
-    def stop(self, close: bool = False) -> None:
-        """Run what is posted, stop the thread and hand the file back to the writer, with the open
-        chunk's records (as if the writer had written them itself); `close`: write that chunk first
-        (when no message is to follow in it)."""
-        self._post(self._slot(), STOP, int(close))
+    def stop(self, frames: int, close: bool = False) -> None:
+        """Write the run's first `frames` frames (all it has: `ready(frames)`), stop the thread and hand
+        the file back to the writer, with the open chunk's records (as if the writer had written them
+        itself); `close`: write that chunk first (when no message is to follow in it)."""
+        self.ready(frames)
+        _publish(self.ctl, STOP, 1 + int(close))
+        self._wake()
         self._thread.join()
-        self._arrays = [None] * SLOTS
         os.close(self._wake_r)
         os.close(self._wake_w)
-        self._check()
+        self.check()
         self._drain()
         ctl = self.ctl
-        if ctl[ERROR]:
-            raise OSError(f"writing {self.writer.name} failed")
         nrec, recs = int(ctl[NREC]), self.recs
         index = (recs[0, :nrec].copy(), recs[1, :nrec].copy(), recs[2, :nrec] - CHUNK_HEAD)
         t_range = (int(ctl[T_LO]), int(ctl[T_HI]))
@@ -401,3 +545,4 @@ class ChunkThread:
 
 
 _TABLES = crc_tables()
+_ZCRC = zlib_crc32_address()

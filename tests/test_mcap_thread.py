@@ -30,11 +30,16 @@ _UTC = re.compile(rb"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\+00:00")
 
 
 def test_crc32_is_zlibs():
+    """The compiled CRC-32 and libz's, called from compiled code by address, give zlib.crc32."""
     rng = np.random.default_rng(3)
     t = mcap_thread.crc_tables()
+    zcrc = mcap_thread.zlib_crc32_address()
+    assert zcrc != 0  # libz is there on the machines gallop runs on; without it the compiled CRC serves
     for n in [*range(0, 40), 1000, 65_537]:
         data = rng.integers(0, 256, n, dtype=np.uint8)
-        assert int(mcap_thread.crc32(data, t)) == zlib.crc32(data.tobytes())
+        want = zlib.crc32(data.tobytes())
+        assert int(mcap_thread.crc32(data, t)) == want
+        assert int(mcap_thread.chunk_crc(data, zcrc, t)) == want == int(mcap_thread.chunk_crc(data, 0, t))
 
 
 def record(tmp_path, scenario, thread: bool, frames=None, **kw) -> bytes:
@@ -72,6 +77,17 @@ def test_the_thread_writes_the_synchronous_paths_bytes(tmp_path, monkeypatch, na
     got = chunks(threaded, tmp_path)
     assert len(got) > 6 and max(len(c.data) for c in got) > chunk_size // 2  # many chunks, some closed by size
     assert open_recording(tmp_path / f"{sc.name}-True.mcap").complete
+
+
+def test_frames_of_their_own_arrays_go_through_the_sinks_rows(tmp_path, monkeypatch):
+    """The numpy path's frames are no FrameBlock's rows: the sink copies them into rows of its own
+    (STAGING_ROWS a block), and the thread writes the synchronous path's bytes from there."""
+    monkeypatch.setenv("GALLOP_KERNELS", "numpy")
+    sc = load_scenario("thesis-8m").with_overrides(t_end_s=6.0, cells_per_span=20)
+    frames = list(Simulation(sc).frames())
+    assert frames[0].block_row is None and len(frames) > 3 * mcap_sink.STAGING_ROWS
+    kw = {"flush_every_s": 0.25, "batch": 10}
+    assert record(tmp_path, sc, True, frames, **kw) == record(tmp_path, sc, False, frames, **kw)
 
 
 def test_big_frames_are_batched_to_fit_a_slot(tmp_path):
@@ -120,7 +136,7 @@ def test_a_non_finite_frame_posted_to_the_thread_ends_the_run_there(tmp_path):
 
 def test_a_failing_write_on_the_thread_raises(tmp_path):
     """Writes that fail (here: /dev/full under the file's descriptor) stop the thread's writing, and
-    the sink raises OSError at its next batch, instead of running on to a file short of its frames."""
+    the sink raises OSError at a later frame, instead of running on to a file short of its frames."""
     sim = Simulation(load_scenario("thesis-8m").with_overrides(t_end_s=5.0, cells_per_span=20))
     info, frames = sim.info(), list(sim.frames())
     sink = McapSink(tmp_path / "full.mcap", flush_every_s=0.5)
@@ -130,11 +146,10 @@ def test_a_failing_write_on_the_thread_raises(tmp_path):
     full = os.open("/dev/full", os.O_WRONLY)
     os.dup2(full, sink.writer._fh.fileno())
     os.close(full)
-    with pytest.raises(OSError, match=r"writing .*full\.mcap failed"):  # at the batch after the flush
+    with pytest.raises(OSError, match=r"writing .*full\.mcap failed"):  # at a look after the flush
         for f in frames[5:]:
             sink.write(f)
-            while sink._thread.done < sink._thread.posted:  # the thread through with what it has
-                time.sleep(1e-4)
+            time.sleep(2e-3)  # the thread's turn
     assert sink.frames < len(frames)
     with pytest.raises(OSError):  # the file cannot be closed either
         sink.end(None)
