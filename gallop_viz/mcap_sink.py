@@ -4,8 +4,9 @@ Format: see `mcap_format` (topics, schemas, metadata) and recordings/README.md.
 Crash safety: the header, metadata and static scene are flushed before the first frame; the open
 chunk is flushed every `flush_every_s` of simulated time (FLUSH_EVERY_S, 1 s), so a SIGKILL loses at
 most that much; Ctrl-C/SIGTERM and solver failures reach `end`, which writes `gallop.end` and
-closes the file with its index. A frame with non-finite values stops the run (SimulationError)
-and is not written.
+closes the file with its index. A frame with non-finite values stops the run (SimulationError; at
+once on the synchronous path, within READY_EVERY frames on the chunk thread's, which finds it) and
+neither it nor a frame after it is written.
 Speed: frames are held back and written `batch` at a time (and before every flush, so the crash
 guarantee is unchanged): their arrays taken as the rows of their FrameBlock (no copies), then one
 compiled pass (`mcap_records`) writes each frame's records straight into the open chunk of gallop's
@@ -226,6 +227,7 @@ class McapSink(Sink):
         self._seg_block: FrameBlock | None = None
         self._seg_row = self._seg_r0 = 0
         self._sections = np.zeros((0, 2, n_sec))
+        self._n_sec = n_sec
         self._staging: FrameBlock | None = None
         self._staged = 0
         self._ready_at = READY_EVERY
@@ -234,16 +236,28 @@ class McapSink(Sink):
         self.writer.flush()
 
     def write(self, frame: Frame) -> None:
+        thread = self._thread
+        if thread is not None:  # the chunk thread's frame (its finiteness checked there: `mcap_records`)
+            row = frame.block_row
+            if row is not None and row[0] is self._seg_block and row[1] == self._seg_row and not self._n_sec:
+                self._seg_row += 1  # the next row of the segment the thread is reading
+            else:
+                self._stream(frame)
+            n = self.frames = self.frames + 1
+            if n >= self._ready_at:
+                self._ready_at = n + READY_EVERY
+                thread.ready(n)
+                self._look()
+            return
         # the time, tension and energy here; the arrays of the frames held back when they are logged
         if not math.isfinite(frame.t_s + frame.tension_N + frame.tension_star + frame.energy_J):
-            if self._thread is None:
-                self._write_pending()
+            self._write_pending()
             raise SimulationError(_non_finite(frame))
         if self.frames == 0:
             self._setup(frame)
-        if self._thread is not None:
-            self._stream(frame)
-            return
+            if self._thread is not None:
+                self.write(frame)
+                return
         self._pending.append(frame)
         self.frames += 1
         if frame.t_s - self._flushed_t >= self.flush_every_s:
@@ -255,21 +269,17 @@ class McapSink(Sink):
 
     # -- the chunk thread's frames --------------------------------------------------------------
     def _stream(self, frame: Frame) -> None:
-        """The frame to the chunk thread: the next row of the segment it is writing, or a new one."""
+        """A frame that is not the next row of the segment the thread reads: a new segment (of its
+        block's rows, or of the sink's own rows that it is copied into), its section tensions kept."""
         block_row = frame.block_row
         if block_row is None:  # a frame of its own arrays (the numpy path, a replaced frame)
             block_row = self._stage(frame)
         block, row = block_row
         if block is not self._seg_block or row != self._seg_row:
             self._segment(block, row)
-        if self._sections.shape[2]:
+        if self._n_sec:
             self._sections[row - self._seg_r0] = frame.section_tension_N, frame.section_tension_star
         self._seg_row = row + 1
-        self.frames += 1
-        if self.frames >= self._ready_at:
-            self._ready_at = self.frames + READY_EVERY
-            self._thread.ready(self.frames)
-            self._look()
 
     def _stage(self, frame: Frame) -> tuple[FrameBlock, int]:
         """The frame copied into the next row of the sink's own FrameBlock."""
@@ -289,7 +299,7 @@ class McapSink(Sink):
         thread = self._thread
         while self._segments and self._segments[0][0] < thread.done:
             self._segments.popleft()  # the thread is through with their rows
-        sections = np.zeros((block.rows - row, 2, self._sections.shape[2]))
+        sections = np.zeros((block.rows - row, 2, self._n_sec))
         arrays = tuple(getattr(block, name) for name in SEGMENT_FIELDS) + (sections,)
         if not thread.segment(self.frames, row, arrays):  # the thread halted
             self._look()

@@ -114,12 +114,14 @@ def test_one_span_without_strings(tmp_path):
     assert len(open_recording(tmp_path / f"{sc.name}-True.mcap").scalars) > 100
 
 
-def test_a_non_finite_frame_posted_to_the_thread_ends_the_run_there(tmp_path):
-    """The bad frame is found on the thread; the sink raises at a later batch, and the file holds
+@pytest.mark.parametrize("field", ["cable_xyz", "tension_N"])
+def test_a_non_finite_frame_posted_to_the_thread_ends_the_run_there(tmp_path, field):
+    """The bad frame (a NaN in its cable, or in its tension, which the synchronous path finds before
+    the compiled pass) is found on the thread; the sink raises a few frames later, and the file holds
     the frames before it, as the synchronous path's does."""
     sim = Simulation(load_scenario("thesis-8m").with_overrides(t_end_s=10.0))
     frames = list(sim.frames())
-    frames[150] = dataclasses.replace(frames[150], cable_xyz=frames[150].cable_xyz * math.nan)
+    frames[150] = dataclasses.replace(frames[150], **{field: getattr(frames[150], field) * math.nan})
     got = {}
     for thread in (False, True):
         path = tmp_path / f"bad-{thread}.mcap"
@@ -130,6 +132,7 @@ def test_a_non_finite_frame_posted_to_the_thread_ends_the_run_there(tmp_path):
         rec = open_recording(path)
         assert rec.status == "failed" and not rec.truncated and len(rec.scalars) == 150
         assert rec.end_meta["frames"] == "150" and rec.end_meta["geometry_frames"] == "150"
+        assert "non-finite values in the frame at t = " in rec.end_meta["error"]
         got[thread] = _UTC.sub(b"", path.read_bytes())
     assert got[True] == got[False]
 
