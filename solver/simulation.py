@@ -340,8 +340,9 @@ class Simulation:
         return head, (Y0, Z0, fz0, fy0), units
 
     def _block_row(self, n_spans: int, n_points: int) -> tuple[FrameBlock, int]:
-        """The FrameBlock and row for the next frame: a new block (of ~1 MB, at most 256 frames) when
-        the last is full. Frames are views of their block's rows, so sinks take a batch without copies."""
+        """The FrameBlock and row for the next frame: another block (of ~1 MB, at most 256 frames; a
+        retired one where one is free, `FrameBlock.reused`) when the last is full. Frames are views of
+        their block's rows, so sinks take a batch without copies."""
         block, row, _ = self._block_rows(n_spans, n_points, 1)
         self._row = row
         return block, row
@@ -351,8 +352,11 @@ class Simulation:
         `self._row` to the last row it used."""
         block, row = getattr(self, "_block", None), getattr(self, "_row", 0) + 1
         if block is None or row >= block.rows:
+            if block is not None:
+                self._block = None
+                block.retire()
             rows = int(np.clip(2**20 // (8 * 3 * n_spans * n_points + 1), 1, 256))
-            block, row = FrameBlock.empty(rows, n_spans, n_points, n_spans - 1), 0
+            block, row = FrameBlock.reused(rows, n_spans, n_points, n_spans - 1), 0
             block.string_pivot_xyz[:] = self.geometry.tower_top[1:-1]  # the pivots never move
             self._block = block
         return block, row, min(count, block.rows - row)
@@ -366,6 +370,14 @@ class Simulation:
     def frames(self) -> Iterator[Frame]:
         """Step to the end time, yielding a frame at step 0, every `every_steps` steps and at the
         last step. Raises SimulationError (after the last good frame) on non-finite values."""
+        try:
+            yield from self._frames()
+        finally:  # the last block may be filled again once its frames are let go
+            block, self._block = getattr(self, "_block", None), None
+            if block is not None:
+                block.retire()
+
+    def _frames(self) -> Iterator[Frame]:
         if block_loop.applies(self):  # steps and frames of a block of frames in one compiled call
             yield from block_loop.frames(self)
             return

@@ -5,11 +5,13 @@ the same numbers, so frames, statistics, errors and the final state agree bit fo
 from __future__ import annotations
 
 import dataclasses
+import weakref
 
 import numpy as np
 import pytest
 
 from solver import Simulation, block_loop, load_scenario
+from solver import frames as frames_mod
 from solver.errors import SimulationError, StabilityError
 from solver.scenario import parse_scenario, scenario_to_dict
 from solver.schemes import kernels
@@ -190,3 +192,33 @@ def test_block_scalars_are_the_frames_numbers(monkeypatch, name, blocks):
     assert np.allclose(got[:, 2:], exp[:, 2:], rtol=1e-9, atol=1e-9 * np.abs(exp[:, 2:]).max(axis=0) + 1e-12)
     moved = [dataclasses.replace(f, tension_N=f.tension_N + 1.0) for f in frames[:3]]
     assert np.array_equal(stacked(moved, "scalars")[:, SCALARS.index("tension_N")], got[:3, 4] + 1.0)
+
+
+def _retired_block(hold):
+    """A retired block, by a weak reference, and what `hold` made of it (the only thing holding it)."""
+    block = frames_mod.FrameBlock.empty(4, 2, 5, 1)
+    block.retire()
+    return weakref.ref(block), hold(block)
+
+
+@pytest.mark.parametrize("hold", [lambda b: b.cable_xyz[1], lambda b: frames_mod.Frame.of_row(b, 2), lambda b: [b]])
+def test_retired_blocks_are_filled_again_only_when_nothing_holds_them(hold):
+    """`FrameBlock.reused` hands out a retired block only when no view of its arrays, frame of it or
+    other reference holds it; frames kept from one run keep their values through the next run's."""
+    fr = frames_mod
+    fr._RETIRED.clear()
+    retired, held = _retired_block(hold)
+    assert fr.FrameBlock.reused(4, 2, 5, 1) is not retired()
+    del held
+    assert fr.FrameBlock.reused(4, 2, 5, 2) is not retired()  # another shape
+    assert fr.FrameBlock.reused(4, 2, 5, 1) is retired() and not fr._RETIRED
+
+    sc = load_scenario("thesis-8m").with_overrides(t_end_s=8.0)  # 801 frames: 4 blocks of 216
+    kept = list(Simulation(sc).frames())
+    before = [(f.t_s, f.cable_xyz.copy(), f.support_pull_N.copy()) for f in kept]
+    again = Simulation(load_scenario("thesis-6m").with_overrides(t_end_s=8.0))  # other numbers, same shapes
+    used = [id(f.block_row[0]) for f in again.frames()]  # frames let go at once: blocks filled again
+    assert len(used) == len(kept) and len(set(used)) == 2  # 4 blocks' worth in 2 blocks
+    assert not set(used) & {id(f.block_row[0]) for f in kept}
+    for f, (t, cable, pull) in zip(kept, before, strict=True):
+        assert f.t_s == t and np.array_equal(f.cable_xyz, cable) and np.array_equal(f.support_pull_N, pull)
