@@ -130,9 +130,10 @@ def _versions_json() -> str:
 class McapSink(Sink):
     """Writes one run to `path` (overwritten). `scenario`/`overrides` are stored so the run can be
     re-run; geometry goes out every `geometry_every`-th frame (and at the last one), scalars at
-    every frame. `batch`: frames held back before they are logged together (file order and bytes
-    as if logged one by one; at most what a ChunkThread slot holds, 1 MB). `thread`: uncompressed
-    chunks written by a ChunkThread (False: on the caller's thread, the reference path)."""
+    every frame. `batch`: frames logged together (file order and bytes as if logged one by one; at
+    most SLOT_BYTES of frames, 1 MB, what a ChunkThread batch holds). `thread`: uncompressed chunks
+    written by a ChunkThread, which cuts the same batches (False: all on the caller's thread, the
+    reference path)."""
 
     def __init__(
         self,
