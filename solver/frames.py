@@ -248,7 +248,6 @@ class FrameBlock:
 RETIRED_BLOCKS = 8
 _RETIRED: collections.deque[FrameBlock] = collections.deque(maxlen=RETIRED_BLOCKS)
 _RETIRED_LOCK = threading.Lock()
-_FIELDS = ("cable_xyz", "string_pivot_xyz", "string_end_xyz", "string_swing_deg", "support_pull_N", "scalars")
 
 
 def _unheld(block: FrameBlock) -> bool:
@@ -257,7 +256,8 @@ def _unheld(block: FrameBlock) -> bool:
     so a block no frame, view or sink holds has these counts (`sys.getrefcount` adds its argument)."""
     if sys.getrefcount(block) > 4:  # _RETIRED, the caller's name, this function's and getrefcount's argument
         return False
-    return all(sys.getrefcount(block.__dict__[name]) <= 2 for name in _FIELDS)  # the field, the argument
+    arrays = (block.__dict__[name] for name in (*BLOCK_FIELDS, "scalars"))
+    return all(sys.getrefcount(a) <= 3 for a in arrays)  # the field, the loop's name, the argument
 
 
 def stacked(frames: Sequence[Frame], name: str) -> np.ndarray:

@@ -23,6 +23,7 @@ from pathlib import Path
 MODULES = (
     "gallop_viz/galloping.py",
     "gallop_viz/galloping_nb.py",
+    "gallop_viz/mcap_crc.py",
     "gallop_viz/mcap_records.py",
     "gallop_viz/mcap_scalars.py",
     "gallop_viz/mcap_scene.py",

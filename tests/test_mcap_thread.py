@@ -18,7 +18,7 @@ import pytest
 from mcap.records import Chunk
 from mcap.stream_reader import StreamReader
 
-from gallop_viz import mcap_sink, mcap_thread
+from gallop_viz import mcap_crc, mcap_sink, mcap_thread
 from gallop_viz.mcap_reader import open_recording
 from gallop_viz.mcap_sink import McapSink
 from gallop_viz.mcap_writer import McapWriter
@@ -32,14 +32,14 @@ _UTC = re.compile(rb"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\+00:00")
 def test_crc32_is_zlibs():
     """The compiled CRC-32 and libz's, called from compiled code by address, give zlib.crc32."""
     rng = np.random.default_rng(3)
-    t = mcap_thread.crc_tables()
-    zcrc = mcap_thread.zlib_crc32_address()
+    t = mcap_crc.crc_tables()
+    zcrc = mcap_crc.zlib_crc32_address()
     assert zcrc != 0  # libz is there on the machines gallop runs on; without it the compiled CRC serves
     for n in [*range(0, 40), 1000, 65_537]:
         data = rng.integers(0, 256, n, dtype=np.uint8)
         want = zlib.crc32(data.tobytes())
-        assert int(mcap_thread.crc32(data, t)) == want
-        assert int(mcap_thread.chunk_crc(data, zcrc, t)) == want == int(mcap_thread.chunk_crc(data, 0, t))
+        assert int(mcap_crc.crc32(data, t)) == want
+        assert int(mcap_crc.chunk_crc(data, zcrc, t)) == want == int(mcap_crc.chunk_crc(data, 0, t))
 
 
 def record(tmp_path, scenario, thread: bool, frames=None, **kw) -> bytes:
