@@ -59,8 +59,7 @@ TABLE_ROWS = 4096
 #: a Chunk record's bytes before its records (no compression): opcode, length, start and end time,
 #: uncompressed size, CRC, compression "" and records' length
 CHUNK_HEAD = 1 + 8 + 8 + 8 + 8 + 4 + 4 + 8
-#: dims entries
-#: (ZCRC: the address of libz's crc32, 0 where there is none)
+#: dims entries (ZCRC: the address of libz's crc32, 0 where there is none)
 N_SPANS, N_PTS, N_STR, N_SEC, EVERY, CHUNK_SIZE, GEO_ID, SC_ID, PER_FRAME, N_IDS, BATCH, ZCRC = range(12)
 #: a segment: its first frame's index in the run, then the addresses of that frame's rows: values
 #: (FrameBlock.scalars), cable, pivots, string ends, swing, pulls and section tensions (SEGMENT_FIELDS)
