@@ -100,7 +100,8 @@ def _non_finite(f: Frame) -> str:
     return f"non-finite values in the frame at t = {f.t_s:.4g} s (step {f.step})"
 
 
-#: frames between two counts of the frames ready to the chunk thread (and looks at what it found)
+#: frames between two counts of the frames ready to the chunk thread (and looks at what it found); a
+#: frame that ends a flush interval is counted at once, so a kill still loses at most about a second
 READY_EVERY = 8
 
 #: rows of the sink's own FrameBlocks, which hold the frames that are no block's rows (chunk thread)
@@ -245,7 +246,10 @@ class McapSink(Sink):
             else:
                 self._stream(frame)
             n = self.frames = self.frames + 1
-            if n >= self._ready_at:
+            flush = frame.t_s - self._flushed_t >= self.flush_every_s  # the thread's rule: it flushes here
+            if flush:
+                self._flushed_t = frame.t_s
+            if flush or n >= self._ready_at:  # a flush's frame at once, however long the next one takes
                 self._ready_at = n + READY_EVERY
                 thread.ready(n)
                 self._look()

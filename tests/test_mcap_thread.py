@@ -90,6 +90,25 @@ def test_frames_of_their_own_arrays_go_through_the_sinks_rows(tmp_path, monkeypa
     assert record(tmp_path, sc, True, frames, **kw) == record(tmp_path, sc, False, frames, **kw)
 
 
+def test_the_frame_of_a_flush_is_on_disk_before_the_next_frame_comes(tmp_path):
+    """The sink counts the frames ready every READY_EVERY frames, but the one that ends a flush
+    interval at once: if the run then stalls (or is killed), the file already holds it."""
+    sim = Simulation(load_scenario("thesis-8m").with_overrides(t_end_s=3.0))
+    frames = list(sim.frames())
+    k = next(i for i, f in enumerate(frames) if f.t_s >= 0.5)  # the first flush's frame
+    assert (k + 1) % mcap_sink.READY_EVERY
+    sink = McapSink(tmp_path / "stall.mcap", flush_every_s=0.5, command=["test"])
+    sink.begin(sim.info())
+    for f in frames[: k + 1]:
+        sink.write(f)
+    deadline = time.monotonic() + 10.0
+    while len(open_recording(tmp_path / "stall.mcap").scalars) < k + 1:  # the thread writes it soon
+        assert time.monotonic() < deadline, "the flush's frame never reached the file"
+        time.sleep(0.01)
+    assert len(open_recording(tmp_path / "stall.mcap").scalars) == k + 1
+    sink.end(None)
+
+
 def test_big_frames_are_batched_to_fit_a_slot(tmp_path):
     """A long line's frames (12 spans of 200 cells: 58 KB each) go in batches of what a slot holds,
     on both paths alike."""
