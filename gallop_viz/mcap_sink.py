@@ -252,7 +252,7 @@ class McapSink(Sink):
             if flush or n >= self._ready_at:  # a flush's frame at once, however long the next one takes
                 self._ready_at = n + READY_EVERY
                 thread.ready(n)
-                self._look()
+                self._look(thread)
             return
         # the time, tension and energy here; the arrays of the frames held back when they are logged
         if not math.isfinite(frame.t_s + frame.tension_N + frame.tension_star + frame.energy_J):
@@ -307,7 +307,7 @@ class McapSink(Sink):
         sections = np.zeros((block.rows - row, 2, self._n_sec))
         arrays = tuple(getattr(block, name) for name in SEGMENT_FIELDS) + (sections,)
         if not thread.segment(self.frames, row, arrays):  # the thread halted
-            self._look()
+            self._look(thread)
             raise SimulationError("the MCAP chunk thread stopped writing")
         self._segments.append((thread.posted - 1, self.frames, block, row, sections))
         self._seg_block, self._seg_r0, self._sections = block, row, sections
@@ -319,10 +319,9 @@ class McapSink(Sink):
                 return Frame.of_row(block, row + i - first)
         raise AssertionError(f"frame {i} is in no segment held")
 
-    def _look(self) -> None:
+    def _look(self, thread: ChunkThread) -> None:
         """Raise what the thread found: a non-finite frame (the run stops there: SimulationError),
         a failed write (OSError), its own failure."""
-        thread = self._thread
         thread.check()
         bad = thread.bad
         if bad >= 0 and not self._failed:
@@ -386,10 +385,7 @@ class McapSink(Sink):
             self.geometry_frames = (done + every - 1) // every
             if done:
                 self._last, self._last_has_geometry = self._frame_at(done - 1), (done - 1) % every == 0
-            if bad >= 0 and not self._failed:
-                self._failed = True
-                self.frames = bad
-                raise SimulationError(_non_finite(self._frame_at(bad)))
+            self._look(thread)
         finally:
             self._segments.clear()
 

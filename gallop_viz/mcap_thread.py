@@ -401,8 +401,7 @@ class ChunkThread:
             time.sleep(50e-6)
         _post(self.ctl, self.cmds, first, row, *arrays)
         self.posted += 1
-        if self.ctl[SLEEP] > TICK_US:  # the thread sleeps long: wake it (busy, it looks every TICK_US)
-            self._wake()
+        self._rouse()
         if self.ctl[CHUNKS] - self.ctl[DRAINED] > TABLE_ROWS // 2:
             self._drain()
         return True
@@ -410,7 +409,11 @@ class ChunkThread:
     def ready(self, frames: int) -> None:
         """The rows of the run's first `frames` frames are written (in segments posted before)."""
         _publish(self.ctl, READY, frames)
-        if self.ctl[SLEEP] > TICK_US:  # the thread sleeps long (no frames came for a while): wake it
+        self._rouse()
+
+    def _rouse(self) -> None:
+        """Wake the thread if it sleeps long (no frames came for a while); busy, it looks every TICK_US."""
+        if self.ctl[SLEEP] > TICK_US:
             self._wake()
 
     def _wake(self) -> None:

@@ -352,9 +352,7 @@ class Simulation:
         `self._row` to the last row it used."""
         block, row = getattr(self, "_block", None), getattr(self, "_row", 0) + 1
         if block is None or row >= block.rows:
-            if block is not None:
-                self._block = None
-                block.retire()
+            self._retire_block()
             rows = int(np.clip(2**20 // (8 * 3 * n_spans * n_points + 1), 1, 256))
             block, row = FrameBlock.reused(rows, n_spans, n_points, n_spans - 1), 0
             block.string_pivot_xyz[:] = self.geometry.tower_top[1:-1]  # the pivots never move
@@ -373,9 +371,13 @@ class Simulation:
         try:
             yield from self._frames()
         finally:  # the last block may be filled again once its frames are let go
-            block, self._block = getattr(self, "_block", None), None
-            if block is not None:
-                block.retire()
+            self._retire_block()
+
+    def _retire_block(self) -> None:
+        """The solver is through with its current block (`FrameBlock.retire`); the next is another."""
+        block, self._block = getattr(self, "_block", None), None
+        if block is not None:
+            block.retire()
 
     def _frames(self) -> Iterator[Frame]:
         if block_loop.applies(self):  # steps and frames of a block of frames in one compiled call
