@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from solver import Simulation, load_scenario
-from solver import linear_study as ls
+from solver.verification import linear_study as ls
 
 
 def history(scheme: str, **overrides) -> tuple[np.ndarray, np.ndarray, float]:

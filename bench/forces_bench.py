@@ -23,7 +23,8 @@ from numba import njit
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from solver import Simulation, forcing_nb, load_scenario  # noqa: E402
+from solver import Simulation, load_scenario  # noqa: E402
+from solver.model import forcing_nb
 from solver.schemes import ader3_source_nb  # noqa: E402
 
 

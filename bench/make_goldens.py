@@ -16,8 +16,8 @@ import sys
 import time
 from pathlib import Path
 
-from gallop_viz.mcap_sink import McapSink
-from gallop_viz.sinks import run_to_sinks
+from gallop_viz.recording.sink import McapSink
+from gallop_viz.sinks.base import run_to_sinks
 from solver import Simulation, load_scenario
 
 CASES = ("thesis-steady", "thesis-8m", "thesis-6m", "thesis-15m", "thesis-asym")

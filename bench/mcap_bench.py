@@ -10,9 +10,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from gallop_viz.mcap_reader import open_recording
-from gallop_viz.mcap_sink import McapSink
-from gallop_viz.sinks import run_to_sinks
+from gallop_viz.recording.reader import open_recording
+from gallop_viz.recording.sink import McapSink
+from gallop_viz.sinks.base import run_to_sinks
 from solver import Simulation, load_scenario
 
 

@@ -22,9 +22,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from gallop_viz.mcap_sink import McapSink  # noqa: E402
-from gallop_viz.rerun_proc import RerunProcessSink, start_worker  # noqa: E402
-from gallop_viz.sinks import run_to_sinks  # noqa: E402
+from gallop_viz.recording.sink import McapSink  # noqa: E402
+from gallop_viz.rerun.proc import RerunProcessSink, start_worker  # noqa: E402
+from gallop_viz.sinks.base import run_to_sinks  # noqa: E402
 from solver import Simulation, load_scenario  # noqa: E402
 
 

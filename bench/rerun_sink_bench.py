@@ -23,8 +23,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import rerun as rr  # noqa: E402
 
-from gallop_viz.rerun_sink import RerunSink  # noqa: E402
-from gallop_viz.sinks import run_to_sinks  # noqa: E402
+from gallop_viz.rerun.sink import RerunSink  # noqa: E402
+from gallop_viz.sinks.base import run_to_sinks  # noqa: E402
 from solver import Simulation, load_scenario  # noqa: E402
 
 

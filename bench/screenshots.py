@@ -154,10 +154,10 @@ def viser_screenshot(scenario: str, out: Path, t_shot_s: float = 3.0, speed: flo
     tower and its string (`out` with suffix `_tower`)."""
     import viser
 
-    from gallop_viz import drawing
-    from gallop_viz.pacing import Pacer, PacingSink
-    from gallop_viz.sinks import run_to_sinks
-    from gallop_viz.viser_sink import ViserSink
+    from gallop_viz.sinks import drawing
+    from gallop_viz.sinks.base import run_to_sinks
+    from gallop_viz.sinks.pacing import Pacer, PacingSink
+    from gallop_viz.viser.sink import ViserSink
     from solver import Simulation, load_scenario
 
     sim = Simulation(load_scenario(scenario).with_overrides(t_end_s=t_shot_s + 0.5))
@@ -196,8 +196,8 @@ def viser_screenshot(scenario: str, out: Path, t_shot_s: float = 3.0, speed: flo
 def write_rrd(scenario: str, path: Path) -> None:
     import rerun as rr
 
-    from gallop_viz.rerun_sink import RerunSink
-    from gallop_viz.sinks import run_to_sinks
+    from gallop_viz.rerun.sink import RerunSink
+    from gallop_viz.sinks.base import run_to_sinks
     from solver import Simulation, load_scenario
 
     sim = Simulation(load_scenario(scenario))
@@ -225,7 +225,7 @@ def rerun_native_screenshot(rrd: Path, out: Path, t_s: float, scenario: str, siz
     is close to the middle tower (`out` with suffix `_tower`)."""
     from rerun.experimental import ViewerClient
 
-    from gallop_viz import drawing
+    from gallop_viz.sinks import drawing
     from solver import Simulation, load_scenario
 
     port = free_port()
@@ -272,7 +272,7 @@ def rerun_web_screenshot(rrd: Path, out: Path, wait_s: float = 15.0, ready=None)
     """Serve the Rerun web viewer on loopback for `rrd` (via gallop's own helper) and photograph
     it in Chromium after `wait_s`, or as soon as `ready(png_path)` says the picture is complete
     (checked every 2 s, for at most 3 x wait_s)."""
-    from gallop_viz.live import RerunWebViewer
+    from gallop_viz.cli.live import RerunWebViewer
 
     web = RerunWebViewer(grpc_url=None, web_port=free_port(), rrd_url=str(rrd))
     browser = None

@@ -33,10 +33,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import rerun as rr  # noqa: E402
 
-from gallop_viz.mcap_sink import McapSink  # noqa: E402
-from gallop_viz.rerun_proc import RerunProcessSink, start_worker  # noqa: E402
-from gallop_viz.rerun_sink import RerunSink  # noqa: E402
-from gallop_viz.sinks import CsvSink, run_to_sinks  # noqa: E402
+from gallop_viz.recording.sink import McapSink  # noqa: E402
+from gallop_viz.rerun.proc import RerunProcessSink, start_worker  # noqa: E402
+from gallop_viz.rerun.sink import RerunSink  # noqa: E402
+from gallop_viz.sinks.base import CsvSink, run_to_sinks  # noqa: E402
 from solver import Simulation, load_scenario  # noqa: E402
 
 

@@ -34,9 +34,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from gallop_viz.sweep import default_workers, run_sweep  # noqa: E402
-from gallop_viz.sweep_spec import parse_spec  # noqa: E402
-from gallop_viz.sweep_tables import write_outputs  # noqa: E402
+from gallop_viz.sweep.run import default_workers, run_sweep  # noqa: E402
+from gallop_viz.sweep.spec import parse_spec  # noqa: E402
+from gallop_viz.sweep.tables import write_outputs  # noqa: E402
 
 
 def spec_dict(args: argparse.Namespace, out: Path) -> dict:
@@ -109,9 +109,11 @@ def resolution_study(args: argparse.Namespace) -> int:
     import copy
     import tomllib
 
-    from gallop_viz.sweep import run_case
+    from gallop_viz.sweep.run import run_case
 
-    doc = tomllib.loads((Path(__file__).resolve().parents[1] / "solver/scenarios/gallop-thesis-10ms.toml").read_text())
+    doc = tomllib.loads(
+        (Path(__file__).resolve().parents[1] / "solver/scenario/shipped/gallop-thesis-10ms.toml").read_text()
+    )
     print(f"resolution   gallop-thesis-10ms, {args.t_end:g} s, {args.scheme or 'ader3'}; differences against 160 cells")
     for U in (4.0, 7.0, 10.0, 14.0, 20.0):
         rows = {}

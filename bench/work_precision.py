@@ -22,7 +22,7 @@ import sys
 import time
 from pathlib import Path
 
-from gallop_viz.verify_cable import FULL, run_study, table_lines, write_png
+from gallop_viz.analysis.verify_cable import FULL, run_study, table_lines, write_png
 
 SLACK = ("thesis-6m", "thesis-15m", "thesis-asym")
 

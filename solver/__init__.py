@@ -5,28 +5,28 @@ Imports no viewer or recording library. Entry points: `load_scenario`, `Simulati
 
 import importlib
 
-from . import nb_cache  # noqa: F401  first: numba's cache locators for the compiled modules
-from .errors import GallopError, InputError, SimulationError, StabilityError
-from .frames import Frame, LineGeometry, RunInfo
-from .stats import RunStats
+from solver import nb_cache  # noqa: F401  first: numba's cache locators for the compiled modules
+from solver.errors import GallopError, InputError, SimulationError, StabilityError
+from solver.run.frames import Frame, LineGeometry, RunInfo
+from solver.run.stats import RunStats
 
 #: Loaded on first use (PEP 562): `import solver` and the frame types stay light (no scipy, no
 #: kernels) for processes that only read frames, such as the Rerun worker.
 _LAZY = {
-    "LineParams": "line",
-    "Statics": "line",
-    "solve_statics": "line",
-    "Scenario": "scenario",
-    "load_scenario": "scenario",
-    "shipped_names": "scenario",
-    "Simulation": "simulation",
+    "LineParams": "model.statics",
+    "Statics": "model.statics",
+    "solve_statics": "model.statics",
+    "Scenario": "scenario.parse",
+    "load_scenario": "scenario.parse",
+    "shipped_names": "scenario.parse",
+    "Simulation": "run.simulation",
 }
 
 
 def __getattr__(name: str):
     if name not in _LAZY:
         raise AttributeError(f"module 'solver' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    value = getattr(importlib.import_module(f"solver.{_LAZY[name]}"), name)
     globals()[name] = value
     return value
 

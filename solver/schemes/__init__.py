@@ -6,11 +6,11 @@ the class and `names()` lists them, so tests can loop over every scheme.
 
 from __future__ import annotations
 
-from ..errors import InputError
-from .ader import registered as ader_registered
-from .base import CableScheme
-from .modal import Modal
-from .upwind import Upwind
+from solver.errors import InputError
+from solver.schemes.ader import registered as ader_registered
+from solver.schemes.base import CableScheme
+from solver.schemes.modal import Modal
+from solver.schemes.upwind import Upwind
 
 _REGISTRY: dict[str, type[CableScheme]] = {Upwind.name: Upwind}
 _REGISTRY.update({cls.name: cls for cls in ader_registered()})

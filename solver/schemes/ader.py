@@ -20,10 +20,10 @@ from math import comb, factorial
 
 import numpy as np
 
-from ..errors import InputError
-from . import ader_core, ader_source, kernels
-from .base import CableScheme
-from .reconstruct import coefficients, eno_starts, evaluate, fixed_starts, stencil_matrices
+from solver.errors import InputError
+from solver.schemes import ader_core, ader_source, kernels
+from solver.schemes.base import CableScheme
+from solver.schemes.reconstruct import coefficients, eno_starts, evaluate, fixed_starts, stencil_matrices
 
 #: Environment switch of the fast fixed-stencil kernels (`Ader.fast`): "0" builds schemes with the general ones.
 FAST_ENV = "GALLOP_ADER3_FAST"
@@ -37,7 +37,7 @@ class Ader(CableScheme):
     cfl_limit = 1.0
     supports_forcing = True
     #: Forced runs: sources in the space-time predictor (`ader_source`, order m); "strang" for the
-    #: splitting of `solver.forcing` (second order in time), kept for comparison.
+    #: splitting of `solver.model.forcing` (second order in time), kept for comparison.
     source_method = "predictor"
     #: True: T*(t) follows the tension law, and the predictor carries its time derivatives. False: the
     #: T* passed to `step` is a given constant (for linear tests of the scheme with span ends).
@@ -56,7 +56,7 @@ class Ader(CableScheme):
         self._xq = ader_core.gauss(m)[0] - 0.5  # Gauss points in the local coordinate
         self.kernels = kernels.choice()
         if self.kernels == "numba":
-            from . import ader_nb
+            from solver.schemes import ader_nb
 
             self._nb = ader_nb
             self._tabs_dt: tuple[float, tuple] | None = None
@@ -146,7 +146,7 @@ class Ader(CableScheme):
 
     def step(self, T: float, t_star: float, dt_star: float) -> None:
         if self.fast and (self.order, self.shift) != (3, 1):
-            from . import ader_lin_nb
+            from solver.schemes import ader_lin_nb
 
             ader_lin_nb.step(self.v, self.w, T, t_star, dt_star, self.ds_rows, self._rates(), self.tension_law,
                              float(self.tension_spans), self._tabs(dt_star), self.order, self.shift)  # fmt: skip
@@ -154,7 +154,7 @@ class Ader(CableScheme):
             self._coef = None
             return
         if self.fast:
-            from . import ader3_nb
+            from solver.schemes import ader3_nb
 
             ader3_nb.step(self.v, self.w, T, t_star, dt_star, self.ds_rows, self._rates(), self.tension_law,
                           float(self.tension_spans), self._tabs(dt_star), stencil_matrices(3))  # fmt: skip
@@ -242,14 +242,14 @@ class Ader(CableScheme):
         starts, eno = self._stencil()
         Ts, first = np.empty(n), np.full(max(n_pull - 1, 0), -1, dtype=np.int64)
         if self.fast and (self.order, self.shift) != (3, 1):
-            from . import ader_lin_nb
+            from solver.schemes import ader_lin_nb
 
             done, status = ader_lin_nb.advance(
                 self.v, self.w, cv, cw, self.order, self.shift, T, n0, n, dt_star, self.ds_rows, self._rates(), S0,
                 float(self.tension_spans), limit, n_pull, self._tabs(dt_star), Ts, first,
             )  # fmt: skip
         elif self.fast:
-            from . import ader3_nb
+            from solver.schemes import ader3_nb
 
             done, status = ader3_nb.advance(
                 self.v, self.w, cv, cw, stencil_matrices(3), T, n0, n, dt_star, self.ds_rows, self._rates(), S0,
@@ -272,10 +272,12 @@ class Ader(CableScheme):
         the predictor or by Strang splitting (`source_method`); acc = [work, loss] accumulated in place.
         Returns as `advance`."""
         if self.fast and (self.order, self.shift) == (3, 1) and self.source_method == "predictor":
-            from . import ader3_source_nb  # ader3: the fused predictor step (GALLOP_ADER3_FAST=0: the general one)
+            from solver.schemes import (
+                ader3_source_nb,  # ader3: the fused predictor step (GALLOP_ADER3_FAST=0: the general one)
+            )
 
             return ader3_source_nb.advance_forced(self, T, n0, n, dt_star, S0, limit, n_pull, forcing, acc)
-        from . import ader_source_nb
+        from solver.schemes import ader_source_nb
 
         cv, cw = (c.copy() for c in self._coefficients())
         starts, eno = self._stencil()

@@ -14,10 +14,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..frame_nb import frame_arrays
-from .ader3_source_nb import advance
-from .ader_nb import nodes
-from .upwind_nb import OK
+from solver.run.frame_nb import frame_arrays
+from solver.schemes.ader3_source_nb import advance
+from solver.schemes.ader_nb import nodes
+from solver.schemes.upwind_nb import OK
 
 
 @njit(cache=True)

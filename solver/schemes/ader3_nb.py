@@ -38,8 +38,8 @@ import math
 import numpy as np
 from numba import njit
 
-from .ader_nb import coefficients
-from .upwind_nb import NONFINITE, OK, UNSTABLE
+from solver.schemes.ader_nb import coefficients
+from solver.schemes.upwind_nb import NONFINITE, OK, UNSTABLE
 
 M = 3  # order: polynomial coefficients per cell, Gauss points in space and time
 

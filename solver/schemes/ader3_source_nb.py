@@ -44,10 +44,10 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
-from ..forcing_nb import NONE, POLYNOMIAL, _horner, _poly
-from .ader3_nb import _face_weights, _trace_map, sums, tension
-from .reconstruct import stencil_matrices
-from .upwind_nb import NONFINITE, OK, UNSTABLE
+from solver.model.forcing_nb import NONE, POLYNOMIAL, _horner, _poly
+from solver.schemes.ader3_nb import _face_weights, _trace_map, sums, tension
+from solver.schemes.reconstruct import stencil_matrices
+from solver.schemes.upwind_nb import NONFINITE, OK, UNSTABLE
 
 M = 3
 
@@ -59,7 +59,7 @@ def tables(dt: float) -> np.ndarray:
     extrapolation of the space fit to the right and left faces, 7, 8 its x-derivative there, 9, 10 the
     coefficients of x and x^2 of the space fit, 11-13 the space-time Gauss rule rule[q, :], 14 the Gauss
     times tau_j."""
-    from . import ader_core, ader_source
+    from solver.schemes import ader_core, ader_source
 
     fit_x, fit_t = ader_source._fits(M)
     x, wq = ader_core.gauss(M)

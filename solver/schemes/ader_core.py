@@ -41,7 +41,7 @@ from math import comb, factorial
 
 import numpy as np
 
-from .reconstruct import derivative, evaluate, per_row
+from solver.schemes.reconstruct import derivative, evaluate, per_row
 
 
 @cache

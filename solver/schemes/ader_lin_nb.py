@@ -43,10 +43,10 @@ from math import comb, factorial
 import numpy as np
 from numba import njit
 
-from .ader3_nb import _lane_sum
-from .ader_nb import coefficients
-from .reconstruct import stencil_matrices
-from .upwind_nb import NONFINITE, OK, UNSTABLE
+from solver.schemes.ader3_nb import _lane_sum
+from solver.schemes.ader_nb import coefficients
+from solver.schemes.reconstruct import stencil_matrices
+from solver.schemes.upwind_nb import NONFINITE, OK, UNSTABLE
 
 #: Orders with generated interior loops (`_source`); ader3 (m = 3, r = 1) runs `ader3_nb`.
 GENERATED = (2, 4, 5)

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .upwind_nb import NONFINITE, OK, UNSTABLE
+from solver.schemes.upwind_nb import NONFINITE, OK, UNSTABLE
 
 #: Placeholders of `flux_update`'s source arguments for a step without sources.
 _NO_S = np.zeros((1, 1, 1, 1))

@@ -1,6 +1,6 @@
 """Sources inside the ADER step: a space-time predictor for v_t = T* w_s + S(v, t), w_t = v_s (issue 6).
 
-The wind and damping accelerations S (`solver.forcing`) are pointwise functions of the velocity
+The wind and damping accelerations S (`solver.model.forcing`) are pointwise functions of the velocity
 Y*_t = v - b t; they have no simple Cauchy-Kovalevskaya form (the aerodynamic coefficients are
 tables), so their time derivatives come from a local Picard iteration of the predictor (the
 standard ADER treatment of stiff-free sources: Toro & Titarev 2002, Dumbser, Enaux & Toro 2008):
@@ -29,8 +29,8 @@ from math import factorial
 
 import numpy as np
 
-from . import ader_core
-from .reconstruct import evaluate, per_row
+from solver.schemes import ader_core
+from solver.schemes.reconstruct import evaluate, per_row
 
 #: source(v, tau) at the Gauss grid: v (rows, cells, q, j), tau (j,) -> (S, power density, loss density),
 #: S of v's shape, the densities summed over rows later.

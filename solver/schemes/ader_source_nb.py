@@ -1,4 +1,4 @@
-"""Compiled (numba) run loops of forced runs (wind and damping; `solver.forcing`): many steps in one call.
+"""Compiled (numba) run loops of forced runs (wind and damping; `solver.model.forcing`): many steps in one call.
 
 - ADER with the sources in the space-time predictor (`ader_source.SourcePredictor` inside
   `ader_core.step`): m Picard passes of the Cauchy-Kovalevskaya predictor with the source's time
@@ -13,7 +13,7 @@ step, the support pulls and the work and damping-loss accumulators, with the sta
 The arithmetic follows the numpy code operation by operation (no fastmath); only the order of some
 sums differs, so results agree with the per-step loop to round-off (tests/test_forced_compiled.py).
 
-Aerodynamics and the RK4 source step: `solver.forcing_nb` (`_force`, `kick`).
+Aerodynamics and the RK4 source step: `solver.model.forcing_nb` (`_force`, `kick`).
 Arrays: ADER averages (rows, n), coefficients (rows, n, m), predictor terms (m, rows, n, m) with the
 time-derivative order first, source values (rows, n, q, j) at space point q and time point j.
 """
@@ -26,10 +26,10 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
-from ..forcing_nb import _force, kick
-from . import upwind_nb
-from .ader_nb import _at_gauss, _pair_integral, coefficients, flux_update
-from .upwind_nb import NONFINITE, OK, UNSTABLE
+from solver.model.forcing_nb import _force, kick
+from solver.schemes import upwind_nb
+from solver.schemes.ader_nb import _at_gauss, _pair_integral, coefficients, flux_update
+from solver.schemes.upwind_nb import NONFINITE, OK, UNSTABLE
 
 
 # -- the ADER step, with or without the sources in the predictor --------------------------------------
@@ -342,7 +342,7 @@ def advance_upwind(v, w, T, n0, n, dt, ds, rate, c_reg, S0, n_tension, limit, n_
 def source_tables(m: int, dt: float) -> tuple:
     """The tables of the source predictor for order m and time step dt (`ader_source`): the fits'
     inverse matrices fit_x[d, q], fit_t[k, j], dt^k, and the space-time Gauss rule rule[q, j]."""
-    from . import ader_core, ader_source
+    from solver.schemes import ader_core, ader_source
 
     fit_x, fit_t = ader_source._fits(m)
     wq = ader_core.gauss(m)[1]

@@ -23,7 +23,7 @@ class CableScheme(ABC):
     #: True: the scheme can carry the wind's and damping's sources (`source_points`/`add_at_points`)
     #: and rows with their own boundary data (`vb_rate`, `tension_spans`).
     supports_forcing: bool = False
-    #: How a forced run applies the sources: "strang" (operator splitting, `solver.forcing.kick`;
+    #: How a forced run applies the sources: "strang" (operator splitting, `solver.model.forcing.kick`;
     #: second order in time) or "predictor" (inside the scheme's step, `step_forced`).
     source_method: str = "strang"
 
@@ -37,7 +37,7 @@ class CableScheme(ABC):
         #: of different lengths it is Lambda, the sum of the tension rows' lengths (a float).
         self.tension_spans: float = n_spans
         #: Boundary data v = vb_rate t* at every span end: 8 mu for the vertical (gravity); a 3-D run
-        #: gives one value per row (shape (rows,)), see `solver.forcing`.
+        #: gives one value per row (shape (rows,)), see `solver.model.forcing`.
         self.vb_rate: float | np.ndarray = 8.0 * mu
         #: Length of every row's span in reference units (span / reference span; 1 for equal spans)
         #: and its cell size; `set_lengths` changes them. A section of unequal spans (MODEL.md
@@ -91,7 +91,7 @@ class CableScheme(ABC):
     def nodes(self) -> tuple[np.ndarray, np.ndarray]:
         """(v, w) at the nodes s_j = j / cells, shape (n_spans, cells + 1) each."""
 
-    # -- sources (wind, damping), applied by operator splitting in `solver.forcing` ----------------
+    # -- sources (wind, damping), applied by operator splitting in `solver.model.forcing` ----------------
     def source_points(self) -> tuple[np.ndarray, np.ndarray]:
         """(v at the scheme's source points, shape (rows, P); weights (P,) of integral_0^1 ds)."""
         raise NotImplementedError(f"scheme {self.name} does not carry sources")
@@ -101,7 +101,7 @@ class CableScheme(ABC):
         raise NotImplementedError(f"scheme {self.name} does not carry sources")
 
     def step_forced(self, T: float, t_star: float, dt_star: float, forcing) -> tuple[float, float]:
-        """A step with the sources of `forcing` (a `solver.forcing.Forcing`) inside it (source_method
+        """A step with the sources of `forcing` (a `solver.model.forcing.Forcing`) inside it (source_method
         "predictor"); returns (work of the dynamic aerodynamic force, damping loss) over the step."""
         raise NotImplementedError(f"scheme {self.name} has no source-coupled step")
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import os
 from functools import cache
 
-from ..errors import InputError
+from solver.errors import InputError
 
 ENV = "GALLOP_KERNELS"
 CHOICES = ("numpy", "numba")

@@ -1,6 +1,6 @@
 """The reference method as a scheme: sine-series Galerkin per span, classical RK4 in time.
 
-The spatial part is `solver.reference.ModalCable` (see `solver/reference.py` for the equations):
+The spatial part is `solver.verification.reference.ModalCable` (see `solver/reference.py` for the equations):
 Y* = P + sum_k z_k sin(k pi s), P = 4 s (s - 1), with K = cells modes per span, exact in space
 up to the K^-3 tail of the kinks that run in from the supports. No grid, no boundary rule: the
 sines vanish at every span end, and the boundary data v = 8 mu t is built into v = Y*_t + 8 mu t.
@@ -21,10 +21,10 @@ import numpy as np
 from scipy.fft import dct, dst
 from scipy.interpolate import CubicSpline
 
-from ..errors import InputError
-from ..reference import ModalCable
-from . import kernels
-from .base import CableScheme
+from solver.errors import InputError
+from solver.schemes import kernels
+from solver.schemes.base import CableScheme
+from solver.verification.reference import ModalCable
 
 #: Gauss-Legendre points per cell for projecting node data on the sines.
 _GAUSS = 8
@@ -56,7 +56,7 @@ class Modal(CableScheme):
         self._nodes: tuple[np.ndarray, np.ndarray] | None = None
         self.kernels = kernels.choice()
         if self.kernels == "numba":
-            from . import modal_nb
+            from solver.schemes import modal_nb
 
             self._nb = modal_nb
 

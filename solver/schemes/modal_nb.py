@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .upwind_nb import NONFINITE, OK, UNSTABLE
+from solver.schemes.upwind_nb import NONFINITE, OK, UNSTABLE
 
 
 @njit(cache=True)

@@ -25,9 +25,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model import w2_segments, wave_speed
-from . import kernels
-from .base import CableScheme
+from solver.model.cable import w2_segments, wave_speed
+from solver.schemes import kernels
+from solver.schemes.base import CableScheme
 
 
 class Upwind(CableScheme):
@@ -44,7 +44,7 @@ class Upwind(CableScheme):
         self.c_reg = np.sqrt(2.0 * mu * self.ds_rows)
         self.kernels = kernels.choice()
         if self.kernels == "numba":
-            from . import upwind_nb
+            from solver.schemes import upwind_nb
 
             self._nb = upwind_nb
             self._w2 = np.empty(n_spans)
@@ -79,7 +79,7 @@ class Upwind(CableScheme):
                        forcing, acc: np.ndarray):  # fmt: skip
         """Compiled forced steps n0 -> n0 + n by Strang splitting (`ader_source_nb.advance_upwind`);
         acc = [work, loss] accumulated in place. Returns as `advance`."""
-        from . import ader_source_nb
+        from solver.schemes import ader_source_nb
 
         Ts, first = np.empty(n), np.full(max(n_pull - 1, 0), -1, dtype=np.int64)
         done, status = ader_source_nb.advance_upwind(

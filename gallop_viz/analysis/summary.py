@@ -1,0 +1,135 @@
+"""The end-of-run summary: a Sink that watches frames plus the solver's step-resolved stats."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gallop_viz.analysis.galloping import GallopingSink
+from gallop_viz.sinks.base import Sink
+from solver import Frame, RunInfo, RunStats
+from solver.model.statics import static_Y
+
+
+class SummarySink(Sink):
+    """Collects geometric extremes from the frames; tension extremes and slack come from the
+    solver's per-step statistics."""
+
+    def begin(self, info: RunInfo) -> None:
+        self.info = info
+        n = info.cells_per_span
+        s = np.linspace(0.0, 1.0, n + 1)
+        sags = np.asarray(info.span_sags_m or (info.sag_m,) * info.n_spans, dtype=float)
+        self.z_static = sags[:, None] * static_Y(s)[None, :]  # static shape of every span [m] (Y0* eps L = D)
+        self.z_min = math.inf
+        self.z_max = -math.inf
+        self.up = 0.0  # largest displacement above the static shape [m]
+        self.down = 0.0
+        self.swing = 0.0
+        self.first: Frame | None = None
+        self.last: Frame | None = None
+        self.frames = 0
+        self.galloping = GallopingSink()
+        self.galloping.begin(info)
+
+    def write(self, f: Frame) -> None:
+        z = f.cable_xyz[..., 2]
+        self.z_min = min(self.z_min, float(z.min()))
+        self.z_max = max(self.z_max, float(z.max()))
+        d = z - self.z_static
+        self.up = max(self.up, float(d.max()))
+        self.down = max(self.down, float(-d.min()))
+        if f.string_swing_deg.size:
+            self.swing = max(self.swing, float(np.abs(f.string_swing_deg).max()))
+        if self.first is None:
+            self.first = f
+        self.last = f
+        self.frames += 1
+        self.galloping.write(f)
+
+    def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
+        self.stats = stats
+        self.error = error
+
+    def energy_drift(self) -> tuple[float, float, float]:
+        """(the energy balance's residual E_end - E_0 - W_in + D_loss [J] (W_in: work of the wind,
+        D_loss: energy taken by damping; both 0 without them), the same relative to |E_0|, and as a
+        fraction of the motion's energy E_0 - E_static - nan when the run starts at rest)."""
+        d = self.last.energy_J - self.first.energy_J - self.work_in_J() + self.damping_loss_J()
+        motion = self.first.energy_J - self.info.static_energy_J
+        rel_motion = d / motion if abs(motion) > 1e-9 * abs(self.info.static_energy_J) else math.nan
+        return d, d / abs(self.first.energy_J), rel_motion
+
+    def work_in_J(self) -> float:
+        return float(getattr(self.last, "work_in_J", 0.0)) - float(getattr(self.first, "work_in_J", 0.0))
+
+    def damping_loss_J(self) -> float:
+        return float(getattr(self.last, "damping_loss_J", 0.0)) - float(getattr(self.first, "damping_loss_J", 0.0))
+
+    def _tension_lines(self) -> list[str]:
+        info, st = self.info, self.stats
+        if not info.sections:
+            T_ref = info.T_ref_N
+            return [
+                f"tension      static {info.static_tension_N:.1f} N{self._wind_static()}, "
+                f"min {max(st.tension_min_star, 0) * T_ref:.1f} N, "
+                f"peak {st.tension_max_star * T_ref:.1f} N ({st.tension_max_star / info.mu:.3f} x static)"
+            ]
+        out = []
+        for k, sec in enumerate(info.sections):
+            lo, hi = st.section_tension_min_N[k], st.section_tension_max_N[k]
+            wind = f" (under the mean wind {sec.static_tension_wind_N:.1f} N)" if sec.static_tension_wind_N else ""
+            spans = ", ".join(f"{x:g}" for x in sec.spans_m)
+            out.append(
+                f"section {k + 1:<4d} spans {sec.first_span + 1}-{sec.first_span + sec.n_spans} ({spans} m, ruling "
+                f"{sec.ruling_span_m:.1f} m): static {sec.static_tension_N:.1f} N{wind}, min {max(lo, 0.0):.1f} N, "
+                f"peak {hi:.1f} N ({hi / sec.static_tension_N:.3f} x static)"
+            )
+        return out
+
+    def _wind_static(self) -> str:
+        t = getattr(self.info, "static_tension_wind_N", 0.0)
+        return f" (under the mean wind {t:.1f} N)" if t > 0.0 else ""
+
+    def lines(self) -> list[str]:
+        info, st = self.info, self.stats
+        to_s = 1.0 / info.omega_ref
+        out = [
+            f"scenario     {info.scenario_name}: {info.description}",
+            f"numerics     {info.scheme}, {info.cells_per_span} cells/span, dt = {info.dt_s:.4g} s "
+            f"(dt* = {info.dt_star:.3g}), {st.steps} steps to t = {st.t_star * to_s:.4g} s, "
+            f"c dt/ds <= {info.cfl_max:.3f}",
+            *self._tension_lines(),
+            f"displacement largest up {self.up:.3f} m, down {self.down:.3f} m from the static shape; "
+            f"cable between z = {self.z_min:.3f} m and {self.z_max:.3f} m",
+        ]
+        if info.n_spans > 1:
+            out.append(f"strings      largest swing {self.swing:.3f} deg (string length {info.string_length_m:g} m)")
+        n_sl = len(st.slack_intervals_star)
+        if n_sl:
+            first = st.slack_intervals_star[0][0] * to_s
+            out.append(
+                f"slack        {st.slack_time_star * to_s:.3f} s in {n_sl} interval(s), first at t = {first:.3f} s"
+            )
+        else:
+            out.append("slack        none")
+        d, rel, rel_motion = self.energy_drift()
+        motion_txt = "" if math.isnan(rel_motion) else f", {100 * rel_motion:+.1f}% of the motion's energy"
+        work, loss = self.work_in_J(), self.damping_loss_J()
+        balance = "" if work == 0 and loss == 0 else f"; E - E0 - work in {work:.6g} J + damping loss {loss:.6g} J"
+        e0 = abs(self.first.energy_J)
+        out.append(f"energy       drift {d:+.4g} J ({rel:+.3e} of |E0| = {e0:.6g} J{motion_txt}){balance}")
+        out[4:4] = self.galloping.lines(st)
+        warn = []
+        if st.unloaded_events:
+            ev = ", ".join(f"support {k} at t = {t * to_s:.3f} s" for t, k in st.unloaded_events)
+            warn.append(f"suspension string unloaded (cable pushes the clamp up): {ev}")
+        if self.z_max > 1e-6:
+            warn.append(f"cable rises {self.z_max:.2f} m above its supports (large amplitude, first-order model)")
+        if self.swing >= 90.0 - 1e-9:
+            warn.append("string swing reached the string length (|delta| >= a)")
+        for w in warn:
+            out.append(f"outside model {w}")
+        out.append(f"wall time    {st.wall_s:.2f} s (solver {st.solver_wall_s:.2f} s), {self.frames} frames")
+        return out

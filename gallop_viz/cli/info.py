@@ -1,0 +1,86 @@
+"""`gallop info FILE.mcap [--scenario]`: what a recording holds (a COMMAND_MODULES plugin)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from gallop_viz.recording.reader import Recording, open_recording
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "info",
+        help="describe a recording (scenario, duration, frames, channels, complete or not)",
+        description="Print what an MCAP recording holds: scenario and numerics, duration, frames, "
+        "channels, peak tension, versions, and whether the file is complete, interrupted, failed "
+        "or truncated. With --scenario print only the scenario TOML (enough to re-run it).",
+    )
+    p.add_argument("file", help="a .mcap recording made by `gallop run --mcap`")
+    p.add_argument("--scenario", action="store_true", help="print the recorded scenario as TOML and nothing else")
+    p.set_defaults(func=cmd_info)
+
+
+def describe(rec: Recording) -> list[str]:
+    """The lines `gallop info` prints."""
+    info, rm = rec.info, rec.recording_meta
+    size_mb = rec.path.stat().st_size / 1e6
+    versions = json.loads(rm.get("versions", "{}"))
+    t = rec.t_s
+    out = [
+        f"file         {rec.path} ({size_mb:.2f} MB, {rm.get('format')} format {rec.format_version}, "
+        f"written {rm.get('created_utc', '?')} by gallop {versions.get('gallop', '?')})",
+        f"status       {rec.describe_end()}",
+        f"scenario     {info.scenario_name}: {info.description}",
+        f"source       {info.scenario_source or '?'}; overrides {rec.run_meta.get('overrides', '{}')}",
+        *_line_lines(info),
+        f"numerics     {info.scheme}, {info.cells_per_span} cells/span, dt = {info.dt_s:.4g} s "
+        f"(dt* = {info.dt_star:.3g}), {info.n_steps} steps planned to t = {info.t_end_s:.4g} s",
+    ]
+    if len(t):
+        T = rec.tension_N
+        k = int(T.argmax())
+        out.append(
+            f"frames       {len(t)} from t = {t[0]:.4g} s to {t[-1]:.4g} s "
+            f"({100 * t[-1] / info.t_end_s:.0f}% of the planned run); "
+            f"{len(rec.geometry_times_ns)} with geometry (every {rec.run_meta.get('geometry_every', '?')})"
+        )
+        out.append(f"tension      peak {T[k]:.1f} N at t = {t[k]:.4g} s, min {T.min():.1f} N (logged frames)")
+    else:
+        out.append("frames       none")
+    for c in rec.channels.values():
+        out.append(f"channel      {c.topic:18s} {c.schema or '(no schema)'} [{c.encoding}], {c.messages} messages")
+    if versions:
+        out.append("versions     " + ", ".join(f"{k} {v}" for k, v in versions.items()))
+    return out
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    rec = open_recording(args.file)
+    if args.scenario:
+        text = rec.scenario_toml
+        if text is None:
+            from solver.errors import InputError
+
+            raise InputError(f"{rec.path}: the recording holds no scenario TOML (it was written without one)")
+        print(text, end="")
+        return 0
+    print("\n".join(describe(rec)))
+    return 0
+
+
+def _line_lines(info) -> list[str]:
+    if not info.sections:
+        return [
+            f"line         {info.n_spans} span(s) of {info.span_m:g} m, sag {info.sag_m:g} m, "
+            f"strings {info.string_length_m:g} m, static tension {info.static_tension_N:.1f} N"
+        ]
+    n = len(info.sections)
+    out = [f"line         {info.n_spans} spans in {n} tension sections, strings {info.string_length_m:g} m"]
+    for k, sec in enumerate(info.sections):
+        spans = ", ".join(f"{x:g}" for x in sec.spans_m)
+        out.append(
+            f"section {k + 1:<4d} spans {sec.first_span + 1}-{sec.first_span + sec.n_spans} ({spans} m), ruling "
+            f"{sec.ruling_span_m:.1f} m, sag {sec.sag_m:.3g} m, static tension {sec.static_tension_N:.1f} N"
+        )
+    return out

@@ -1,0 +1,212 @@
+"""The `gallop` command line.
+
+    gallop run SCENARIO [--scheme NAME] [--cells-per-span N] [--cfl X | --dt SECONDS]
+                        [--t-end SECONDS] [--every N|Ts] [--csv PATH]
+    gallop scenarios
+
+Errors that the user can fix print one line `gallop: error: ...` and exit with status 2
+(bad input) or 1 (the run failed); nothing already written is lost.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import signal
+import sys
+import time
+from collections.abc import Sequence
+
+from gallop_viz.analysis.summary import SummarySink
+from gallop_viz.cli.argtypes import finite_float, int_at_least
+from gallop_viz.cli.progress import Progress
+from gallop_viz.sinks.base import CsvSink, Sink, run_to_sinks
+from solver import GallopError, InputError, Simulation, load_scenario, schemes, shipped_names
+from solver.errors import StabilityError
+
+
+def parse_every(text: str) -> dict:
+    """'10' -> every 10 steps; '0.05s' -> every 0.05 s of simulated time."""
+    t = text.strip()
+    try:
+        if t.endswith("s"):
+            value = float(t[:-1])
+            if not value > 0:
+                raise ValueError
+            return {"every_s": value}
+        value = int(t)
+        if value < 1:
+            raise ValueError
+        return {"every_steps": value}
+    except ValueError:
+        raise InputError(
+            f"--every must be a step count >= 1 (e.g. 10) or seconds > 0 (e.g. 0.05s), got {text!r}"
+        ) from None
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with the project's one-line error format and exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        sys.stderr.write(f"gallop: error: {message}\n")
+        raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = Parser(
+        prog="gallop",
+        description="Simulate galloping of multi-span overhead transmission lines (the thesis's "
+        "reduced sagging-cable model). All user-facing numbers are SI: metres, newtons, seconds.",
+    )
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+    sub.required = True
+
+    r = sub.add_parser(
+        "run",
+        help="simulate a scenario and print a summary",
+        description="Simulate a scenario (a shipped name from `gallop scenarios` or a .toml path) "
+        "and print a summary: static and peak tension [N], displacements [m], string swing [deg], "
+        "slack time [s], energy drift [J] and wall time.",
+    )
+    r.add_argument("scenario", help="shipped scenario name (see `gallop scenarios`) or path to a .toml file")
+    r.add_argument("--scheme", choices=schemes.names(), help="numerical scheme (default: the scenario's)")
+    r.add_argument(
+        "--cells-per-span", type=int_at_least("--cells-per-span", 4), metavar="N", help="grid cells per span (ds = 1/N)"
+    )
+    step = r.add_mutually_exclusive_group()
+    step.add_argument(
+        "--cfl",
+        type=finite_float("--cfl"),
+        metavar="X",
+        help="time step as c dt/ds at the largest tension the energy allows",
+    )
+    step.add_argument("--dt", type=finite_float("--dt"), metavar="SECONDS", help="explicit time step [s]")
+    r.add_argument("--t-end", type=finite_float("--t-end"), metavar="SECONDS", help="simulated end time [s]")
+    r.add_argument("--every", metavar="N|Ts", help="output cadence: every N steps, or every T seconds (e.g. 0.05s)")
+    r.add_argument("--csv", metavar="PATH", help="write one row per frame (t_s,t_star,tension_N,energy,slack,...)")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.set_defaults(func=cmd_run)
+    for mod in _plugins(RUN_OPTION_MODULES):
+        mod.add_run_arguments(r)
+
+    sc = sub.add_parser(
+        "scenarios",
+        help="list the scenarios that ship with gallop",
+        description="List the shipped scenarios, one line each.",
+    )
+    sc.set_defaults(func=cmd_scenarios)
+    for mod in _plugins(COMMAND_MODULES):
+        mod.register(sub)
+    return p
+
+
+#: Modules that add options to `gallop run` and turn them into sinks: each has
+#: `add_run_arguments(parser)` and `make_sinks(args, info) -> list[Sink]`, and may have
+#: `before_run(args)`, called first (to start helper processes early), and `after_run(args)`,
+#: called once the summary is printed (live viewers wait there for Ctrl-C).
+RUN_OPTION_MODULES: list[str] = ["gallop_viz.cli.record", "gallop_viz.cli.live", "gallop_viz.analysis.galloping"]
+#: Modules that add subcommands: each has `register(subparsers)`, setting `func` on its parser
+#: (a function `(args) -> int` exit status).
+COMMAND_MODULES: list[str] = [
+    "gallop_viz.cli.replay",
+    "gallop_viz.cli.info",
+    "gallop_viz.cli.compare",
+    "gallop_viz.cli.verify",
+    "gallop_viz.cli.sweep",
+]
+
+
+def _plugins(names: list[str]):
+    return [importlib.import_module(n) for n in names]
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    for name in shipped_names():
+        sc = load_scenario(name)
+        print(f"{name:16s} {sc.description}")
+    return 0
+
+
+def run_overrides(args: argparse.Namespace) -> dict:
+    """The scenario overrides that `gallop run`'s options ask for (None values left out)."""
+    out = dict(scheme=args.scheme, cells_per_span=args.cells_per_span, cfl=args.cfl, dt_s=args.dt, t_end_s=args.t_end)
+    if args.every is not None:
+        out.update(parse_every(args.every))
+    return {k: v for k, v in out.items() if v is not None}
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    start = time.perf_counter()
+    for mod in _plugins(RUN_OPTION_MODULES):
+        if hasattr(mod, "before_run"):
+            mod.before_run(args)
+    scenario = load_scenario(args.scenario).with_overrides(**run_overrides(args))
+    sim = Simulation(scenario)
+    info = sim.info()
+    summary = SummarySink()
+    sinks: list[Sink] = [summary]
+    if args.csv:
+        sinks.append(CsvSink(args.csv))
+    for mod in _plugins(RUN_OPTION_MODULES):
+        sinks.extend(mod.make_sinks(args, info))
+    progress = Progress(sim.n_steps, enabled=not args.no_progress and sys.stderr.isatty())
+    failure: GallopError | None = None
+    interrupted = False
+    try:
+        for frame in run_to_sinks(info, sim.frames(), sinks, sim.stats):
+            progress.update(frame.step, frame.t_s, frame.tension_N)
+    except GallopError as exc:  # the solver's (non-finite values, instability) or a sink's (a worker died)
+        if summary.last is None:
+            raise
+        failure = exc
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        progress.close()
+    for sink in sinks:  # files finished beside the run (the Rerun worker's .rrd), complete before we go on
+        try:
+            sink.wait()
+        except GallopError as exc:
+            if summary.last is None:
+                raise
+            failure = failure or exc
+        except KeyboardInterrupt:  # the worker still closes its file; the exit waits for it
+            interrupted = True
+            break
+    sim.stats.wall_s = time.perf_counter() - start
+    try:
+        if summary.frames:
+            print("\n".join(summary.lines()))
+        if args.csv:
+            print(f"csv          {args.csv} ({summary.frames} rows)")
+    finally:
+        for mod in _plugins(RUN_OPTION_MODULES):
+            if hasattr(mod, "after_run"):
+                mod.after_run(args)
+    if failure is not None:
+        sys.stderr.write(f"gallop: error: {failure} (frames up to t = {summary.last.t_s:.4g} s were written)\n")
+        return 1
+    if interrupted:
+        sys.stderr.write("gallop: interrupted; frames written so far are kept\n")
+        return 130
+    return 0
+
+
+def _sigterm(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    # SIGTERM ends a run like Ctrl-C: sinks close their files properly.
+    signal.signal(signal.SIGTERM, _sigterm)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except GallopError as exc:
+        sys.stderr.write(f"gallop: error: {exc}\n")
+        return 2 if isinstance(exc, InputError) or isinstance(exc, StabilityError) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,113 @@
+"""`gallop sweep SPEC.toml [--output DIR] [--workers N | --scheduler ADDRESS] [--retry-errors]`
+(a COMMAND_MODULES plugin). The spec format is in `gallop_viz.sweep.spec`.
+
+Exit status: 0 every case ran (a case that failed is a result: its row says why), 1 cases were lost
+by the executor (run again to retry them), 2 bad input (a malformed spec), 130 interrupted (run the
+same command again to resume: finished cases are not re-run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from gallop_viz.sweep.run import default_workers, executor_address, run_sweep
+from gallop_viz.sweep.spec import load_spec
+
+#: Failed cases listed by name at the end (the table has them all).
+MAX_LISTED = 10
+
+
+def _workers(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--workers must be an integer >= 1, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"--workers must be an integer >= 1, got {n}")
+    return n
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "sweep",
+        help="run a grid or random sample of scenario parameters; one row per case (Parquet, CSV, PNG)",
+        description="Run every case of a sweep spec (a base scenario, overrides and swept dotted keys such as "
+        "wind.speed_m_s with a grid or a random sample) on the local cores or a Dask cluster. Writes "
+        "OUTPUT/results.parquet and results.csv (inputs, status, peak and minimum tension [N], amplitudes [m], "
+        "slack and onset time [s], energy balance, wall time) and summary.png. Resumable: finished cases "
+        "(by a hash of their inputs) are kept in OUTPUT/cases/ and not run again.",
+    )
+    p.add_argument("spec", help="sweep spec (.toml)")
+    p.add_argument("--output", metavar="DIR", help="result folder (default: the spec's output)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers",
+        type=_workers,
+        metavar="N",
+        help=f"local worker processes (default: all cores, {default_workers()})",
+    )
+    where.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://127.0.0.1:8786")
+    p.add_argument("--retry-errors", action="store_true", help="run again the cases that failed before")
+    p.add_argument("--no-plot", action="store_true", help="write no summary.png")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    spec = load_spec(args.spec, output=args.output)
+    where = executor_address(spec, args.workers, args.scheduler)
+    workers = args.workers or default_workers()
+    print(f"sweep        {spec.n_cases} cases of {spec.base_name} over {', '.join(spec.parameters)}")
+    print(
+        f"executor     {'Dask cluster ' + where if where else f'{workers} local worker(s)'}; results in {spec.output}"
+    )
+    bar = None
+
+    def on_start(to_run: int, done: int) -> None:
+        nonlocal bar
+        if not args.no_progress and sys.stderr.isatty() and to_run:
+            from tqdm import tqdm
+
+            bar = tqdm(total=to_run + done, initial=done, unit="case", dynamic_ncols=True, leave=False)
+
+    def on_row(case, row) -> None:
+        if bar is not None:
+            bar.update(1)
+            if row is not None and row.get("status") == "error":
+                bar.set_postfix_str(f"case {case.index} failed", refresh=False)
+
+    try:
+        result = run_sweep(
+            spec,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            retry_errors=args.retry_errors,
+            on_row=on_row,
+            plot=not args.no_plot,
+            on_start=on_start,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+    total = len(result.cases)
+    print(
+        f"cases        {result.n_ok} ok, {result.n_error} failed, {total - result.n_ok - result.n_error} not run "
+        f"(this run: {result.ran} ran, {result.skipped} already done) in {result.wall_s:.2f} s"
+    )
+    failed = [c for c in result.cases if result.rows.get(c.case_id, {}).get("status") == "error"]
+    for c in failed[:MAX_LISTED]:
+        values = ", ".join(f"{k} = {v}" for k, v in c.values.items())
+        print(f"failed       case {c.index} ({values}): {result.rows[c.case_id]['error']}")
+    if len(failed) > MAX_LISTED:
+        print(f"failed       ... and {len(failed) - MAX_LISTED} more (status and error columns of results.csv)")
+    for path in result.files:
+        print(f"wrote        {path}")
+    if result.lost:
+        for case, why in result.lost:
+            sys.stderr.write(f"gallop: error: case {case.index} was lost by the executor: {why}\n")
+        return 1
+    if result.interrupted:
+        sys.stderr.write("gallop: interrupted; finished cases are kept, run the same command again to resume\n")
+        return 130
+    return 0

@@ -1,0 +1,1 @@
+"""gallop_viz.recording."""

@@ -1,0 +1,358 @@
+"""Read a gallop MCAP recording back: its RunInfo, its scalars, and a stream of solver Frames.
+
+    rec = open_recording("run.mcap")       # one pass: metadata, scalars, counts; says if truncated
+    rec.info, rec.status, rec.t_s, rec.tension_N
+    for frame in rec.frames(): ...           # a second, streaming pass; Frames as the solver made them
+
+The file is read sequentially (MCAP StreamReader), so a file cut off by a kill or a crash yields
+every record up to its last complete chunk; `rec.truncated` then says so. Every problem is an
+InputError naming the file: missing, empty, not MCAP, an MCAP file that is not a gallop recording,
+or a recording from a newer format version.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from mcap.exceptions import McapError
+from mcap.records import Channel, Footer, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+
+from gallop_viz.recording import format as fmt
+from gallop_viz.recording import scalars as mcap_scalars
+from solver import Frame, RunInfo, RunStats
+from solver.errors import InputError
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+@dataclass
+class ChannelCount:
+    topic: str
+    schema: str
+    encoding: str
+    messages: int = 0
+
+
+@dataclass
+class Recording:
+    """What a recording holds. Scalar series are numpy arrays, one entry per frame."""
+
+    path: Path
+    recording_meta: dict[str, str]
+    run_meta: dict[str, str]
+    end_meta: dict[str, str] | None
+    info: RunInfo
+    truncated: bool
+    problem: str
+    channels: dict[str, ChannelCount]
+    scalars: list[dict[str, Any]] = field(repr=False)
+    geometry_times_ns: list[int] = field(repr=False)
+
+    @property
+    def format_version(self) -> int:
+        return int(self.recording_meta.get("format_version", "0"))
+
+    @property
+    def status(self) -> str:
+        """complete | interrupted | failed (the writer said so) | truncated (the writer never closed)."""
+        if self.end_meta is not None:
+            return self.end_meta.get("status", "complete")
+        return "truncated"
+
+    @property
+    def complete(self) -> bool:
+        return self.status == "complete" and not self.truncated
+
+    @property
+    def scenario_toml(self) -> str | None:
+        return self.run_meta.get("scenario_toml")
+
+    def series(self, key: str) -> np.ndarray:
+        return np.array([m[key] for m in self.scalars], dtype=float)
+
+    @property
+    def t_s(self) -> np.ndarray:
+        return self.series("t_s")
+
+    @property
+    def tension_N(self) -> np.ndarray:
+        return self.series("tension_N")
+
+    def stats(self) -> RunStats:
+        """The solver's step-resolved statistics when the writer closed the file, otherwise the
+        same quantities from the recorded frames (frame-resolved)."""
+        raw = json.loads(self.end_meta.get("stats", "{}")) if self.end_meta else {}
+        names = RunStats.__dataclass_fields__
+        if raw:
+            return RunStats(**{k: v for k, v in raw.items() if k in names})
+        st = RunStats()
+        if self.scalars:
+            T = self.series("tension_star")
+            st.steps, st.t_star = int(self.scalars[-1]["step"]), float(self.scalars[-1]["t_star"])
+            st.tension_min_star, st.tension_max_star = float(T.min()), float(T.max())
+        return st
+
+    def frames(self) -> Iterator[Frame]:
+        """Every recorded frame in order. A frame whose geometry was decimated away carries the
+        geometry of the latest frame before it that has one (replay holds the shape)."""
+        geo: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        n_spans = self.info.n_spans
+        empty = np.zeros((0, 3))
+        pending: Frame | None = None  # held back one message: the last frame's geometry comes after it
+        for topic, log_time, payload in _messages(self.path, {fmt.TOPIC_GEOMETRY, fmt.TOPIC_SCALARS}):
+            if topic == fmt.TOPIC_GEOMETRY:
+                geo = _decode_geometry(payload, n_spans, empty)
+                if pending is not None and fmt.t_ns(pending.t_s) == log_time:
+                    pending = dataclasses.replace(
+                        pending, cable_xyz=geo[0], string_pivot_xyz=geo[1], string_end_xyz=geo[2]
+                    )
+                continue
+            if pending is not None:
+                yield pending
+                pending = None
+            if geo is None:
+                continue  # no geometry yet (cannot happen with files this writer made)
+            pending = _frame(_scalars_payload(payload), geo)
+        if pending is not None:
+            yield pending
+
+    def geometry(self) -> tuple[np.ndarray, np.ndarray]:
+        """(times [s] (k,), cable positions (k, N, M + 1, 3) [m]) of the frames that carry geometry."""
+        times, cables = [], []
+        for _, log_time, payload in _messages(self.path, {fmt.TOPIC_GEOMETRY}):
+            cable, _, _ = _decode_geometry(payload, self.info.n_spans, np.zeros((0, 3)))
+            times.append(log_time * 1e-9)
+            cables.append(cable)
+        return np.array(times), np.array(cables)
+
+    def describe_end(self) -> str:
+        """One line: how the recording ends."""
+        last = f"t = {self.scalars[-1]['t_s']:.4g} s" if self.scalars else "no frame"
+        if self.truncated:
+            return f"truncated: the writer never closed the file ({self.problem}); data up to {last} recovered"
+        if self.status == "complete":
+            return f"complete, ends at {last}"
+        return f"{self.status} at {last}: {self.end_meta.get('error', '')}"
+
+
+# -- reading ------------------------------------------------------------------------------------
+#: Frame fields a recording may lack (older files, or a Frame without them): read as 0.
+OPTIONAL_SCALARS = ("work_in_J", "damping_loss_J")
+
+
+def _frame(m: dict[str, Any], geo: tuple[np.ndarray, np.ndarray, np.ndarray]) -> Frame:
+    cable, pivots, ends = geo
+    names = Frame.__dataclass_fields__
+    extra = {k: float(m.get(k, 0.0)) for k in OPTIONAL_SCALARS if k in names}
+    for k in ("section_tension_N", "section_tension_star"):  # lines of several tension sections
+        if k in m:
+            extra[k] = np.asarray(m[k], dtype=float)
+    return Frame(
+        step=int(m["step"]),
+        t_s=float(m["t_s"]),
+        t_star=float(m["t_star"]),
+        tension_N=float(m["tension_N"]),
+        tension_star=float(m["tension_star"]),
+        energy_J=float(m["energy_J"]),
+        energy_star=float(m["energy_star"]),
+        slack=bool(m["slack"]),
+        cable_xyz=cable,
+        string_pivot_xyz=pivots,
+        string_end_xyz=ends,
+        string_swing_deg=np.asarray(m.get("string_swing_deg", []), dtype=float),
+        support_pull_N=np.asarray(m.get("support_pull_N", []), dtype=float),
+        y_drift_star=float(m.get("y_drift_star", math.nan)),
+        **extra,
+    )
+
+
+def _scalars(encoding: str, schema: Schema | None, data: bytes) -> dict[str, Any]:
+    """A /gallop/scalars message as a dict: protobuf (format 2) or JSON (format 1)."""
+    if encoding == "protobuf" and schema is not None:
+        return mcap_scalars.to_dict(_message_class(schema).FromString(data))
+    return json.loads(data)
+
+
+def _scalars_payload(payload: Any) -> dict[str, Any]:
+    """`_messages`' payload of a scalars message as a dict."""
+    if isinstance(payload, tuple):
+        cls, data = payload
+        return mcap_scalars.to_dict(cls.FromString(data))
+    return json.loads(payload)
+
+
+_DECODERS: dict[bytes, Any] = {}
+
+
+def _message_class(schema: Schema):
+    """Message class of a protobuf schema, built from the file's own FileDescriptorSet."""
+    key = schema.data
+    if key not in _DECODERS:
+        fds = descriptor_pb2.FileDescriptorSet.FromString(schema.data)
+        pool = descriptor_pool.DescriptorPool()
+        for fd in fds.file:
+            pool.Add(fd)
+        _DECODERS[key] = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+    return _DECODERS[key]
+
+
+def _decode_geometry(payload: tuple[Any, bytes], n_spans: int, empty: np.ndarray):
+    cls, data = payload
+    msg = cls.FromString(data)
+    spans: dict[int, np.ndarray] = {}
+    pivots, ends = empty, empty
+    for ent in msg.entities:
+        pts = np.array([(p.x, p.y, p.z) for p in ent.lines[0].points], dtype=float).reshape(-1, 3)
+        if ent.id.startswith("cable/span_"):
+            spans[int(ent.id.rsplit("_", 1)[1])] = pts
+        elif ent.id == "strings":
+            pivots, ends = pts[0::2].copy(), pts[1::2].copy()
+    cable = np.stack([spans[k + 1] for k in range(n_spans)])
+    return cable, pivots, ends
+
+
+def _check_file(path: Path) -> None:
+    if not path.exists():
+        raise InputError(f"{path}: no such file")
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory, not a recording")
+    size = path.stat().st_size
+    if size == 0:
+        raise InputError(f"{path}: empty file (0 bytes), not a recording")
+    with path.open("rb") as fh:
+        head = fh.read(8)
+    if len(head) < 8 and head == MCAP_MAGIC[: len(head)]:
+        raise InputError(f"{path}: truncated before the recording header was written ({size} bytes); nothing to read")
+    if head != MCAP_MAGIC:
+        raise InputError(f"{path}: not an MCAP file (it does not start with the MCAP magic bytes)")
+
+
+def _records(path: Path, state: dict) -> Iterator[Any]:
+    """Records in file order; stops quietly at a cut-off end and notes it in `state`."""
+    with path.open("rb") as fh:
+        try:
+            for rec in StreamReader(fh, validate_crcs=True).records:
+                if isinstance(rec, Footer):
+                    state["footer"] = True
+                yield rec
+        except (McapError, EOFError, ValueError, OSError) as exc:  # a cut-off or damaged tail
+            state["problem"] = str(exc) or type(exc).__name__
+        except Exception as exc:  # struct.error and friends from a partial record  # noqa: BLE001
+            state["problem"] = f"{type(exc).__name__}: {exc}"
+
+
+def _messages(path: Path, topics: set[str]) -> Iterator[tuple[str, int, Any]]:
+    """(topic, log_time, payload) of messages on `topics`; protobuf payloads come with their class."""
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    for rec in _records(path, {}):
+        if isinstance(rec, Schema):
+            schemas[rec.id] = rec
+        elif isinstance(rec, Channel):
+            channels[rec.id] = rec
+        elif isinstance(rec, Message):
+            ch = channels.get(rec.channel_id)
+            if ch is None or ch.topic not in topics:
+                continue
+            if ch.message_encoding == "protobuf":
+                yield ch.topic, rec.log_time, (_message_class(schemas[ch.schema_id]), rec.data)
+            else:
+                yield ch.topic, rec.log_time, rec.data
+
+
+def open_recording(path: str | Path) -> Recording:
+    """Read a recording's metadata and scalars (one pass); raise InputError on anything unusable."""
+    path = Path(path)
+    _check_file(path)
+    state: dict[str, Any] = {"footer": False, "problem": ""}
+    meta: dict[str, dict[str, str]] = {}
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, ChannelCount] = {}
+    topic_of: dict[int, str] = {}
+    schema_of: dict[int, Schema | None] = {}
+    scalars: list[dict[str, Any]] = []
+    geometry_times: list[int] = []
+    n_records = 0
+    for rec in _records(path, state):
+        n_records += 1
+        if isinstance(rec, Metadata):
+            meta.setdefault(rec.name, dict(rec.metadata))
+            if rec.name == fmt.META_RECORDING:
+                _check_version(path, rec.metadata)
+        elif isinstance(rec, Schema):
+            schemas[rec.id] = rec
+        elif isinstance(rec, Channel):
+            if rec.id not in channels:
+                sname = schemas[rec.schema_id].name if rec.schema_id in schemas else ""
+                channels[rec.id] = ChannelCount(rec.topic, sname, rec.message_encoding)
+                schema_of[rec.id] = schemas.get(rec.schema_id)
+                topic_of[rec.id] = rec.topic
+                if rec.topic == fmt.TOPIC_SCALARS and fmt.META_RECORDING in meta:
+                    _check_scalars_schema(path, sname)
+        elif isinstance(rec, Message):
+            ch = channels.get(rec.channel_id)
+            if ch is None:
+                continue
+            ch.messages += 1
+            if ch.topic == fmt.TOPIC_SCALARS:
+                scalars.append(_scalars(ch.encoding, schema_of[rec.channel_id], rec.data))
+            elif ch.topic == fmt.TOPIC_GEOMETRY:
+                geometry_times.append(rec.log_time)
+    truncated = not state["footer"]
+    if n_records == 0 and state["problem"]:  # the magic bytes were right (checked above)
+        raise InputError(f"{path}: truncated before the recording header was written ({state['problem']})")
+    if fmt.META_RECORDING not in meta or fmt.META_RUN not in meta:
+        if truncated and not channels:
+            raise InputError(f"{path}: truncated before the recording header was written; nothing to read")
+        topics = ", ".join(sorted({c.topic for c in channels.values()})) or "none"
+        raise InputError(f"{path}: an MCAP file but not a gallop recording (no gallop metadata; topics: {topics})")
+    run = meta[fmt.META_RUN]
+    try:
+        info = fmt.run_info_from_json(run["run_info"], run["geometry"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise InputError(f"{path}: damaged gallop.run metadata (missing or bad {exc})") from None
+    return Recording(
+        path=path,
+        recording_meta=meta[fmt.META_RECORDING],
+        run_meta=run,
+        end_meta=meta.get(fmt.META_END),
+        info=info,
+        truncated=truncated,
+        problem=state["problem"] or ("no MCAP footer" if truncated else ""),
+        channels={c.topic: c for c in channels.values()},
+        scalars=scalars,
+        geometry_times_ns=geometry_times,
+    )
+
+
+def _check_version(path: Path, meta: dict[str, str]) -> None:
+    if meta.get("format") != fmt.FORMAT:
+        raise InputError(f"{path}: gallop.recording metadata names format {meta.get('format')!r}, not {fmt.FORMAT}")
+    try:
+        version = int(meta.get("format_version", ""))
+    except ValueError:
+        raise InputError(f"{path}: bad format_version {meta.get('format_version')!r} in gallop.recording") from None
+    if version > fmt.FORMAT_VERSION:
+        raise InputError(
+            f"{path}: recording format version {version} is newer than this gallop reads "
+            f"(up to {fmt.FORMAT_VERSION}); upgrade gallop to read it"
+        )
+
+
+def _check_scalars_schema(path: Path, name: str) -> None:
+    version = fmt.scalars_schema_version(name)
+    if version is None:
+        raise InputError(f"{path}: channel {fmt.TOPIC_SCALARS} has schema {name!r}, expected {fmt.SCALARS_SCHEMA_NAME}")
+    if version > fmt.FORMAT_VERSION:
+        raise InputError(
+            f"{path}: scalars schema {name} is newer than this gallop reads ({fmt.SCALARS_SCHEMA_NAME}); upgrade gallop"
+        )

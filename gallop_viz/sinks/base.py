@@ -1,0 +1,223 @@
+"""Sinks consume a run: `begin(info)` once, `write(frame)` per frame, `end(stats)` once.
+
+One run feeds several sinks at once through `run_to_sinks`; the solver never knows who listens.
+A sink that fails or is interrupted still gets `end`, so what it wrote stays valid.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import IO
+
+import numpy as np
+
+from solver import Frame, RunInfo, RunStats
+from solver.errors import InputError
+from solver.run.frames import SCALARS, stacked_fields
+
+
+class Sink:
+    """Base class; override what you need."""
+
+    def begin(self, info: RunInfo) -> None:
+        pass
+
+    def write(self, frame: Frame) -> None:
+        pass
+
+    def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
+        """Called once at the end; `error` is the exception that stopped the run, if any."""
+
+    def wait(self) -> None:
+        """Return once what the sink was given is in place (its files complete). A sink that finishes
+        beside the caller after `end` (the Rerun worker's) waits here; `run_to_sinks` does not call it."""
+
+
+CSV_COLUMNS = (
+    "t_s",
+    "t_star",
+    "step",
+    "tension_N",
+    "tension_star",
+    "energy",
+    "energy_star",
+    "slack",
+    "z_min_m",
+    "z_max_m",
+    "max_swing_deg",
+    "min_support_pull_N",
+    "y_drift_star",
+    # added with the out-of-plane motion and the wind (0 in a 2-D run without wind):
+    "y_min_m",
+    "y_max_m",
+    "work_in_J",
+    "damping_loss_J",
+    "energy_balance_J",
+)
+
+
+def frame_row(f: Frame, first: Frame | None = None) -> list[str]:
+    """One CSV row. energy_balance_J = E - E0 - W_in + D_loss (work of the wind, damping loss since
+    the `first` frame; the balance's residual, i.e. the scheme's error), E0 from `first` (default f)."""
+    first = f if first is None else first
+    work = float(getattr(f, "work_in_J", 0.0))
+    loss = float(getattr(f, "damping_loss_J", 0.0))
+    balance = f.energy_J - first.energy_J - (work - getattr(first, "work_in_J", 0.0))
+    balance += loss - getattr(first, "damping_loss_J", 0.0)
+    y = f.cable_xyz[..., 1]
+    z = f.cable_xyz[..., 2]
+    swing = float(np.max(np.abs(f.string_swing_deg))) if f.string_swing_deg.size else 0.0
+    pull = float(np.min(f.support_pull_N)) if f.support_pull_N.size else math.nan
+    return [
+        f"{f.t_s:.9g}",
+        f"{f.t_star:.9g}",
+        str(f.step),
+        f"{f.tension_N:.9g}",
+        f"{f.tension_star:.12g}",
+        f"{f.energy_J:.12g}",
+        f"{f.energy_star:.12g}",
+        str(int(f.slack)),
+        f"{float(z.min()):.6g}",
+        f"{float(z.max()):.6g}",
+        f"{swing:.6g}",
+        f"{pull:.6g}",
+        f"{f.y_drift_star:.3g}",
+        f"{float(y.min()):.6g}",
+        f"{float(y.max()):.6g}",
+        f"{work:.12g}",
+        f"{loss:.12g}",
+        f"{balance:.6g}",
+    ]
+
+
+#: frame_row's formats, in CSV_COLUMNS order (filled by `frame_lines`).
+_ROW = "%.9g,%.9g,%d,%.9g,%.12g,%.12g,%.12g,%d,%.6g,%.6g,%.6g,%.6g,%.3g,%.6g,%.6g,%.12g,%.12g,%.6g"
+
+
+#: Columns of a frame's `scalars` (solver.run.frames.SCALARS) in CSV_COLUMNS order: the first eight, then
+#: y_drift_star, work_in_J and damping_loss_J.
+_CSV_NUMBERS = [SCALARS.index(name) for name in (*CSV_COLUMNS[:5], "energy_J", "energy_star", "slack")]
+_CSV_LATE = [SCALARS.index(name) for name in ("y_drift_star", "work_in_J", "damping_loss_J")]
+
+
+def frame_lines(frames: list[Frame], first: Frame | None = None) -> list[str]:
+    """`",".join(frame_row(f, first))` for each frame (the same text), the numbers of all the frames
+    taken at once: the extremes from their stacked arrays, one formatting per row."""
+    if not frames:
+        return []
+    first = frames[0] if first is None else first
+    names = ("cable_xyz", "string_swing_deg", "support_pull_N", "scalars")
+    cables, swing, pull, numbers = stacked_fields(frames, names)
+    b = len(frames)
+    y, z = cables[..., 1].reshape(b, -1), cables[..., 2].reshape(b, -1)
+    v = numbers[:, _CSV_NUMBERS]  # t_s, t_star, step, tension_N, tension_star, energy_J, energy_star, slack
+    wl = numbers[:, _CSV_LATE]  # y_drift_star, work_in_J, damping_loss_J
+    work, loss = wl[:, 1], wl[:, 2]
+    balance = v[:, 5] - first.energy_J - (work - first.work_in_J)
+    balance += loss - first.damping_loss_J
+    cols = [
+        *v.T,
+        z.min(axis=1),
+        z.max(axis=1),
+        np.abs(swing).max(axis=1) if swing.shape[1] else np.zeros(b),
+        pull.min(axis=1) if pull.shape[1] else np.full(b, math.nan),
+        wl[:, 0],
+        y.min(axis=1),
+        y.max(axis=1),
+        work,
+        loss,
+        balance,
+    ]
+    rows = np.stack(cols, axis=1).tolist()
+    return [_ROW % tuple(r) for r in rows]
+
+
+def frame_rows(frames: list[Frame], first: Frame | None = None) -> list[list[str]]:
+    """`[frame_row(f, first) for f in frames]` (`frame_lines` split into fields)."""
+    return [line.split(",") for line in frame_lines(frames, first)]
+
+
+class CsvSink(Sink):
+    """One row per frame; columns CSV_COLUMNS (energy in J, slack as 0/1). Rows are written and
+    flushed every `flush_every` frames and at the end, so an interrupted run keeps what it computed
+    (a killed one all but the last < `flush_every` rows)."""
+
+    def __init__(self, path: str | Path, flush_every: int = 50) -> None:
+        self.path = Path(path)
+        if self.path.is_dir():
+            raise InputError(f"--csv {self.path} is a directory, give a file name")
+        if not self.path.parent.exists():
+            raise InputError(f"--csv {self.path}: folder {self.path.parent} does not exist")
+        self.flush_every = flush_every
+        self._fh: IO[str] | None = None
+        self._n = 0
+        self._buf: list[Frame] = []
+
+    def begin(self, info: RunInfo) -> None:
+        self._fh = open(self.path, "w", newline="")
+        self._writer = csv.writer(self._fh)
+        #: a line of several tension sections gets one tension column per section after CSV_COLUMNS
+        self._sections = len(getattr(info, "sections", ()))
+        extra = [f"section_{k + 1}_tension_N" for k in range(self._sections)]
+        self._writer.writerow([*CSV_COLUMNS, *extra])
+
+    def write(self, frame: Frame) -> None:
+        if self._n == 0:
+            self._first = frame
+        self._buf.append(frame)
+        self._n += 1
+        if len(self._buf) >= self.flush_every:
+            self._write_rows()
+            self._fh.flush()
+
+    def _write_rows(self) -> None:
+        frames, self._buf = self._buf, []
+        lines = frame_lines(frames, self._first)
+        if self._sections:
+            tail = np.array([f.section_tension_N for f in frames], dtype=float).tolist()
+            lines = [line + "".join(f",{x:.9g}" for x in row) for line, row in zip(lines, tail, strict=True)]
+        if lines:
+            self._fh.write("\r\n".join(lines) + "\r\n")  # the csv module's line ends, as the header's
+
+    def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
+        if self._fh is not None:
+            try:
+                self._write_rows()
+            finally:
+                self._fh.close()
+                self._fh = None
+
+
+def run_to_sinks(
+    info: RunInfo, frames: Iterable[Frame], sinks: list[Sink], stats: RunStats | None = None
+) -> Iterator[Frame]:
+    """Feed every frame to every sink; yields each frame after the sinks saw it (for progress).
+
+    `end` is called on every sink however the loop stops (exhausted, exception, Ctrl-C, or the
+    caller closing the generator); the stopping exception is passed on and re-raised. A sink whose
+    `end` fails does not keep the others from theirs; its error is raised after them (unless the
+    run was already stopped by one).
+    """
+    for s in sinks:
+        s.begin(info)
+    error: BaseException | None = None
+    try:
+        for f in frames:
+            for s in sinks:
+                s.write(f)
+            yield f
+    except BaseException as exc:
+        error = exc
+        raise
+    finally:
+        failed: Exception | None = None
+        for s in sinks:
+            try:
+                s.end(stats, error)
+            except Exception as exc:  # the other sinks still close their files
+                failed = failed or exc
+        if failed is not None and error is None:
+            raise failed

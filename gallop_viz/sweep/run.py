@@ -1,0 +1,341 @@
+"""Parameter sweeps: run every case of a spec (`gallop_viz.sweep.spec`) and tabulate one row per case.
+
+Each case runs in a worker (`run_case`: parse the case's scenario document, simulate, measure) and
+returns a row; the main process writes it at once to `OUTPUT/cases/ID.json` (atomically), so an
+interrupted sweep (Ctrl-C, kill) keeps every finished case and a second run skips them. At the end
+(also after an interruption) the rows of the spec's cases are assembled into `results.parquet`,
+`results.csv` and `summary.png`.
+
+Executors: in-process (workers = 1), a local process pool (default: one worker per core), or a Dask
+cluster (`scheduler` = its address). A case that fails (bad value, unstable step, non-finite state,
+any exception in the solver) is a row with status "error" and the message; the sweep goes on. A
+case lost by the executor itself (a worker that died) is not written, so a resumed sweep runs it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from gallop_viz.analysis.galloping import GallopingSink
+from gallop_viz.sinks.base import run_to_sinks
+from gallop_viz.sweep.spec import Case, SweepSpec
+from solver import GallopError, InputError, Simulation
+from solver.scenario.parse import parse_scenario
+
+CASES_DIR = "cases"
+#: How long to try to reach a Dask scheduler before giving up [s].
+CONNECT_TIMEOUT_S = 10.0
+#: Result columns after the inputs, in table order (see `run_case` for their meaning).
+METRICS = (
+    "status",
+    "error",
+    "peak_tension_N",
+    "min_tension_N",
+    "static_tension_N",
+    "peak_clamp_tension_N",
+    "max_amplitude_m",
+    "vertical_amplitude_m",
+    "horizontal_amplitude_m",
+    "final_amplitude_m",
+    "loops",
+    "slack_time_s",
+    "onset_s",
+    "energy_balance_J",
+    "energy_balance_rel",
+    "cells_per_span",
+    "n_steps",
+    "dt_s",
+    "t_end_s",
+    "frames",
+    "solver_s",
+    "wall_s",
+)
+
+
+def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any]:
+    """Run one case's scenario document and measure it. Never raises (but for KeyboardInterrupt):
+    a failure is status "error" with a one-line message.
+
+    peak/min_tension_N: extremes of the horizontal tension over every step (min clamped at 0 = slack);
+    peak_clamp_tension_N: the largest conductor tension at the clamps H |dr/dx| (from frames);
+    max/vertical/horizontal_amplitude_m: the largest peak-to-peak extent of any cable point over the run
+    (total = the galloping ellipse's major axis), final_amplitude_m the same over the last quarter;
+    loops: the dominant number of half-waves; onset_s: when a growing motion reaches half its final
+    semi-amplitude (empty if it does not grow), all from `gallop_viz.analysis.galloping`;
+    slack_time_s: total time with T <= 0; energy_balance_J: E_end - E_0 - W_in + D_loss (MODEL.md
+    section 3, the scheme's error), energy_balance_rel: the same over |E_0|; solver_s: time in the
+    solver's steps; wall_s: the whole case (parse, statics, run, measures). A line of several tension
+    sections adds section_k_peak_tension_N per section; static_tension_N is then the largest section's.
+    """
+    start = time.perf_counter()
+    row: dict[str, Any] = {"status": "error", "error": ""}
+    try:
+        if "__error__" in data:
+            raise GallopError(data["__error__"])
+        scenario = parse_scenario(data, name, source)
+        sim = Simulation(scenario)
+        info = sim.info()
+        sink = GallopingSink()
+        row |= {"cells_per_span": scenario.numerics.cells_per_span, "n_steps": sim.n_steps, "dt_s": sim.dt_s}
+        static = [sec.static_tension_N for sec in info.sections] or [info.static_tension_N]
+        row |= {"t_end_s": info.t_end_s, "static_tension_N": max(static)}
+        for _ in run_to_sinks(info, sim.frames(), [sink], sim.stats):
+            pass
+        row |= measures(sim, sink)
+        row["status"] = "ok"
+    except KeyboardInterrupt:
+        raise
+    except GallopError as exc:
+        row["error"] = _one_line(str(exc))
+    except Exception as exc:  # a bug or an unforeseen input: recorded, the sweep goes on
+        row["error"] = _one_line(f"{type(exc).__name__}: {exc}")
+    row["wall_s"] = time.perf_counter() - start
+    return row
+
+
+def measures(sim: Simulation, sink: GallopingSink) -> dict[str, Any]:
+    """The metrics of a finished run (see `run_case`)."""
+    st, stats, T_ref = sim.statics, sim.stats, sim.statics.T_ref
+    spans = sink.results()
+    first, last = sink.first, sink.last
+    balance = last.energy_J - first.energy_J - (last.work_in_J - first.work_in_J)
+    balance += last.damping_loss_J - first.damping_loss_J
+    onsets = [r.onset_s for r in spans if r.onset_s is not None]
+    worst = max(spans, key=lambda r: r.total_m)
+    return {
+        "peak_tension_N": stats.tension_max_star * T_ref,
+        "min_tension_N": max(stats.tension_min_star, 0.0) * T_ref,
+        "peak_clamp_tension_N": max(sink.peak_clamp_N, stats.tension_max_star * T_ref),
+        "max_amplitude_m": worst.total_m,
+        "vertical_amplitude_m": max(r.vertical_m for r in spans),
+        "horizontal_amplitude_m": max(r.horizontal_m for r in spans),
+        "final_amplitude_m": max(r.final_m for r in spans),
+        "loops": worst.loops,
+        "slack_time_s": st.seconds(stats.slack_time_star),
+        "onset_s": min(onsets) if onsets else None,
+        "energy_balance_J": balance,
+        "energy_balance_rel": balance / abs(first.energy_J) if first.energy_J else math.nan,
+        "frames": sink.frames,
+        "solver_s": stats.solver_wall_s,
+    } | {f"section_{k + 1}_peak_tension_N": peak for k, peak in enumerate(stats.section_tension_max_N)}
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())[:500]
+
+
+# -- the journal: one small JSON file per finished case -----------------------------------------
+
+
+def write_row(folder: Path, case_id: str, row: dict[str, Any]) -> None:
+    """Write a case's row atomically (a reader never sees half a file)."""
+    d = folder / CASES_DIR
+    tmp = d / f".{case_id}.{os.getpid()}.tmp"
+    tmp.write_text(json.dumps(row, default=_json_value, allow_nan=True))
+    os.replace(tmp, d / f"{case_id}.json")
+
+
+def _json_value(x: Any) -> Any:
+    return float(x) if hasattr(x, "__float__") else str(x)
+
+
+def read_rows(folder: Path) -> dict[str, dict[str, Any]]:
+    """Every finished case's row in a result folder, by case id (unreadable files are skipped)."""
+    out = {}
+    for p in sorted((folder / CASES_DIR).glob("*.json")):
+        try:
+            out[p.stem] = json.loads(p.read_text())
+        except (OSError, ValueError):
+            continue
+    return out
+
+
+# -- executors: each yields (case, row) as cases finish, or (case, exception) for a lost case -------
+
+
+def _serial(cases: list[Case], spec: SweepSpec) -> Iterator[tuple[Case, Any]]:
+    for c in cases:
+        yield c, run_case(c.data, spec.base_name, spec.base_source)
+
+
+def _worker_init(parent: int) -> None:
+    """In each pool worker: leave Ctrl-C to the main process (it stops the pool), and exit when the
+    main process (pid `parent`, taken before the worker started) is gone, instead of waiting forever for
+    work that will not come: on Linux the kernel kills the worker with its parent (PR_SET_PDEATHSIG);
+    everywhere a thread checks the parent every 0.5 s (and at once: a worker that starts after a kill
+    of the main process exits)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG = 1
+        except (OSError, AttributeError):
+            pass
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="gallop-sweep-orphan-watch", daemon=True).start()
+
+
+def _pool(cases: list[Case], spec: SweepSpec, workers: int) -> Iterator[tuple[Case, Any]]:
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    ctx = multiprocessing.get_context("spawn")  # no fork of a process with threads (tqdm, Dask)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),))
+    done_ok = False
+    try:
+        todo = iter(cases)
+        running: dict = {}
+
+        def refill() -> None:  # keep 2 cases queued per worker: small memory, no idle worker
+            while len(running) < 2 * workers:
+                c = next(todo, None)
+                if c is None:
+                    return
+                running[pool.submit(run_case, c.data, spec.base_name, spec.base_source)] = c
+
+        refill()
+        while running:
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                c = running.pop(fut)
+                exc = fut.exception()
+                yield c, (exc if exc is not None else fut.result())
+            refill()
+        done_ok = True
+    finally:
+        if not done_ok:  # interrupted: do not wait for the running cases
+            for p in list(getattr(pool, "_processes", {}).values()):
+                p.terminate()
+        pool.shutdown(wait=done_ok, cancel_futures=True)
+
+
+def _dask(cases: list[Case], spec: SweepSpec, address: str) -> Iterator[tuple[Case, Any]]:
+    from distributed import Client, as_completed
+
+    try:
+        client = Client(address, timeout=CONNECT_TIMEOUT_S)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise GallopError(f"cannot reach the Dask scheduler {address}: {_one_line(str(exc))}") from None
+    futures = {}
+    try:
+        for c in cases:
+            fut = client.submit(run_case, c.data, spec.base_name, spec.base_source, key=f"gallop-case-{c.case_id}")
+            futures[fut] = c
+        for fut in as_completed(futures):
+            c = futures[fut]
+            try:
+                yield c, fut.result()
+            except Exception as exc:  # a lost worker, a pickling problem: not the case's own error
+                yield c, exc
+    finally:
+        client.cancel(list(futures))
+        client.close()
+
+
+# -- the sweep --------------------------------------------------------------------------------------
+
+
+@dataclass
+class SweepResult:
+    folder: Path
+    cases: list[Case]
+    rows: dict[str, dict[str, Any]]
+    ran: int = 0
+    skipped: int = 0
+    lost: list[tuple[Case, str]] = field(default_factory=list)
+    interrupted: bool = False
+    wall_s: float = 0.0
+    files: list[Path] = field(default_factory=list)
+
+    @property
+    def n_ok(self) -> int:
+        return sum(1 for c in self.cases if self.rows.get(c.case_id, {}).get("status") == "ok")
+
+    @property
+    def n_error(self) -> int:
+        return sum(1 for c in self.cases if self.rows.get(c.case_id, {}).get("status") == "error")
+
+
+def default_workers() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def executor_address(spec: SweepSpec, workers: int | None, scheduler: str | None) -> str | None:
+    """The Dask scheduler to use: the one asked for, else the spec's unless local workers are asked for."""
+    return scheduler or (None if workers else spec.scheduler)
+
+
+def run_sweep(
+    spec: SweepSpec,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    retry_errors: bool = False,
+    on_row: Callable[[Case, dict[str, Any] | None], None] | None = None,
+    plot: bool = True,
+    on_start: Callable[[int, int], None] | None = None,
+) -> SweepResult:
+    """Run the spec's cases not already in its folder, then write the tables and the plot.
+    `scheduler` (or spec.scheduler when `workers` is not given): a Dask address; else `workers` local
+    processes (default: one per core; 1: in-process).
+    `on_start(to_run, already_done)` is called once the journal is read, `on_row(case, row)` as each
+    case finishes (row None for a lost case)."""
+    from gallop_viz.sweep.tables import write_outputs
+
+    start = time.perf_counter()
+    folder = spec.output
+    try:
+        (folder / CASES_DIR).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot use {folder} as the sweep's output folder: {exc.strerror or exc}") from None
+    cases = spec.cases()
+    rows = read_rows(folder)
+    todo = [c for c in cases if c.case_id not in rows or (retry_errors and rows[c.case_id].get("status") != "ok")]
+    todo = list({c.case_id: c for c in todo}.values())  # identical cases run once
+    result = SweepResult(folder, cases, rows, skipped=len(cases) - len(todo))
+    if on_start is not None:
+        on_start(len(todo), result.skipped)
+    address = executor_address(spec, workers, scheduler)
+    n = workers or default_workers()
+    if address:
+        stream = _dask(todo, spec, address)
+    elif n <= 1 or len(todo) <= 1:
+        stream = _serial(todo, spec)
+    else:
+        stream = _pool(todo, spec, min(n, len(todo)))
+    try:
+        for case, row in stream:
+            if isinstance(row, BaseException):
+                result.lost.append((case, _one_line(f"{type(row).__name__}: {row}")))
+                row = None
+            else:
+                row = {"case_id": case.case_id} | row
+                write_row(folder, case.case_id, row)
+                rows[case.case_id] = row
+                result.ran += 1
+            if on_row is not None:
+                on_row(case, row)
+    except KeyboardInterrupt:
+        result.interrupted = True
+    finally:
+        stream.close()
+        if result.interrupted:  # a case journaled just before the interrupt is done: the journal decides
+            rows.update(read_rows(folder))
+        result.wall_s = time.perf_counter() - start
+        result.files = write_outputs(spec, result, plot=plot)
+    return result

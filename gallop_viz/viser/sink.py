@@ -1,0 +1,342 @@
+"""Viser sink: the line as a live 3-D scene in the browser, with playback and plot controls.
+
+Scene (metres, z up, MODEL.md section 7), under one frame `/line` whose z-scale is the GUI's
+vertical exaggeration:
+
+    /line/ground                     the ground, 30 m below the attachment level
+    /line/towers, /line/cross_arms   static line segments
+    /line/cable/span_01 ...          one polyline per span; red while the cable is slack
+    /line/strings                    the N - 1 suspension strings (they swing)
+    /line/wind, /line/wind/label     an arrow at the line's start pointing +y, with the wind speed
+                                     (only when the run has wind)
+    /line/ellipse/span_01 ...        the last TRAIL_S seconds of the path of each span's worst point
+                                     (galloping.Trails; hidden until there is out-of-plane motion)
+
+GUI: pause/play and simulation speed (they drive the shared `Pacer`, so pausing holds the run),
+time readout and progress, tension readout and a uPlot of tension [N] against time [s], the
+scenario's key numbers, vertical exaggeration and a horizontal-motion exaggeration (the 2-D
+model's motion along the line is centimetres on a 320 m span). After the run a time slider
+scrubs through the frames kept in memory.
+
+Live updates are latest-frame-wins: `write` keeps the newest frame and redraws at most `fps`
+times per wall second, so a slow browser never holds the solver back. With a recorder
+(`record_path`), every frame is drawn and timed into a `.viser` playback file instead.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import viser
+import viser.uplot
+
+from gallop_viz.analysis.galloping import Trails, wind_arrow
+from gallop_viz.sinks import drawing
+from gallop_viz.sinks.base import Sink
+from gallop_viz.sinks.pacing import Pacer, speed_label
+from solver import Frame, RunInfo, RunStats
+
+#: Speeds offered in the GUI (None = as fast as possible).
+GUI_SPEEDS: tuple[float | None, ...] = (1.0, 10.0, None)
+#: Frames kept for the post-run time slider (thinned by two whenever full).
+HISTORY_MAX = 2000
+#: Points kept in the live tension plot (thinned the same way).
+PLOT_MAX = 4000
+
+
+def polyline_segments(points: np.ndarray) -> np.ndarray:
+    """(K, 3) polyline -> (K - 1, 2, 3) segments for `add_line_segments`."""
+    return np.stack([points[:-1], points[1:]], axis=1)
+
+
+class _Thinned:
+    """An append-only list that keeps at most `cap` items by dropping every other one when full."""
+
+    def __init__(self, cap: int) -> None:
+        self.cap = cap
+        self.stride = 1
+        self.items: list = []
+        self._n = 0
+
+    def append(self, item) -> None:
+        if self._n % self.stride == 0:
+            self.items.append(item)
+            if len(self.items) > self.cap:
+                self.items = self.items[::2]
+                self.stride *= 2
+        self._n += 1
+
+
+class ViserSink(Sink):
+    """Draws a run into a running `viser.ViserServer` (the caller owns and stops the server)."""
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        pacer: Pacer | None = None,
+        fps: float = 30.0,
+        record_path: str | Path | None = None,
+    ) -> None:
+        self.server = server
+        self.pacer = pacer
+        self.min_interval_s = 1.0 / fps
+        self.record_path = Path(record_path) if record_path else None
+        self.frames_drawn = 0
+        self._lock = threading.RLock()
+        self._latest: Frame | None = None
+        self._shown: Frame | None = None
+        self._slack_drawn = False
+        self._last_draw = -1e9
+        self._last_plot = -1e9
+        self._serializer = None
+        self._last_rec_t: float | None = None
+        self._history = _Thinned(HISTORY_MAX)
+        self._plot = _Thinned(PLOT_MAX)
+        self.finished = False
+
+    # -- scene and GUI ----------------------------------------------------------------------------
+    def begin(self, info: RunInfo) -> None:
+        self.info = info
+        g, scene, server = info.geometry, self.server.scene, self.server
+        n_pts = info.cells_per_span + 1
+        self._x_ref = drawing.chord_x(g, n_pts)
+        server.gui.configure_theme(control_width="medium", show_share_button=False)
+        scene.set_up_direction("+z")
+        eye, target = drawing.home_camera(g, distance=0.6)
+        server.initial_camera.position = tuple(eye)
+        server.initial_camera.look_at = tuple(target)
+        server.initial_camera.up = (0.0, 0.0, 1.0)
+        server.initial_camera.far = 20.0 * g.length_m
+        root = scene.add_frame("/line", show_axes=False)
+        self._root = root
+        length = g.length_m
+        scene.add_grid(
+            "/line/ground",
+            width=length + 80.0,
+            height=80.0,
+            plane="xy",
+            cell_size=10.0,
+            section_size=g.span_m / 4,
+            position=(0.5 * length, 0.0, g.ground_z),
+            plane_color=drawing.GROUND_RGB,
+            plane_opacity=0.9,
+            cell_color=(120, 140, 100),
+            section_color=(90, 110, 70),
+            fade_distance=4.0 * length,
+            shadow_opacity=0.0,
+        )
+        scene.add_line_segments(
+            "/line/towers", drawing.tower_segments(g), drawing.TOWER_RGB, thickness=1.5, thickness_units="screen"
+        )
+        scene.add_line_segments(
+            "/line/cross_arms", drawing.arm_segments(g), drawing.ARM_RGB, thickness=3.0, thickness_units="screen"
+        )
+        flat = np.zeros((n_pts, 3))
+        self._cables = []
+        for k in range(g.n_spans):
+            flat[:, 0] = self._x_ref[k]
+            self._cables.append(
+                scene.add_line_segments(
+                    f"/line/cable/span_{k + 1:02d}",
+                    polyline_segments(flat),
+                    drawing.CABLE_RGB,
+                    thickness=3.0,
+                    thickness_units="screen",
+                )
+            )
+        self._strings = None
+        if g.n_spans > 1:
+            pivots = g.tower_top[1:-1]
+            segs = np.stack([pivots, pivots - [0.0, 0.0, g.string_length_m]], axis=1)
+            self._strings = scene.add_line_segments(
+                "/line/strings", segs, drawing.STRING_RGB, thickness=4.0, thickness_units="screen"
+            )
+        arrow = wind_arrow(info)
+        if arrow is not None:
+            origin, vector, label = arrow
+            scene.add_arrows(
+                "/line/wind",
+                np.stack([origin, origin + vector])[None],
+                drawing.WIND_RGB,
+                shaft_radius=0.6,
+                head_radius=1.6,
+                head_length=5.0,
+            )
+            scene.add_label("/line/wind/label", label, position=tuple(origin + vector + [0.0, 2.0, 2.0]))
+        self.trails = Trails(info)
+        self._trail_lines = [
+            scene.add_line_segments(
+                f"/line/ellipse/span_{k + 1:02d}",
+                np.zeros((1, 2, 3)),
+                drawing.TRAIL_RGB,
+                thickness=2.0,
+                thickness_units="screen",
+                visible=False,
+            )
+            for k in range(g.n_spans)
+        ]
+        self._build_gui(info)
+        if self.record_path is not None:
+            self._serializer = server.get_scene_serializer()
+
+    def _build_gui(self, info: RunInfo) -> None:
+        gui = self.server.gui
+        with gui.add_folder("Playback"):
+            self._pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE, disabled=self.pacer is None)
+            labels = [speed_label(s) for s in GUI_SPEEDS]
+            current = speed_label(self.pacer.speed) if self.pacer else "as fast as possible"
+            if current not in labels:
+                labels.insert(0, current)
+            self._speed_by_label = {speed_label(s): s for s in GUI_SPEEDS}
+            if self.pacer is not None:
+                self._speed_by_label[current] = self.pacer.speed
+            self._speed = gui.add_dropdown(
+                "Speed", labels, initial_value=current, disabled=self.pacer is None, hint="simulated time per wall time"
+            )
+            self._time = gui.add_text("Time", f"0.000 s of {info.t_end_s:.2f} s", disabled=True)
+            self._progress = gui.add_progress_bar(0.0, animated=False)
+            self._scrub = gui.add_slider(
+                "Show t [s]", 0.0, max(info.t_end_s, 1e-9), 0.01, 0.0, disabled=True, hint="after the run: scrub"
+            )
+        with gui.add_folder("Tension"):
+            sections = getattr(info, "sections", ())
+            label = "Highest section tension [N]" if sections else "Tension [N]"
+            # the plot shows the largest section's tension: its static line is the largest static one
+            self._static_kN = max([sec.static_tension_N for sec in sections] or [info.static_tension_N]) / 1e3
+            self._tension = gui.add_number(label, 0.0, disabled=True, step=0.1)
+            self._state = gui.add_text("Cable", "-", disabled=True)
+            self._uplot = gui.add_uplot(
+                (np.zeros(1), np.zeros(1), np.full(1, self._static_kN)),
+                (
+                    viser.uplot.Series(label="t [s]"),
+                    viser.uplot.Series(label="T [kN]", stroke="#1946aa", width=2),
+                    viser.uplot.Series(label="static", stroke="#999999", width=1),
+                ),
+                scales={"x": viser.uplot.Scale(time=False, auto=True), "y": viser.uplot.Scale(auto=True)},
+                axes=(viser.uplot.Axis(label="t [s]"), viser.uplot.Axis(size=50)),
+                title="horizontal tension [kN]",
+                aspect=1.6,
+            )
+        with gui.add_folder("View"):
+            self._vscale = gui.add_slider("Vertical x", 1.0, 20.0, 0.5, 1.0, hint="exaggerate heights")
+            self._hscale = gui.add_slider("Along-line motion x", 1.0, 200.0, 1.0, 1.0, hint="exaggerate x-motion")
+            self._yscale = gui.add_slider(
+                "Out-of-plane x", 1.0, 20.0, 0.5, 1.0, hint="exaggerate the motion across the line (y)"
+            )
+        with gui.add_folder("Scenario", expand_by_default=False):
+            rows = "\n".join(f"| {k} | {v} |" for k, v in drawing.scenario_lines(info))
+            gui.add_markdown(f"{info.description}\n\n| | |\n|---|---|\n{rows}")
+        self._pause.on_click(lambda _: self._toggle_pause())
+        self._speed.on_update(lambda _: self._set_speed())
+        self._vscale.on_update(lambda _: self._set_vscale())
+        self._hscale.on_update(lambda _: self._redraw())
+        self._yscale.on_update(lambda _: self._redraw())
+        self._scrub.on_update(lambda _: self._scrub_to(self._scrub.value))
+
+    # -- GUI callbacks (viser's threads) ----------------------------------------------------------
+    def _toggle_pause(self) -> None:
+        if self.pacer is None or self.finished:
+            return
+        if self.pacer.paused:
+            self.pacer.resume()
+            self._pause.label, self._pause.icon = "Pause", viser.Icon.PLAYER_PAUSE
+        else:
+            self.pacer.pause()
+            self._pause.label, self._pause.icon = "Play", viser.Icon.PLAYER_PLAY
+
+    def _set_speed(self) -> None:
+        if self.pacer is not None:
+            self.pacer.set_speed(self._speed_by_label.get(self._speed.value, 1.0))
+
+    def _set_vscale(self) -> None:
+        self._root.scale = (1.0, 1.0, float(self._vscale.value))
+
+    def _redraw(self) -> None:
+        with self._lock:
+            if self._shown is not None:
+                self._draw(self._shown)
+
+    def _scrub_to(self, t_s: float) -> None:
+        if not self.finished:
+            return
+        frames = self._history.items
+        if frames:
+            i = int(np.argmin([abs(f.t_s - t_s) for f in frames]))
+            with self._lock:
+                self._draw(frames[i])
+
+    # -- drawing ------------------------------------------------------------------------------------
+    def _draw(self, f: Frame) -> None:
+        h = float(self._hscale.value)
+        y = float(self._yscale.value)
+        cable = drawing.exaggerate_y(drawing.exaggerate_cable(f.cable_xyz, self._x_ref, h), y)
+        recolor = f.slack != self._slack_drawn
+        if recolor:  # one RGB for the whole polyline (viser takes (3,) or (N, 2, 3))
+            colors = np.array(drawing.SLACK_RGB if f.slack else drawing.CABLE_RGB, dtype=np.uint8)
+        with self.server.atomic():
+            for k, handle in enumerate(self._cables):
+                handle.points = polyline_segments(cable[k])
+                if recolor:
+                    handle.colors = colors
+            if self._strings is not None:
+                self._strings.points = drawing.exaggerate_y(drawing.exaggerate_strings(f, h), y)
+            if self.trails.moving:
+                for handle, pts in zip(self._trail_lines, self.trails.points(), strict=True):
+                    if len(pts) > 1:
+                        handle.points = polyline_segments(drawing.exaggerate_y(pts, y))
+                        if not handle.visible:
+                            handle.visible = True
+            self._time.value = f"{f.t_s:.3f} s of {self.info.t_end_s:.2f} s"
+            self._tension.value = round(f.tension_N, 1)
+            self._state.value = "SLACK (T = 0)" if f.slack else "taut"
+        self._shown = f
+        self._slack_drawn = f.slack
+        self.frames_drawn += 1
+
+    def _update_plot(self) -> None:
+        pts = self._plot.items
+        t = np.array([p[0] for p in pts])
+        tension_kN = np.array([p[1] for p in pts]) / 1e3
+        self._uplot.data = (t, tension_kN, np.full(len(pts), self._static_kN))
+        self._progress.value = 100.0 * min(1.0, t[-1] / max(self.info.t_end_s, 1e-12))
+
+    # -- frames -------------------------------------------------------------------------------------
+    def write(self, frame: Frame) -> None:
+        self._history.append(frame)
+        self._plot.append((frame.t_s, frame.tension_N))
+        now = time.monotonic()
+        with self._lock:
+            self.trails.update(frame)
+            self._latest = frame
+            if self._serializer is not None:
+                self._draw(frame)
+                if self._last_rec_t is not None:
+                    self._serializer.insert_sleep(max(0.0, frame.t_s - self._last_rec_t))
+                self._last_rec_t = frame.t_s
+                self._last_draw = now
+            elif now - self._last_draw >= self.min_interval_s:
+                self._draw(frame)
+                self._last_draw = now
+        if now - self._last_plot >= 0.25:
+            self._update_plot()
+            self._last_plot = now
+
+    def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
+        with self._lock:
+            if self._latest is not None and self._shown is not self._latest:
+                self._draw(self._latest)
+            if self._plot.items:
+                self._update_plot()
+            self.finished = True
+        self._pause.disabled = True
+        self._speed.disabled = True
+        if self._latest is not None:
+            self._scrub.value = self._latest.t_s
+            self._scrub.disabled = False
+        if self._serializer is not None:
+            data = self._serializer.serialize()
+            self._serializer = None
+            self.record_path.write_bytes(data)

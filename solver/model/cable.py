@@ -1,0 +1,149 @@
+"""The reduced cable model as pure functions of node values (MODEL.md sections 2-4).
+
+Per span n (s in [0, 1]): Y*_tt = T*(t) Y*_ss - 8 mu (eq 3.10), written with v = Y*_t + 8 mu t and
+w = Y*_s as the hyperbolic system u_t + A u_s = 0, A = [[0, -T*], [-1, 0]] (eqs 3.12-3.15).
+The spans are coupled only through the tension, uniform along the line (eq 3.18 for N = 2):
+
+    T*(t) = S0 + (1/(2N)) sum_n integral_0^1 w_n^2 ds.
+
+Arrays of node values have shape (N, M + 1): span index first, nodes s_j = j / M second.
+Nothing here knows about a numerical scheme.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+
+
+def w2_segments(w: np.ndarray, ds: float) -> np.ndarray:
+    """Integral of w^2 over each cell for the piecewise-linear interpolant of node values w.
+
+    Exact for piecewise-linear w, hence exact for the static w0 = 8 s - 4: the steady state then
+    has T* = mu to round-off (the trapezoid rule would leave T* off by 5e-4 at ds = 0.01).
+    """
+    a, b = w[..., :-1], w[..., 1:]
+    return ds * (a * a + a * b + b * b) / 3.0
+
+
+def tension_star(S0: float, w2_per_span: np.ndarray, Lambda: float | None = None) -> float:
+    """T* = S0 + (1/(2N)) sum_n integral w_n^2 (MODEL.md section 2); with spans of different lengths
+    N is Lambda, the sum of their lengths in reference units (docs/sections.md)."""
+    n = w2_per_span.shape[0] if Lambda is None else Lambda
+    return float(S0 + np.sum(w2_per_span) / (2.0 * n))
+
+
+def wave_speed(T: float) -> float:
+    """c = sqrt(T*) while taut; 0 when slack (T* <= 0: the cable carries no compression)."""
+    return math.sqrt(T) if T > 0.0 else 0.0
+
+
+def reconstruct_Y(w: np.ndarray, ds: float) -> tuple[np.ndarray, np.ndarray]:
+    """Y*(s) = integral_0^s w (Algorithm 1 step 6), trapezoid rule on the nodes.
+
+    The exact dynamics keep integral_0^1 w = 0; a scheme may let it drift by O(truncation error).
+    Y*(1) = 0 is restored by subtracting s * integral_0^1 w (a linear correction, i.e. a uniform
+    shift of w). Returns (Y, drift) with drift = integral_0^1 w per span.
+    """
+    Y = np.zeros_like(w)
+    Y[..., 1:] = np.cumsum(0.5 * ds * (w[..., 1:] + w[..., :-1]), axis=-1)
+    drift = Y[..., -1].copy()
+    s = np.linspace(0.0, 1.0, w.shape[-1])
+    Y -= drift[..., None] * s
+    return Y, drift
+
+
+def reconstruct_X(
+    w: np.ndarray,
+    ds: float | np.ndarray,
+    T: float,
+    S0: float,
+    w_across: np.ndarray | None = None,
+    lengths: np.ndarray | None = None,
+    sigma: np.ndarray | None = None,
+) -> np.ndarray:
+    """X*(s; n) from X*_s + w^2/2 = T* (Algorithm 1 step 8) with X*(0; 1) = 0 and the coupling
+    X*(1; n) = X*(0; n + 1) + S0. With the tension law this gives X*(1; N) = S0, the fixed far end.
+    With out-of-plane motion (`solver.model.forcing`) w^2 is Y*_s^2 + Z*_s^2, w_across = Z*_s.
+    Spans of different lengths (docs/sections.md): ds per row (a column), span n covers
+    x* in [0, lengths[n]] and the coupling offset is sigma[n].
+    """
+    n_spans, n_nodes = w.shape
+    s = np.linspace(0.0, 1.0, n_nodes)
+    half_w2 = np.zeros_like(w)
+    segs = w2_segments(w, ds) if w_across is None else w2_segments(w, ds) + w2_segments(w_across, ds)
+    half_w2[:, 1:] = 0.5 * np.cumsum(segs, axis=-1)
+    x = s[None, :] if lengths is None else lengths[:, None] * s[None, :]
+    X = T * x - half_w2
+    start = 0.0
+    for n in range(n_spans):
+        X[n] += start
+        start = X[n, -1] - (S0 if sigma is None else sigma[n])
+    return X
+
+
+def trapezoid_total(dens: np.ndarray, ds: float | np.ndarray) -> float:
+    """sum over rows of the trapezoid rule on the nodes; ds a scalar or a column (rows, 1)."""
+    if np.ndim(ds) == 0:
+        return float(ds * (np.sum(dens) - 0.5 * np.sum(dens[:, 0] + dens[:, -1])))
+    per_row = np.sum(dens, axis=1) - 0.5 * (dens[:, 0] + dens[:, -1])
+    return float(np.sum(np.ravel(ds) * per_row))
+
+
+def energy_star(
+    v: np.ndarray, Y: np.ndarray, T: float, mu: float, t_star: float, ds, Lambda: float | None = None
+) -> float:
+    """E = sum_n integral ((1/2) Y*_t^2 + 8 mu Y*) ds + (N/2) T+^2 (MODEL.md section 3); with spans of
+    different lengths ds per row (a column) and N -> Lambda (docs/sections.md).
+
+    Conserved by the continuous model; Y*_t = v - 8 mu t. Trapezoid rule on the nodes.
+    """
+    Yt = v - 8.0 * mu * t_star
+    dens = 0.5 * Yt * Yt + 8.0 * mu * Y
+    integral = trapezoid_total(dens, ds)
+    Tp = max(T, 0.0)
+    n = v.shape[0] if Lambda is None else Lambda
+    return float(integral + 0.5 * n * Tp * Tp)
+
+
+def support_pull_star(w: np.ndarray, T: float) -> np.ndarray:
+    """Net downward pull of the two spans on each inner support, T* (w(1; k) - w(0; k + 1)).
+
+    Positive (8 mu in the static state) keeps the suspension string loaded; negative means the
+    string goes slack and the clamp is pushed up - outside the model (MODEL.md section 2a).
+    """
+    return max(T, 0.0) * (w[:-1, -1] - w[1:, 0])
+
+
+def tension_bound_star(
+    E: float, T0: float, n_spans: int, mu: float, S0: float, lengths: np.ndarray | None = None
+) -> float:
+    """Largest tension the energy E allows the exact dynamics to reach from a state of tension T0.
+
+    With Y(0) = Y(1) = 0, Poincare gives |integral Y_n| <= ||w_n|| / pi, and Cauchy-Schwarz with
+    the tension law gives sum_n ||w_n|| <= N sqrt(2 (T - S0)). Hence
+    E / N >= T+^2 / 2 - (8 mu / pi) sqrt(2 (T - S0)) at every instant; the bound is the largest T
+    where equality holds (the state's own T0 satisfies the inequality, so it brackets the root).
+    Used to choose a time step that stays stable for the whole run. Spans of lengths lambda_n
+    (docs/sections.md): |int Y_n| <= lambda_n^(3/2) ||w_n|| / pi, so N -> Lambda = sum lambda and
+    the square root gains the factor sum lambda^3 / Lambda.
+    """
+    if lengths is None:
+        e, k = E / n_spans, 8.0 * mu / math.pi
+    else:
+        lam = np.asarray(lengths, dtype=float)
+        e, k = E / np.sum(lam), 8.0 * mu / math.pi * math.sqrt(np.sum(lam**3) / np.sum(lam))
+
+    def f(T: float) -> float:
+        Tp = max(T, 0.0)
+        return 0.5 * Tp * Tp - k * math.sqrt(2.0 * max(T - S0, 0.0)) - e
+
+    lo = max(T0, 0.0)
+    if f(lo) > 0.0:  # round-off at the bracket's edge
+        return lo
+    hi = 2.0 * (lo + 1.0)
+    while f(hi) < 0.0:
+        hi *= 2.0
+    return float(brentq(f, lo, hi, xtol=1e-12))

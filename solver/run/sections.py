@@ -1,0 +1,172 @@
+"""A line of several tension sections (docs/sections.md): one `Simulation` per section, in lockstep.
+
+Strain (dead-end) towers hold the cable directly, so the sections share no tension and no motion:
+each is the reduced model of its own spans with its own horizontal tension and scales (T_ref,
+omega_ref differ). They run with one time step in seconds - the smallest that every section's
+stability allows - and the same output steps, and their frames are joined into one frame of the
+whole line (x measured from the first tower). `Simulation(scenario)` builds this class for a scenario
+with more than one section, so every caller (CLI, sweeps, recordings) handles both alike.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import replace
+
+import numpy as np
+
+from solver.run.frames import Frame, LineGeometry, RunInfo, SectionInfo
+from solver.run.simulation import DEFAULT_EVERY_S, RunStats, Simulation
+from solver.scenario.parse import Scenario
+
+
+class LineSimulation:
+    """One run of a line of several tension sections. Same interface as `Simulation`: `info()`,
+    `frames()` (once), `stats` (in the first section's scaled units, like its RunInfo), `geometry`."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        subs = [scenario.section_scenario(k) for k in range(len(scenario.sections))]
+        probes = [Simulation(s) for s in subs]
+        self.dt_s = min(p.dt_s for p in probes)
+        first = probes[0]
+        t_end_s = first.statics.seconds(first.t_end_star)
+        self.n_steps = max(1, math.ceil(t_end_s / self.dt_s - 1e-9))
+        out = scenario.output
+        if out.every_steps is not None:
+            self.every_steps = out.every_steps
+        else:
+            every_s = out.every_s if out.every_s is not None else DEFAULT_EVERY_S
+            self.every_steps = max(1, round(every_s / self.dt_s))
+        self.sims = []
+        for s, p in zip(subs, probes, strict=True):
+            dt_star = p.statics.t_star(self.dt_s)
+            ov = {"dt_star": dt_star, "t_end_star": self.n_steps * dt_star, "every_steps": self.every_steps}
+            self.sims.append(Simulation(s.with_overrides(**ov)))
+        assert all(s.n_steps == self.n_steps for s in self.sims)
+        self.statics = self.sims[0].statics
+        self.dt_star = self.sims[0].dt_star
+        spans = np.concatenate([s.scenario.line.span_lengths_m for s in self.sims])
+        strain = np.zeros(spans.size + 1, dtype=bool)
+        self.first_span = np.cumsum([0] + [s.scenario.line.n_spans for s in self.sims])
+        strain[self.first_span] = True
+        self.geometry = LineGeometry.from_spans(spans, scenario.line.string_length, strain)
+        self.x0 = self.geometry.tower_top[self.first_span[:-1], 0]
+        self.stats = RunStats()
+
+    # -- header ---------------------------------------------------------------------------------
+    def info(self) -> RunInfo:
+        infos = [s.info() for s in self.sims]
+        sections = tuple(
+            SectionInfo(
+                first_span=int(self.first_span[k]),
+                n_spans=i.n_spans,
+                spans_m=tuple(float(x) for x in s.scenario.line.span_lengths_m),
+                ruling_span_m=i.span_m,
+                sag_m=i.sag_m,
+                static_tension_N=i.static_tension_N,
+                T_ref_N=i.T_ref_N,
+                omega_ref=i.omega_ref,
+                dt_star=i.dt_star,
+                static_tension_wind_N=i.static_tension_wind_N,
+            )
+            for k, (i, s) in enumerate(zip(infos, self.sims, strict=True))
+        )
+        head = infos[0]
+        return replace(
+            head,
+            scenario_name=self.scenario.name,
+            description=self.scenario.description,
+            scenario_source=self.scenario.source,
+            n_spans=int(self.geometry.n_spans),
+            static_energy_J=sum(i.static_energy_J for i in infos),
+            initial_energy_J=sum(i.initial_energy_J for i in infos),
+            tension_bound_N=max(i.tension_bound_N for i in infos),
+            cfl_max=max(i.cfl_max for i in infos),
+            span_sags_m=tuple(x for i in infos for x in i.span_sags_m),
+            geometry=self.geometry,
+            sections=sections,
+        )
+
+    # -- frames ---------------------------------------------------------------------------------
+    def _join(self, parts: list[Frame]) -> Frame:
+        head = parts[0]
+        T_N = np.array([f.tension_N for f in parts])
+        T_star = np.array([f.tension_star for f in parts])
+        k = int(np.argmax(T_N))
+        shift = [np.array([x, 0.0, 0.0]) for x in self.x0]
+        cable = np.concatenate([f.cable_xyz + d for f, d in zip(parts, shift, strict=True)])
+        pivots = np.concatenate([f.string_pivot_xyz + d for f, d in zip(parts, shift, strict=True)])
+        ends = np.concatenate([f.string_end_xyz + d for f, d in zip(parts, shift, strict=True)])
+        energy = sum(f.energy_J for f in parts)
+        return Frame(
+            step=head.step,
+            t_s=head.t_s,
+            t_star=head.t_star,
+            tension_N=float(T_N[k]),
+            tension_star=float(T_star[k]),
+            energy_J=energy,
+            energy_star=energy / self.statics.energy_scale_J,
+            slack=bool(any(f.slack for f in parts)),
+            cable_xyz=cable,
+            string_pivot_xyz=pivots,
+            string_end_xyz=ends,
+            string_swing_deg=np.concatenate([f.string_swing_deg for f in parts]),
+            support_pull_N=np.concatenate([f.support_pull_N for f in parts]),
+            y_drift_star=max(f.y_drift_star for f in parts),
+            work_in_J=sum(f.work_in_J for f in parts),
+            damping_loss_J=sum(f.damping_loss_J for f in parts),
+            section_tension_N=T_N,
+            section_tension_star=T_star,
+        )
+
+    def frames(self) -> Iterator[Frame]:
+        """The joined frames of every section; `stats` is merged when the run ends (also by an error or
+        an early close), as the sections' own stats are complete then."""
+        gens = [s.frames() for s in self.sims]
+        try:
+            for parts in zip(*gens, strict=True):  # the same steps everywhere: a mismatch is a bug
+                yield self._join(list(parts))
+        finally:
+            self._merge_stats()
+
+    def _merge_stats(self) -> None:
+        """stats of the whole line in the first section's units: tensions as T / T_ref of section 1,
+        times as t* of section 1; unloaded supports as tower indices of the whole line."""
+        st0 = self.statics
+        out = RunStats()
+        subs = [s.stats for s in self.sims]
+        out.steps = subs[0].steps
+        out.t_star = subs[0].t_star
+        peaks, lows = [], []
+        intervals: list[list[float]] = []
+        for k, (sim, st) in enumerate(zip(self.sims, subs, strict=True)):
+            T_ref, scale = sim.statics.T_ref, st0.omega_ref / sim.statics.omega_ref
+            if st.tension_max_star > -math.inf:
+                peaks.append(st.tension_max_star * T_ref)
+                lows.append(st.tension_min_star * T_ref)
+            intervals += [[a * scale, b * scale] for a, b in st.slack_intervals_star]
+            out.unloaded_events += [(t * scale, int(self.first_span[k]) + j) for t, j in st.unloaded_events]
+            out.solver_wall_s += st.solver_wall_s
+        if peaks:
+            out.tension_max_star = max(peaks) / st0.T_ref
+            out.tension_min_star = min(lows) / st0.T_ref
+        out.section_tension_max_N = peaks
+        out.section_tension_min_N = lows
+        out.slack_intervals_star = _union(intervals)
+        out.unloaded_events.sort()
+        for name in ("steps", "t_star", "tension_min_star", "tension_max_star", "slack_intervals_star",
+                     "unloaded_events", "solver_wall_s", "section_tension_max_N", "section_tension_min_N"):  # fmt: skip
+            setattr(self.stats, name, getattr(out, name))  # in place: sinks hold this object
+
+
+def _union(intervals: list[list[float]]) -> list[list[float]]:
+    """Merge overlapping [a, b] intervals (slack anywhere on the line)."""
+    out: list[list[float]] = []
+    for a, b in sorted(intervals):
+        if out and a <= out[-1][1]:
+            out[-1][1] = max(out[-1][1], b)
+        else:
+            out.append([a, b])
+    return out

@@ -1,0 +1,448 @@
+"""A run composed from its parts: line and statics, initial shape, scheme, time step, schedule.
+
+    sim = Simulation(load_scenario("thesis-8m"))
+    for frame in sim.frames():      # a generator: a long run streams, nothing is kept
+        ...
+    sim.stats                        # step-resolved extremes, slack intervals, wall time
+
+Algorithm 1 of the thesis: statics (step 1), initial (v, w) (steps 2-3), then per step the
+tension from the current w (eq 3.18 generalised to N spans), the scheme's update of every span
+(step 4-5), and at output times Y*, X* and the suspension strings (steps 6-8).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterator
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from solver import schemes
+from solver.errors import InputError, SimulationError, StabilityError
+from solver.model import cable as model
+from solver.model.forcing import Forcing, energy_star_3d
+from solver.model.statics import Statics, solve_statics, static_Y
+from solver.run import block_loop, compiled_loop, frame_nb
+from solver.run.frames import Frame, FrameBlock, LineGeometry, RunInfo
+from solver.run.stats import RunStats  # noqa: F401 - re-exported (it lived here)
+from solver.scenario.parse import InitialShape, Scenario
+
+#: Default output cadence when a scenario gives none [s of simulated time].
+DEFAULT_EVERY_S = 0.02
+#: Forced runs (wind) gain energy, so the energy bound on the tension does not hold: their time step
+#: is taken at this multiple of the static tension under wind (or at the energy bound if larger).
+FORCED_TENSION_HEADROOM = 2.0
+
+
+def initial_Y(shape: InitialShape, s: np.ndarray, statics: Statics, span: int = 0) -> np.ndarray:
+    """Scaled initial shape Y*(s) of span `span` from its description (without its perturbation).
+    A span of length lambda (reference units, docs/sections.md) hangs in lambda^2 Y0*(s)."""
+    lam = float(statics.lengths[span])
+    static = static_Y(s) if lam == 1.0 else lam * lam * static_Y(s)
+    if shape.kind == "equilibrium":  # without wind: the static shape (with wind: `solver.model.forcing`)
+        return static
+    if shape.kind == "factor":
+        return shape.value * static
+    if shape.kind == "min_sag":
+        return (shape.value / statics.params.sag) * static_Y(s)
+    span_m = float(statics.params.span_lengths_m[span])
+    spline = CubicSpline(np.asarray(shape.x_m) / span_m, np.asarray(shape.z_m) / statics.y_scale_m)
+    Y = spline(s)
+    Y[0] = Y[-1] = 0.0
+    return Y
+
+
+class Simulation:
+    """One run of a scenario. Build it, then iterate `frames()` once. A scenario of several tension
+    sections builds a `solver.run.sections.LineSimulation` (same interface)."""
+
+    def __new__(cls, scenario: Scenario):
+        if cls is Simulation and len(scenario.more_sections):
+            from solver.run.sections import LineSimulation
+
+            return LineSimulation(scenario)
+        return super().__new__(cls)
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        p = scenario.line
+        self.statics = st = solve_statics(p)
+        self.geometry = LineGeometry.from_spans(p.span_lengths_m, p.string_length)
+        num = scenario.numerics
+        cls = schemes.get(num.scheme)
+        self.forcing: Forcing | None = None
+        self.ds = 1.0 / num.cells_per_span
+        self.s = np.linspace(0.0, 1.0, num.cells_per_span + 1)
+        #: Spans of different lengths (docs/sections.md): each solved on x* in [0, lambda_n] with
+        #: cell size lambda_n ds; dsr is that per span as a column (the scalar ds for equal spans).
+        self.lengths = st.lengths
+        self.Lambda = st.Lambda if not st.equal_spans else p.n_spans
+        self.dsr = self.ds if st.equal_spans else (self.lengths * self.ds)[:, None]
+        self._sec = {} if st.equal_spans else {"lengths": st.lengths, "sigma": st.sigma}
+        if scenario.forced:
+            if not cls.supports_forcing:
+                raise InputError(
+                    f"scheme {num.scheme} does not carry wind or damping sources; use one of "
+                    + ", ".join(n for n in schemes.names() if schemes.get(n).supports_forcing)
+                )
+            self.forcing = Forcing.build(scenario, st)
+            self.scheme = cls(2 * p.n_spans, num.cells_per_span, st.mu)
+            self.scheme.tension_spans = self.Lambda
+            if not st.equal_spans:
+                self.scheme.set_lengths(np.tile(self.lengths, 2))
+            self.scheme.vb_rate = self.forcing.vb_rate
+            Y0, Z0 = self._initial_3d()
+            self.scheme.init_state(np.concatenate([Y0, Z0]), np.zeros((2 * p.n_spans, self.s.size)))
+        else:
+            self.scheme = cls(p.n_spans, num.cells_per_span, st.mu)
+            if not st.equal_spans:
+                self.scheme.set_lengths(self.lengths)
+                self.scheme.tension_spans = self.Lambda
+            Y0 = np.stack([initial_Y(sh, self.s, st, n) for n, sh in enumerate(scenario.initial)])
+            self.scheme.init_state(Y0, np.zeros_like(Y0))
+        self.work_star = 0.0  # dynamic aerodynamic work since t = 0 (scaled)
+        self.loss_star = 0.0  # damping loss since t = 0 (scaled)
+        self.T0 = self._tension()
+        v, w = self.scheme.nodes()
+        if self.forcing is None:
+            Y, _ = model.reconstruct_Y(w, self.dsr)
+            self.E0 = model.energy_star(v, Y, self.T0, st.mu, 0.0, self.dsr, self.Lambda)
+        else:
+            self.E0, self._YZ0 = self._energy_3d(0.0, self.T0)
+        lengths = None if st.equal_spans else self.lengths
+        self.tension_bound_star = model.tension_bound_star(self.E0, self.T0, p.n_spans, st.mu, st.S0, lengths)
+        if self.forcing is not None and self.forcing.U > 0.0:
+            headroom = FORCED_TENSION_HEADROOM * self.forcing.equilibrium_tension()
+            self.tension_bound_star = max(self.tension_bound_star, headroom)
+        self.dt_star = self._time_step()
+        self.t_end_star = self._t_end()
+        self.n_steps = max(1, math.ceil(self.t_end_star / self.dt_star - 1e-9))
+        self.every_steps = self._every()
+        self.stats = RunStats()
+
+    # -- set-up ---------------------------------------------------------------------------------
+    def _initial_3d(self) -> tuple[np.ndarray, np.ndarray]:
+        """(Y*, Z*) at the nodes of every span: the shape (the static state under wind for kind
+        "equilibrium", else the given vertical shape with Z* = 0) plus the perturbations."""
+        st, f, s = self.statics, self.forcing, self.s
+        Ys, Zs = [], []
+        for n, sh in enumerate(self.scenario.initial):
+            if sh.kind == "equilibrium":
+                Y, Z = f.equilibrium(s, float(self.lengths[n]))
+            else:
+                Y, Z = initial_Y(sh, s, st, n), np.zeros_like(s)
+            mode = np.sin(sh.perturb_loops * math.pi * s)
+            mode[[0, -1]] = 0.0
+            Ys.append(Y + sh.perturb_z_m / st.y_scale_m * mode)
+            Zs.append(Z + sh.perturb_y_m / st.y_scale_m * mode)
+        return np.stack(Ys), np.stack(Zs)
+
+    def _tension(self) -> float:
+        return model.tension_star(self.statics.S0, self.scheme.w2_per_span(), self.Lambda)
+
+    def _energy_3d(
+        self, t_star: float, T: float, v: np.ndarray | None = None, YZ: np.ndarray | None = None
+    ) -> tuple[float, tuple[np.ndarray, np.ndarray]]:
+        """The 3-D energy of the current state and its (Y*, Z*) (drift-corrected, as drawn); v and YZ: the
+        node values of v and the reconstructed rows of all 2 N rows, when the caller has them."""
+        N = self.scenario.line.n_spans
+        if v is None:
+            v, w = self.scheme.nodes()
+            dsr = self.dsr if np.ndim(self.dsr) == 0 else np.tile(self.dsr, (2, 1))
+            YZ, _ = model.reconstruct_Y(w, dsr)
+        vel = v - self.forcing.vb_rate[:, None] * t_star
+        E = energy_star_3d(vel[:N], vel[N:], YZ[:N], T, self.statics.mu, self.dsr, self.Lambda)
+        return E, (YZ[:N], YZ[N:])
+
+    def _time_step(self) -> float:
+        num, st = self.scenario.numerics, self.statics
+        c_max = math.sqrt(max(self.tension_bound_star, 0.0))
+        limit = self.scheme.cfl_limit
+        if num.cfl is not None:
+            if num.cfl > limit:
+                raise InputError(f"cfl must be <= {limit:g} for scheme {num.scheme}, got {num.cfl:g}")
+            return num.cfl * self.scheme.ds_min / max(c_max, 1e-12)
+        dt = num.dt_star if num.dt_star is not None else st.t_star(num.dt_s)
+        cfl = c_max * dt / self.scheme.ds_min
+        if cfl > limit:
+            dt_ok = limit * self.scheme.ds_min / c_max
+            raise StabilityError(
+                f"time step {st.seconds(dt):.4g} s (dt* = {dt:.4g}) breaks the {num.scheme} stability limit: "
+                f"c dt/ds = {cfl:.3g} > {limit:g} at the largest tension the energy allows "
+                f"({self.tension_bound_star * st.T_ref:.5g} N); use dt <= {st.seconds(dt_ok):.4g} s or --cfl"
+            )
+        return dt
+
+    def _t_end(self) -> float:
+        out = self.scenario.output
+        return out.t_end_star if out.t_end_star is not None else self.statics.t_star(out.t_end_s)
+
+    def _every(self) -> int:
+        out = self.scenario.output
+        if out.every_steps is not None:
+            return out.every_steps
+        every_s = out.every_s if out.every_s is not None else DEFAULT_EVERY_S
+        return max(1, round(self.statics.t_star(every_s) / self.dt_star))
+
+    @property
+    def dt_s(self) -> float:
+        return self.statics.seconds(self.dt_star)
+
+    @property
+    def cfl_max(self) -> float:
+        """c dt / ds at the largest tension the energy allows."""
+        return math.sqrt(max(self.tension_bound_star, 0.0)) * self.dt_star / self.scheme.ds_min
+
+    def info(self) -> RunInfo:
+        """The run's header for sinks and recordings."""
+        st, sc, p = self.statics, self.scenario, self.scenario.line
+        # the static state's energy with the same quadrature as the frames' (exact: -16/3 mu + mu^2/2 per span)
+        Ys = np.tile(static_Y(self.s), (p.n_spans, 1)) * (self.lengths**2)[:, None]
+        e_static = model.energy_star(np.zeros_like(Ys), Ys, st.mu, st.mu, 0.0, self.dsr, self.Lambda)
+        return RunInfo(
+            scenario_name=sc.name,
+            description=sc.description,
+            scenario_source=sc.source,
+            scheme=sc.numerics.scheme,
+            cells_per_span=sc.numerics.cells_per_span,
+            dt_s=self.dt_s,
+            dt_star=self.dt_star,
+            t_end_s=st.seconds(self.n_steps * self.dt_star),
+            n_steps=self.n_steps,
+            every_steps=self.every_steps,
+            n_spans=p.n_spans,
+            span_m=p.span,
+            sag_m=p.sag,
+            string_length_m=p.string_length,
+            unstretched_length_m=st.L,
+            eps=st.eps,
+            mu=st.mu,
+            S0=st.S0,
+            T_ref_N=st.T_ref,
+            omega_ref=st.omega_ref,
+            static_tension_N=st.static_tension_N,
+            static_energy_J=e_static * st.energy_scale_J,
+            initial_energy_J=self.E0 * st.energy_scale_J,
+            tension_bound_N=self.tension_bound_star * st.T_ref,
+            cfl_max=self.cfl_max,
+            span_sags_m=tuple(float(x) for x in p.sag * self.lengths**2),
+            geometry=self.geometry,
+            **self._wind_info(),
+        )
+
+    def _wind_info(self) -> dict:
+        sc, f = self.scenario, self.forcing
+        out: dict = {
+            "conductor": sc.section.conductor,
+            "conductor_diameter_m": sc.section.iced_diameter_m,
+            "rated_strength_N": sc.section.rated_strength_N,
+        }
+        if sc.wind is not None:
+            out |= {"wind_speed_m_s": sc.wind.speed_m_s, "air_density_kg_m3": sc.wind.air_density_kg_m3}
+            out["aero_set"] = sc.wind.aero
+            if f is not None:
+                out["static_tension_wind_N"] = f.equilibrium_tension() * self.statics.T_ref
+        if f is not None and f.c_star > 0.0:
+            dmp = sc.damping
+            if dmp.ratio is not None:
+                out["damping_ratio"] = dmp.ratio
+            else:  # at the lowest antisymmetric in-plane mode of a span, omega* = 2 pi sqrt(T0*)
+                out["damping_ratio"] = f.c_star / (2.0 * 2.0 * math.pi * math.sqrt(max(self.T0, 1e-300)))
+        return out
+
+    # -- output ---------------------------------------------------------------------------------
+    def frame(self, step: int, t_star: float, T: float) -> Frame:
+        """Build the output frame of the current state (Algorithm 1 steps 6-8), in SI units."""
+        if self.scheme.kernels == "numba":
+            return self._frame_nb(step, t_star, T)
+        st, p, g = self.statics, self.scenario.line, self.geometry
+        N = p.n_spans
+        v, w = self.scheme.nodes()
+        dsr = self.dsr if np.ndim(self.dsr) == 0 or self.forcing is None else np.tile(self.dsr, (2, 1))
+        Y, drift = model.reconstruct_Y(w, dsr)
+        v_all, YZ = v, Y
+        if self.forcing is not None:
+            Z, (v, w, w_across), Y = Y[N:], (v[:N], w[:N], w[N:]), Y[:N]
+            X = model.reconstruct_X(w, self.dsr, T, st.S0, w_across, **self._sec)
+        else:
+            X = model.reconstruct_X(w, self.dsr, T, st.S0, **self._sec)
+        a = p.string_length
+        delta = st.x_scale_m * X[1:, 0]  # attachment offset of string k along the line [m]
+        lift = a - np.sqrt(np.maximum(a * a - delta * delta, 0.0))
+        end_z = np.concatenate([[0.0], lift, [0.0]])
+        x = g.tower_top[:-1, 0][:, None] + st.L * self.lengths[:, None] * self.s[None, :] + st.x_scale_m * X
+        z = st.y_scale_m * Y + end_z[:-1, None] * (1.0 - self.s) + end_z[1:, None] * self.s
+        y = np.zeros_like(x) if self.forcing is None else st.y_scale_m * Z
+        cable = np.stack([x, y, z], axis=-1)
+        pivots = g.tower_top[1:-1]
+        ends = np.stack([pivots[:, 0] + delta, np.zeros(N - 1), lift], axis=1)
+        swing = np.degrees(np.arcsin(np.clip(delta / a, -1.0, 1.0)))
+        pull = model.support_pull_star(w, T) * st.T_ref
+        extra = {}
+        if self.forcing is None:
+            E = model.energy_star(v, Y, T, st.mu, t_star, self.dsr, self.Lambda)
+        else:
+            E, (Yn, Zn) = self._energy_3d(t_star, T, v_all, YZ)
+            work = self.work_star + self.forcing.static_work(Yn, Zn, *self._YZ0, self.dsr)
+            extra = {"work_in_J": work * st.energy_scale_J, "damping_loss_J": self.loss_star * st.energy_scale_J}
+        return Frame(
+            step=step,
+            t_s=st.seconds(t_star),
+            t_star=t_star,
+            tension_N=max(T, 0.0) * st.T_ref,
+            tension_star=T,
+            energy_J=E * st.energy_scale_J,
+            energy_star=E,
+            slack=T <= 0.0,
+            cable_xyz=cable,
+            string_pivot_xyz=pivots.copy(),
+            string_end_xyz=ends,
+            string_swing_deg=swing,
+            support_pull_N=pull,
+            y_drift_star=float(np.max(np.abs(drift))),
+            **extra,
+        )
+
+    def _frame_nb(self, step: int, t_star: float, T: float) -> Frame:
+        """`frame` with the arrays and numbers built in one compiled call (`solver.run.frame_nb`, same formulas)."""
+        head, tail, units = self._frame_consts_cached()
+        v, w = self.scheme.nodes()
+        block, row = self._block_row(self.scenario.line.n_spans, self.s.size)
+        frame_nb.frame_arrays(
+            np.ascontiguousarray(v), np.ascontiguousarray(w), *head[:3], T, *head[3:], t_star, self.work_star, *tail,
+            block.cable_xyz[row], block.string_end_xyz[row], block.string_swing_deg[row], block.support_pull_N[row],
+            block.scalars[row], step, self.loss_star, units,
+        )  # fmt: skip
+        return Frame.of_row(block, row)
+
+    def _frame_consts_cached(self) -> tuple[tuple, tuple, np.ndarray]:
+        """`_frame_constants`, computed once a run."""
+        consts = getattr(self, "_frame_consts", None)
+        if consts is None:
+            consts = self._frame_consts = self._frame_constants()
+        return consts
+
+    def _frame_constants(self) -> tuple[tuple, tuple, np.ndarray]:
+        """What does not change during a run: the arguments of `frame_nb.frame_arrays` before T*, those
+        after the work and its `units` (T_ref [N], omega_ref [1/s], Lambda, the energy scale [J])."""
+        st, p, g = self.statics, self.scenario.line, self.geometry
+        N = p.n_spans
+        forced = self.forcing is not None
+        if forced:
+            Y0, Z0, fz0, fy0, rate = *self._YZ0, self.forcing.fz0, self.forcing.fy0, self.forcing.vb_rate
+        else:
+            Y0 = Z0 = np.zeros((1, 1))
+            fz0 = fy0 = 0.0
+            rate = np.full(N, 8.0 * st.mu)
+        head = (N, forced, np.ascontiguousarray(self.scheme.ds_rows[:N]), st.sigma, self.lengths, self.s, st.L)
+        head += (st.x_scale_m, st.y_scale_m, p.string_length, np.ascontiguousarray(g.tower_top[:, 0]), rate, st.mu)
+        units = np.array([st.T_ref, st.omega_ref, self.Lambda, st.energy_scale_J], dtype=float)
+        return head, (Y0, Z0, fz0, fy0), units
+
+    def _block_row(self, n_spans: int, n_points: int) -> tuple[FrameBlock, int]:
+        """The FrameBlock and row for the next frame: another block (of ~1 MB, at most 256 frames; a
+        retired one where one is free, `FrameBlock.reused`) when the last is full. Frames are views of
+        their block's rows, so sinks take a batch without copies."""
+        block, row, _ = self._block_rows(n_spans, n_points, 1)
+        self._row = row
+        return block, row
+
+    def _block_rows(self, n_spans: int, n_points: int, count: int) -> tuple[FrameBlock, int, int]:
+        """(block, first row, rows free from it, at most count) for the next frames; the caller sets
+        `self._row` to the last row it used."""
+        block, row = getattr(self, "_block", None), getattr(self, "_row", 0) + 1
+        if block is None or row >= block.rows:
+            self._retire_block()
+            rows = int(np.clip(2**20 // (8 * 3 * n_spans * n_points + 1), 1, 256))
+            block, row = FrameBlock.reused(rows, n_spans, n_points, n_spans - 1), 0
+            block.string_pivot_xyz[:] = self.geometry.tower_top[1:-1]  # the pivots never move
+            self._block = block
+        return block, row, min(count, block.rows - row)
+
+    def _kick(self, t_star: float, tau: float) -> None:
+        work, loss = self.forcing.kick(self.scheme, t_star, tau)
+        self.work_star += work
+        self.loss_star += loss
+
+    # -- the run --------------------------------------------------------------------------------
+    def frames(self) -> Iterator[Frame]:
+        """Step to the end time, yielding a frame at step 0, every `every_steps` steps and at the
+        last step. Raises SimulationError (after the last good frame) on non-finite values."""
+        try:
+            yield from self._frames()
+        finally:  # the last block may be filled again once its frames are let go
+            self._retire_block()
+
+    def _retire_block(self) -> None:
+        """The solver is through with its current block (`FrameBlock.retire`); the next is another."""
+        block, self._block = getattr(self, "_block", None), None
+        if block is not None:
+            block.retire()
+
+    def _frames(self) -> Iterator[Frame]:
+        if block_loop.applies(self):  # steps and frames of a block of frames in one compiled call
+            yield from block_loop.frames(self)
+            return
+        if compiled_loop.applies(self):  # steps between frames in compiled code
+            yield from compiled_loop.frames(self)
+            return
+        st, stats, scheme = self.statics, self.stats, self.scheme
+        S0, dt, limit = st.S0, self.dt_star, scheme.cfl_limit
+        start = time.perf_counter()
+        solver_wall = 0.0
+        slack_since: float | None = None
+        unloaded = np.zeros(self.scenario.line.n_spans - 1, dtype=bool)
+        T = self.T0
+        for n in range(self.n_steps + 1):
+            t = n * dt
+            stats.steps, stats.t_star = n, t
+            stats.tension_min_star = min(stats.tension_min_star, T)
+            stats.tension_max_star = max(stats.tension_max_star, T)
+            if T <= 0.0 and slack_since is None:
+                slack_since = t
+            elif T > 0.0 and slack_since is not None:
+                stats.slack_intervals_star.append([slack_since, t])
+                slack_since = None
+            if n % self.every_steps == 0 or n == self.n_steps:
+                solver_wall += time.perf_counter() - start
+                if slack_since is not None:  # report the open interval up to now
+                    stats.slack_intervals_star.append([slack_since, t])
+                yield self.frame(n, t, T)
+                if slack_since is not None:
+                    stats.slack_intervals_star.pop()
+                start = time.perf_counter()
+            if n == self.n_steps:
+                break
+            c = model.wave_speed(T)
+            if c * dt / scheme.ds_min > limit * (1.0 + 1e-12):
+                raise StabilityError(
+                    f"tension {T * st.T_ref:.5g} N at t = {st.seconds(t):.4g} s makes c dt/ds = "
+                    f"{c * dt / scheme.ds_min:.3g} > {limit:g}: reduce the time step"
+                )
+            if self.forcing is None:
+                scheme.step(T, t, dt)
+                T = model.tension_star(S0, scheme.w2_per_span(), self.Lambda)
+            elif scheme.source_method == "predictor":  # sources inside the step (schemes/ader_source.py)
+                work, loss = scheme.step_forced(T, t, dt, self.forcing)
+                self.work_star += work
+                self.loss_star += loss
+                T = self._tension()
+            else:  # Strang splitting (solver.model.forcing): half source, transport, half source
+                self._kick(t, 0.5 * dt)
+                scheme.step(T, t, dt)
+                self._kick(t + dt, 0.5 * dt)
+                T = self._tension()
+            if not math.isfinite(T):
+                raise SimulationError(f"non-finite tension at t = {st.seconds(t + dt):.4g} s (step {n + 1})")
+            if self.scenario.line.n_spans > 1:
+                w0, w1 = scheme.end_slopes()
+                pull = max(T, 0.0) * (w1[: self.scenario.line.n_spans - 1] - w0[1 : self.scenario.line.n_spans])
+                new = (pull < 0.0) & ~unloaded
+                for k in np.flatnonzero(new):
+                    stats.unloaded_events.append((t + dt, int(k) + 1))
+                unloaded |= new
+        if slack_since is not None:
+            stats.slack_intervals_star.append([slack_since, self.n_steps * dt])
+        stats.solver_wall_s = solver_wall + (time.perf_counter() - start)
