@@ -16,6 +16,7 @@ import numpy as np
 
 from solver import Frame, RunInfo, RunStats
 from solver.errors import InputError
+from solver.run.batch import FrameBatch
 from solver.run.frames import SCALARS, stacked_fields
 
 
@@ -27,6 +28,12 @@ class Sink:
 
     def write(self, frame: Frame) -> None:
         pass
+
+    def write_batch(self, batch: FrameBatch) -> None:
+        """A batch of consecutive frames (`solver.run.batch.FrameBatch`); by default `write` per frame.
+        Sinks that can take the batch's arrays at once override this."""
+        for frame in batch.frames():
+            self.write(frame)
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         """Called once at the end; `error` is the exception that stopped the run, if any."""
@@ -209,6 +216,33 @@ def run_to_sinks(
             for s in sinks:
                 s.write(f)
             yield f
+    except BaseException as exc:
+        error = exc
+        raise
+    finally:
+        failed: Exception | None = None
+        for s in sinks:
+            try:
+                s.end(stats, error)
+            except Exception as exc:  # the other sinks still close their files
+                failed = failed or exc
+        if failed is not None and error is None:
+            raise failed
+
+
+def run_batches_to_sinks(
+    info: RunInfo, batches: Iterable[FrameBatch], sinks: list[Sink], stats: RunStats | None = None
+) -> Iterator[FrameBatch]:
+    """`run_to_sinks` for batches: every sink gets each batch (`write_batch`); yields each batch after
+    the sinks saw it. `end` is called on every sink however the loop stops, as in `run_to_sinks`."""
+    for s in sinks:
+        s.begin(info)
+    error: BaseException | None = None
+    try:
+        for b in batches:
+            for s in sinks:
+                s.write_batch(b)
+            yield b
     except BaseException as exc:
         error = exc
         raise

@@ -16,6 +16,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from solver.run.batch import FrameBatch, batched
 from solver.run.frames import Frame, LineGeometry, RunInfo, SectionInfo
 from solver.run.simulation import DEFAULT_EVERY_S, RunStats, Simulation
 from solver.scenario.parse import Scenario
@@ -120,6 +121,10 @@ class LineSimulation:
             section_tension_N=T_N,
             section_tension_star=T_star,
         )
+
+    def batches(self, size: int = 256) -> Iterator[FrameBatch]:
+        """The joined frames in batches of at most `size` (`solver.run.batch`)."""
+        return batched(self.frames(), size)
 
     def frames(self) -> Iterator[Frame]:
         """The joined frames of every section; `stats` is merged when the run ends (also by an error or

@@ -25,6 +25,7 @@ from solver.model import cable as model
 from solver.model.forcing import Forcing, energy_star_3d
 from solver.model.statics import Statics, solve_statics, static_Y
 from solver.run import block_loop, compiled_loop, frame_nb
+from solver.run.batch import FrameBatch, batched
 from solver.run.frames import Frame, FrameBlock, LineGeometry, RunInfo
 from solver.run.stats import RunStats  # noqa: F401 - re-exported (it lived here)
 from solver.scenario.parse import InitialShape, Scenario
@@ -367,6 +368,10 @@ class Simulation:
         self.loss_star += loss
 
     # -- the run --------------------------------------------------------------------------------
+    def batches(self, size: int = 256) -> Iterator[FrameBatch]:
+        """The run's frames in batches of at most `size` (struct of arrays, `solver.run.batch`)."""
+        return batched(self.frames(), size)
+
     def frames(self) -> Iterator[Frame]:
         """Step to the end time, yielding a frame at step 0, every `every_steps` steps and at the
         last step. Raises SimulationError (after the last good frame) on non-finite values."""
