@@ -26,7 +26,7 @@ import time
 import numpy as np
 
 from solver import Simulation
-from solver.scenario.parse import parse_scenario
+from solver.scenario import parse_scenario
 
 T_END = 0.8  # 2 cells steps; a frame (tension sample) every cells / 16 steps: t* = k / 40
 

@@ -19,7 +19,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from solver import Simulation  # noqa: E402
-from solver.scenario.parse import parse_scenario  # noqa: E402
+from solver.scenario import parse_scenario  # noqa: E402
 
 
 def document(n_sections: int, per: int, t_end: float, wind: bool, seed: int = 1) -> dict:

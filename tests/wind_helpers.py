@@ -8,7 +8,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from solver import Simulation
-from solver.scenario.parse import parse_scenario
+from solver.scenario import parse_scenario
 
 RHO = 1.225
 

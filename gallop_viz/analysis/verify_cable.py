@@ -41,7 +41,7 @@ import numpy as np
 
 from gallop_viz.cli.argtypes import int_at_least
 from solver import GallopError, InputError, Simulation, load_scenario, schemes
-from solver.scenario.parse import Scenario
+from solver.scenario import Scenario
 from solver.verification.reference import DEFAULT_MODES, ReferenceResult, reference_run
 
 #: Output (and comparison) interval in scaled time.

@@ -45,7 +45,7 @@ from gallop_viz.sinks.base import Sink
 from solver import Frame, RunInfo, RunStats, Scenario
 from solver.errors import InputError, SimulationError
 from solver.run.frames import BLOCK_FIELDS, FrameBlock, stacked, stacked_fields
-from solver.scenario.parse import scenario_to_dict, scenario_to_toml
+from solver.scenario import scenario_to_dict, scenario_to_toml
 
 
 def scalars_message(f: Frame) -> dict:

@@ -30,7 +30,7 @@ from gallop_viz.analysis.galloping import GallopingSink
 from gallop_viz.sinks.base import run_to_sinks
 from gallop_viz.sweep.spec import Case, SweepSpec
 from solver import GallopError, InputError, Simulation
-from solver.scenario.parse import parse_scenario
+from solver.scenario import parse_scenario
 
 CASES_DIR = "cases"
 #: How long to try to reach a Dask scheduler before giving up [s].

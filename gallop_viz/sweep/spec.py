@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from solver.errors import InputError
-from solver.scenario.parse import shipped_names
+from solver.scenario import shipped_names
 
 SPEC_KEYS = ("base", "output", "scheduler", "description", "overrides", "grid", "random")
 GRID_FORMS = ("linspace", "logspace", "values")

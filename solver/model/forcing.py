@@ -48,6 +48,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import brentq
@@ -55,7 +56,9 @@ from scipy.optimize import brentq
 from solver.model.aero import AeroSet, forces, load_aero
 from solver.model.cable import trapezoid_total
 from solver.model.statics import Statics
-from solver.scenario.parse import Scenario
+
+if TYPE_CHECKING:  # the model knows the scenario's type only (no import of the layer above)
+    from solver.scenario import Scenario
 
 
 @dataclass(frozen=True)

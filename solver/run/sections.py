@@ -19,7 +19,7 @@ import numpy as np
 from solver.run.batch import FrameBatch, batched
 from solver.run.frames import Frame, LineGeometry, RunInfo, SectionInfo
 from solver.run.simulation import DEFAULT_EVERY_S, RunStats, Simulation
-from solver.scenario.parse import Scenario
+from solver.scenario import Scenario
 
 
 class LineSimulation:

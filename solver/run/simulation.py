@@ -28,7 +28,7 @@ from solver.run import block_loop, compiled_loop, frame_nb
 from solver.run.batch import FrameBatch, batched
 from solver.run.frames import Frame, FrameBlock, LineGeometry, RunInfo
 from solver.run.stats import RunStats  # noqa: F401 - re-exported (it lived here)
-from solver.scenario.parse import InitialShape, Scenario
+from solver.scenario import InitialShape, Scenario
 
 #: Default output cadence when a scenario gives none [s of simulated time].
 DEFAULT_EVERY_S = 0.02

@@ -1,6 +1,6 @@
 """The reference method as a scheme: sine-series Galerkin per span, classical RK4 in time.
 
-The spatial part is `solver.verification.reference.ModalCable` (see `solver/reference.py` for the equations):
+The spatial part is `solver.model.modes.ModalCable` (see `solver/verification/reference.py` for the equations):
 Y* = P + sum_k z_k sin(k pi s), P = 4 s (s - 1), with K = cells modes per span, exact in space
 up to the K^-3 tail of the kinks that run in from the supports. No grid, no boundary rule: the
 sines vanish at every span end, and the boundary data v = 8 mu t is built into v = Y*_t + 8 mu t.
@@ -22,9 +22,9 @@ from scipy.fft import dct, dst
 from scipy.interpolate import CubicSpline
 
 from solver.errors import InputError
+from solver.model.modes import ModalCable
 from solver.schemes import kernels
 from solver.schemes.base import CableScheme
-from solver.verification.reference import ModalCable
 
 #: Gauss-Legendre points per cell for projecting node data on the sines.
 _GAUSS = 8

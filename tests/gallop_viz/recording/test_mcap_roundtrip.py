@@ -19,7 +19,7 @@ from gallop_viz.recording.sink import McapSink
 from gallop_viz.sinks.base import run_to_sinks
 from solver import Simulation, load_scenario, shipped_names
 from solver.errors import SimulationError
-from solver.scenario.parse import parse_scenario, scenario_to_toml
+from solver.scenario import parse_scenario, scenario_to_toml
 
 
 def record(path, scenario, geometry_every=1, frames_filter=None):

@@ -6,7 +6,7 @@ import pytest
 
 from solver.errors import InputError
 from solver.model import conductors
-from solver.scenario.parse import parse_scenario
+from solver.scenario import parse_scenario
 
 
 def line_doc(**line):

@@ -14,7 +14,7 @@ from solver import Simulation, load_scenario
 from solver.errors import SimulationError, StabilityError
 from solver.run import block_loop
 from solver.run import frames as frames_mod
-from solver.scenario.parse import parse_scenario, scenario_to_dict
+from solver.scenario import parse_scenario, scenario_to_dict
 from solver.schemes import kernels
 
 pytest.importorskip("numba")

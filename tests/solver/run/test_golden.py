@@ -16,7 +16,7 @@ import pytest
 from gallop_viz.analysis.compare import Series, compare, failures
 from gallop_viz.recording.reader import open_recording
 from solver import Simulation, load_scenario, schemes
-from solver.scenario.parse import parse_scenario
+from solver.scenario import parse_scenario
 from solver.schemes.upwind import Upwind
 
 GOLDEN = Path(__file__).resolve().parents[3] / "recordings" / "golden"

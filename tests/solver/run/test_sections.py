@@ -9,7 +9,7 @@ import pytest
 
 from solver import InputError, LineParams, Simulation, load_scenario, solve_statics
 from solver.model.statics import ruling_span
-from solver.scenario.parse import InitialShape, parse_scenario, scenario_to_toml
+from solver.scenario import InitialShape, parse_scenario, scenario_to_toml
 from tests.conftest import series
 
 TWO_SECTIONS = """

@@ -5,7 +5,7 @@ import pytest
 
 from solver import Simulation, load_scenario
 from solver.errors import InputError
-from solver.scenario.parse import parse_scenario, scenario_to_dict
+from solver.scenario import parse_scenario, scenario_to_dict
 
 
 def forced(scheme, cells, U=10.0, zeta=0.01, t_end=20.0, perturb=0.5):

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from solver import Simulation
-from solver.scenario.parse import parse_scenario
+from solver.scenario import parse_scenario
 
 CELLS = (16, 32, 64, 128)
 

@@ -3,7 +3,7 @@
 import numpy as np
 
 from solver import Simulation, load_scenario
-from solver.scenario.parse import InitialShape
+from solver.scenario import InitialShape
 
 
 def test_min_sag_equals_factor():

@@ -8,7 +8,7 @@ import pytest
 
 from gallop_viz.cli.main import main
 from solver import Simulation, load_scenario
-from solver.scenario.parse import parse_scenario, scenario_to_toml
+from solver.scenario import parse_scenario, scenario_to_toml
 
 WINDY = """
 name = "windy"

@@ -16,8 +16,9 @@ import pytest
 
 from solver import Simulation, load_scenario, solve_statics
 from solver.errors import InputError
-from solver.scenario.parse import parse_scenario
-from solver.verification.reference import ModalCable, project_sines, reference_run, shape_coefficients
+from solver.model.modes import ModalCable, project_sines
+from solver.scenario import parse_scenario
+from solver.verification.reference import reference_run, shape_coefficients
 
 T8 = np.linspace(0.0, 2.0, 201)
 
