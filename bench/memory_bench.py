@@ -4,10 +4,9 @@
 
 Runs the scenario to the given simulated time through `run_to_sinks` with an McapSink at its default
 cadence (geometry at every frame, frames at the scenario's cadence), or with `--sink rerun` the .rrd
-sink of `gallop run --rrd` (RerunProcessSink, every frame), and samples the resident set size
-(/proc/PID/statm) of this process and of the Rerun worker at every 5 % of the run; prints the
-samples, the peak (getrusage ru_maxrss) and the file size. Memory is flat when the RSS after the
-first 5 % stays within a few MB. Takes ~2 minutes.
+sink of `gallop run --rrd` (RerunSink on an rr.FileSink, every frame), and samples the resident set
+size (/proc/self/statm) at every 5 % of the run; prints the samples, the peak (getrusage ru_maxrss)
+and the file size. Memory is flat when the RSS after the first 5 % stays within a few MB. Takes ~2 minutes.
 """
 
 from __future__ import annotations
@@ -23,7 +22,6 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from gallop_viz.recording.sink import McapSink  # noqa: E402
-from gallop_viz.rerun.proc import RerunProcessSink, start_worker  # noqa: E402
 from gallop_viz.sinks.base import run_to_sinks  # noqa: E402
 from solver import Simulation, load_scenario  # noqa: E402
 
@@ -45,41 +43,37 @@ def main() -> None:
     print(f"{a.scenario}: {sim.n_steps} steps, ~{n_frames} frames, kernels {sim.scheme.kernels}, RSS {rss_mb():.1f} MB")
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / f"run.{'mcap' if a.sink == 'mcap' else 'rrd'}"
-        worker = None
         if a.sink == "mcap":
             sink = McapSink(path, scenario=sc)
         else:
-            worker = start_worker()
-            warm = Simulation(sc.with_overrides(t_end_s=0.5))  # the worker's imports done before the run
-            warm_sink = RerunProcessSink(rrd=Path(tmp) / "warm.rrd")
-            for _ in run_to_sinks(warm.info(), warm.frames(), [warm_sink]):
-                pass
-            warm_sink.wait()
-            sink = RerunProcessSink(rrd=path, worker=worker)
+            import rerun as rr
 
-        def sample(t: float) -> tuple[float, float, float]:
-            return t, rss_mb(), rss_mb(worker.proc.pid) if worker else 0.0
+            from gallop_viz.rerun.sink import RerunSink
+
+            rec = rr.RecordingStream("gallop-bench", recording_id="memory")
+            rec.set_sinks(rr.FileSink(str(path)))
+            sink = RerunSink(rec)
+
+        def sample(t: float) -> tuple[float, float]:
+            return t, rss_mb()
 
         t0 = time.perf_counter()
         samples = []
         for i, f in enumerate(run_to_sinks(sim.info(), sim.frames(), [sink], sim.stats)):
             if i % max(1, n_frames // 20) == 0:
                 samples.append(sample(f.t_s))
-        sink.wait()  # the .rrd complete (McapSink's file is at its end)
+        sink.wait()  # the file complete (both sinks complete theirs at `end`)
         wall = time.perf_counter() - t0
         size = path.stat().st_size / 2**20
         samples.append(sample(sim.stats.t_star and sim.statics.seconds(sim.stats.t_star)))
-    print("| simulated [s] | RSS [MB] | Rerun worker RSS [MB] |\n|---|---|---|")
-    for t, r, w in samples:
-        print(f"| {t:.0f} | {r:.1f} | {w:.1f} |")
+    print("| simulated [s] | RSS [MB] |\n|---|---|")
+    for t, r in samples:
+        print(f"| {t:.0f} | {r:.1f} |")
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    after = [r for t, r, w in samples[1:]]
+    after = [r for t, r in samples[1:]]
     print(f"\nwall {wall:.1f} s (solver {sim.stats.solver_wall_s:.1f} s), {a.sink} file {size:.0f} MB, "
           f"peak RSS {peak:.1f} MB, "
           f"RSS from 5 % to the end: {min(after):.1f} .. {max(after):.1f} MB")  # fmt: skip
-    if worker:
-        w_after = [w for t, r, w in samples[1:]]
-        print(f"Rerun worker RSS from 5 % to the end: {min(w_after):.1f} .. {max(w_after):.1f} MB")
 
 
 if __name__ == "__main__":

@@ -1,90 +1,123 @@
-"""Where the Rerun file sink's overhead goes: the whole run against the bare solver, and its phases.
+"""What the Rerun file sink (`gallop run --rrd`) costs a run, against its budget of 25 us a frame
+plus 20 ms a run, until the .rrd is complete.
 
-    python bench/rerun_sink_bench.py [--scenario thesis-8m] [--repeat 9] [--batch 256]
+    python bench/rerun_sink_bench.py [--repeat 5] [--cases thesis-8m,thesis-60s,gallop-1h]
+    GALLOP_ROOT=/work/ref python bench/rerun_sink_bench.py     # the same on another checkout
 
-Interleaved runs in one process (bare solver, then RerunSink on an rr.FileSink), medians of
---repeat after one warm-up. Per phase: wall time and the main thread's CPU time of `begin` (of
-which `send_blueprint`), the batches (`flush`, the last one inside `end`) and `end` (of which
-`disconnect`, which waits for Rerun's threads to encode and write what is left). Wall above CPU in a
-phase is time the solver's thread waited (on Rerun's threads, or on the GIL they took).
+Cases: thesis-8m as shipped (1001 frames), the thesis line for 60 s (2443 frames) and the 3-D
+galloping case for 1 hour (gallop-thesis-10ms, t_end 3600 s: 36001 frames). Per case, interleaved
+runs in one process after one warm-up of each kind, medians of --repeat: the bare run (frames, no
+sink) and the run with the sink, each through `run_to_sinks` (frames) and, where the checkout has
+them, `run_batches_to_sinks` (Simulation.batches()). The clock stops when every sink's `wait` has
+returned and the file is complete (RerunSink disconnects at `end`; the old worker process of
+GALLOP_ROOT=/work/ref closes it beside the run, which `wait` waits for). Wall and process CPU (all
+threads: Rerun encodes and writes on its own) over bare, per frame and against the budget.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import tempfile
 import time
-from collections import defaultdict
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, os.environ.get("GALLOP_ROOT", str(Path(__file__).resolve().parents[1])))
 
 import rerun as rr  # noqa: E402
 
-from gallop_viz.rerun.sink import RerunSink  # noqa: E402
-from gallop_viz.sinks.base import run_to_sinks  # noqa: E402
 from solver import Simulation, load_scenario  # noqa: E402
 
+try:  # this checkout's layout
+    from gallop_viz.rerun.sink import RerunSink
+    from gallop_viz.sinks.base import run_to_sinks
 
-def timed(obj, name: str, acc: dict[str, float]) -> None:
-    """Wrap obj.name to add its wall and thread CPU time to acc."""
-    f = getattr(obj, name)
+    try:
+        from gallop_viz.sinks.base import run_batches_to_sinks
+    except ImportError:
+        run_batches_to_sinks = None
+    worker = None
+except ImportError:  # the layout before the redesign (ae98ed6): the sink of --rrd is the worker's
+    from gallop_viz.rerun_sink import RerunSink
 
-    def g(*a, **k):
-        c0, t0 = time.thread_time(), time.perf_counter()
-        try:
-            return f(*a, **k)
-        finally:
-            acc[f"{name} wall"] += time.perf_counter() - t0
-            acc[f"{name} cpu"] += time.thread_time() - c0
+    from gallop_viz import rerun_proc as worker
+    from gallop_viz.sinks import run_to_sinks
 
-    setattr(obj, name, g)
+    run_batches_to_sinks = None
+
+CASES = {
+    "thesis-8m": ("thesis-8m", None),
+    "thesis-60s": ("thesis-8m", 60.0),
+    "gallop-1h": ("gallop-thesis-10ms", 3600.0),
+}
+BUDGET_US, BUDGET_RUN_MS = 25.0, 20.0
 
 
-def one(sc, tmp: Path, batch: int | None) -> tuple[float, dict[str, float], int]:
-    sim, acc, sinks = Simulation(sc), defaultdict(float), []
-    if batch is not None:
-        rec = rr.RecordingStream("gallop-bench", recording_id=f"bench-{time.time_ns()}")
-        rec.set_sinks(rr.FileSink(str(tmp / "run.rrd")))
-        sink = RerunSink(rec, batch=batch)
-        for name in ("begin", "flush", "end"):
-            timed(sink, name, acc)
-        for name in ("send_blueprint", "disconnect"):
-            timed(rec, name, acc)
-        sinks = [sink]
-    t0 = time.perf_counter()
-    n = sum(1 for _ in run_to_sinks(sim.info(), sim.frames(), sinks, sim.stats))
-    return time.perf_counter() - t0, acc, n
+def sinks_of(kind: str, path: Path) -> list:
+    if kind.startswith("bare"):
+        return []
+    if worker is not None:
+        return [worker.RerunProcessSink(rrd=path)]
+    rec = rr.RecordingStream("gallop-bench", recording_id=f"bench-{time.time_ns()}")
+    rec.set_sinks(rr.FileSink(str(path)))
+    return [RerunSink(rec)]
+
+
+def one(sc, kind: str, path: Path) -> tuple[float, float, int]:
+    """(wall [s], process CPU [s], frames) of one run, until the file is complete."""
+    path.unlink(missing_ok=True)
+    sim = Simulation(sc)
+    sinks = sinks_of(kind, path)
+    c0, t0 = time.process_time(), time.perf_counter()
+    if kind.endswith("batches"):
+        n = sum(len(b) for b in run_batches_to_sinks(sim.info(), sim.batches(), sinks, sim.stats))
+    else:
+        n = sum(1 for _ in run_to_sinks(sim.info(), sim.frames(), sinks, sim.stats))
+    for s in sinks:
+        s.wait()
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    if sinks and not path.stat().st_size:
+        raise SystemExit(f"{kind}: empty .rrd")
+    return wall, cpu, n
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenario", default="thesis-8m")
-    ap.add_argument("--repeat", type=int, default=9)
-    ap.add_argument("--batch", type=int, default=256)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--cases", default=",".join(CASES))
     a = ap.parse_args()
-    sc = load_scenario(a.scenario)
-    walls: dict[str, list[float]] = {"bare": [], "rerun": []}
-    phases: dict[str, list[float]] = defaultdict(list)
-    with tempfile.TemporaryDirectory() as t:
-        tmp = Path(t)
-        one(sc, tmp, a.batch)  # warm-up (kernels, imports, caches)
-        for _ in range(a.repeat):
-            walls["bare"].append(one(sc, tmp, None)[0])
-            wall, acc, n = one(sc, tmp, a.batch)
-            walls["rerun"].append(wall)
-            for k, v in acc.items():
-                phases[k].append(v)
-    bare, rerun = statistics.median(walls["bare"]), statistics.median(walls["rerun"])
-    print(f"{a.scenario}: {n} frames, batch {a.batch}; bare {bare * 1e3:.1f} ms, with the Rerun file sink")
-    print(f"{rerun * 1e3:.1f} ms: ratio {rerun / bare:.3f}, {(rerun - bare) / n * 1e6:.1f} us per frame over bare\n")
-    print("| phase | wall [ms] | main-thread CPU [ms] |\n|---|---|---|")
-    for name in ("begin", "send_blueprint", "flush", "end", "disconnect"):
-        if f"{name} wall" in phases:
-            w, c = statistics.median(phases[f"{name} wall"]), statistics.median(phases[f"{name} cpu"])
-            print(f"| {name} | {w * 1e3:.2f} | {c * 1e3:.2f} |")
+    kinds = ["bare", "rerun"] + (["bare-batches", "rerun-batches"] if run_batches_to_sinks else [])
+    if worker is not None:
+        worker.start_worker()
+    print(f"checkout {os.environ.get('GALLOP_ROOT', 'this one')}, rerun-sdk {rr.__version__}, {a.repeat} repeats\n")
+    head = (
+        "case | frames | path | bare [ms] | over bare [ms] | us/frame | budget [ms] | within | CPU over [ms] | us/frame"
+    )
+    print(f"| {head} | .rrd [MB] |\n" + "|---" * 11 + "|")
+    for case in a.cases.split(","):
+        name, t_end = CASES[case]
+        sc = load_scenario(name) if t_end is None else load_scenario(name).with_overrides(t_end_s=t_end)
+        runs: dict[str, list[tuple[float, float, int]]] = {k: [] for k in kinds}
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "run.rrd"
+            for k in kinds:
+                one(sc, k, path)  # warm-up: kernels, imports, the worker's first run
+            for _ in range(a.repeat):
+                for k in kinds:
+                    runs[k].append(one(sc, k, path))
+            size = path.stat().st_size / 1e6
+        for path_kind in ("", "-batches")[: len(kinds) // 2]:
+            bare, sink = runs["bare" + path_kind], runs["rerun" + path_kind]
+            n = bare[0][2]
+            bw, sw = statistics.median(r[0] for r in bare), statistics.median(r[0] for r in sink)
+            bc, sc_ = statistics.median(r[1] for r in bare), statistics.median(r[1] for r in sink)
+            budget = BUDGET_US * n * 1e-3 + BUDGET_RUN_MS
+            over, cpu = (sw - bw) * 1e3, (sc_ - bc) * 1e3
+            label = "batches" if path_kind else "frames"
+            row = f"| {case} | {n} | {label} | {bw * 1e3:.0f} | {over:.1f} | {over / n * 1e3:.1f} | {budget:.0f} "
+            print(row + f"| {'yes' if over <= budget else 'NO'} | {cpu:.1f} | {cpu / n * 1e3:.1f} | {size:.1f} |")
 
 
 if __name__ == "__main__":

@@ -3,11 +3,8 @@
     python bench/sinks_bench.py [--scenario thesis-8m] [--repeat 3] [--t-end SECONDS]
 
 Each the median of --repeat interleaved runs, in one process: the bare solver (frames built at the
-scenario's cadence, no sink), CsvSink, the Rerun file sink (RerunProcessSink: RerunSink in the Rerun
-worker process, every frame, its worker started before the runs as `gallop` starts it first) and
-McapSink (geometry at every frame) - the defaults of `gallop run --csv / --rrd / --mcap` - then
-RerunSink in the solver's process (`rerun-in-process`, on an rr.FileSink: the API for a caller's own
-RecordingStream, and the web viewer's path),
+scenario's cadence, no sink), CsvSink, the Rerun file sink (RerunSink on an rr.FileSink, every frame)
+and McapSink (geometry at every frame) - the defaults of `gallop run --csv / --rrd / --mcap` - then
 McapSink with geometry at every 10th frame (`--mcap-geometry-every 10`, the goldens' cadence), McapSink
 with zstd chunks (smaller files; the default is uncompressed) and all three default sinks at once.
 Also the solver's compute alone (`RunStats.solver_wall_s`: without
@@ -15,9 +12,9 @@ the frames, but for forced ader3, whose frames are built in the compiled call wi
 solver/block_loop.py), the rest of the bare run (bare wall - compute: the frames and the loop), each
 sink's cost per frame and the size of the files it wrote.
 Ratio = (wall with sink) / (bare wall), of the medians and of the fastest runs (the least disturbed by
-other work on a shared machine); the wall ends when `run_to_sinks` returns. The Rerun worker then still
-closes its .rrd beside the caller (`RerunProcessSink.wait`): the column "until the files are complete"
-counts that too. Takes ~30 s for thesis-8m.
+other work on a shared machine); the wall ends when `run_to_sinks` returns, and the column "until the
+files are complete" when every sink's `wait` has (the sinks here complete their files in `end`).
+Takes ~30 s for thesis-8m.
 """
 
 from __future__ import annotations
@@ -34,7 +31,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import rerun as rr  # noqa: E402
 
 from gallop_viz.recording.sink import McapSink  # noqa: E402
-from gallop_viz.rerun.proc import RerunProcessSink, start_worker  # noqa: E402
 from gallop_viz.rerun.sink import RerunSink  # noqa: E402
 from gallop_viz.sinks.base import CsvSink, run_to_sinks  # noqa: E402
 from solver import Simulation, load_scenario  # noqa: E402
@@ -43,9 +39,7 @@ from solver import Simulation, load_scenario  # noqa: E402
 def make(kind: str, tmp: Path, sc) -> list:
     if kind == "csv":
         return [CsvSink(tmp / "run.csv")]
-    if kind == "rerun":
-        return [RerunProcessSink(rrd=tmp / "run.rrd")]
-    if kind == "rerun-in-process":
+    if kind == "rerun":  # what `gallop run --rrd` does
         rec = rr.RecordingStream("gallop-bench", recording_id=f"bench-{time.time_ns()}")
         rec.set_sinks(rr.FileSink(str(tmp / "run.rrd")))
         return [RerunSink(rec, every=1)]
@@ -64,8 +58,7 @@ def make(kind: str, tmp: Path, sc) -> list:
 
 def timed(sc, kind: str, tmp: Path) -> tuple[float, float, float, int, int]:
     """(the run's wall, the wall until every file is complete, the solver's compute, frames, bytes):
-    the run ends when `run_to_sinks` returns; the Rerun worker may then still close its .rrd, which
-    `wait` waits for (the other sinks' files are complete at their `end`)."""
+    the run ends when `run_to_sinks` returns, the files are complete once every sink's `wait` has."""
     for old in tmp.iterdir():
         old.unlink()
     sim = Simulation(sc)
@@ -88,15 +81,14 @@ def main() -> None:
     sc = load_scenario(a.scenario)
     if a.t_end is not None:  # a longer run: the sinks' start and end costs weigh less
         sc = sc.with_overrides(t_end_s=a.t_end)
-    kinds = ("bare", "csv", "mcap", "mcap-none", "mcap-zstd", "mcap-geo10", "rerun", "rerun-in-process", "all")
-    start_worker()
+    kinds = ("bare", "csv", "mcap", "mcap-none", "mcap-zstd", "mcap-geo10", "rerun", "all")
     walls: dict[str, list[float]] = {k: [] for k in kinds}
     closed: dict[str, list[float]] = {k: [] for k in kinds}
     sizes: dict[str, int] = {}
     compute: list[float] = []
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
-        for k in kinds:  # warm-up: kernels, imports, the MCAP thread's compiled code, the Rerun worker's first run
+        for k in kinds:  # warm-up: kernels, imports, the sinks' first run in a process
             timed(sc, k, tmp)
         for _ in range(a.repeat):
             for k in kinds:  # interleaved, so drifts of the shared machine hit every sink alike

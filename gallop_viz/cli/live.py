@@ -292,51 +292,50 @@ def _open_viser(session: LiveSession, args, info: RunInfo, pacer: Pacer, path: P
         session.keep_open = True
 
 
-def rerun_in_worker(args: argparse.Namespace) -> bool:
-    """Rerun goes through the worker process (`rerun_proc`) for a file and the native viewer; the
-    web viewer's gRPC server lives in this process (it keeps serving after the run)."""
-    rrd = getattr(args, "rrd", None)
-    if getattr(args, "viewer", None) != "rerun":
-        return rrd is not None
-    return has_display() and not getattr(args, "web", False)
-
-
 def _open_rerun(session: LiveSession, args, rrd_path: Path | None, every: int, live: bool) -> None:
-    if rerun_in_worker(args):
-        from gallop_viz.rerun.proc import RerunProcessSink
-
-        grpc = None
-        if live:
-            port = args.port or RERUN_GRPC_PORT
-            proc = _start_native_viewer(port)
-            grpc = f"rerun+http://127.0.0.1:{port}/proxy"
-            session.urls.append("native Rerun viewer" + (" (started)" if proc else f" on port {port}"))
-        session.sinks.append(RerunProcessSink(rrd=rrd_path, grpc=grpc, every=every, announce=True))
-        return
+    """RerunSink in this process on one recording stream: a file (`--rrd`) and/or a live viewer -
+    the native one where there is a display (started on 127.0.0.1 unless one listens there), else
+    the web viewer, whose gRPC server keeps serving after the run until the session closes."""
     import rerun as rr
 
     from gallop_viz.rerun.sink import RerunSink
 
     rec = rr.RecordingStream("gallop", recording_id=str(uuid.uuid4()))
-    web_port = _pick_port(args.port, RERUN_WEB_PORT, "rerun web viewer")
-    grpc_port = RERUN_GRPC_PORT if port_is_free(RERUN_GRPC_PORT) and RERUN_GRPC_PORT != web_port else free_port()
-    server = rr.GrpcServerSink(bind_ip="127.0.0.1", port=grpc_port)
-    web = RerunWebViewer(grpc_url=server.uri, web_port=web_port)
-    session._closers.append(web.close)
-    session.urls.append(web.url)
-    session.keep_open = True
-    rec.set_sinks(*([rr.FileSink(str(rrd_path))] if rrd_path is not None else []), server)
-    session._closers.append(rec.disconnect)
-    session.sinks.append(RerunSink(rec, every=every, close_on_end=False))
+    sinks = [rr.FileSink(str(rrd_path))] if rrd_path is not None else []
+    close_on_end = True
+    if live and has_display() and not getattr(args, "web", False):
+        port = args.port or RERUN_GRPC_PORT
+        proc = _start_native_viewer(port)
+        sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{port}/proxy"))
+        session.urls.append("native Rerun viewer" + (" (started)" if proc else f" on port {port}"))
+    elif live:  # never rr.spawn() here: without a display it blocks, then fails (VIZ-NOTES)
+        web_port = _pick_port(args.port, RERUN_WEB_PORT, "rerun web viewer")
+        free = port_is_free(RERUN_GRPC_PORT) and RERUN_GRPC_PORT != web_port
+        server = rr.GrpcServerSink(bind_ip="127.0.0.1", port=RERUN_GRPC_PORT if free else free_port())
+        web = RerunWebViewer(grpc_url=server.uri, web_port=web_port)
+        session._closers.append(web.close)
+        session.urls.append(web.url)
+        session.keep_open = True
+        sinks.append(server)
+        session._closers.append(rec.disconnect)
+        close_on_end = False
+    rec.set_sinks(*sinks)
+    sink = RerunSink(rec, every=every, close_on_end=close_on_end)
+    session.sinks.append(sink)
+    if rrd_path is not None:
+        session.sinks.append(_RrdNote(rrd_path, sink))
 
 
-def before_run(args: argparse.Namespace) -> None:
-    """The plugin hook called first by `gallop run`: start the Rerun worker process now, so its
-    imports (~1-2 s) overlap the scenario's set-up."""
-    if rerun_in_worker(args):
-        from gallop_viz.rerun.proc import start_worker
+class _RrdNote(Sink):
+    """Names the .rrd file, its frames and size once the run is over (`wait`, before the summary)."""
 
-        start_worker()
+    def __init__(self, path: Path, sink) -> None:
+        self.path, self.sink, self.said = path, sink, False
+
+    def wait(self) -> None:
+        if not self.said and self.path.exists():
+            self.said = True
+            print(f"rrd          {self.path} ({self.sink.logged} frames, {self.path.stat().st_size / 1e6:.2f} MB)")
 
 
 def make_sinks(args: argparse.Namespace, info: RunInfo) -> list[Sink]:

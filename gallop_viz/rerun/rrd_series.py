@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 
-from gallop_viz.analysis.compare import Series
 from solver.errors import InputError
 
 _SPAN = re.compile(r"^/?world/span_(\d+)/cable$")
@@ -58,7 +57,9 @@ def read_rrd_columns(path: Path) -> tuple[dict[int, float], dict[int, dict[int, 
     return tension, spans
 
 
-def series_from_rrd(path: Path) -> Series:
+def read_rrd_series(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    """(t [s], tension [N], geometry times [s], cable (k, N, M + 1, 3) [m] or None): the fields of
+    `analysis.compare.Series` after its name (this module does not import compare)."""
     tension, spans = read_rrd_columns(path)
     if not tension:
         raise InputError(f"{path}: holds no tension/horizontal series on sim_time (not written by gallop?)")
@@ -71,4 +72,4 @@ def series_from_rrd(path: Path) -> Series:
             keys = sorted(spans)
             cable = np.array([[spans[k][t] for k in keys] for t in common])
             geo_t = np.array(common) * 1e-9
-    return Series(str(path), t_ns * 1e-9, np.array([tension[t] for t in t_ns]), geo_t, cable)
+    return t_ns * 1e-9, np.array([tension[t] for t in t_ns]), geo_t, cable

@@ -37,7 +37,7 @@ def test_rrd_and_csv_hold_the_same_frames(tmp_path):
     assert r.returncode == 0, r.stderr
     with open(table) as fh:
         rows = list(csv.DictReader(fh))
-    assert f"rrd          {rrd} ({len(rows)} frames, " in r.stdout  # announced once the worker closed it
+    assert f"rrd          {rrd} ({len(rows)} frames, " in r.stdout  # announced once the file is complete
     cols = read_columns(rrd)
     tension = cols["/tension/horizontal"]
     assert tension["step"] == [int(row["step"]) for row in rows]
@@ -146,9 +146,9 @@ def test_headless_rerun_serves_the_web_viewer_on_loopback_and_exits_on_ctrl_c(tm
     assert not _listening(web) and not _listening(grpc_port)
 
 
-def test_sigkill_of_gallop_leaves_a_closed_rrd_written_by_the_rerun_worker(tmp_path):
-    """The Rerun worker process outlives a killed `gallop`: it logs what it was handed and closes
-    the file (a SIGKILL gives the solver's side no chance to)."""
+def test_sigkill_of_gallop_leaves_the_frames_logged_so_far_readable(tmp_path):
+    """A killed `gallop` cannot close its .rrd: the file has no footer, yet Rerun's reader still
+    gives every frame flushed before the kill, in order."""
     rrd = tmp_path / "killed.rrd"
     p = subprocess.Popen(
         [GALLOP, "run", "thesis-8m", "--rrd", str(rrd), "--speed", "4", "--no-progress"],
@@ -157,34 +157,19 @@ def test_sigkill_of_gallop_leaves_a_closed_rrd_written_by_the_rerun_worker(tmp_p
         env=headless_env(),
     )
     time.sleep(4.0)
-    children = Path(f"/proc/{p.pid}/task/{p.pid}/children").read_text().split()
-    assert children, "no Rerun worker process under gallop"
     p.kill()
     p.wait(10)
-    deadline = time.monotonic() + 30
-    while any(Path(f"/proc/{c}").exists() for c in children) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    assert not any(Path(f"/proc/{c}").exists() for c in children), "the worker did not finish"
     steps = read_columns(rrd)["/tension/horizontal"]["step"]
     assert 10 < len(steps) < 1001
     assert steps == list(range(0, 10 * len(steps), 10))
 
 
-def test_a_killed_rerun_worker_is_a_one_line_error_and_the_csv_keeps_its_rows(tmp_path):
-    rrd, table = tmp_path / "w.rrd", tmp_path / "w.csv"
-    p = subprocess.Popen(
-        [GALLOP, "run", "thesis-8m", "--rrd", str(rrd), "--csv", str(table), "--speed", "4", "--no-progress"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=headless_env(),
+def test_the_entry_point_and_the_live_options_import_no_viewer_library():
+    """`gallop run --help` builds its parser from cli.live: neither it nor the entry point imports
+    rerun (or numba, scipy) by itself."""
+    code = (
+        "import sys; import gallop_viz.cli.launch, gallop_viz.cli.live; "
+        "print(sorted(m for m in ('rerun', 'pyarrow', 'viser') if m in sys.modules))"
     )
-    time.sleep(4.0)
-    (worker,) = Path(f"/proc/{p.pid}/task/{p.pid}/children").read_text().split()
-    os.kill(int(worker), signal.SIGKILL)
-    out, err = p.communicate(timeout=30)
-    assert p.returncode == 1
-    assert err.startswith("gallop: error: the Rerun worker process stopped (exit code -9)") and err.count("\n") == 1
-    assert "frames up to t = " in err and "Traceback" not in err
-    rows = table.read_text().splitlines()
-    assert 10 < len(rows) - 1 < 1001 and "peak tension" in out.lower()
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and r.stdout.strip() == "[]", r.stderr
