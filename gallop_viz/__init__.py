@@ -1,5 +1,6 @@
-"""gallop's consumers of solver frames: sinks (CSV, viewers, recordings) and the command line."""
+"""gallop's consumers of solver frames: sinks (CSV, viewers, recordings) and the command line.
 
-import solver.nb_cache  # noqa: F401  numba's cache locators, before the compiled modules here load
+Light to import (the command line's start depends on it): every heavy library loads in the module
+that needs it."""
 
 __version__ = "0.1.0"

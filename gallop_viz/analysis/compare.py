@@ -1,6 +1,7 @@
 """Compare two runs' tension histories and cable shapes (the logic behind `gallop compare`).
 
-A run is a `Series` (from an MCAP recording, an .rrd file or frames in memory). `compare(a, b)`
+A run is a `Series` (from frames in memory, or read from an MCAP recording or an .rrd file by
+`gallop_viz.cli.compare.load_series`). `compare(a, b)`
 aligns them in time over their common interval - directly when both have the same output times,
 otherwise by linear interpolation of B onto A's times - and measures:
 
@@ -66,21 +67,6 @@ class Comparison:
     t_disp: float
     disp_note: str
     coverage_gap_s: float  # how much of the longer run lies outside the overlap [s]
-
-
-def load_series(path: str | Path) -> Series:
-    """A Series from an .mcap recording (or an .rrd file written by gallop's Rerun sink)."""
-    p = Path(path)
-    if p.suffix == ".rrd":
-        from gallop_viz.rerun.rrd_series import series_from_rrd
-
-        return series_from_rrd(p)
-    from gallop_viz.recording.reader import open_recording
-
-    rec = open_recording(p)
-    geo_t, cable = rec.geometry()
-    note = "" if rec.complete else rec.status
-    return Series(str(p), rec.t_s, rec.tension_N, geo_t, cable if len(geo_t) else None, note)
 
 
 def _peak(t: np.ndarray, T: np.ndarray) -> tuple[float, float]:

@@ -1,4 +1,5 @@
-"""The end-of-run summary: a Sink that watches frames plus the solver's step-resolved stats."""
+"""The end-of-run summary: a Sink that watches batches of frames (numpy over each batch) plus the
+solver's step-resolved stats."""
 
 from __future__ import annotations
 
@@ -10,11 +11,16 @@ from gallop_viz.analysis.galloping import GallopingSink
 from gallop_viz.sinks.base import Sink
 from solver import Frame, RunInfo, RunStats
 from solver.model.statics import static_Y
+from solver.run.batch import FrameBatch
 
 
 class SummarySink(Sink):
     """Collects geometric extremes from the frames; tension extremes and slack come from the
     solver's per-step statistics."""
+
+    first: Frame | None = None
+    last: Frame | None = None
+    frames = 0
 
     def begin(self, info: RunInfo) -> None:
         self.info = info
@@ -34,19 +40,26 @@ class SummarySink(Sink):
         self.galloping.begin(info)
 
     def write(self, f: Frame) -> None:
-        z = f.cable_xyz[..., 2]
+        self.write_batch(FrameBatch.of_frames([f]))
+
+    def write_batch(self, batch: FrameBatch) -> None:
+        """The extremes of a batch at once (numpy over its arrays)."""
+        b = len(batch)
+        if not b:
+            return
+        z = batch.cable_xyz[..., 2]  # (B, N, P)
         self.z_min = min(self.z_min, float(z.min()))
         self.z_max = max(self.z_max, float(z.max()))
         d = z - self.z_static
         self.up = max(self.up, float(d.max()))
         self.down = max(self.down, float(-d.min()))
-        if f.string_swing_deg.size:
-            self.swing = max(self.swing, float(np.abs(f.string_swing_deg).max()))
+        if batch.string_swing_deg.size:
+            self.swing = max(self.swing, float(np.abs(batch.string_swing_deg).max()))
         if self.first is None:
-            self.first = f
-        self.last = f
-        self.frames += 1
-        self.galloping.write(f)
+            self.first = batch.frame(0)
+        self.last = batch.frame(b - 1)
+        self.frames += b
+        self.galloping.write_batch(batch)
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         self.stats = stats

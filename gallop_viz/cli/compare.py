@@ -10,7 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from gallop_viz.analysis.compare import compare, failures, load_series, plot, report_lines
+from gallop_viz.analysis.compare import Series, compare, failures, plot, report_lines
 from gallop_viz.cli.argtypes import finite_float
 
 
@@ -45,6 +45,21 @@ def register(subparsers) -> None:
     p.add_argument("--plot", metavar="PNG", help="plot path (default: A_vs_B.png in the current folder)")
     p.add_argument("--no-plot", action="store_true", help="write no plot")
     p.set_defaults(func=cmd_compare)
+
+
+def load_series(path: str | Path) -> Series:
+    """A Series from an .mcap recording (or an .rrd file written by gallop's Rerun sink)."""
+    p = Path(path)
+    if p.suffix == ".rrd":
+        from gallop_viz.rerun.rrd_series import read_rrd_series
+
+        return Series(str(p), *read_rrd_series(p))
+    from gallop_viz.recording.reader import open_recording
+
+    rec = open_recording(p)
+    geo_t, cable = rec.geometry()
+    note = "" if rec.complete else rec.status
+    return Series(str(p), rec.t_s, rec.tension_N, geo_t, cable if len(geo_t) else None, note)
 
 
 def cmd_compare(args: argparse.Namespace) -> int:

@@ -3,6 +3,12 @@
     gallop run SCENARIO [--scheme NAME] [--cells-per-span N] [--cfl X | --dt SECONDS]
                         [--t-end SECONDS] [--every N|Ts] [--csv PATH]
     gallop scenarios
+    gallop replay | info | compare | verify | sweep ...   (one module each, see COMMANDS)
+
+Starts at once: this module imports no numerics, viewer or recording library. Only the chosen
+command's parser is built in full (`build_parser(command)`), and a command's module is imported when
+that command runs; the others are listed by name and one-line help. `gallop run` imports the solver
+and its sinks inside `cmd_run`.
 
 Errors that the user can fix print one line `gallop: error: ...` and exit with status 2
 (bad input) or 1 (the run failed); nothing already written is lost.
@@ -17,12 +23,36 @@ import sys
 import time
 from collections.abc import Sequence
 
-from gallop_viz.analysis.summary import SummarySink
 from gallop_viz.cli.argtypes import finite_float, int_at_least
-from gallop_viz.cli.progress import Progress
-from gallop_viz.sinks.base import CsvSink, Sink, run_to_sinks
-from solver import GallopError, InputError, Simulation, load_scenario, schemes, shipped_names
-from solver.errors import StabilityError
+from solver.errors import GallopError, InputError, StabilityError
+
+#: Modules that add options to `gallop run` and turn them into sinks: each has
+#: `add_run_arguments(parser)` and `make_sinks(args, info) -> list[Sink]`, and may have
+#: `before_run(args)`, called first (to start helper processes early), and `after_run(args)`,
+#: called once the summary is printed (live viewers wait there for Ctrl-C). Imported by `gallop run`.
+RUN_OPTION_MODULES: list[str] = ["gallop_viz.cli.record", "gallop_viz.cli.live", "gallop_viz.cli.ellipse"]
+#: Subcommands in their own modules: name -> (module, one-line help shown by `gallop --help`). Each
+#: module has `register(subparsers)`, adding the parser of that name (with the same help; tested) and
+#: setting `func` on it (a function `(args) -> int` exit status). Imported only when its command runs.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "replay": (
+        "gallop_viz.cli.replay",
+        "replay a recording (.mcap) through the live viewers, or open an .rrd in Rerun",
+    ),
+    "info": ("gallop_viz.cli.info", "describe a recording (scenario, duration, frames, channels, complete or not)"),
+    "compare": (
+        "gallop_viz.cli.compare",
+        "compare two recordings' tensions and shapes; non-zero exit beyond tolerance",
+    ),
+    "verify": ("gallop_viz.cli.verify", "numerical verification (ADER accuracy study, cable reference)"),
+    "sweep": (
+        "gallop_viz.cli.sweep",
+        "run a grid or random sample of scenario parameters; one row per case (Parquet, CSV, PNG)",
+    ),
+}
+COMMAND_MODULES: list[str] = [module for module, _ in COMMANDS.values()]
+RUN_HELP = "simulate a scenario and print a summary"
+SCENARIOS_HELP = "list the scenarios that ship with gallop"
 
 
 def parse_every(text: str) -> dict:
@@ -52,7 +82,14 @@ class Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def command_of(argv: Sequence[str]) -> str | None:
+    """The subcommand named on a command line (its first word that is not an option), if any."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser, with `command`'s options in full (importing its module); every other command is
+    listed with its one-line help only (its options are built when it is the one given)."""
     p = Parser(
         prog="gallop",
         description="Simulate galloping of multi-span overhead transmission lines (the thesis's "
@@ -60,10 +97,26 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
+    if command == "run":
+        add_run_parser(sub)
+    else:
+        sub.add_parser("run", help=RUN_HELP)
+    sc = sub.add_parser("scenarios", help=SCENARIOS_HELP, description="List the shipped scenarios, one line each.")
+    sc.set_defaults(func=cmd_scenarios)
+    for name, (module, help_text) in COMMANDS.items():
+        if name == command:
+            importlib.import_module(module).register(sub)
+        else:
+            sub.add_parser(name, help=help_text)
+    return p
+
+
+def add_run_parser(sub) -> argparse.ArgumentParser:
+    from solver import schemes
 
     r = sub.add_parser(
         "run",
-        help="simulate a scenario and print a summary",
+        help=RUN_HELP,
         description="Simulate a scenario (a shipped name from `gallop scenarios` or a .toml path) "
         "and print a summary: static and peak tension [N], displacements [m], string swing [deg], "
         "slack time [s], energy drift [J] and wall time.",
@@ -88,32 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_run)
     for mod in _plugins(RUN_OPTION_MODULES):
         mod.add_run_arguments(r)
-
-    sc = sub.add_parser(
-        "scenarios",
-        help="list the scenarios that ship with gallop",
-        description="List the shipped scenarios, one line each.",
-    )
-    sc.set_defaults(func=cmd_scenarios)
-    for mod in _plugins(COMMAND_MODULES):
-        mod.register(sub)
-    return p
-
-
-#: Modules that add options to `gallop run` and turn them into sinks: each has
-#: `add_run_arguments(parser)` and `make_sinks(args, info) -> list[Sink]`, and may have
-#: `before_run(args)`, called first (to start helper processes early), and `after_run(args)`,
-#: called once the summary is printed (live viewers wait there for Ctrl-C).
-RUN_OPTION_MODULES: list[str] = ["gallop_viz.cli.record", "gallop_viz.cli.live", "gallop_viz.analysis.galloping"]
-#: Modules that add subcommands: each has `register(subparsers)`, setting `func` on its parser
-#: (a function `(args) -> int` exit status).
-COMMAND_MODULES: list[str] = [
-    "gallop_viz.cli.replay",
-    "gallop_viz.cli.info",
-    "gallop_viz.cli.compare",
-    "gallop_viz.cli.verify",
-    "gallop_viz.cli.sweep",
-]
+    return r
 
 
 def _plugins(names: list[str]):
@@ -121,9 +149,18 @@ def _plugins(names: list[str]):
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
+    """Name and description of each shipped scenario, read straight from its TOML file: a listing,
+    not a validation (the test suite validates every shipped scenario), so that it does not load what
+    parsing a scenario needs (aerodynamic tables and their interpolation, conductor data)."""
+    import tomllib
+    from importlib import resources
+
+    from solver.scenario.parse import shipped_names
+
+    folder = resources.files("solver.scenario") / "shipped"
     for name in shipped_names():
-        sc = load_scenario(name)
-        print(f"{name:16s} {sc.description}")
+        description = tomllib.loads((folder / f"{name}.toml").read_text()).get("description", "")
+        print(f"{name:16s} {description}")
     return 0
 
 
@@ -136,25 +173,37 @@ def run_overrides(args: argparse.Namespace) -> dict:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from gallop_viz.analysis.summary import SummarySink
+    from gallop_viz.cli.progress import CompileNotice, Progress
+    from gallop_viz.sinks.base import CsvSink, Sink, run_batches_to_sinks
+    from solver import Simulation, load_scenario
+
     start = time.perf_counter()
-    for mod in _plugins(RUN_OPTION_MODULES):
+    plugins = _plugins(RUN_OPTION_MODULES)
+    for mod in plugins:
         if hasattr(mod, "before_run"):
             mod.before_run(args)
     scenario = load_scenario(args.scenario).with_overrides(**run_overrides(args))
-    sim = Simulation(scenario)
-    info = sim.info()
-    summary = SummarySink()
-    sinks: list[Sink] = [summary]
-    if args.csv:
-        sinks.append(CsvSink(args.csv))
-    for mod in _plugins(RUN_OPTION_MODULES):
-        sinks.extend(mod.make_sinks(args, info))
+    notice = CompileNotice()  # says so on stderr if the first frames are slow to come (numba compiling)
+    try:
+        sim = Simulation(scenario)
+        info = sim.info()
+        summary = SummarySink()
+        sinks: list[Sink] = [summary]
+        if args.csv:
+            sinks.append(CsvSink(args.csv))
+        for mod in plugins:
+            sinks.extend(mod.make_sinks(args, info))
+    except BaseException:
+        notice.done()
+        raise
     progress = Progress(sim.n_steps, enabled=not args.no_progress and sys.stderr.isatty())
     failure: GallopError | None = None
     interrupted = False
     try:
-        for frame in run_to_sinks(info, sim.frames(), sinks, sim.stats):
-            progress.update(frame.step, frame.t_s, frame.tension_N)
+        for batch in run_batches_to_sinks(info, sim.batches(), sinks, sim.stats):
+            notice.done()
+            progress.update(int(batch.step[-1]), float(batch.t_s[-1]), float(batch.tension_N[-1]))
     except GallopError as exc:  # the solver's (non-finite values, instability) or a sink's (a worker died)
         if summary.last is None:
             raise
@@ -162,6 +211,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         interrupted = True
     finally:
+        notice.done()
         progress.close()
     for sink in sinks:  # files finished beside the run (the Rerun worker's .rrd), complete before we go on
         try:
@@ -180,7 +230,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if args.csv:
             print(f"csv          {args.csv} ({summary.frames} rows)")
     finally:
-        for mod in _plugins(RUN_OPTION_MODULES):
+        for mod in plugins:
             if hasattr(mod, "after_run"):
                 mod.after_run(args)
     if failure is not None:
@@ -199,9 +249,10 @@ def _sigterm(signum, frame) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     # SIGTERM ends a run like Ctrl-C: sinks close their files properly.
     signal.signal(signal.SIGTERM, _sigterm)
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
     try:
+        parser = build_parser(command_of(argv))
+        args = parser.parse_args(argv)
         return args.func(args)
     except GallopError as exc:
         sys.stderr.write(f"gallop: error: {exc}\n")

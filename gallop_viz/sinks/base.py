@@ -1,14 +1,17 @@
-"""Sinks consume a run: `begin(info)` once, `write(frame)` per frame, `end(stats)` once.
+"""Sinks consume a run: `begin(info)` once, `write_batch(batch)` per batch of frames (or `write(frame)`
+per frame), `end(stats)` once.
 
-One run feeds several sinks at once through `run_to_sinks`; the solver never knows who listens.
-A sink that fails or is interrupted still gets `end`, so what it wrote stays valid.
+One run feeds several sinks at once through `run_batches_to_sinks`; the solver never knows who
+listens. A sink that fails or is interrupted still gets `end`, so what it wrote stays valid.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
@@ -17,7 +20,7 @@ import numpy as np
 from solver import Frame, RunInfo, RunStats
 from solver.errors import InputError
 from solver.run.batch import FrameBatch
-from solver.run.frames import SCALARS, stacked_fields
+from solver.run.frames import BLOCK_FIELDS, SCALARS
 
 
 class Sink:
@@ -40,7 +43,7 @@ class Sink:
 
     def wait(self) -> None:
         """Return once what the sink was given is in place (its files complete). A sink that finishes
-        beside the caller after `end` (the Rerun worker's) waits here; `run_to_sinks` does not call it."""
+        beside the caller after `end` (the Rerun worker's) waits here; `run_batches_to_sinks` does not call it."""
 
 
 CSV_COLUMNS = (
@@ -110,21 +113,23 @@ _CSV_NUMBERS = [SCALARS.index(name) for name in (*CSV_COLUMNS[:5], "energy_J", "
 _CSV_LATE = [SCALARS.index(name) for name in ("y_drift_star", "work_in_J", "damping_loss_J")]
 
 
-def frame_lines(frames: list[Frame], first: Frame | None = None) -> list[str]:
-    """`",".join(frame_row(f, first))` for each frame (the same text), the numbers of all the frames
-    taken at once: the extremes from their stacked arrays, one formatting per row."""
-    if not frames:
+def batch_lines(batch: FrameBatch, first: Frame | None = None) -> list[str]:
+    """`",".join(frame_row(f, first))` for each frame of the batch (the same text): the numbers of all
+    its frames taken at once from its arrays, one formatting per row. `first`: the run's first frame
+    (for energy_balance_J; default the batch's first)."""
+    b = len(batch)
+    if not b:
         return []
-    first = frames[0] if first is None else first
-    names = ("cable_xyz", "string_swing_deg", "support_pull_N", "scalars")
-    cables, swing, pull, numbers = stacked_fields(frames, names)
-    b = len(frames)
-    y, z = cables[..., 1].reshape(b, -1), cables[..., 2].reshape(b, -1)
+    first = batch.frame(0) if first is None else first
+    e0, w0, d0 = first.energy_J, first.work_in_J, first.damping_loss_J
+    numbers = batch.scalars
+    y, z = batch.cable_xyz[..., 1].reshape(b, -1), batch.cable_xyz[..., 2].reshape(b, -1)
+    swing, pull = batch.string_swing_deg, batch.support_pull_N
     v = numbers[:, _CSV_NUMBERS]  # t_s, t_star, step, tension_N, tension_star, energy_J, energy_star, slack
     wl = numbers[:, _CSV_LATE]  # y_drift_star, work_in_J, damping_loss_J
     work, loss = wl[:, 1], wl[:, 2]
-    balance = v[:, 5] - first.energy_J - (work - first.work_in_J)
-    balance += loss - first.damping_loss_J
+    balance = v[:, 5] - e0 - (work - w0)
+    balance += loss - d0
     cols = [
         *v.T,
         z.min(axis=1),
@@ -139,7 +144,20 @@ def frame_lines(frames: list[Frame], first: Frame | None = None) -> list[str]:
         balance,
     ]
     rows = np.stack(cols, axis=1).tolist()
-    return [_ROW % tuple(r) for r in rows]
+    lines = [_ROW % tuple(r) for r in rows]
+    if batch.section_tension_N is not None:
+        tail = np.asarray(batch.section_tension_N, dtype=float).tolist()
+        lines = [line + "".join(f",{x:.9g}" for x in row) for line, row in zip(lines, tail, strict=True)]
+    return lines
+
+
+def frame_lines(frames: list[Frame], first: Frame | None = None) -> list[str]:
+    """`batch_lines` of a list of frames (without the section columns)."""
+    if not frames:
+        return []
+    first = frames[0] if first is None else first
+    batch = FrameBatch.of_frames(frames)
+    return batch_lines(dataclasses.replace(batch, section_tension_N=None, section_tension_star=None), first)
 
 
 def frame_rows(frames: list[Frame], first: Frame | None = None) -> list[list[str]]:
@@ -148,9 +166,9 @@ def frame_rows(frames: list[Frame], first: Frame | None = None) -> list[list[str
 
 
 class CsvSink(Sink):
-    """One row per frame; columns CSV_COLUMNS (energy in J, slack as 0/1). Rows are written and
-    flushed every `flush_every` frames and at the end, so an interrupted run keeps what it computed
-    (a killed one all but the last < `flush_every` rows)."""
+    """One row per frame; columns CSV_COLUMNS (energy in J, slack as 0/1), then one tension column per
+    tension section on a line of several. Rows are written and flushed once `flush_every` are held and
+    at the end, so an interrupted run keeps what it computed (a killed one all but the rows held)."""
 
     def __init__(self, path: str | Path, flush_every: int = 50) -> None:
         self.path = Path(path)
@@ -160,32 +178,32 @@ class CsvSink(Sink):
             raise InputError(f"--csv {self.path}: folder {self.path.parent} does not exist")
         self.flush_every = flush_every
         self._fh: IO[str] | None = None
-        self._n = 0
-        self._buf: list[Frame] = []
+        self._first: Frame | None = None
+        self._lines: list[str] = []
 
     def begin(self, info: RunInfo) -> None:
         self._fh = open(self.path, "w", newline="")
-        self._writer = csv.writer(self._fh)
-        #: a line of several tension sections gets one tension column per section after CSV_COLUMNS
-        self._sections = len(getattr(info, "sections", ()))
-        extra = [f"section_{k + 1}_tension_N" for k in range(self._sections)]
-        self._writer.writerow([*CSV_COLUMNS, *extra])
+        self._first = None
+        self._lines = []
+        sections = len(getattr(info, "sections", ()))
+        extra = [f"section_{k + 1}_tension_N" for k in range(sections)]
+        csv.writer(self._fh).writerow([*CSV_COLUMNS, *extra])
 
     def write(self, frame: Frame) -> None:
-        if self._n == 0:
-            self._first = frame
-        self._buf.append(frame)
-        self._n += 1
-        if len(self._buf) >= self.flush_every:
+        self.write_batch(FrameBatch.of_frames([frame]))
+
+    def write_batch(self, batch: FrameBatch) -> None:
+        if not len(batch):
+            return
+        if self._first is None:
+            self._first = batch.frame(0)
+        self._lines += batch_lines(batch, self._first)
+        if len(self._lines) >= self.flush_every:
             self._write_rows()
             self._fh.flush()
 
     def _write_rows(self) -> None:
-        frames, self._buf = self._buf, []
-        lines = frame_lines(frames, self._first)
-        if self._sections:
-            tail = np.array([f.section_tension_N for f in frames], dtype=float).tolist()
-            lines = [line + "".join(f",{x:.9g}" for x in row) for line, row in zip(lines, tail, strict=True)]
+        lines, self._lines = self._lines, []
         if lines:
             self._fh.write("\r\n".join(lines) + "\r\n")  # the csv module's line ends, as the header's
 
@@ -198,43 +216,17 @@ class CsvSink(Sink):
                 self._fh = None
 
 
-def run_to_sinks(
-    info: RunInfo, frames: Iterable[Frame], sinks: list[Sink], stats: RunStats | None = None
-) -> Iterator[Frame]:
-    """Feed every frame to every sink; yields each frame after the sinks saw it (for progress).
+def run_batches_to_sinks(
+    info: RunInfo, batches: Iterable[FrameBatch], sinks: list[Sink], stats: RunStats | None = None
+) -> Iterator[FrameBatch]:
+    """Feed every batch to every sink (`write_batch`); yields each batch after the sinks saw it (for
+    progress).
 
     `end` is called on every sink however the loop stops (exhausted, exception, Ctrl-C, or the
     caller closing the generator); the stopping exception is passed on and re-raised. A sink whose
     `end` fails does not keep the others from theirs; its error is raised after them (unless the
     run was already stopped by one).
     """
-    for s in sinks:
-        s.begin(info)
-    error: BaseException | None = None
-    try:
-        for f in frames:
-            for s in sinks:
-                s.write(f)
-            yield f
-    except BaseException as exc:
-        error = exc
-        raise
-    finally:
-        failed: Exception | None = None
-        for s in sinks:
-            try:
-                s.end(stats, error)
-            except Exception as exc:  # the other sinks still close their files
-                failed = failed or exc
-        if failed is not None and error is None:
-            raise failed
-
-
-def run_batches_to_sinks(
-    info: RunInfo, batches: Iterable[FrameBatch], sinks: list[Sink], stats: RunStats | None = None
-) -> Iterator[FrameBatch]:
-    """`run_to_sinks` for batches: every sink gets each batch (`write_batch`); yields each batch after
-    the sinks saw it. `end` is called on every sink however the loop stops, as in `run_to_sinks`."""
     for s in sinks:
         s.begin(info)
     error: BaseException | None = None
@@ -255,3 +247,34 @@ def run_batches_to_sinks(
                 failed = failed or exc
         if failed is not None and error is None:
             raise failed
+
+
+def run_to_sinks(
+    info: RunInfo, frames: Iterable[Frame], sinks: list[Sink], stats: RunStats | None = None
+) -> Iterator[Frame]:
+    """`run_batches_to_sinks` for a stream of frames, each a batch of one (a sink's `write_batch`
+    gets the frame's arrays; the default `write_batch` passes the frame itself to `write`); yields each
+    frame after the sinks saw it."""
+    for batch in run_batches_to_sinks(info, (_OneFrame.of(f) for f in frames), sinks, stats):
+        yield batch.source
+
+
+@dataclass(frozen=True, eq=False)
+class _OneFrame(FrameBatch):
+    """A batch of one frame, of views of its arrays; `frame(0)` is the frame itself."""
+
+    source: Frame | None = None
+
+    @staticmethod
+    def of(f: Frame) -> _OneFrame:
+        arrays = [np.asarray(getattr(f, n))[None] for n in BLOCK_FIELDS]
+        sec = [None if getattr(f, n) is None else np.asarray(getattr(f, n))[None] for n in _SECTIONS]
+        return _OneFrame(*arrays, f.scalars[None], *sec, source=f)
+
+    def frame(self, i: int) -> Frame:
+        if i not in (0, -1):
+            raise IndexError(i)
+        return self.source
+
+
+_SECTIONS = ("section_tension_N", "section_tension_star")

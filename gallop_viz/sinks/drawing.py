@@ -152,3 +152,15 @@ def scenario_lines(info) -> list[tuple[str, str]]:
         if name:
             rows.append(("conductor", name))
     return rows
+
+
+def wind_arrow(info) -> tuple[np.ndarray, np.ndarray, str] | None:
+    """(origin, vector, label) of the wind arrow drawn at the line's start (a RunInfo's mean wind),
+    pointing +y with a length of 5 m per m/s (upwind of the line, at the attachment level); None
+    without wind."""
+    u = float(getattr(info, "wind_speed_m_s", 0.0))
+    if not u > 0:
+        return None
+    length = 5.0 * u
+    origin = np.array([-20.0, -length - 10.0, 5.0])
+    return origin, np.array([0.0, length, 0.0]), f"wind {u:g} m/s"

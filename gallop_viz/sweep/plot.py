@@ -9,13 +9,25 @@ axis, so what did not run is visible too.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from gallop_viz.sweep.tables import is_number, plot_parameter
-
 if TYPE_CHECKING:
     from gallop_viz.sweep.spec import SweepSpec
+
+
+def plot_parameter(spec: SweepSpec) -> str | None:
+    """The parameter to plot against: wind speed when swept, else the first swept parameter."""
+    params = spec.parameters
+    for key in params:
+        if key.endswith("speed_m_s"):
+            return key
+    return params[0] if params else None
+
+
+def is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def _positions(values: list[Any]) -> tuple[list[float], list[str] | None]:
@@ -27,7 +39,7 @@ def _positions(values: list[Any]) -> tuple[list[float], list[str] | None]:
 
 
 def save_summary_png(spec: SweepSpec, rows: list[dict[str, Any]], path: str | Path) -> None:
-    """Write the summary figure of a sweep's table rows (`sweep_tables.table_rows`) to `path`."""
+    """Write the summary figure of a sweep's table rows (`gallop_viz.sweep.tables.table_rows`) to `path`."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)

@@ -22,12 +22,12 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from gallop_viz.analysis.galloping import GallopingSink
-from gallop_viz.sinks.base import run_to_sinks
+from gallop_viz.sinks.base import run_batches_to_sinks
+from gallop_viz.sweep.result import SweepResult
 from gallop_viz.sweep.spec import Case, SweepSpec
 from solver import GallopError, InputError, Simulation
 from solver.scenario import parse_scenario
@@ -35,36 +35,11 @@ from solver.scenario import parse_scenario
 CASES_DIR = "cases"
 #: How long to try to reach a Dask scheduler before giving up [s].
 CONNECT_TIMEOUT_S = 10.0
-#: Result columns after the inputs, in table order (see `run_case` for their meaning).
-METRICS = (
-    "status",
-    "error",
-    "peak_tension_N",
-    "min_tension_N",
-    "static_tension_N",
-    "peak_clamp_tension_N",
-    "max_amplitude_m",
-    "vertical_amplitude_m",
-    "horizontal_amplitude_m",
-    "final_amplitude_m",
-    "loops",
-    "slack_time_s",
-    "onset_s",
-    "energy_balance_J",
-    "energy_balance_rel",
-    "cells_per_span",
-    "n_steps",
-    "dt_s",
-    "t_end_s",
-    "frames",
-    "solver_s",
-    "wall_s",
-)
 
 
 def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any]:
-    """Run one case's scenario document and measure it. Never raises (but for KeyboardInterrupt):
-    a failure is status "error" with a one-line message.
+    """Run one case's scenario document and measure it (the columns `gallop_viz.sweep.result.METRICS`).
+    Never raises (but for KeyboardInterrupt): a failure is status "error" with a one-line message.
 
     peak/min_tension_N: extremes of the horizontal tension over every step (min clamped at 0 = slack);
     peak_clamp_tension_N: the largest conductor tension at the clamps H |dr/dx| (from frames);
@@ -89,7 +64,7 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
         row |= {"cells_per_span": scenario.numerics.cells_per_span, "n_steps": sim.n_steps, "dt_s": sim.dt_s}
         static = [sec.static_tension_N for sec in info.sections] or [info.static_tension_N]
         row |= {"t_end_s": info.t_end_s, "static_tension_N": max(static)}
-        for _ in run_to_sinks(info, sim.frames(), [sink], sim.stats):
+        for _ in run_batches_to_sinks(info, sim.batches(), [sink], sim.stats):
             pass
         row |= measures(sim, sink)
         row["status"] = "ok"
@@ -251,27 +226,6 @@ def _dask(cases: list[Case], spec: SweepSpec, address: str) -> Iterator[tuple[Ca
 # -- the sweep --------------------------------------------------------------------------------------
 
 
-@dataclass
-class SweepResult:
-    folder: Path
-    cases: list[Case]
-    rows: dict[str, dict[str, Any]]
-    ran: int = 0
-    skipped: int = 0
-    lost: list[tuple[Case, str]] = field(default_factory=list)
-    interrupted: bool = False
-    wall_s: float = 0.0
-    files: list[Path] = field(default_factory=list)
-
-    @property
-    def n_ok(self) -> int:
-        return sum(1 for c in self.cases if self.rows.get(c.case_id, {}).get("status") == "ok")
-
-    @property
-    def n_error(self) -> int:
-        return sum(1 for c in self.cases if self.rows.get(c.case_id, {}).get("status") == "error")
-
-
 def default_workers() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
@@ -295,7 +249,7 @@ def run_sweep(
     processes (default: one per core; 1: in-process).
     `on_start(to_run, already_done)` is called once the journal is read, `on_row(case, row)` as each
     case finishes (row None for a lost case)."""
-    from gallop_viz.sweep.tables import write_outputs
+    from gallop_viz.sweep.tables import write_outputs  # pyarrow: not in the workers, which import this module
 
     start = time.perf_counter()
     folder = spec.output

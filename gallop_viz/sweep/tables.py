@@ -1,13 +1,12 @@
 """A sweep's tables and summary plot: one row per case of the spec, finished or not.
 
 Columns: `case` (number in the spec's order), `case_id`, one column per swept parameter (named by its
-dotted key), then `gallop_viz.sweep.run.METRICS`. A case not finished yet (interrupted sweep) has status
+dotted key), then `gallop_viz.sweep.result.METRICS`. A case not finished yet (interrupted sweep) has status
 "pending" and empty metrics. Written as Parquet and CSV (pyarrow) and summarised in a PNG.
 """
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -15,15 +14,14 @@ import pyarrow as pa
 import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
 
+from gallop_viz.sweep.result import METRICS, SweepResult
+
 if TYPE_CHECKING:
-    from gallop_viz.sweep.run import SweepResult
     from gallop_viz.sweep.spec import SweepSpec
 
 
 def table_rows(spec: SweepSpec, result: SweepResult) -> list[dict[str, Any]]:
     """One dict per case of the spec, in the spec's order (columns as described above)."""
-    from gallop_viz.sweep.run import METRICS
-
     out = []
     # lines of several tension sections: one peak-tension column per section, after the metrics
     extra = sorted({k for r in result.rows.values() for k in r if k.startswith("section_")}, key=_section_order)
@@ -78,16 +76,3 @@ def write_outputs(spec: SweepSpec, result: SweepResult, plot: bool = True) -> li
         save_summary_png(spec, rows, png)
         files.append(png)
     return files
-
-
-def plot_parameter(spec: SweepSpec) -> str | None:
-    """The parameter to plot against: wind speed when swept, else the first swept parameter."""
-    params = spec.parameters
-    for key in params:
-        if key.endswith("speed_m_s"):
-            return key
-    return params[0] if params else None
-
-
-def is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)

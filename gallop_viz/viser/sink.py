@@ -10,7 +10,7 @@ vertical exaggeration:
     /line/wind, /line/wind/label     an arrow at the line's start pointing +y, with the wind speed
                                      (only when the run has wind)
     /line/ellipse/span_01 ...        the last TRAIL_S seconds of the path of each span's worst point
-                                     (galloping.Trails; hidden until there is out-of-plane motion)
+                                     (trails.Trails; hidden until there is out-of-plane motion)
 
 GUI: pause/play and simulation speed (they drive the shared `Pacer`, so pausing holds the run),
 time readout and progress, tension readout and a uPlot of tension [N] against time [s], the
@@ -33,7 +33,7 @@ import numpy as np
 import viser
 import viser.uplot
 
-from gallop_viz.analysis.galloping import Trails, wind_arrow
+from gallop_viz.analysis.trails import Trails
 from gallop_viz.sinks import drawing
 from gallop_viz.sinks.base import Sink
 from gallop_viz.sinks.pacing import Pacer, speed_label
@@ -154,7 +154,7 @@ class ViserSink(Sink):
             self._strings = scene.add_line_segments(
                 "/line/strings", segs, drawing.STRING_RGB, thickness=4.0, thickness_units="screen"
             )
-        arrow = wind_arrow(info)
+        arrow = drawing.wind_arrow(info)
         if arrow is not None:
             origin, vector, label = arrow
             scene.add_arrows(

@@ -10,12 +10,13 @@ import math
 import numpy as np
 import pytest
 
-from gallop_viz.analysis.galloping import GallopingSink, dominant_loops, extent
+from gallop_viz.analysis.galloping import GallopingSink, History, dominant_loops, extent
 from gallop_viz.analysis.summary import SummarySink
 from gallop_viz.recording.reader import open_recording
 from gallop_viz.recording.sink import McapSink
 from gallop_viz.sinks.base import CsvSink, run_to_sinks
 from solver import Frame, RunInfo, Simulation, load_scenario
+from solver.run.batch import FrameBatch
 
 OMEGA = 2.0  # rad/s of the synthetic motion
 DT = math.pi / OMEGA / 20  # 20 frames per half period: the peaks of cos(OMEGA t) are sampled exactly
@@ -209,23 +210,51 @@ def test_mcap_round_trip_keeps_the_y_motion_and_the_energy_terms(base_info, tmp_
 
 
 def test_batched_sink_equals_frame_by_frame():
-    """GallopingSink takes frames `batch` at a time: every result equals taking them one by one (batch=1),
-    read mid-run too (results fold in the frames held back)."""
-    from solver import Simulation, load_scenario
-
+    """GallopingSink takes batches of frames: every result equals taking them one by one (batches of 1),
+    read mid-run too, whatever the batch size (the history's thinning crosses batch boundaries)."""
     sim = Simulation(load_scenario("gallop-thesis-10ms").with_overrides(t_end_s=12.0, cells_per_span=20))
     info, frames = sim.info(), list(sim.frames())
-    sinks = [GallopingSink(batch=k) for k in (1, 7, 64)]
+    whole = FrameBatch.of_frames(frames)
+    sizes = (1, 7, 64)
+    sinks = [GallopingSink() for _ in sizes]
     for g in sinks:
         g.begin(info)
-    for j, f in enumerate(frames):
-        for g in sinks:
-            g.write(f)
-        if j == 50:
-            mid = [(g.peak_tension_N, g.swing_deg, [r.total_m for r in g.results()]) for g in sinks]
-            assert mid[0] == mid[1] == mid[2]
+        g.history.cap = 40  # thinned several times over the run
+    mid = []
+    for g, k in zip(sinks, sizes, strict=True):
+        for a in range(0, len(frames), k):
+            g.write_batch(whole.slice(a, min(a + k, len(frames))))
+            if a < 50 <= a + k:
+                mid.append((g.frames, g.peak_tension_N, g.swing_deg, g.results()))
+    for n, *state in mid:  # mid-run, as `write` frame by frame up to the same frame
+        one = GallopingSink()
+        one.begin(info)
+        one.history.cap = 40
+        for f in frames[:n]:
+            one.write(f)
+        assert state == [one.peak_tension_N, one.swing_deg, one.results()]
     for g in sinks:
         g.end(sim.stats)
     keys = ("peak_tension_N", "peak_tension_t_s", "peak_clamp_N", "swing_deg", "swing_along_deg", "swing_across_deg")
     got = [([getattr(g, k) for k in keys], g.results(), g.lines(sim.stats), g.frames) for g in sinks]
     assert got[0] == got[1] == got[2] and got[0][1] and got[0][3] == len(frames)
+    t = [g.trajectories()[0] for g in sinks]
+    assert all(np.array_equal(t[0], x) for x in t) and len(t[0]) <= 40 and t[0][0] == frames[0].t_s
+
+
+def test_history_keeps_every_stride_th_frame():
+    """Frame n is kept while n is a multiple of the stride; the stride doubles when the history is full."""
+    h = History(cap=10)
+    n = 57
+    t = np.arange(n, dtype=float)
+    yz = np.zeros((n, 1, 2, 2), dtype=np.float32)
+    for a, b in ((0, 3), (3, 4), (4, 30), (30, n)):
+        h.extend(t[a:b], yz[a:b])
+    # the per-frame rule, written out: append when n % stride == 0, thin when over cap
+    kept, stride = [], 1
+    for k in range(n):
+        if k % stride == 0:
+            kept.append(k)
+            if len(kept) > 10:
+                kept, stride = kept[::2], stride * 2
+    assert list(h.t) == kept and h.stride == stride and len(kept) <= 10

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from gallop_viz.analysis.galloping import GallopingSink, Trails, wind_arrow
+from gallop_viz.analysis.galloping import GallopingSink
+from gallop_viz.analysis.trails import Trails
 from gallop_viz.rerun.sink import RerunSink
 from gallop_viz.sinks import drawing
 from gallop_viz.sinks.base import run_to_sinks
@@ -72,7 +73,7 @@ def test_rerun_two_d_run_without_wind_logs_no_trail(base_info, tmp_path):  # noq
     feed(base_info, frames, [RerunSink(rec)])
     cols = read_columns(path)
     assert "/world/wind" not in cols and "/world/span_01/ellipse" not in cols
-    assert wind_arrow(base_info) is None
+    assert drawing.wind_arrow(base_info) is None
 
 
 def test_viser_wind_trail_and_out_of_plane_exaggeration(server, base_info):  # noqa: F811

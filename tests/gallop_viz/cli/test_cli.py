@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from gallop_viz.cli.main import main
-from solver import shipped_names
+from solver import load_scenario, shipped_names
 
 
 def test_scenarios_lists_the_five_thesis_cases(capsys):
@@ -17,6 +17,9 @@ def test_scenarios_lists_the_five_thesis_cases(capsys):
     assert set(thesis) <= set(names)
     assert names == sorted(shipped_names())
     assert all("Fig 5." in ln for ln in out if ln.split()[0] in thesis)
+    for ln in out:  # the listing reads the files' descriptions; they are the parsed scenarios'
+        name, description = ln.split(maxsplit=1) if " " in ln.strip() else (ln.strip(), "")
+        assert description.strip() == load_scenario(name).description
 
 
 def test_run_thesis_8m_with_csv(tmp_path, capsys):

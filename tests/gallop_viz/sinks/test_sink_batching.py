@@ -1,21 +1,19 @@
-"""The sinks' fast paths write what the plain ones wrote: protobuf bytes of the MCAP geometry equal
-the Foxglove SDK's, batched CSV rows equal row-by-row ones, batched MCAP/Rerun output equals
-frame-by-frame output, and the in-plane shortcut of the galloping trails equals the full projection."""
+"""The sinks' fast paths write what the plain ones wrote: batched CSV rows equal row-by-row ones,
+batched Rerun output equals frame-by-frame output, and the in-plane shortcut of the galloping trails
+equals the full projection. (The MCAP sink's: tests/gallop_viz/recording/test_mcap_sink.py.)"""
 
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 import pytest
 import rerun as rr
-from mcap.reader import make_reader
 from rerun.chunk import RrdReader
 from rerun.components import LineStrip3DBatch
 
-from gallop_viz.analysis.galloping import TINY_M, Trails
-from gallop_viz.recording.sink import GeometryEncoder, McapSink, geometry_scene
+from gallop_viz.analysis.galloping import TINY_M
+from gallop_viz.analysis.trails import Trails
 from gallop_viz.rerun import sink as rerun_sink
 from gallop_viz.rerun.sink import RerunSink
 from gallop_viz.sinks.base import CsvSink, frame_row, frame_rows, run_to_sinks
@@ -41,81 +39,6 @@ def plane_run():
 @pytest.fixture(scope="module")
 def wind_run():
     return run("gallop-thesis-10ms", 6.0)  # 3-D with wind
-
-
-# -- MCAP geometry bytes -----------------------------------------------------------------------
-@pytest.mark.parametrize("which", ["plane_run", "wind_run"])
-def test_geometry_bytes_equal_the_sdk_encoding(which, request):
-    sim, frames = request.getfixturevalue(which)
-    enc = GeometryEncoder(sim.info().n_spans)
-    want = [geometry_scene(f).encode() for f in frames]
-    assert enc.encode_many(frames) == want
-    assert [enc.encode(f) for f in frames[:3]] == want[:3]
-    assert enc.encode_many(frames[1:4]) == want[1:4] and enc.encode_many([]) == []
-
-
-def test_geometry_bytes_with_zeros_signed_zeros_one_span_and_long_lines():
-    sim, frames = run("thesis-8m", 0.05, n_spans=1)
-    f = frames[-1]
-    rng = np.random.default_rng(1)
-    n = 1500  # > 16 kB per entity: 3-byte length prefixes
-    xyz = rng.normal(size=(1, n, 3)) * 100
-    xyz[0, ::7, 0] = 0.0
-    xyz[0, ::5, 1] = -0.0
-    xyz[0, ::3, 2] = 0.0
-    xyz[0, :4] = 0.0
-    odd = [
-        dataclasses.replace(f, cable_xyz=xyz, t_s=0.0),
-        dataclasses.replace(f, cable_xyz=xyz * 1e-300, t_s=3.0),  # whole seconds: no nanos field
-        dataclasses.replace(f, cable_xyz=-xyz, t_s=123.000000001),
-    ]
-    enc = GeometryEncoder(1)
-    assert not len(f.string_pivot_xyz)
-    assert enc.encode_many(odd) == [geometry_scene(g).encode() for g in odd]
-    assert enc.encode(f) == geometry_scene(f).encode()
-
-
-# -- MCAP batching ------------------------------------------------------------------------------
-def mcap_messages(path):
-    with open(path, "rb") as fh:
-        reader = make_reader(fh)
-        summary = reader.get_summary()
-        channels = sorted(
-            (c.topic, c.message_encoding, summary.schemas[c.schema_id].data) for c in summary.channels.values()
-        )
-        msgs = [(ch.topic, m.log_time, m.data) for _, ch, m in reader.iter_messages(log_time_order=False)]
-    return channels, msgs
-
-
-@pytest.mark.parametrize("geometry_every", [1, 3])
-def test_mcap_batches_write_the_messages_of_frame_by_frame_logging(plane_run, tmp_path, geometry_every):
-    sim, frames = plane_run
-    out = {}
-    for batch in (1, 7, 64):
-        path = tmp_path / f"b{batch}.mcap"
-        sink = McapSink(path, geometry_every=geometry_every, batch=batch, flush_every_s=0.2, command=["t"])
-        for _ in run_to_sinks(sim.info(), iter(frames), [sink], sim.stats):
-            pass
-        out[batch] = mcap_messages(path)
-        assert sink.frames == len(frames)
-    assert out[1] == out[7] == out[64]
-    channels, msgs = out[64]
-    geo = [m for m in msgs if m[0] == "/gallop/geometry"]
-    assert [t for _, t, _ in geo][-1] == msgs[-1][1]  # the last frame's shape is there
-    assert len(geo) == math.ceil(len(frames) / geometry_every) + ((len(frames) - 1) % geometry_every != 0)
-    assert ("/gallop/geometry", "protobuf") in [c[:2] for c in channels]
-
-
-def test_mcap_frames_held_back_are_written_when_the_run_fails(plane_run, tmp_path):
-    sim, frames = plane_run
-    path = tmp_path / "failed.mcap"
-    sink = McapSink(path, batch=1000, flush_every_s=100.0)
-    sink.begin(sim.info())
-    for f in frames[:5]:
-        sink.write(f)
-    sink.end(None, RuntimeError("boom"))
-    _, msgs = mcap_messages(path)
-    assert sum(1 for m in msgs if m[0] == "/gallop/scalars") == 5
 
 
 # -- CSV ----------------------------------------------------------------------------------------

@@ -9,7 +9,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from gallop_viz.analysis.galloping import TINY_M, Trails
+from gallop_viz.analysis.galloping import TINY_M
+from gallop_viz.analysis.trails import Trails
 from tests.gallop_viz.analysis.test_galloping import base_info, synthetic_frames, wind_info  # noqa: F401 (fixture)
 
 

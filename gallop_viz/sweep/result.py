@@ -1,0 +1,58 @@
+"""What a sweep produces: the result columns of a case (`METRICS`) and the state of a sweep
+(`SweepResult`: its cases, the rows of those finished, what was run, skipped or lost). Shared by
+`run` (which fills it) and `tables` (which writes it out); imports neither."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from gallop_viz.sweep.spec import Case
+
+#: Result columns after the inputs, in table order (see `run_case` for their meaning).
+METRICS = (
+    "status",
+    "error",
+    "peak_tension_N",
+    "min_tension_N",
+    "static_tension_N",
+    "peak_clamp_tension_N",
+    "max_amplitude_m",
+    "vertical_amplitude_m",
+    "horizontal_amplitude_m",
+    "final_amplitude_m",
+    "loops",
+    "slack_time_s",
+    "onset_s",
+    "energy_balance_J",
+    "energy_balance_rel",
+    "cells_per_span",
+    "n_steps",
+    "dt_s",
+    "t_end_s",
+    "frames",
+    "solver_s",
+    "wall_s",
+)
+
+
+@dataclass
+class SweepResult:
+    folder: Path
+    cases: list[Case]
+    rows: dict[str, dict[str, Any]]
+    ran: int = 0
+    skipped: int = 0
+    lost: list[tuple[Case, str]] = field(default_factory=list)
+    interrupted: bool = False
+    wall_s: float = 0.0
+    files: list[Path] = field(default_factory=list)
+
+    @property
+    def n_ok(self) -> int:
+        return sum(1 for c in self.cases if self.rows.get(c.case_id, {}).get("status") == "ok")
+
+    @property
+    def n_error(self) -> int:
+        return sum(1 for c in self.cases if self.rows.get(c.case_id, {}).get("status") == "error")
