@@ -25,14 +25,17 @@ solver step on `step`):
 
 Everything goes through Rerun's public API: style (colours, radii, names) once with `static=True`,
 the data of a batch of frames (`solver.run.batch.FrameBatch`) with one `send_columns` per entity,
-its columns from the archetypes' `columns()` helpers and `rr.TimeColumn`. `every` keeps one frame in
-`every` (the trails see them all); the last frame of a run is always logged. Frames given one by
-one (`write`) are gathered into a batch of `batch` frames or `max_latency_s` of wall time, whichever
-comes first, so a live viewer lags at most that much.
+its columns from the archetypes' `columns()` helpers and `rr.TimeColumn` (line strips handed to them
+as Arrow arrays of their own type, `_strips`). `every` keeps one frame in `every` (the trails see
+them all); the last frame of a run is always logged. Frames given one by one (`write`) and batches
+smaller than `batch` frames are gathered until there are `batch` frames (fewer on a long line,
+BATCH_BYTES) or `max_latency_s` of wall time has passed, so a live viewer lags at most that much:
+each `send_columns` costs ~0.2 ms whatever its size, ~1 us a row for these entities at 1024 rows.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import time
 from contextlib import ExitStack
@@ -48,6 +51,8 @@ from gallop_viz.sinks.base import Sink
 from solver import Frame, RunInfo, RunStats
 from solver.run.batch import FrameBatch
 
+#: At most this much cable geometry in a batch [bytes]: a long line's batches stay small.
+BATCH_BYTES = 8 << 20
 # Negative radii are UI points in Rerun: a line 600 m away stays visible at any zoom.
 CABLE_RADIUS = -2.0
 STRING_RADIUS = -2.5
@@ -111,7 +116,7 @@ class RerunSink(Sink):
         self,
         rec: rr.RecordingStream,
         every: int = 1,
-        batch: int = 256,
+        batch: int = 1024,
         max_latency_s: float = 0.1,
         close_on_end: bool = True,
     ) -> None:
@@ -124,7 +129,9 @@ class RerunSink(Sink):
         self.close_on_end = close_on_end
         self.logged = 0  # frames sent
         self._seen = 0  # frames given to the sink
-        self._frames: list[Frame] = []  # frames given one by one, not yet logged
+        self._held: list[FrameBatch] = []  # batches not yet logged (the sink's copies)
+        self._frames: list[Frame] = []  # frames given one by one after them, not yet logged
+        self._n_held = 0
         self._since = 0.0
         self._tail: tuple[FrameBatch, Trails.Batch] | None = None  # the newest frame, when it was not kept
         self._scope = ExitStack()
@@ -182,21 +189,36 @@ class RerunSink(Sink):
 
     # -- the frames -----------------------------------------------------------------------------
     def write(self, frame: Frame) -> None:
-        if not self._frames:
-            self._since = time.monotonic()
         self._frames.append(frame)
-        if len(self._frames) >= self.batch or time.monotonic() - self._since >= self.max_latency_s:
+        self._held_more(1, frame.cable_xyz.nbytes)
+
+    def write_batch(self, batch: FrameBatch) -> None:
+        if not self._n_held and len(batch) >= self._size(batch.cable_xyz[0].nbytes):
+            self._take(batch, owned=False)  # big enough as it is
+            return
+        if self._frames:
+            self._held.append(FrameBatch.of_frames(self._frames))
+            self._frames = []
+        self._held.append(_joined([batch]))  # a copy: the caller may fill the batch's memory again
+        self._held_more(len(batch), batch.cable_xyz[0].nbytes)
+
+    def _size(self, frame_bytes: int) -> int:
+        """Frames in a batch: `batch`, or fewer on a line whose frames are large (BATCH_BYTES)."""
+        return max(1, min(self.batch, BATCH_BYTES // max(frame_bytes, 1)))
+
+    def _held_more(self, n: int, frame_bytes: int) -> None:
+        if not self._n_held:
+            self._since = time.monotonic()
+        self._n_held += n
+        if self._n_held >= self._size(frame_bytes) or time.monotonic() - self._since >= self.max_latency_s:
             self.flush()
 
     def flush(self) -> None:
-        """Log the frames given one by one so far as one batch."""
-        if self._frames:
-            frames, self._frames = self._frames, []
-            self._take(FrameBatch.of_frames(frames), owned=True)
-
-    def write_batch(self, batch: FrameBatch) -> None:
-        self.flush()
-        self._take(batch, owned=False)
+        """Log the frames held so far as one batch."""
+        parts = self._held + ([FrameBatch.of_frames(self._frames)] if self._frames else [])
+        self._held, self._frames, self._n_held = [], [], 0
+        if parts:
+            self._take(parts[0] if len(parts) == 1 else _joined(parts), owned=True)
 
     def _take(self, batch: FrameBatch, owned: bool) -> None:
         """Feed every frame of the batch to the trails and log the kept ones. `owned`: the batch's
@@ -211,7 +233,7 @@ class RerunSink(Sink):
             last = batch.slice(n - 1, n) if owned else FrameBatch.of_frames([batch.frame(n - 1)])
             self._tail = (last, trails)
         if len(rows):
-            self._log(batch if len(rows) == n else _rows(batch, rows), rows, trails)
+            self._log(batch if len(rows) == n else _joined([batch], rows), rows, trails)
 
     def _log(self, b: FrameBatch, rows: np.ndarray, trails: Trails.Batch) -> None:
         """One `send_columns` per entity for the frames of `b`, which are the rows `rows` of the
@@ -246,7 +268,7 @@ class RerunSink(Sink):
         if on.any():
             have = rows[on]  # the logged frames that have a trail
             marks = [rr.TimeColumn("sim_time", duration=t[on])]
-            strips, amplitude = trails.strips(have, np.float32), trails.amplitude(have).T  # amplitude (N, S)
+            strips, amplitude = trails.strips(have), trails.amplitude(have).T  # amplitude (N, S)
             for k in range(len(strips)):
                 cols = rr.LineStrips3D.columns(strips=_strips(strips[k]))
                 rec.send_columns(f"world/span_{k + 1:02d}/ellipse", indexes=marks, columns=cols)
@@ -270,31 +292,50 @@ class RerunSink(Sink):
                 self.rec.disconnect()  # flushes everything into the sinks first
 
 
-def _rows(b: FrameBatch, rows: np.ndarray) -> FrameBatch:
-    """The frames `rows` of a batch (copies)."""
-    sec = (None if a is None else a[rows] for a in (b.section_tension_N, b.section_tension_star))
-    names = ("cable_xyz", "string_pivot_xyz", "string_end_xyz", "string_swing_deg", "support_pull_N", "scalars")
-    return FrameBatch(*(getattr(b, name)[rows] for name in names), *sec)
+def _joined(parts: list[FrameBatch], rows: np.ndarray | None = None) -> FrameBatch:
+    """The frames of the batches in turn (or the frames `rows` of one) as one batch of new arrays."""
+    out = []
+    for name in _FIELDS:
+        arrays = [getattr(p, name) for p in parts]
+        if arrays[0] is None:
+            out.append(None)
+        else:
+            out.append(np.concatenate(arrays) if rows is None else arrays[0][rows])
+    return FrameBatch(*out)
+
+
+_FIELDS = [f.name for f in dataclasses.fields(FrameBatch)]
 
 
 def _strips(xyz):
-    """(S, P, 3) points [m] as S line strips in the Arrow type `LineStrips3D` takes as it is (other
-    strips, of different lengths, are left to Rerun). Rerun's own conversion of an array loops over
-    the strips in Python and wraps numpy's memory, which its threads then free under the GIL; here the
-    float32 points are written once into memory of Arrow's own."""
-    if not isinstance(xyz, np.ndarray) or not xyz.size:
-        return xyz
-    s, p = xyz.shape[:2]
-    buf = pa.allocate_buffer(s * p * 12)
-    np.frombuffer(buf, dtype=np.float32).reshape(s, p, 3)[...] = xyz
-    flat = pa.Array.from_buffers(pa.float32(), 3 * s * p, [None, buf])
-    return pa.ListArray.from_arrays(_offsets(s, p), pa.FixedSizeListArray.from_arrays(flat, type=_POINT), type=_STRIP)
+    """Line strips [m] - an (S, P, 3) array, or a list of (P_s, 3) arrays - in the Arrow type
+    `LineStrips3D` takes as it is. Rerun's own conversion loops over the strips in Python and wraps
+    numpy's memory, which its threads then free under the GIL: here the float32 points are written
+    once into memory of Arrow's own."""
+    if not len(xyz) or not np.size(xyz[0]):
+        return xyz  # no strips, or empty ones: Rerun's own conversion
+    if isinstance(xyz, np.ndarray):
+        offsets = _offsets(*xyz.shape[:2])
+    else:
+        lengths = [len(a) for a in xyz]
+        offsets = _owned(np.cumsum([0, *lengths]), np.int32)
+        xyz = np.concatenate(xyz)
+    points = pa.FixedSizeListArray.from_arrays(_owned(xyz, np.float32), type=_POINT)
+    return pa.ListArray.from_arrays(offsets, points, type=_STRIP)
+
+
+def _owned(values: np.ndarray, dtype) -> pa.Array:
+    """The values, flat, converted to `dtype` in one pass into memory of Arrow's own."""
+    dtype = np.dtype(dtype)
+    buf = pa.allocate_buffer(values.size * dtype.itemsize)
+    np.frombuffer(buf, dtype=dtype)[...] = values.reshape(-1)
+    return pa.Array.from_buffers(pa.from_numpy_dtype(dtype), values.size, [None, buf])
 
 
 @functools.lru_cache(maxsize=64)
 def _offsets(n: int, step: int) -> pa.Array:
-    """int32 offsets 0, step, ..., n step of n strips of `step` points (kept: never freed by Rerun's threads)."""
-    return pa.array(np.arange(n + 1, dtype=np.int32) * np.int32(step))
+    """int32 offsets 0, step, ..., n step of n strips of `step` points (immutable, so shared)."""
+    return _owned(np.arange(n + 1) * step, np.int32)
 
 
 #: The Arrow types of line strips and of their points, as Rerun's own conversion gives them.

@@ -120,7 +120,7 @@ def n_logged(n_frames: int, every: int) -> int:
         ("gallop-thesis-10ms", 12.0, {"every": 3, "batch": 5}, None),
         ("gallop-thesis-10ms", 12.0, {"every": 4}, [0, 1, 5, 6, 50, 111, 121]),  # the last frame not kept
         ("thesis-asym", 1.0, {"batch": 9}, None),  # 2-D, slack
-        ("thesis-asym", 1.0, {}, [0, 7, 8, 41]),
+        ("thesis-asym", 1.0, {"batch": 5}, [0, 7, 8, 9, 14, 41]),  # straight through and gathered
         ("line-sections", 1.0, {"every": 2, "batch": 4}, None),  # tension sections
         ("line-sections", 1.0, {"every": 3}, [0, 10, 20, 41]),
     ],
