@@ -23,12 +23,6 @@ from pathlib import Path
 MODULES = (
     "gallop_viz/analysis/galloping.py",
     "gallop_viz/analysis/galloping_nb.py",
-    "gallop_viz/recording/crc.py",
-    "gallop_viz/recording/records.py",
-    "gallop_viz/recording/scalars.py",
-    "gallop_viz/recording/scene.py",
-    "gallop_viz/recording/thread.py",
-    "gallop_viz/recording/writer.py",
     "solver/model/forcing_nb.py",
     "solver/run/frame_nb.py",
     "solver/schemes/ader3_frames_nb.py",

@@ -1,11 +1,14 @@
-"""`gallop info FILE.mcap [--scenario]`: what a recording holds (a COMMAND_MODULES plugin)."""
+"""`gallop info FILE.mcap [--scenario]`: what a recording holds (a COMMAND_MODULES plugin). The
+reader (mcap, protobuf) is imported when the command runs, not when the CLI starts."""
 
 from __future__ import annotations
 
 import argparse
 import json
+from typing import TYPE_CHECKING
 
-from gallop_viz.recording.reader import Recording, open_recording
+if TYPE_CHECKING:
+    from gallop_viz.recording.reader import Recording
 
 
 def register(subparsers) -> None:
@@ -43,7 +46,7 @@ def describe(rec: Recording) -> list[str]:
         out.append(
             f"frames       {len(t)} from t = {t[0]:.4g} s to {t[-1]:.4g} s "
             f"({100 * t[-1] / info.t_end_s:.0f}% of the planned run); "
-            f"{len(rec.geometry_times_ns)} with geometry (every {rec.run_meta.get('geometry_every', '?')})"
+            f"{len(rec.geometry_times_ns)} with geometry ({_cadence(rec.run_meta)})"
         )
         out.append(f"tension      peak {T[k]:.1f} N at t = {t[k]:.4g} s, min {T.min():.1f} N (logged frames)")
     else:
@@ -55,7 +58,17 @@ def describe(rec: Recording) -> list[str]:
     return out
 
 
+def _cadence(run_meta: dict[str, str]) -> str:
+    """How often the recording has geometry, as its writer was told."""
+    if "geometry_hz" in run_meta:
+        hz = float(run_meta["geometry_hz"])
+        return f"at most {hz:g} per simulated second" if hz > 0 else "every frame"
+    return f"every {run_meta.get('geometry_every', '?')}"
+
+
 def cmd_info(args: argparse.Namespace) -> int:
+    from gallop_viz.recording.reader import open_recording
+
     rec = open_recording(args.file)
     if args.scenario:
         text = rec.scenario_toml

@@ -1,7 +1,9 @@
 """`gallop run ... --mcap [PATH]`: record the run to MCAP (a RUN_OPTION_MODULES plugin of cli.py).
 
 Without PATH the recording goes to recordings/runs/SCENARIO-YYYYmmdd-HHMMSS.mcap under the
-current directory (the folder is created; recordings/runs/ is ignored by git).
+current directory (the folder is created; recordings/runs/ is ignored by git). The recording
+libraries (foxglove, protobuf) are imported by `make_sinks`, when a run records: `gallop --help`
+stays light.
 """
 
 from __future__ import annotations
@@ -10,13 +12,14 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from gallop_viz.cli.argtypes import int_at_least
-from gallop_viz.cli.main import run_overrides
-from gallop_viz.recording.sink import McapSink
-from gallop_viz.sinks.base import Sink
-from solver import RunInfo, load_scenario
 from solver.errors import InputError
+
+if TYPE_CHECKING:
+    from gallop_viz.sinks.base import Sink
+    from solver import RunInfo
 
 DEFAULT_FOLDER = Path("recordings") / "runs"
 
@@ -33,16 +36,16 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--mcap-geometry-every",
         type=int_at_least("--mcap-geometry-every", 1),
-        default=1,
+        default=None,
         metavar="N",
-        help="write the cable geometry every N-th frame (scalars go out every frame; default 1)",
+        help="write the cable geometry every N-th frame (default: at most 30 frames per simulated second, "
+        "every frame when the frames are coarser; scalars go out every frame)",
     )
     parser.add_argument(
         "--mcap-compression",
-        choices=("none", "lz4", "zstd"),
-        default="none",
-        help="compress the recording's chunks: lz4 makes files ~40%% smaller for ~8 us more per frame, "
-        "zstd ~55%% smaller for ~35 us more (default none: the fastest to write)",
+        choices=("zstd", "lz4", "none"),
+        default="zstd",
+        help="compression of the recording's chunks (default zstd: the smallest files)",
     )
 
 
@@ -63,6 +66,10 @@ def default_path(scenario_name: str, folder: Path = DEFAULT_FOLDER) -> Path:
 def make_sinks(args: argparse.Namespace, info: RunInfo) -> list[Sink]:
     if args.mcap is None:
         return []
+    from gallop_viz.cli.main import run_overrides
+    from gallop_viz.recording.sink import McapSink
+    from solver import load_scenario
+
     overrides = run_overrides(args)
     scenario = load_scenario(args.scenario).with_overrides(**overrides)
     path = Path(args.mcap) if args.mcap else default_path(info.scenario_name)

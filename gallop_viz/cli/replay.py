@@ -4,7 +4,8 @@ A recording is fed through the same sinks as a live run: the viewer options and 
 the live-viewer plugin (`gallop_viz.cli.live`: `add_run_arguments` / `make_sinks`), so a replay
 shows the same scene and plots with the same pacing controls. The end-of-run summary is printed
 from the recorded frames and, when the writer closed the file, its step-resolved statistics.
-An .rrd file is handed to the Rerun viewer as it is.
+An .rrd file is handed to the Rerun viewer as it is. The reader and the sinks are imported when the
+command runs, not when the CLI starts.
 """
 
 from __future__ import annotations
@@ -17,12 +18,14 @@ import subprocess
 import sys
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from gallop_viz.analysis.summary import SummarySink
-from gallop_viz.recording.reader import Recording, open_recording
-from gallop_viz.sinks.base import CsvSink, Sink, run_to_sinks
-from solver import Frame
 from solver.errors import InputError
+
+if TYPE_CHECKING:
+    from gallop_viz.recording.reader import Recording
+    from gallop_viz.sinks.base import Sink
+    from solver import Frame
 
 LIVE_MODULE = "gallop_viz.cli.live"
 
@@ -55,6 +58,8 @@ def register(subparsers) -> None:
 
 def replay(rec: Recording, sinks: list[Sink]) -> Iterator[Frame]:
     """Feed a recording's frames through sinks (begin/write/end as in a live run)."""
+    from gallop_viz.sinks.base import run_to_sinks
+
     return run_to_sinks(rec.info, rec.frames(), sinks, rec.stats())
 
 
@@ -84,6 +89,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
         if getattr(args, "rrd", None) or getattr(args, "viewer", None) not in (None, "rerun"):
             raise InputError(f"{path} is an .rrd file: it opens in Rerun as it is (no --rrd, no --viewer viser)")
         return _open_rrd(path)
+    from gallop_viz.analysis.summary import SummarySink
+    from gallop_viz.recording.reader import open_recording
+    from gallop_viz.sinks.base import CsvSink
+
     rec = open_recording(path)
     if not rec.complete:
         sys.stderr.write(f"gallop: warning: {path}: {rec.describe_end()}; replaying what it holds\n")

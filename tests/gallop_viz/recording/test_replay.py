@@ -32,7 +32,9 @@ def _live(tmp_path, *extra_sinks, **overrides):
     sim = Simulation(sc)
     live = Collect()
     path = tmp_path / "run.mcap"
-    for _ in run_to_sinks(sim.info(), sim.frames(), [live, McapSink(path, scenario=sc), *extra_sinks], sim.stats):
+    # geometry at every frame (the default display cadence holds the shape between geometry frames)
+    mcap = McapSink(path, scenario=sc, geometry_every=1)
+    for _ in run_to_sinks(sim.info(), sim.frames(), [live, mcap, *extra_sinks], sim.stats):
         pass
     return path, live, sim
 
@@ -89,7 +91,8 @@ def test_replay_into_the_rerun_sink_reproduces_the_live_runs_recording(tmp_path)
 def test_replay_cli_writes_the_same_csv_as_the_run(tmp_path, capsys):
     mcap, run_csv, replay_csv = tmp_path / "r.mcap", tmp_path / "run.csv", tmp_path / "replay.csv"
     argv = ["run", "thesis-15m", "--t-end", "2", "--cells-per-span", "25", "--no-progress"]
-    assert main([*argv, "--mcap", str(mcap), "--csv", str(run_csv)]) == 0
+    # geometry at every frame: the CSV's extremes of the cable come from it
+    assert main([*argv, "--mcap", str(mcap), "--mcap-geometry-every", "1", "--csv", str(run_csv)]) == 0
     run_out = capsys.readouterr().out
     assert main(["replay", str(mcap), "--csv", str(replay_csv)]) == 0
     replay_out = capsys.readouterr().out
