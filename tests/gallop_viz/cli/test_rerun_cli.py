@@ -146,6 +146,41 @@ def test_headless_rerun_serves_the_web_viewer_on_loopback_and_exits_on_ctrl_c(tm
     assert not _listening(web) and not _listening(grpc_port)
 
 
+def test_with_a_display_the_run_streams_to_the_viewer_s_grpc_server_on_the_port(tmp_path):
+    """Where there is a display, `--viewer rerun` logs to the native viewer's gRPC server on
+    127.0.0.1:--port (one already listening is reused; here `rerun --serve-grpc` saving what it gets),
+    the same frames as the run's --rrd file."""
+    from gallop_viz.cli.live import RERUN_BIN, free_port
+
+    port, got, saved = free_port(), tmp_path / "server.rrd", tmp_path / "run.rrd"
+    server = subprocess.Popen(
+        [str(RERUN_BIN), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port), "--save", str(got)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + 30
+        while not _listening(port) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        args = ["thesis-8m", "--t-end", "1", "--viewer", "rerun", "--port", str(port), "--rrd", str(saved)]
+        r = subprocess.run(
+            [GALLOP, "run", *args, "--speed", "max", "--close-when-done", "--no-progress"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            env={**headless_env(), "DISPLAY": ":99"},
+        )
+        assert r.returncode == 0, r.stderr
+        assert f"native Rerun viewer on port {port}" in r.stdout
+        time.sleep(1.0)
+    finally:
+        os.killpg(server.pid, signal.SIGTERM)
+        server.wait(20)
+    want = read_columns(saved)["/tension/horizontal"]  # the same stream's file sink
+    assert read_columns(got)["/tension/horizontal"] == want and len(want["step"]) > 40
+
+
 def test_sigkill_of_gallop_leaves_the_frames_logged_so_far_readable(tmp_path):
     """A killed `gallop` cannot close its .rrd: the file has no footer, yet Rerun's reader still
     gives every frame flushed before the kill, in order."""
