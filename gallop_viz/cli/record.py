@@ -43,9 +43,10 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--mcap-compression",
-        choices=("zstd", "lz4", "none"),
-        default="zstd",
-        help="compression of the recording's chunks (default zstd: the smallest files)",
+        choices=("lz4", "zstd", "none"),
+        default="lz4",
+        help="compression of the recording's chunks (default lz4; zstd makes files ~20%% smaller for "
+        "~10-20 us more per frame)",
     )
 
 

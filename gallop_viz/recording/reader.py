@@ -4,8 +4,9 @@
     rec.info, rec.status, rec.t_s, rec.tension_N
     for frame in rec.frames(): ...           # a second, streaming pass; Frames as the solver made them
 
-The file is read sequentially (MCAP StreamReader), so a file cut off by a kill or a crash yields
-every record up to its last complete chunk; `rec.truncated` then says so. Every problem is an
+The file is read sequentially (the `mcap` package's StreamReader, on which its NonSeekingReader is
+built; it checks each chunk's CRC), so a file cut off by a kill or a crash yields every record up to
+its last complete chunk; `rec.truncated` then says so and `describe_end()` gives the one-line note. Every problem is an
 InputError naming the file: missing, empty, not MCAP, an MCAP file that is not a gallop recording,
 or a recording from a newer format version.
 """
@@ -21,7 +22,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.exceptions import McapError
 from mcap.records import Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
@@ -110,7 +110,7 @@ class Recording:
         pending: Frame | None = None  # held back one message: the last frame's geometry comes after it
         for topic, log_time, payload in _messages(self.path, {fmt.TOPIC_GEOMETRY, fmt.TOPIC_SCALARS}):
             if topic == fmt.TOPIC_GEOMETRY:
-                geo = _decode_geometry(payload, n_spans, empty)
+                geo = _geometry(payload, n_spans, empty)
                 if pending is not None and fmt.t_ns(pending.t_s) == log_time:
                     pending = dataclasses.replace(
                         pending, cable_xyz=geo[0], string_pivot_xyz=geo[1], string_end_xyz=geo[2]
@@ -121,7 +121,7 @@ class Recording:
                 pending = None
             if geo is None:
                 continue  # no geometry yet (cannot happen with files this writer made)
-            pending = _frame(_scalars_payload(payload), geo)
+            pending = _frame(payload, geo)
         if pending is not None:
             yield pending
 
@@ -129,7 +129,7 @@ class Recording:
         """(times [s] (k,), cable positions (k, N, M + 1, 3) [m]) of the frames that carry geometry."""
         times, cables = [], []
         for _, log_time, payload in _messages(self.path, {fmt.TOPIC_GEOMETRY}):
-            cable, _, _ = _decode_geometry(payload, self.info.n_spans, np.zeros((0, 3)))
+            cable, _, _ = _geometry(payload, self.info.n_spans, np.zeros((0, 3)))
             times.append(log_time * 1e-9)
             cables.append(cable)
         return np.array(times), np.array(cables)
@@ -145,69 +145,33 @@ class Recording:
 
 
 # -- reading ------------------------------------------------------------------------------------
-#: Frame fields a recording may lack (older files, or a Frame without them): read as 0.
-OPTIONAL_SCALARS = ("work_in_J", "damping_loss_J")
-
-
 def _frame(m: dict[str, Any], geo: tuple[np.ndarray, np.ndarray, np.ndarray]) -> Frame:
+    """A Frame of a scalars message (as a dict) and the geometry it carries. Older recordings may lack
+    y_drift_star (read as NaN), work_in_J and damping_loss_J (read as 0)."""
+    kw = {k: float(m[k]) for k in mcap_scalars.DOUBLES[:6]}
+    kw["y_drift_star"] = float(m.get("y_drift_star", math.nan))
+    kw |= {k: float(m.get(k, 0.0)) for k in mcap_scalars.DOUBLES_LATE}
+    kw |= {k: np.asarray(m.get(k, []), dtype=float) for k in mcap_scalars.REPEATED}
+    kw |= {k: np.asarray(m[k], dtype=float) for k in mcap_scalars.SECTIONS if k in m}  # lines of sections
     cable, pivots, ends = geo
-    names = Frame.__dataclass_fields__
-    extra = {k: float(m.get(k, 0.0)) for k in OPTIONAL_SCALARS if k in names}
-    for k in ("section_tension_N", "section_tension_star"):  # lines of several tension sections
-        if k in m:
-            extra[k] = np.asarray(m[k], dtype=float)
     return Frame(
-        step=int(m["step"]),
-        t_s=float(m["t_s"]),
-        t_star=float(m["t_star"]),
-        tension_N=float(m["tension_N"]),
-        tension_star=float(m["tension_star"]),
-        energy_J=float(m["energy_J"]),
-        energy_star=float(m["energy_star"]),
-        slack=bool(m["slack"]),
-        cable_xyz=cable,
-        string_pivot_xyz=pivots,
-        string_end_xyz=ends,
-        string_swing_deg=np.asarray(m.get("string_swing_deg", []), dtype=float),
-        support_pull_N=np.asarray(m.get("support_pull_N", []), dtype=float),
-        y_drift_star=float(m.get("y_drift_star", math.nan)),
-        **extra,
+        step=int(m["step"]), slack=bool(m["slack"]), cable_xyz=cable, string_pivot_xyz=pivots, string_end_xyz=ends, **kw
     )
 
 
-def _scalars(encoding: str, schema: Schema | None, data: bytes) -> dict[str, Any]:
-    """A /gallop/scalars message as a dict: protobuf (format 2) or JSON (format 1)."""
-    if encoding == "protobuf" and schema is not None:
-        return mcap_scalars.to_dict(_message_class(schema).FromString(data))
-    return json.loads(data)
+def _decoder(channel: Channel, schema: Schema | None):
+    """bytes -> message of a channel: /gallop/scalars as a dict (protobuf, format 2, or JSON, format 1),
+    others as the protobuf message of the class built from the file's own schema."""
+    if channel.message_encoding != "protobuf" or schema is None:
+        return json.loads
+    parse = mcap_scalars.message_class(schema.name, schema.data).FromString
+    if channel.topic == fmt.TOPIC_SCALARS:
+        return lambda data: mcap_scalars.to_dict(parse(data))
+    return parse
 
 
-def _scalars_payload(payload: Any) -> dict[str, Any]:
-    """`_messages`' payload of a scalars message as a dict."""
-    if isinstance(payload, tuple):
-        cls, data = payload
-        return mcap_scalars.to_dict(cls.FromString(data))
-    return json.loads(payload)
-
-
-_DECODERS: dict[bytes, Any] = {}
-
-
-def _message_class(schema: Schema):
-    """Message class of a protobuf schema, built from the file's own FileDescriptorSet."""
-    key = schema.data
-    if key not in _DECODERS:
-        fds = descriptor_pb2.FileDescriptorSet.FromString(schema.data)
-        pool = descriptor_pool.DescriptorPool()
-        for fd in fds.file:
-            pool.Add(fd)
-        _DECODERS[key] = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
-    return _DECODERS[key]
-
-
-def _decode_geometry(payload: tuple[Any, bytes], n_spans: int, empty: np.ndarray):
-    cls, data = payload
-    msg = cls.FromString(data)
+def _geometry(msg: Any, n_spans: int, empty: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(cable (N, P, 3), string pivots, string ends) of a /gallop/geometry SceneUpdate."""
     spans: dict[int, np.ndarray] = {}
     pivots, ends = empty, empty
     for ent in msg.entities:
@@ -216,8 +180,7 @@ def _decode_geometry(payload: tuple[Any, bytes], n_spans: int, empty: np.ndarray
             spans[int(ent.id.rsplit("_", 1)[1])] = pts
         elif ent.id == "strings":
             pivots, ends = pts[0::2].copy(), pts[1::2].copy()
-    cable = np.stack([spans[k + 1] for k in range(n_spans)])
-    return cable, pivots, ends
+    return np.stack([spans[k + 1] for k in range(n_spans)]), pivots, ends
 
 
 def _check_file(path: Path) -> None:
@@ -251,22 +214,17 @@ def _records(path: Path, state: dict) -> Iterator[Any]:
 
 
 def _messages(path: Path, topics: set[str]) -> Iterator[tuple[str, int, Any]]:
-    """(topic, log_time, payload) of messages on `topics`; protobuf payloads come with their class."""
+    """(topic, log_time, decoded message) of the messages on `topics`, in file order."""
     schemas: dict[int, Schema] = {}
-    channels: dict[int, Channel] = {}
+    decoders: dict[int, tuple[str, Any]] = {}
     for rec in _records(path, {}):
         if isinstance(rec, Schema):
             schemas[rec.id] = rec
-        elif isinstance(rec, Channel):
-            channels[rec.id] = rec
-        elif isinstance(rec, Message):
-            ch = channels.get(rec.channel_id)
-            if ch is None or ch.topic not in topics:
-                continue
-            if ch.message_encoding == "protobuf":
-                yield ch.topic, rec.log_time, (_message_class(schemas[ch.schema_id]), rec.data)
-            else:
-                yield ch.topic, rec.log_time, rec.data
+        elif isinstance(rec, Channel) and rec.topic in topics:
+            decoders[rec.id] = rec.topic, _decoder(rec, schemas.get(rec.schema_id))
+        elif isinstance(rec, Message) and rec.channel_id in decoders:
+            topic, decode = decoders[rec.channel_id]
+            yield topic, rec.log_time, decode(rec.data)
 
 
 def open_recording(path: str | Path) -> Recording:
@@ -277,8 +235,7 @@ def open_recording(path: str | Path) -> Recording:
     meta: dict[str, dict[str, str]] = {}
     schemas: dict[int, Schema] = {}
     channels: dict[int, ChannelCount] = {}
-    topic_of: dict[int, str] = {}
-    schema_of: dict[int, Schema | None] = {}
+    decode_scalars = None
     scalars: list[dict[str, Any]] = []
     geometry_times: list[int] = []
     n_records = 0
@@ -290,21 +247,17 @@ def open_recording(path: str | Path) -> Recording:
                 _check_version(path, rec.metadata)
         elif isinstance(rec, Schema):
             schemas[rec.id] = rec
-        elif isinstance(rec, Channel):
-            if rec.id not in channels:
-                sname = schemas[rec.schema_id].name if rec.schema_id in schemas else ""
-                channels[rec.id] = ChannelCount(rec.topic, sname, rec.message_encoding)
-                schema_of[rec.id] = schemas.get(rec.schema_id)
-                topic_of[rec.id] = rec.topic
-                if rec.topic == fmt.TOPIC_SCALARS and fmt.META_RECORDING in meta:
-                    _check_scalars_schema(path, sname)
-        elif isinstance(rec, Message):
-            ch = channels.get(rec.channel_id)
-            if ch is None:
-                continue
+        elif isinstance(rec, Channel) and rec.id not in channels:
+            schema = schemas.get(rec.schema_id)
+            channels[rec.id] = ChannelCount(rec.topic, schema.name if schema else "", rec.message_encoding)
+            if rec.topic == fmt.TOPIC_SCALARS and fmt.META_RECORDING in meta:
+                _check_scalars_schema(path, channels[rec.id].schema)
+                decode_scalars = _decoder(rec, schema)
+        elif isinstance(rec, Message) and rec.channel_id in channels:
+            ch = channels[rec.channel_id]
             ch.messages += 1
-            if ch.topic == fmt.TOPIC_SCALARS:
-                scalars.append(_scalars(ch.encoding, schema_of[rec.channel_id], rec.data))
+            if ch.topic == fmt.TOPIC_SCALARS and decode_scalars is not None:
+                scalars.append(decode_scalars(rec.data))
             elif ch.topic == fmt.TOPIC_GEOMETRY:
                 geometry_times.append(rec.log_time)
     truncated = not state["footer"]

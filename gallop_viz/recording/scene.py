@@ -128,17 +128,15 @@ class GeometryMessage:
         ns = fmt.t_ns(t_s)
         for entity in self.msg.entities:
             entity.timestamp.seconds, entity.timestamp.nanos = divmod(ns, 1_000_000_000)
-        lines = list(cable)
-        if len(pivots):
-            lines.append(np.stack([pivots, ends], axis=1).reshape(-1, 3))
-        y_now = any(line[:, 1].any() for line in lines)
+        lines = [*cable.tolist(), [p for pair in zip(pivots.tolist(), ends.tolist(), strict=True) for p in pair]]
+        y_now = bool(cable[..., 1].any() or pivots[:, 1].any() or ends[:, 1].any())
         if y_now or self._y_set:
-            for points, xyz in zip(self._points, lines, strict=True):
-                for p, (x, y, z) in zip(points, xyz.tolist(), strict=True):
+            for points, xyz in zip(self._points, lines, strict=False):
+                for p, (x, y, z) in zip(points, xyz, strict=True):
                     p.x, p.y, p.z = x, y, z
         else:  # y = 0 everywhere, and already 0 in the message
-            for points, xyz in zip(self._points, lines, strict=True):
-                for p, (x, z) in zip(points, xyz[:, ::2].tolist(), strict=True):
+            for points, xyz in zip(self._points, lines, strict=False):
+                for p, (x, _, z) in zip(points, xyz, strict=True):
                     p.x, p.z = x, z
         self._y_set = y_now
         return self.msg.SerializeToString()

@@ -45,9 +45,10 @@ from solver.run.frames import SCALARS
 FLUSH_EVERY_S = 1.0
 #: Geometry frames per simulated second at most (the display cadence; scalars go out every frame).
 GEOMETRY_HZ = 30.0
-#: Chunk compression: "zstd" (the default: files ~5x smaller than uncompressed), "lz4" or None.
+#: Chunk compression: "lz4" (the default: files ~1.7x smaller than uncompressed), "zstd" (~20 % smaller
+#: still, for ~10-20 us more CPU a frame: bench/mcap_bench.py) or None. Readers take all three.
 COMPRESSIONS = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, None: None}
-CHUNK_COMPRESSION: str | None = "zstd"
+CHUNK_COMPRESSION: str | None = "lz4"
 
 #: Columns of FrameBatch.scalars / Frame fields that must be finite for a frame to be written (with
 #: cable_xyz, string_end_xyz and support_pull_N).

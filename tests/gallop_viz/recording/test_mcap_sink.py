@@ -53,11 +53,17 @@ def same(a, b):
 
 
 def write(path, sim, frames, batch=None, **kw):
-    """Frames through an McapSink: one by one, or in batches of `batch` frames."""
+    """Frames through an McapSink: one by one (`write`), or in batches of `batch` frames."""
     sink = McapSink(path, command=["t"], **kw)
     if batch is None:
-        for _ in run_to_sinks(sim.info(), iter(frames), [sink], sim.stats):
-            pass
+        sink.begin(sim.info())
+        try:
+            for f in frames:
+                sink.write(f)
+        except SimulationError as exc:
+            sink.end(sim.stats, exc)
+            raise
+        sink.end(sim.stats)
     else:
         batches = (FrameBatch.of_frames(frames[i : i + batch]) for i in range(0, len(frames), batch))
         for _ in run_batches_to_sinks(sim.info(), batches, [sink], sim.stats):
@@ -122,12 +128,17 @@ def test_scalars_schema_names_and_versions():
 def test_batches_write_the_messages_of_frame_by_frame_writing(which, cadence, request, tmp_path):
     sim, frames = request.getfixturevalue(which)
     out = {}
-    for batch in (None, 1, 7, 64):
+    for batch in (None, 1, 7, 64, "run_to_sinks"):
         path = tmp_path / f"b{batch}.mcap"
-        sink = write(path, sim, frames, batch=batch, flush_every_s=0.2, **cadence)
+        if batch == "run_to_sinks":  # the frames of a stream, each a batch of one
+            sink = McapSink(path, command=["t"], flush_every_s=0.2, **cadence)
+            for _ in run_to_sinks(sim.info(), iter(frames), [sink], sim.stats):
+                pass
+        else:
+            sink = write(path, sim, frames, batch=batch, flush_every_s=0.2, **cadence)
         assert sink.frames == len(frames)
         out[batch] = messages(path)
-    assert out[None] == out[1] == out[7] == out[64]
+    assert out[None] == out[1] == out[7] == out[64] == out["run_to_sinks"]
     _, msgs, meta = out[None]
     t = [f.t_s for f in frames]
     geo = [fmt.t_ns(f.t_s) for f in frames]
