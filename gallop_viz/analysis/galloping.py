@@ -94,12 +94,15 @@ def dominant_loops(d: np.ndarray, max_loops: int = MAX_LOOPS) -> tuple[int, floa
     n_max = max(1, min(max_loops, (n_pts - 1) // 4))
     wts = np.full(n_pts, s[1] - s[0]) if n_pts > 1 else np.zeros(1)  # the trapezoidal rule's weights
     wts[[0, -1]] *= 0.5
-    total = float(np.sum(d * d, axis=(0, 2)) @ wts)
+    rows = np.moveaxis(d, 1, 0).reshape(n_pts, -1)  # (P, T x 2): each point's motion, contiguous
+    total = float(np.einsum("ij,ij->i", rows, rows) @ wts)
     if not total > 0.0:
         return 0, 0.0
     modes = np.sin(np.arange(1, n_max + 1)[:, None] * math.pi * s[None, :]) * wts  # (n, P)
-    a = 2.0 * np.einsum("np,tpc->ntc", modes, d)  # every mode's amplitude over time at once
-    power = 0.5 * np.sum(a * a, axis=(1, 2))
+    # every mode's amplitude over time at once (einsum's own loop: a BLAS product with threads was 5-50x
+    # slower for these shapes on a busy 2-core machine)
+    a = 2.0 * np.einsum("np,pk->nk", modes, rows)
+    power = 0.5 * np.sum(a * a, axis=1)
     k = int(np.argmax(power))
     return k + 1, float(power[k]) / total
 
@@ -147,25 +150,33 @@ class History:
         """The frames of a batch: times t (B,) [s], yz (B, N, P, 2) [m]."""
         n, j = len(t), 0
         while j < n:
-            kept = np.arange(j + (-self._n) % self.stride, n, self.stride)  # counters n0 + i with i in kept
+            first = j + (-self._n) % self.stride  # the batch's next frame whose counter the stride divides
             room = self.cap + 1 - self.size  # the append that makes cap + 1 thins
-            kept = kept[:room]
+            count = min(room, max(0, -(-(n - first) // self.stride)))
+            kept = slice(first, first + self.stride * (count - 1) + 1, self.stride)
             self._put(t[kept], yz[kept])
-            done = n if len(kept) < room else int(kept[-1]) + 1
+            done = first + self.stride * (count - 1) + 1 if count == room else n
             if self.size > self.cap:
-                self._t[: (self.size + 1) // 2] = self._t[: self.size : 2].copy()
-                self._yz[: (self.size + 1) // 2] = self._yz[: self.size : 2].copy()
-                self.size = (self.size + 1) // 2
+                half = (self.size + 1) // 2
+                self._t[:half] = self._t[: self.size : 2]  # numpy copies overlapping ranges safely
+                self._yz[:half] = self._yz[: self.size : 2]
+                self.size = half
                 self.stride *= 2
             self._n += done - j
             j = done
 
+    def reserve(self, frames: int) -> None:
+        """Room for `frames` more (at most cap + 1 in all) at once: a run knows how many frames it gives."""
+        self._room = min(self.cap + 1, self.size + max(frames, 0))
+
     def _put(self, t: np.ndarray, yz: np.ndarray) -> None:
         k = len(t)
+        if not k:
+            return
         if self._yz is None:
             self._yz = np.empty((0, *yz.shape[1:]), dtype=np.float32)
         if self.size + k > len(self._t):
-            room = min(self.cap + 1, max(2 * len(self._t), self.size + k, 16))
+            room = min(self.cap + 1, max(2 * len(self._t), self.size + k, getattr(self, "_room", 0), 16))
             t_new, yz_new = np.empty(room), np.empty((room, *yz.shape[1:]), dtype=np.float32)
             t_new[: self.size], yz_new[: self.size] = self._t[: self.size], self._yz[: self.size]
             self._t, self._yz = t_new, yz_new
@@ -181,6 +192,22 @@ class History:
     def yz(self) -> np.ndarray:
         """(T, N, P, 2) float32."""
         return self._yz[: self.size] if self._yz is not None else np.zeros((0, 0, 0, 2), dtype=np.float32)
+
+
+def projection_extremes(dirs: np.ndarray, y: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Smallest and largest y cos(theta) + z sin(theta) over the frames of a batch, for each direction
+    (cos, sin) of dirs (D, 2) and each point of y, z (B, M): (D, M) each. One direction at a time, so
+    the (B, M) projections stay in cache (all D at once is a D x B x M array, 3x slower here)."""
+    y, z = np.ascontiguousarray(y, dtype=float), np.ascontiguousarray(z, dtype=float)
+    lo, hi = np.empty((len(dirs), y.shape[1])), np.empty((len(dirs), y.shape[1]))
+    p, q = np.empty_like(y), np.empty_like(z)
+    for d, (c, s) in enumerate(dirs):
+        np.multiply(y, c, out=p)
+        np.multiply(z, s, out=q)
+        p += q
+        p.min(axis=0, out=lo[d])
+        p.max(axis=0, out=hi[d])
+    return lo, hi
 
 
 def clamp_tensions(cable: np.ndarray, span_tension_N: np.ndarray) -> np.ndarray:
@@ -223,6 +250,7 @@ class GallopingSink(Sink):
         self._zmin: np.ndarray | None = None
         self._zmax: np.ndarray | None = None
         self.history = History(HISTORY_MAX)
+        self.history.reserve(info.n_steps // max(info.every_steps, 1) + 2)  # the run's frames, about
         self.frames = 0
         self._peak = [0.0, 0.0]  # tension [N], its time [s]
         self._clamp = 0.0
@@ -254,8 +282,8 @@ class GallopingSink(Sink):
                 np.minimum(self._zmin, lo, out=self._zmin)
                 np.maximum(self._zmax, hi, out=self._zmax)
         else:
-            p = np.matmul(self._dirs, np.swapaxes(yz.reshape(b, -1, 2), 1, 2)).reshape(b, -1, n_spans, n_pts)
-            lo, hi = p.min(axis=0), p.max(axis=0)
+            lo, hi = projection_extremes(self._dirs, cable[..., 1].reshape(b, -1), cable[..., 2].reshape(b, -1))
+            lo, hi = lo.reshape(-1, n_spans, n_pts), hi.reshape(-1, n_spans, n_pts)
             if self._pmin is None and self._zmin is not None:  # the in-plane frames before
                 self._pmin, self._pmax = self._sin * self._zmin, self._sin * self._zmax
             if self._pmin is None:
@@ -349,18 +377,19 @@ class GallopingSink(Sink):
         total = ext.max(axis=0)
         vert, horiz = ext[len(self._dirs) // 2], ext[0]
         x = self.span_points()
-        t, yz = self.trajectories()
+        t, yz = self.history.t, self.history.yz  # float32: each piece taken out as float below
         early, final = self.windows(t)
+        kept = slice(int(np.argmax(final)), len(t))  # the final window: the last frames
         out = []
         for k in range(total.shape[0]):
             i = int(np.argmax(total[k]))
             iv, ih = int(np.argmax(vert[k])), int(np.argmax(horiz[k]))
-            traj = yz[:, k, i]
+            traj = yz[:, k, i].astype(float)
             early_m, final_m = extent(traj[early], self._dirs)[2], extent(traj[final], self._dirs)[2]
             loops, share = (0, 0.0)
             if final_m > TINY_M and final.sum() > 2:
-                d = yz[final, k] - yz[final, k].mean(axis=0)
-                loops, share = dominant_loops(d)
+                span = yz[kept, k].astype(float)
+                loops, share = dominant_loops(span - span.mean(axis=0))
             onset = None
             if final_m > TINY_M and final_m > GROWTH_RATIO * early_m:
                 centre = traj[final].mean(axis=0)

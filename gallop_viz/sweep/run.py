@@ -23,14 +23,17 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from gallop_viz.analysis.galloping import GallopingSink
 from gallop_viz.sinks.base import run_batches_to_sinks
 from gallop_viz.sweep.result import SweepResult
 from gallop_viz.sweep.spec import Case, SweepSpec
-from solver import GallopError, InputError, Simulation
+from solver import GallopError, InputError
 from solver.scenario import parse_scenario
+
+if TYPE_CHECKING:
+    from solver import Simulation
 
 CASES_DIR = "cases"
 #: How long to try to reach a Dask scheduler before giving up [s].
@@ -52,6 +55,8 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
     solver's steps; wall_s: the whole case (parse, statics, run, measures). A line of several tension
     sections adds section_k_peak_tension_N per section; static_tension_N is then the largest section's.
     """
+    from solver import Simulation  # the numerics: not for `gallop sweep --help`
+
     start = time.perf_counter()
     row: dict[str, Any] = {"status": "error", "error": ""}
     try:

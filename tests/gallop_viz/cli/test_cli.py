@@ -1,11 +1,17 @@
 """`gallop run` and `gallop scenarios` as a user calls them."""
 
 import csv
+import importlib.util
+import io
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
 
-from gallop_viz.cli.main import main
+from gallop_viz.cli.main import COMMANDS, build_parser, main
+from gallop_viz.cli.progress import CompileNotice, Progress
 from solver import load_scenario, shipped_names
 
 
@@ -63,3 +69,63 @@ def test_help_texts(capsys):
         assert exc.value.code == 0
     out = capsys.readouterr().out
     assert "--cells-per-span" in out and "SI" in out
+
+
+def test_every_command_is_listed_with_its_own_help():
+    """`gallop --help` lists the commands from COMMANDS without importing them: the same text as when
+    each command's module registers its parser."""
+    listing = build_parser(None).format_help()
+    for name in ["run", *COMMANDS]:
+        assert build_parser(name).format_help() == listing, name
+    assert all(name in listing for name in COMMANDS)
+
+
+#: What a help text or a listing must not load (numba imports the bare `scipy` package itself).
+HEAVY = (
+    *("scipy.interpolate", "scipy.integrate", "scipy.fft", "scipy.optimize", "scipy.special"),
+    *("rerun", "viser", "dask", "distributed", "matplotlib", "mcap", "foxglove", "pyarrow", "tqdm"),
+)
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["scenarios"], ["compare", "--help"], ["sweep", "--help"]])
+def test_help_and_scenarios_import_nothing_heavy(argv):
+    """In a fresh process: no numerics, viewer or recording library is loaded by these commands (numba
+    only through `solver/nb_cache.py`, which `import solver` runs while it exists)."""
+    code = (
+        "import sys; from gallop_viz.cli.main import main\n"
+        f"try:\n    main({argv!r})\nexcept SystemExit:\n    pass\n"
+        "print(' '.join(sorted(sys.modules)))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    loaded = out.split("\n")[-2].split()
+    heavy = [m for m in loaded if any(m == h or m.startswith(h + ".") for h in HEAVY)]
+    assert not heavy, heavy
+    if importlib.util.find_spec("solver.nb_cache") is None:
+        assert "numba" not in loaded
+
+
+def test_compile_notice_speaks_only_when_the_first_batch_is_slow():
+    slow, fast = io.StringIO(), io.StringIO()
+    n = CompileNotice(after_s=0.05, stream=slow)
+    time.sleep(0.3)
+    n.done()
+    n.done()  # once only
+    lines = slow.getvalue().splitlines()
+    assert len(lines) == 2 and "compiling the numerical kernels" in lines[0] and "kernels ready after" in lines[1]
+    n = CompileNotice(after_s=0.5, stream=fast)
+    n.done()
+    time.sleep(0.6)
+    assert fast.getvalue() == ""
+
+
+def test_progress_bar_starts_at_the_first_batch():
+    p = Progress(100, enabled=True)
+    assert p.bar is None  # nothing while numba compiles: no rate, no ETA from the compile
+    p.update(40, 1.0, 1000.0)
+    assert p.bar is not None and p.bar.n == 40 and p.bar.total == 100
+    p.update(100, 2.0, 1000.0)
+    assert p.bar.n == 100
+    p.close()
+    off = Progress(100, enabled=False)
+    off.update(50, 1.0, 1.0)
+    assert off.bar is None
