@@ -129,8 +129,7 @@ class RerunSink(Sink):
         self.close_on_end = close_on_end
         self.logged = 0  # frames sent
         self._seen = 0  # frames given to the sink
-        self._held: list[FrameBatch] = []  # batches not yet logged (the sink's copies)
-        self._frames: list[Frame] = []  # frames given one by one after them, not yet logged
+        self._held: list | None = None  # arrays of the frames not yet logged, one per FrameBatch field
         self._n_held = 0
         self._since = 0.0
         self._tail: tuple[FrameBatch, Trails.Batch] | None = None  # the newest frame, when it was not kept
@@ -189,36 +188,45 @@ class RerunSink(Sink):
 
     # -- the frames -----------------------------------------------------------------------------
     def write(self, frame: Frame) -> None:
-        self._frames.append(frame)
-        self._held_more(1, frame.cable_xyz.nbytes)
+        self._hold([getattr(frame, name) for name in _FIELDS], 1)
 
     def write_batch(self, batch: FrameBatch) -> None:
         if not self._n_held and len(batch) >= self._size(batch.cable_xyz[0].nbytes):
             self._take(batch, owned=False)  # big enough as it is
-            return
-        if self._frames:
-            self._held.append(FrameBatch.of_frames(self._frames))
-            self._frames = []
-        self._held.append(_joined([batch]))  # a copy: the caller may fill the batch's memory again
-        self._held_more(len(batch), batch.cable_xyz[0].nbytes)
+        else:
+            self._hold([getattr(batch, name) for name in _FIELDS], len(batch))
 
     def _size(self, frame_bytes: int) -> int:
         """Frames in a batch: `batch`, or fewer on a line whose frames are large (BATCH_BYTES)."""
         return max(1, min(self.batch, BATCH_BYTES // max(frame_bytes, 1)))
 
-    def _held_more(self, n: int, frame_bytes: int) -> None:
+    def _hold(self, values: list, n: int) -> None:
+        """Copy n frames' fields (a frame's own arrays when n is 1, else a batch's) into the held
+        frames' arrays; log them once there are a batch's worth, or after `max_latency_s`."""
+        one = np.ndim(values[0]) == 3  # a frame's cable (N, P, 3), not a batch's (n, N, P, 3)
+        size = self._size(np.asarray(values[0][0] if not one else values[0]).nbytes)
+        if self._n_held + n > size:
+            self.flush()
+        if n > size:
+            self.write_batch(FrameBatch(*values))
+            return
         if not self._n_held:
             self._since = time.monotonic()
-        self._n_held += n
-        if self._n_held >= self._size(frame_bytes) or time.monotonic() - self._since >= self.max_latency_s:
+            shapes = (None if v is None else np.shape(v)[0 if one else 1 :] for v in values)
+            self._held = [None if sh is None else np.empty((size, *sh)) for sh in shapes]
+        k = self._n_held
+        for held, v in zip(self._held, values, strict=True):
+            if held is not None:
+                held[k : k + n] = v
+        self._n_held = k + n
+        if self._n_held >= size or time.monotonic() - self._since >= self.max_latency_s:
             self.flush()
 
     def flush(self) -> None:
         """Log the frames held so far as one batch."""
-        parts = self._held + ([FrameBatch.of_frames(self._frames)] if self._frames else [])
-        self._held, self._frames, self._n_held = [], [], 0
-        if parts:
-            self._take(parts[0] if len(parts) == 1 else _joined(parts), owned=True)
+        if self._n_held:
+            n, self._n_held = self._n_held, 0
+            self._take(FrameBatch(*(None if a is None else a[:n] for a in self._held)), owned=True)
 
     def _take(self, batch: FrameBatch, owned: bool) -> None:
         """Feed every frame of the batch to the trails and log the kept ones. `owned`: the batch's
@@ -233,7 +241,7 @@ class RerunSink(Sink):
             last = batch.slice(n - 1, n) if owned else FrameBatch.of_frames([batch.frame(n - 1)])
             self._tail = (last, trails)
         if len(rows):
-            self._log(batch if len(rows) == n else _joined([batch], rows), rows, trails)
+            self._log(batch if len(rows) == n else _rows(batch, rows), rows, trails)
 
     def _log(self, b: FrameBatch, rows: np.ndarray, trails: Trails.Batch) -> None:
         """One `send_columns` per entity for the frames of `b`, which are the rows `rows` of the
@@ -292,16 +300,9 @@ class RerunSink(Sink):
                 self.rec.disconnect()  # flushes everything into the sinks first
 
 
-def _joined(parts: list[FrameBatch], rows: np.ndarray | None = None) -> FrameBatch:
-    """The frames of the batches in turn (or the frames `rows` of one) as one batch of new arrays."""
-    out = []
-    for name in _FIELDS:
-        arrays = [getattr(p, name) for p in parts]
-        if arrays[0] is None:
-            out.append(None)
-        else:
-            out.append(np.concatenate(arrays) if rows is None else arrays[0][rows])
-    return FrameBatch(*out)
+def _rows(b: FrameBatch, rows: np.ndarray) -> FrameBatch:
+    """The frames `rows` of a batch (copies)."""
+    return FrameBatch(*(None if a is None else a[rows] for a in (getattr(b, name) for name in _FIELDS)))
 
 
 _FIELDS = [f.name for f in dataclasses.fields(FrameBatch)]

@@ -34,6 +34,10 @@ class RowByRow(RerunSink):
         if keep:
             self._send(frame)
 
+    def write_batch(self, batch):
+        for frame in batch.frames():
+            self.write(frame)
+
     def end(self, stats, error=None):
         if self._seen and (self._seen - 1) % self.every:
             self._send(self._last)  # the last frame is always logged
