@@ -26,6 +26,11 @@ from solver.run.frames import BLOCK_FIELDS, SCALARS
 class Sink:
     """Base class; override what you need."""
 
+    #: True for a sink that makes the sinks after it wait (a real-time pacer): from it on, the sinks of
+    #: `run_batches_to_sinks` get each batch frame by frame (batches of one), so that a viewer after
+    #: it shows each frame when it is due; the sinks before it get the whole batch at once.
+    paces: bool = False
+
     def begin(self, info: RunInfo) -> None:
         pass
 
@@ -219,8 +224,9 @@ class CsvSink(Sink):
 def run_batches_to_sinks(
     info: RunInfo, batches: Iterable[FrameBatch], sinks: list[Sink], stats: RunStats | None = None
 ) -> Iterator[FrameBatch]:
-    """Feed every batch to every sink (`write_batch`); yields each batch after the sinks saw it (for
-    progress).
+    """Feed every batch to every sink (`write_batch`), in the list's order; yields each batch after the
+    sinks saw it (for progress). From the first sink that `paces` on, each frame goes through the
+    sinks after it before the next.
 
     `end` is called on every sink however the loop stops (exhausted, exception, Ctrl-C, or the
     caller closing the generator); the stopping exception is passed on and re-raised. A sink whose
@@ -229,11 +235,17 @@ def run_batches_to_sinks(
     """
     for s in sinks:
         s.begin(info)
+    paced = next((k for k, s in enumerate(sinks) if s.paces), len(sinks))
     error: BaseException | None = None
     try:
         for b in batches:
-            for s in sinks:
+            for s in sinks[:paced]:
                 s.write_batch(b)
+            if paced < len(sinks):
+                for i in range(len(b)):
+                    one = b.slice(i, i + 1)
+                    for s in sinks[paced:]:
+                        s.write_batch(one)
             yield b
     except BaseException as exc:
         error = exc
@@ -255,8 +267,13 @@ def run_to_sinks(
     """`run_batches_to_sinks` for a stream of frames, each a batch of one (a sink's `write_batch`
     gets the frame's arrays; the default `write_batch` passes the frame itself to `write`); yields each
     frame after the sinks saw it."""
-    for batch in run_batches_to_sinks(info, (_OneFrame.of(f) for f in frames), sinks, stats):
-        yield batch.source
+    inner = run_batches_to_sinks(info, (_OneFrame.of(f) for f in frames), sinks, stats)
+    for batch in inner:
+        try:
+            yield batch.source
+        except BaseException as exc:  # thrown in here (or closed): the sinks' `end` is told what stopped the run
+            inner.throw(exc)
+            raise
 
 
 @dataclass(frozen=True, eq=False)

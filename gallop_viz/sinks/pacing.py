@@ -120,6 +120,8 @@ class PacingSink(Sink):
     """A sink that only waits: placed before the live viewers in a run's sink list, it makes them
     show each frame at its due time. Sinks before it (CSV, recordings) are never delayed."""
 
+    paces = True  # the viewers after it get a batch frame by frame, each when it is due
+
     def __init__(self, pacer: Pacer) -> None:
         self.pacer = pacer
 
