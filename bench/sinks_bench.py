@@ -69,6 +69,7 @@ def _tree():
     except ImportError:  # main before the redesign
         from gallop_viz.mcap_sink import McapSink
         from gallop_viz.rerun_proc import RerunProcessSink, start_worker
+
         from gallop_viz.sinks import CsvSink, run_to_sinks
 
         start_worker()
@@ -122,7 +123,7 @@ def measure(cases: list[str], sinks: list[str], repeat: int) -> dict:
             sc = load_scenario(name)
             sc = sc if t_end is None else sc.with_overrides(t_end_s=t_end)
 
-            def once(kind):
+            def once(kind, sc=sc):
                 for old in tmp.iterdir():
                     old.unlink()
                 timed = [] if kind == "bare" else [Timed(s) for s in make(kind, tmp, sc)]
@@ -182,9 +183,8 @@ def main() -> None:
     if a.ref is not None:
         trees["ref"] = _in(a.ref.resolve(), a)
     names = list(trees)
-    print(
-        "| case | frames | sink | bare [ms] | per frame [us] | per run [ms] | file [MB] |\n|---|---|---|---|---|---|---|"
-    )
+    print("| case | frames | sink | bare [ms] | per frame [us] | per run [ms] | file [MB] |")
+    print("|---|---|---|---|---|---|---|")
     for case in cases:
         for sink in sinks:
 

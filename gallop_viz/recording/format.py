@@ -1,24 +1,32 @@
-"""The gallop MCAP recording format (version 2): topics, schemas, metadata records.
+"""The gallop MCAP recording format: topics, schemas, metadata records (documented for users in
+recordings/README.md). Shared by the writer (`recording.sink`) and the reader (`recording.reader`).
 
-Shared by the writer (`mcap_sink`) and the reader (`mcap_reader`); documented for users in
-`recordings/README.md`. Log times are *simulated* time in nanoseconds (t = 0 at the start of the
-run); the wall-clock creation time is in the `gallop.recording` metadata.
+Log times are *simulated* time in nanoseconds (t = 0 at the start of the run); the wall-clock
+creation time is in the `gallop.recording` metadata.
 
 Topics
     /gallop/static    foxglove.SceneUpdate (protobuf), once at t = 0: towers, cross-arms, ground
-    /gallop/geometry  foxglove.SceneUpdate (protobuf), every `geometry_every`-th frame: one
-                      LineStrip entity per span `cable/span_K`, and `strings` (a LineList of
-                      pivot -> lower end pairs) when the line has inner supports
-    /gallop/scalars   protobuf `gallop.v2.Scalars` (`mcap_scalars`), every frame; version 1
-                      files: JSON texts with the same keys, schema `gallop.Scalars.v1`
+    /gallop/geometry  foxglove.SceneUpdate (protobuf) at the geometry cadence (at most 30 a simulated
+                      second by default, or every N-th frame) and at the last frame: one LineStrip
+                      entity per span `cable/span_K`, and `strings` (a LineList of pivot -> lower end
+                      pairs) when the line has inner supports
+    /gallop/scalars   every frame: protobuf `gallop.v2.Scalars` (`recording.scalars`) in version 2;
+                      JSON texts with the same keys, schema `gallop.Scalars.v1`, in version 1
 Metadata records (all values are strings; JSON where noted)
     gallop.recording  format, format_version, created_utc, versions (JSON), command (JSON)
     gallop.run        run_info (JSON RunInfo without geometry), geometry (JSON LineGeometry),
                       scenario_toml (the effective scenario: `gallop run` on it re-runs the case),
-                      scenario (JSON of the same), overrides (JSON), geometry_every
-    gallop.end        status (complete | interrupted | failed), error, frames, last_t_s,
-                      stats (JSON RunStats in SI) -- written when the run ends; a file without
-                      it (and without MCAP footer) was cut off by a kill or a crash
+                      scenario (JSON of the same), overrides (JSON), geometry_every (N) or
+                      geometry_hz (the display cadence)
+    gallop.end        status (complete | interrupted | failed), error, frames, geometry_frames,
+                      last_t_s, stats (JSON RunStats in SI) -- written when the run ends; a file
+                      without it (and without MCAP footer) was cut off by a kill or a crash
+
+Versions: 1 (JSON scalars; the goldens in recordings/golden/), 2 (protobuf scalars). Files written
+since the MCAP writer moved to the Foxglove SDK are still version 2: the same topics, schemas and
+messages (the protobuf runtime encodes what gallop's own encoder wrote), only the chunking and the
+default compression (lz4) differ, which every MCAP reader handles. The reader takes versions 1 and 2
+and refuses a newer one (or a newer `gallop.vN.Scalars`).
 """
 
 from __future__ import annotations

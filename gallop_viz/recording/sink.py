@@ -138,7 +138,12 @@ class McapSink(Sink):
         options = MCAPWriteOptions(
             profile=fmt.PROFILE, compression=COMPRESSIONS[self.compression], compression_threads=0
         )
-        self.writer = foxglove.open_mcap(self.path, allow_overwrite=True, context=self._context, writer_options=options)
+        try:
+            self.writer = foxglove.open_mcap(
+                self.path, allow_overwrite=True, context=self._context, writer_options=options
+            )
+        except OSError as exc:
+            raise InputError(f"--mcap {self.path}: cannot write the file ({exc})") from None
         self.writer.write_metadata(
             fmt.META_RECORDING,
             {

@@ -134,3 +134,5 @@ def test_bad_mcap_path_for_gallop_run(tmp_path, capsys):
     _one_line_error(capsys, tmp_path / "nope", "does not exist")
     assert main(["run", "thesis-8m", "--mcap", str(tmp_path)]) == 2
     _one_line_error(capsys, tmp_path, "is a directory")
+    assert main(["run", "thesis-8m", "--mcap", "/proc/gallop-cannot-write.mcap"]) == 2  # a folder nobody writes in
+    _one_line_error(capsys, "/proc/gallop-cannot-write.mcap", "cannot write the file")
