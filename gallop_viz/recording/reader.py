@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.exceptions import McapError
+from mcap.exceptions import EndOfFile, McapError
 from mcap.records import Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
@@ -207,7 +207,9 @@ def _records(path: Path, state: dict) -> Iterator[Any]:
                 if isinstance(rec, Footer):
                     state["footer"] = True
                 yield rec
-        except (McapError, EOFError, ValueError, OSError) as exc:  # a cut-off or damaged tail
+        except (EndOfFile, EOFError):
+            state["problem"] = "the file ends inside a record"
+        except (McapError, ValueError, OSError) as exc:  # a damaged tail
             state["problem"] = str(exc) or type(exc).__name__
         except Exception as exc:  # struct.error and friends from a partial record  # noqa: BLE001
             state["problem"] = f"{type(exc).__name__}: {exc}"

@@ -39,7 +39,7 @@ from gallop_viz.sinks.base import Sink
 from solver import Frame, RunInfo, RunStats, Scenario
 from solver.errors import InputError, SimulationError
 from solver.run.batch import FrameBatch
-from solver.run.frames import SCALARS
+from solver.run.frames import BLOCK_FIELDS, SCALARS
 
 #: Simulated time between two flushes of the file [s]: a kill loses at most about this much.
 FLUSH_EVERY_S = 1.0
@@ -75,14 +75,6 @@ def _versions_json() -> str:
 
 def _non_finite(t_s: float, step: int) -> str:
     return f"non-finite values in the frame at t = {t_s:.4g} s (step {step})"
-
-
-def _finite(f: Frame) -> bool:
-    """Whether a frame may be written: its time, tension and energy, cable, strings' ends and support
-    pulls finite."""
-    scalars = (f.t_s, f.tension_N, f.tension_star, f.energy_J)
-    arrays = (f.cable_xyz, f.string_end_xyz, f.support_pull_N)
-    return all(math.isfinite(x) for x in scalars) and all(bool(np.isfinite(a).all()) for a in arrays)
 
 
 def _finite_rows(batch: FrameBatch) -> np.ndarray:
@@ -189,20 +181,15 @@ class McapSink(Sink):
 
     # -- frames --------------------------------------------------------------------------------
     def write(self, frame: Frame) -> None:
-        if not _finite(frame):
-            raise SimulationError(_non_finite(frame.t_s, frame.step))
-        kw = {name: getattr(frame, name) for name in SCALARS}
-        kw["step"], kw["slack"] = int(frame.step), bool(frame.slack)
-        kw["string_swing_deg"], kw["support_pull_N"] = frame.string_swing_deg.tolist(), frame.support_pull_N.tolist()
-        if frame.section_tension_N is not None:
-            kw["section_tension_N"] = np.asarray(frame.section_tension_N, dtype=float).tolist()
-            kw["section_tension_star"] = np.asarray(frame.section_tension_star, dtype=float).tolist()
-        self._put(kw, frame.cable_xyz, frame.string_pivot_xyz, frame.string_end_xyz)
-        self._keep_last()
+        """One frame, as a batch of one (of views of its arrays)."""
+        arrays = [np.asarray(getattr(frame, name))[None] for name in BLOCK_FIELDS]
+        sections = (frame.section_tension_N, frame.section_tension_star)
+        sections = [None if x is None else np.asarray(x, dtype=float)[None] for x in sections]
+        self.write_batch(FrameBatch(*arrays, frame.scalars[None], *sections))
 
     def write_batch(self, batch: FrameBatch) -> None:
-        """The batch's frames in order, as `write` writes each (its numbers taken as rows at once).
-        Stops at a non-finite frame: the frames before it are written."""
+        """The batch's frames in order (its numbers taken as rows at once). Stops at a non-finite
+        frame: the frames before it are written."""
         ok = _finite_rows(batch)
         good = len(batch) if ok.all() else int(np.argmin(ok))
         rows = batch.scalars[:good].tolist()
@@ -218,7 +205,9 @@ class McapSink(Sink):
             if sec_n is not None:
                 kw["section_tension_N"], kw["section_tension_star"] = sec_n[i], sec_star[i]
             self._put(kw, cable[i], pivots[i], ends[i])
-        self._keep_last()
+        if self._last is not None:  # its arrays may be the solver's, filled again later: `end` writes them
+            t_s, *arrays = self._last
+            self._last = (t_s, *(np.array(a) for a in arrays))
         if good < len(batch):
             raise SimulationError(_non_finite(float(batch.t_s[good]), int(batch.scalars[good, 0])))
 
@@ -238,13 +227,6 @@ class McapSink(Sink):
         if t_s - self._flushed_t >= self.flush_every_s:
             self.writer.flush()
             self._flushed_t = t_s
-
-    def _keep_last(self) -> None:
-        """A copy of the arrays of the last frame when it has no geometry (they may be the solver's,
-        filled again later): `end` writes its geometry."""
-        if self._last is not None:
-            t_s, *arrays = self._last
-            self._last = (t_s, *(np.array(a) for a in arrays))
 
     def _log_geometry(self, t_s: float, cable: np.ndarray, pivots: np.ndarray, ends: np.ndarray) -> None:
         if self._scene is None:

@@ -187,9 +187,7 @@ def test_finite_check_equals_the_element_wise_one(wind_run):
         dataclasses.replace(f, string_end_xyz=f.string_end_xyz * math.nan),
         dataclasses.replace(f, support_pull_N=np.array([math.inf])),
     ]
-    want = [True, True] + [False] * 6
-    assert [mcap_sink._finite(g) for g in cases] == want
-    assert mcap_sink._finite_rows(FrameBatch.of_frames(cases)).tolist() == want
+    assert mcap_sink._finite_rows(FrameBatch.of_frames(cases)).tolist() == [True, True] + [False] * 6
 
 
 @pytest.mark.parametrize("where", ["cable_xyz", "energy_J"])
