@@ -1,6 +1,7 @@
-"""The sinks' fast paths write what the plain ones wrote: batched CSV rows equal row-by-row ones,
-batched Rerun output equals frame-by-frame output, and the in-plane shortcut of the galloping trails
-equals the full projection. (The MCAP sink's: tests/gallop_viz/recording/test_mcap_sink.py.)"""
+"""The sinks' fast paths write what the plain ones wrote: batched CSV rows equal row-by-row ones
+whatever the batches, and the in-plane shortcut of the galloping trails equals the full projection.
+(The MCAP sink's: tests/gallop_viz/recording/test_mcap_sink.py; the Rerun sink's:
+tests/gallop_viz/rerun/test_rerun_batches.py.)"""
 
 from __future__ import annotations
 
@@ -8,18 +9,13 @@ import dataclasses
 
 import numpy as np
 import pytest
-import rerun as rr
-from rerun.chunk import RrdReader
-from rerun.components import LineStrip3DBatch
 
 from gallop_viz.analysis.galloping import TINY_M
 from gallop_viz.analysis.trails import Trails
-from gallop_viz.rerun import sink as rerun_sink
-from gallop_viz.rerun.sink import RerunSink
-from gallop_viz.sinks.base import CsvSink, frame_row, frame_rows, run_to_sinks
+from gallop_viz.sinks.base import CsvSink, frame_row, frame_rows, run_batches_to_sinks, run_to_sinks
 from solver import Simulation, load_scenario
+from solver.run.batch import FrameBatch
 from tests.gallop_viz.analysis.test_galloping import base_info, synthetic_frames, wind_info  # noqa: F401 (fixture)
-from tests.gallop_viz.rerun.test_rerun_sink import read_columns
 
 
 def run(name: str, t_end_s: float, n_spans: int | None = None):
@@ -55,6 +51,19 @@ def test_csv_rows_in_batches_equal_row_by_row(which, request, tmp_path):
     assert lines[-1] == ",".join(frame_row(frames[-1], frames[0]))
 
 
+@pytest.mark.parametrize("size", [1, 5, 64, 10_000])
+def test_csv_of_batches_is_the_csv_of_frames(wind_run, tmp_path, size):
+    """Any cut of the run into batches writes the same file, with the rows of `frame_row`."""
+    sim, frames = wind_run
+    whole = FrameBatch.of_frames(frames)
+    batches = [whole.slice(a, min(a + size, len(frames))) for a in range(0, len(frames), size)]
+    path = tmp_path / f"b{size}.csv"
+    for _ in run_batches_to_sinks(sim.info(), batches, [CsvSink(path, flush_every=7)], sim.stats):
+        pass
+    lines = path.read_text().splitlines()
+    assert lines[1:] == [",".join(frame_row(f, frames[0])) for f in frames]
+
+
 def test_csv_interrupted_run_keeps_the_rows_held_back(plane_run, tmp_path):
     sim, frames = plane_run
     path = tmp_path / "run.csv"
@@ -64,146 +73,6 @@ def test_csv_interrupted_run_keeps_the_rows_held_back(plane_run, tmp_path):
         next(gen)
     gen.close()  # like Ctrl-C: `end` runs
     assert len(path.read_text().splitlines()) == 13
-
-
-# -- Rerun --------------------------------------------------------------------------------------
-def rerun_columns(info, frames, tmp_path, name, **kw):
-    path = tmp_path / f"{name}.rrd"
-    rec = rr.RecordingStream("gallop-test", recording_id=name)
-    rec.set_sinks(rr.FileSink(str(path)))
-    for _ in run_to_sinks(info, iter(frames), [RerunSink(rec, **kw)]):
-        pass
-    return read_columns(path)
-
-
-def without_start_time(cols):
-    """The columns (rows in time order, however the batches cut them) without the wall-clock start."""
-    return {entity: c for entity, c in cols.items() if entity != "/__properties"}
-
-
-def test_rerun_one_big_batch_equals_small_ones(wind_run, tmp_path):
-    sim, frames = wind_run
-    small = rerun_columns(sim.info(), frames, tmp_path, "small", batch=1)
-    big = rerun_columns(sim.info(), frames, tmp_path, "big", batch=10_000, max_latency_s=1e9)
-    assert "/world/span_01/ellipse" in big and "/galloping/span_02" in big
-    assert without_start_time(small) == without_start_time(big)
-    every = rerun_columns(sim.info(), frames, tmp_path, "every", every=3)
-    assert len(every["/tension/horizontal"]["Scalars:scalars"]) == len(frames[::3]) + ((len(frames) - 1) % 3 != 0)
-
-
-class RowByRow(RerunSink):
-    """The reference for the batched sink: every kept frame sent on its own through Rerun's own
-    conversions (`rr.TimeColumn`, `Archetype.columns`), the trails updated frame by frame."""
-
-    def write(self, frame):
-        self.trails.update(frame)
-        keep = self._seen % self.every == 0
-        self._seen += 1
-        self._last = frame
-        if keep:
-            self._send(frame)
-
-    def end(self, stats, error=None):
-        if self._seen and (self._seen - 1) % self.every:
-            self._send(self._last)  # the last frame is always logged
-        if self.logged:
-            self._log_static_tension(self._last_t)
-        self.rec.disconnect()
-
-    def _send(self, f):
-        rec, info = self.rec, self.info
-        if self.logged == 0:
-            static = [sec.static_tension_N for sec in info.sections] or [info.static_tension_N]
-            rec.send_columns(
-                "tension/static",
-                indexes=[rr.TimeColumn("sim_time", duration=[f.t_s])],
-                columns=rr.Scalars.columns(scalars=[max(static)]),
-            )
-        if self.trails.moving and not self._trails_on:
-            self._start_trails()
-        t = np.array([f.t_s])
-        idx = [rr.TimeColumn("sim_time", duration=t), rr.TimeColumn("step", sequence=[f.step])]
-        colour = rerun_sink._packed(rerun_sink.drawing.SLACK_RGB if f.slack else rerun_sink.drawing.CABLE_RGB)
-        for k, cable in enumerate(f.cable_xyz):
-            rec.send_columns(
-                rerun_sink.span_path(k + 1),
-                indexes=idx,
-                columns=rr.LineStrips3D.columns(strips=[cable], colors=[colour]),
-            )
-        n_str = len(f.string_pivot_xyz)
-        if n_str:
-            segs = rerun_sink.drawing.strings_segments(f)
-            cols = rr.LineStrips3D.columns(strips=list(segs)).partition([n_str])
-            rec.send_columns("world/strings", indexes=idx, columns=cols)
-            cols = rr.Scalars.columns(scalars=f.string_swing_deg).partition([n_str])
-            rec.send_columns("strings/swing_deg", indexes=idx, columns=cols)
-        rec.send_columns("tension/horizontal", indexes=idx, columns=rr.Scalars.columns(scalars=[f.tension_N]))
-        for k, x in enumerate(f.section_tension_N if info.sections else []):
-            rec.send_columns(f"tension/section_{k + 1}", indexes=idx, columns=rr.Scalars.columns(scalars=[x]))
-        rec.send_columns("energy/total", indexes=[idx[0]], columns=rr.Scalars.columns(scalars=[f.energy_J]))
-        if f.slack:
-            rec.send_columns("tension/slack", indexes=[idx[0]], columns=rr.Scalars.columns(scalars=[0.0]))
-        if self._trails_on:
-            for k, (points, amplitude) in enumerate(zip(self.trails.points(), self.trails.amplitude_m(), strict=True)):
-                cols = rr.LineStrips3D.columns(strips=[points])
-                rec.send_columns(f"world/span_{k + 1:02d}/ellipse", indexes=[idx[0]], columns=cols)
-                cols = rr.Scalars.columns(scalars=[amplitude])
-                rec.send_columns(f"galloping/span_{k + 1:02d}", indexes=[idx[0]], columns=cols)
-        self.logged += 1
-        self._last_t = f.t_s
-
-
-def column_types(path):
-    """entity path, column -> its Arrow type and field metadata (what a viewer reads a column as)."""
-    out = {}
-    for chunk in RrdReader(path).stream().to_chunks():
-        if str(chunk.entity_path) == "/__properties":
-            continue
-        for field in chunk.to_record_batch().schema:
-            if field.name != "rerun.controls.RowId":
-                out.setdefault((str(chunk.entity_path), field.name), set()).add(
-                    (str(field.type), tuple(sorted((field.metadata or {}).items())))
-                )
-    return out
-
-
-@pytest.mark.parametrize(
-    ("name", "t_end_s", "kw"),
-    [
-        ("gallop-thesis-10ms", 12.0, {"batch": 16}),  # 3-D, the trails from the start, a tail batch
-        ("gallop-thesis-10ms", 12.0, {"every": 3, "batch": 5}),
-        ("thesis-asym", 1.0, {"batch": 9}),  # 2-D, slack
-        ("line-sections", 1.0, {"every": 2, "batch": 4}),  # tension sections
-    ],
-)
-def test_rerun_batches_write_what_rerun_s_own_conversions_write_frame_by_frame(name, t_end_s, kw, tmp_path):
-    """Content (values, times, steps) and column types of the batched sink's recording are those
-    of the frames sent one by one through `Archetype.columns` (Arrow arrays built by the sink itself)."""
-    sim, frames = run(name, t_end_s)
-    got_path, want_path = tmp_path / "batched.rrd", tmp_path / "rows.rrd"
-    for cls, path in ((RerunSink, got_path), (RowByRow, want_path)):
-        rec = rr.RecordingStream("gallop-test", recording_id="same")
-        rec.set_sinks(rr.FileSink(str(path)))
-        for _ in run_to_sinks(sim.info(), iter(frames), [cls(rec, **kw)]):
-            pass
-    got, want = without_start_time(read_columns(got_path)), without_start_time(read_columns(want_path))
-    assert got == want
-    assert len(got["/tension/horizontal"]["step"]) == len(frames[:: kw.get("every", 1)]) + (
-        (len(frames) - 1) % kw.get("every", 1) != 0
-    )
-    assert column_types(got_path) == column_types(want_path)
-
-
-def test_ragged_strips_are_the_arrow_array_rerun_builds():
-    rng = np.random.default_rng(2)
-    strips = [rng.normal(size=(k, 3)) for k in (1, 4, 2, 7)]
-    got = rerun_sink._strips(strips)
-    assert got.equals(LineStrip3DBatch(strips).as_arrow_array())
-    same = rerun_sink._strips(strips[1:2] * 3)
-    assert same.equals(LineStrip3DBatch(np.stack(strips[1:2] * 3)).as_arrow_array())
-    block = rng.normal(size=(5, 6, 3))
-    assert rerun_sink._strips(block).equals(LineStrip3DBatch(block).as_arrow_array())
-    assert rerun_sink._strips(block[:0]).shape == (0, 6, 3)
 
 
 # -- trails: the in-plane shortcut ----------------------------------------------------------------
