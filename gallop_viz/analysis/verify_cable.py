@@ -39,7 +39,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gallop_viz.cli.argtypes import int_at_least
 from solver import GallopError, InputError, Simulation, load_scenario, schemes
 from solver.scenario import Scenario
 from solver.verification.reference import DEFAULT_MODES, ReferenceResult, reference_run
@@ -324,6 +323,17 @@ def cmd_verify_cable(args: argparse.Namespace) -> int:
     return 0
 
 
+def _modes(text: str) -> int:
+    """--modes: an integer >= 4 (argparse's type; this module sits below the CLI and does not import it)."""
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 4:
+        raise argparse.ArgumentTypeError(f"--modes must be an integer >= 4, got {text!r}")
+    return n
+
+
 def register(verify_subparsers) -> None:
     """Add `cable` to the `gallop verify` sub-commands."""
     p = verify_subparsers.add_parser(
@@ -338,7 +348,7 @@ def register(verify_subparsers) -> None:
     p.add_argument("--scenario", default="thesis-8m", help="shipped scenario name or .toml path (default thesis-8m)")
     p.add_argument(
         "--modes",
-        type=int_at_least("--modes", 4),
+        type=_modes,
         metavar="K",
         help=f"reference sine modes per span (default {FULL.ref_modes})",
     )
