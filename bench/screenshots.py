@@ -166,6 +166,7 @@ def viser_screenshot(scenario: str, out: Path, t_shot_s: float = 3.0, speed: flo
     try:
         pacer = Pacer(None)
         sink = ViserSink(server, pacer=pacer)
+        # frame by frame (the per-frame form of run_batches_to_sinks): the run waits for the page below
         frames = run_to_sinks(sim.info(), sim.frames(), [PacingSink(pacer), sink], sim.stats)
         next(frames)  # the scene is built and frame 0 drawn; the run waits here for the page
         browser = Chromium(f"http://127.0.0.1:{server.get_port()}/")
@@ -197,13 +198,13 @@ def write_rrd(scenario: str, path: Path) -> None:
     import rerun as rr
 
     from gallop_viz.rerun.sink import RerunSink
-    from gallop_viz.sinks.base import run_to_sinks
+    from gallop_viz.sinks.base import run_batches_to_sinks
     from solver import Simulation, load_scenario
 
     sim = Simulation(load_scenario(scenario))
     rec = rr.RecordingStream("gallop", recording_id=f"screenshot-{scenario}")
     rec.set_sinks(rr.FileSink(str(path)))
-    for _ in run_to_sinks(sim.info(), sim.frames(), [RerunSink(rec)], sim.stats):
+    for _ in run_batches_to_sinks(sim.info(), sim.batches(), [RerunSink(rec)], sim.stats):
         pass
 
 

@@ -4,9 +4,7 @@ each) in <= 1 minute on a 2-core machine", measured with `gallop sweep`'s own ma
     python bench/sweep_bench.py                    # 1,000 cases (long with the numpy solver)
     python bench/sweep_bench.py --cases 40         # a sample; the 1,000-case time is projected
     python bench/sweep_bench.py --cells 20 --workers 2 --every-s 0.2
-    python bench/sweep_bench.py --ader3-fast 0 --cases 40  # with the general ader3 kernels
-    python bench/sweep_bench.py --step [--cells 20]    # one forced ader3 step: general vs fused kernel
-    python bench/sweep_bench.py --resolution           # a case at 20, 40, 80 cells against 160
+    python bench/sweep_bench.py --resolution       # a case at 20, 40, 80 cells against 160
 
 Runs a wind-speed grid (2..20 m/s) of `gallop-thesis-10ms` for --t-end seconds each on --workers
 local processes into a temporary folder and reports: cases per second and the projected time of
@@ -15,10 +13,8 @@ framework's overhead split into (a) inside the case: parse, statics, frames, gal
 (case wall - solver time) and (b) outside: pool start, dispatch, journal files (workers x sweep wall -
 sum of case walls), and the time to write the tables and the plot. Not part of the test suite.
 
---step times one forced ader3 step with the sources in the predictor, the kernels called directly on the
-state of a galloping run (`ader_source_nb.advance_ader` vs `ader3_source_nb.advance`, batches of 200 steps,
-interleaved, medians) and checks that they agree; --resolution runs one case (`run_case`) per wind speed at
-20, 40, 80 and 160 cells per span and prints the amplitude, peak tension and onset against 160 cells.
+--resolution runs one case (`run_case`) per wind speed at 20, 40, 80 and 160 cells per span and prints
+the amplitude, peak tension and onset against 160 cells.
 """
 
 from __future__ import annotations
@@ -53,55 +49,6 @@ def spec_dict(args: argparse.Namespace, out: Path) -> dict:
         "overrides": overrides,
         "grid": {"wind.speed_m_s": {"linspace": [2.0, 20.0, args.cases]}},
     }
-
-
-def step_bench(args: argparse.Namespace) -> int:
-    """One forced ader3 step (predictor): the general compiled kernel against the fused one."""
-    import numpy as np
-
-    from solver import Simulation, load_scenario
-    from solver.schemes import ader3_source_nb, ader_source_nb
-    from solver.schemes.reconstruct import stencil_matrices
-
-    cells = args.cells or 40
-    sc = load_scenario("gallop-thesis-10ms").with_overrides(cells_per_span=cells, t_end_s=30.0)
-    sim = Simulation(sc)
-    T = float(list(sim.frames())[-1].tension_star)
-    s, f, dt, st = sim.scheme, sim.forcing, sim.dt_star, sim.statics
-    C, tabs, rates, lam = stencil_matrices(3), s._tabs(dt), s._rates(), float(s.tension_spans)
-    head = (T, sim.n_steps)
-
-    def run(fused: bool, n: int):
-        v, w = s.v.copy(), s.w.copy()
-        cv, cw = (c.copy() for c in s._coefficients())
-        Ts, first, acc = np.empty(n), np.full(1, -1, dtype=np.int64), np.zeros(2)
-        t0 = time.perf_counter()
-        if fused:
-            ft = ader3_source_nb.tables(dt)
-            out = ader3_source_nb.advance(v, w, cv, cw, C, *head, n, dt, s.ds_rows, rates, st.S0, lam, 1.0, 2, tabs, ft,
-                                          f.n_spans, *f._nb_args, Ts, first, acc)  # fmt: skip
-        else:
-            starts, eno = s._stencil()
-            out = ader_source_nb.advance_ader(v, w, cv, cw, starts, eno, C, *head, n, dt, s.ds_rows, rates, st.S0,
-                                              lam, 1.0, 2, tabs, ader_source_nb.source_tables(3, dt), f.n_spans,
-                                              *f._nb_args, ader_source_nb.PREDICTOR, Ts, first, acc)  # fmt: skip
-        wall = time.perf_counter() - t0
-        assert out == (n, 0), out
-        return wall / n, (v, w, Ts, acc)
-
-    run(False, 2), run(True, 2)
-    times: dict[bool, list[float]] = {False: [], True: []}
-    for _ in range(7):
-        for fused in (False, True):
-            times[fused].append(run(fused, 200)[0])
-    g, fz = (statistics.median(times[k]) for k in (False, True))
-    a, b = run(False, 200)[1], run(True, 200)[1]
-    rel = max(float(np.max(np.abs(x - y)) / np.max(np.abs(x))) for x, y in zip(a, b, strict=True))
-    print(f"forced step  gallop-thesis-10ms, {cells} cells/span x 2 spans (4 rows), ader3, sources in the predictor")
-    print(f"general      {g * 1e6:.1f} us/step (ader_source_nb.advance_ader)")
-    print(f"fused        {fz * 1e6:.1f} us/step (ader3_source_nb.advance): {g / fz:.1f}x")
-    print(f"agreement    200 steps: max relative difference of v, w, T*, [work, loss] {rel:.1e}")
-    return 0
 
 
 def resolution_study(args: argparse.Namespace) -> int:
@@ -144,18 +91,8 @@ def main() -> int:
     ap.add_argument("--scheme", help="scheme (default: the scenario's, ader3)")
     ap.add_argument("--every-s", type=float, help="frame cadence [s] (default: the scenario's, 0.1 s)")
     ap.add_argument("--workers", type=int, default=default_workers())
-    ap.add_argument(
-        "--ader3-fast",
-        choices=("0", "1"),
-        help="GALLOP_ADER3_FAST for the run (1: the fused ader3 kernels, forced runs included; 0: the general ones)",
-    )
-    ap.add_argument("--step", action="store_true", help="time one forced ader3 step: general vs fused kernel")
     ap.add_argument("--resolution", action="store_true", help="a case at 20, 40, 80 cells per span against 160")
     args = ap.parse_args()
-    if args.ader3_fast is not None:
-        os.environ["GALLOP_ADER3_FAST"] = args.ader3_fast  # the workers inherit it
-    if args.step:
-        return step_bench(args)
     if args.resolution:
         return resolution_study(args)
 
@@ -200,11 +137,7 @@ def main() -> int:
         f"parse, statics, frames, measures); outside {outside * 1e3:.1f} ms/case (pool start, dispatch, journal, idle)"
     )
     print(f"tables+png   {outputs_s:.2f} s for {len(rows)} rows")
-    fast = os.environ.get("GALLOP_ADER3_FAST", "1") != "0"
-    print(
-        f"kernels      {os.environ.get('GALLOP_KERNELS', 'numba (default)')}; ader3 "
-        f"{'fused (ader3_nb, forced: ader3_source_nb)' if fast else 'general (GALLOP_ADER3_FAST=0)'}"
-    )
+    print(f"kernels      {os.environ.get('GALLOP_KERNELS', 'numba (default)')}")
     steady = 1000 * case_wall / len(rows) / args.workers
     print(
         f"steady       1,000 cases projected from the case walls alone {steady:.0f} s "
