@@ -38,8 +38,9 @@ class Progress:
 #: After this long without a first batch of frames the start is a compile, not a load from numba's
 #: cache (a warm start of the largest shipped case takes ~1 s on a busy 2-core machine) [s].
 NOTICE_AFTER_S = 2.0
-#: What a cold start costs here (numba compiling the scheme's kernels once) [s], for the message.
-COMPILE_S = 30
+#: What a cold start costs on a 2-core machine (numba compiling a scheme's kernels once: upwind ~7 s,
+#: ADER-3 with wind several times that), for the message.
+COMPILE_TEXT = "up to a minute"
 
 
 class CompileNotice:
@@ -65,7 +66,7 @@ class CompileNotice:
             self.said = True
             try:
                 self.stream.write(
-                    f"gallop: compiling the numerical kernels once (~{COMPILE_S} s; later runs load them from "
+                    f"gallop: compiling the numerical kernels once ({COMPILE_TEXT}; later runs load them from "
                     "numba's cache)...\n"
                 )
                 self.stream.flush()
