@@ -35,7 +35,6 @@ import dataclasses
 import json
 import platform
 import sys
-from importlib import metadata as importlib_metadata
 
 import numpy as np
 
@@ -90,7 +89,10 @@ def t_ns_array(t_s: np.ndarray) -> np.ndarray:
 
 
 def versions() -> dict[str, str]:
-    """Versions of the packages that shaped a recording."""
+    """Versions of the packages that shaped a recording (importlib.metadata: imported here, as a
+    reader does not need it)."""
+    from importlib import metadata as importlib_metadata
+
     out = {"python": platform.python_version()}
     for pkg in ("gallop", "numpy", "scipy", "foxglove-sdk", "mcap", "protobuf"):
         try:
