@@ -53,6 +53,8 @@ from solver.run.batch import FrameBatch
 
 #: At most this much cable geometry in a batch [bytes]: a long line's batches stay small.
 BATCH_BYTES = 8 << 20
+#: Frames in the first batches of a run (then as many as the run has had, up to `batch`).
+FIRST_BATCH = 256
 # Negative radii are UI points in Rerun: a line 600 m away stays visible at any zoom.
 CABLE_RADIUS = -2.0
 STRING_RADIUS = -2.5
@@ -197,8 +199,10 @@ class RerunSink(Sink):
             self._hold([getattr(batch, name) for name in _FIELDS], len(batch))
 
     def _size(self, frame_bytes: int) -> int:
-        """Frames in a batch: `batch`, or fewer on a line whose frames are large (BATCH_BYTES)."""
-        return max(1, min(self.batch, BATCH_BYTES // max(frame_bytes, 1)))
+        """Frames in a batch: as many as the run has had so far, from FIRST_BATCH up to `batch` (so a
+        short run's batches overlap the solver too), fewer on a line whose frames are large (BATCH_BYTES)."""
+        size = min(self.batch, max(FIRST_BATCH, self._seen), BATCH_BYTES // max(frame_bytes, 1))
+        return max(1, size)
 
     def _hold(self, values: list, n: int) -> None:
         """Copy n frames' fields (a frame's own arrays when n is 1, else a batch's) into the held
@@ -276,7 +280,7 @@ class RerunSink(Sink):
         if on.any():
             have = rows[on]  # the logged frames that have a trail
             marks = [rr.TimeColumn("sim_time", duration=t[on])]
-            strips, amplitude = trails.strips(have), trails.amplitude(have).T  # amplitude (N, S)
+            strips, amplitude = trails.strips(have, np.float32), trails.amplitude(have).T  # amplitude (N, S)
             for k in range(len(strips)):
                 cols = rr.LineStrips3D.columns(strips=_strips(strips[k]))
                 rec.send_columns(f"world/span_{k + 1:02d}/ellipse", indexes=marks, columns=cols)
