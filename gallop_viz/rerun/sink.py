@@ -29,7 +29,8 @@ its columns from the archetypes' `columns()` helpers and `rr.TimeColumn` (line s
 as Arrow arrays of their own type, `_strips`). `every` keeps one frame in `every` (the trails see
 them all); the last frame of a run is always logged. Frames given one by one (`write`) and batches
 smaller than `batch` frames are gathered until there are `batch` frames (fewer on a long line,
-BATCH_BYTES) or `max_latency_s` of wall time has passed, so a live viewer lags at most that much:
+BATCH_BYTES) or `max_latency_s` of wall time has passed since the last batch went out, so a live
+viewer lags at most that much (and frames paced slower than that go out as they come):
 each `send_columns` costs ~0.2 ms whatever its size, ~1 us a row for these entities at 1024 rows.
 """
 
@@ -133,13 +134,13 @@ class RerunSink(Sink):
         self._seen = 0  # frames given to the sink
         self._held: list | None = None  # arrays of the frames not yet logged, one per FrameBatch field
         self._n_held = 0
-        self._since = 0.0
+        self._flushed = 0.0  # when the last batch went out (a frame held after a long pause goes at once)
         self._tail: tuple[FrameBatch, Trails.Batch] | None = None  # the newest frame, when it was not kept
         self._scope = ExitStack()
 
     # -- static part ----------------------------------------------------------------------------
     def begin(self, info: RunInfo) -> None:
-        self.info = info
+        self.info, self._flushed = info, time.monotonic()
         rec, g, style = self.rec, info.geometry, _styles()
         if not self.close_on_end:
             self._scope.enter_context(rec)  # its exit finalises the file sinks and leaves live ones serving
@@ -206,7 +207,8 @@ class RerunSink(Sink):
 
     def _hold(self, values: list, n: int) -> None:
         """Copy n frames' fields (a frame's own arrays when n is 1, else a batch's) into the held
-        frames' arrays; log them once there are a batch's worth, or after `max_latency_s`."""
+        frames' arrays; log them once there are a batch's worth, or `max_latency_s` after the last
+        batch went out (so frames that come slowly, paced for a live view, go out as they come)."""
         one = np.ndim(values[0]) == 3  # a frame's cable (N, P, 3), not a batch's (n, N, P, 3)
         size = self._size(np.asarray(values[0][0] if not one else values[0]).nbytes)
         if self._n_held + n > size:
@@ -215,7 +217,6 @@ class RerunSink(Sink):
             self.write_batch(FrameBatch(*values))
             return
         if not self._n_held:
-            self._since = time.monotonic()
             shapes = (None if v is None else np.shape(v)[0 if one else 1 :] for v in values)
             self._held = [None if sh is None else np.empty((size, *sh)) for sh in shapes]
         k = self._n_held
@@ -223,11 +224,12 @@ class RerunSink(Sink):
             if held is not None:
                 held[k : k + n] = v
         self._n_held = k + n
-        if self._n_held >= size or time.monotonic() - self._since >= self.max_latency_s:
+        if self._n_held >= size or time.monotonic() - self._flushed >= self.max_latency_s:
             self.flush()
 
     def flush(self) -> None:
         """Log the frames held so far as one batch."""
+        self._flushed = time.monotonic()
         if self._n_held:
             n, self._n_held = self._n_held, 0
             self._take(FrameBatch(*(None if a is None else a[:n] for a in self._held)), owned=True)

@@ -171,6 +171,27 @@ def test_batch_arrays_may_change_after_write_batch(tmp_path):
     assert without_start_time(read_columns(tmp_path / "reused.rrd")) == without_start_time(want)
 
 
+def test_frames_go_out_within_the_latency_and_paced_frames_at_once():
+    """Held frames go out once `max_latency_s` has passed since the last batch: a frame that comes
+    after a longer pause (a paced live view) goes out with those held, at once."""
+    import time
+
+    sim, frames = run("thesis-8m", 0.5)
+    rec = rr.RecordingStream("gallop-test", recording_id="latency")
+    rec.memory_recording()
+    sink = RerunSink(rec, max_latency_s=0.3)
+    sink.begin(sim.info())
+    logged = []
+    for f in frames[:6]:
+        sink.write_batch(FrameBatch.of_frames([f]))
+        logged.append(sink.logged)
+        if len(logged) % 2 == 0:
+            time.sleep(0.35)
+    assert logged == [0, 0, 3, 3, 5, 5]  # the 2nd and 4th waited, the 3rd and 5th took them along
+    sink.end(None)
+    assert sink.logged == 6
+
+
 def test_every_below_one_is_refused():
     with pytest.raises(ValueError, match="every must be >= 1"):
         RerunSink(rr.RecordingStream("gallop-test"), every=0)
