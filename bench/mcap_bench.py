@@ -4,8 +4,8 @@ The solver's batches of two runs are computed first - thesis-8m for 60 s (2443 f
 2-D, 40 frames a simulated second) and the 3-D galloping run gallop-thesis-10ms for 600 s (5051 frames
 of 2 x 41 points, 8.4 a second) - then written by McapSink.write_batch alone, so the figures are the
 sink's: CPU time (user + system of this process) and wall per frame, the best of --repeat, for the
-default (lz4, geometry at most 30 a simulated second), zstd, no compression, geometry at every frame,
-at most 10 a second, and none at all (the scalars alone). Then the file of the default is read back
+default (lz4, geometry at most 10 a simulated second), zstd, no compression, geometry at every frame,
+at most 30 a second, and none at all (the scalars alone). Then the file of the default is read back
 (`open_recording`: metadata and scalars; `frames()`: every frame). `bench/sinks_bench.py` measures
 the sinks as `gallop run` feeds them, side by side with main before the redesign.
 """
@@ -26,11 +26,11 @@ from gallop_viz.recording.sink import McapSink  # noqa: E402
 from solver import Simulation, load_scenario  # noqa: E402
 
 VARIANTS = {
-    "default (lz4, <= 30 Hz)": {},
+    "default (lz4, <= 10 Hz)": {},
     "zstd": {"compression": "zstd"},
     "uncompressed": {"compression": None},
     "geometry every frame": {"geometry_every": 1},
-    "geometry <= 10 Hz": {"geometry_hz": 10.0},
+    "geometry <= 30 Hz": {"geometry_hz": 30.0},
     "scalars only": {"geometry_every": 10**9},  # the first frame's and the last one's geometry
 }
 

@@ -38,7 +38,7 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
         type=int_at_least("--mcap-geometry-every", 1),
         default=None,
         metavar="N",
-        help="write the cable geometry every N-th frame (default: at most 30 frames per simulated second, "
+        help="write the cable geometry every N-th frame (default: at most 10 frames per simulated second, "
         "every frame when the frames are coarser; scalars go out every frame)",
     )
     parser.add_argument(

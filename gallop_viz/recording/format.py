@@ -6,7 +6,7 @@ creation time is in the `gallop.recording` metadata.
 
 Topics
     /gallop/static    foxglove.SceneUpdate (protobuf), once at t = 0: towers, cross-arms, ground
-    /gallop/geometry  foxglove.SceneUpdate (protobuf) at the geometry cadence (at most 30 a simulated
+    /gallop/geometry  foxglove.SceneUpdate (protobuf) at the geometry cadence (at most 10 a simulated
                       second by default, or every N-th frame) and at the last frame: one LineStrip
                       entity per span `cable/span_K`, and `strings` (a LineList of pivot -> lower end
                       pairs) when the line has inner supports

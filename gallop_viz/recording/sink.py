@@ -2,15 +2,17 @@
 
 Format: `gallop_viz.recording.format` (topics, schemas, metadata) and recordings/README.md. The file is
 written by the Foxglove SDK's MCAP writer (`foxglove.open_mcap`: chunks, CRCs, message and chunk
-indexes, summary, zstd or lz4 compression, all in the SDK's compiled code); the geometry as
-`foxglove.SceneUpdate` messages of the SDK's own classes, the scalars as protobuf `gallop.v2.Scalars`
-messages of the class the protobuf runtime builds from the schema stored in the file.
+indexes, summary, lz4 or zstd compression, all in the SDK's compiled code); the geometry as
+`foxglove.SceneUpdate` messages (`scene.GeometryMessage`), the scalars as `gallop.v2.Scalars`, both
+messages of classes the protobuf runtime builds from the schemas stored in the file, which encodes them.
 
 Cadence: scalars at every frame; geometry at a display cadence of its own, at most `geometry_hz`
-frames per simulated second (GEOMETRY_HZ, 30: smooth playback; every frame when the frames are
-coarser than that), or at every `geometry_every`-th frame when that is given; always at the last frame,
-so a replay ends on the final shape. Building a SceneUpdate costs ~0.5 us per point (bench/mcap_bench.py),
-which is why the geometry has a cadence of its own.
+frames per simulated second (GEOMETRY_HZ, 10; every frame when the frames are coarser than that), or
+at every `geometry_every`-th frame when that is given; always at the last frame, so a replay ends on
+the final shape. Setting a SceneUpdate's points costs ~0.25-0.5 us a point in Python (30-60 us a frame
+of the thesis line, against ~7 us for its scalars: bench/mcap_bench.py), hence the cadence: 10 a
+simulated second (still ~25 pictures a span's wave crossing or a galloping period) keeps a recording
+of `gallop run thesis-8m` near 20 us a frame; 30 a second would double that.
 Crash safety: the header, metadata and static scene are on disk before the first frame; the open
 chunk is closed and flushed every `flush_every_s` of simulated time (FLUSH_EVERY_S, 1 s), so a SIGKILL
 loses at most that much; Ctrl-C/SIGTERM and solver failures reach `end`, which writes `gallop.end` and
@@ -44,7 +46,7 @@ from solver.run.frames import BLOCK_FIELDS, SCALARS
 #: Simulated time between two flushes of the file [s]: a kill loses at most about this much.
 FLUSH_EVERY_S = 1.0
 #: Geometry frames per simulated second at most (the display cadence; scalars go out every frame).
-GEOMETRY_HZ = 30.0
+GEOMETRY_HZ = 10.0
 #: Chunk compression: "lz4" (the default: files ~1.7x smaller than uncompressed), "zstd" (~20 % smaller
 #: still, for ~10-20 us more CPU a frame: bench/mcap_bench.py) or None. Readers take all three.
 COMPRESSIONS = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, None: None}

@@ -16,8 +16,10 @@ def outputs(tmp_path_factory):
     d = tmp_path_factory.mktemp("sections")
     sc = d / "two.toml"
     sc.write_text(TWO_SECTIONS)
+    # MCAP geometry at every frame (not the display cadence): the replay's CSV is then the run's
     cmd = [sys.executable, "-m", "gallop_viz.cli.main", "run", str(sc), "--no-progress",
-           "--csv", str(d / "a.csv"), "--mcap", str(d / "a.mcap"), "--rrd", str(d / "a.rrd")]  # fmt: skip
+           "--csv", str(d / "a.csv"), "--mcap", str(d / "a.mcap"), "--rrd", str(d / "a.rrd"),
+           "--mcap-geometry-every", "1"]  # fmt: skip
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
     return d, run.stdout
