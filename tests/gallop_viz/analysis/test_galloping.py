@@ -197,7 +197,7 @@ def test_summary_energy_balance_subtracts_work_and_adds_damping(base_info, tmp_p
 def test_mcap_round_trip_keeps_the_y_motion_and_the_energy_terms(base_info, tmp_path):
     path = tmp_path / "w.mcap"
     frames = list(synthetic_frames(base_info, t_end=3.0, work_in_J=lambda t: 5.0 * t, damping_loss_J=1.0))
-    live = run(base_info, frames, [McapSink(path)])
+    live = run(base_info, frames, [McapSink(path, geometry_every=1)])  # geometry at every frame: exact replay
     rec = open_recording(path)
     back = list(rec.frames())
     assert len(back) == len(frames)
