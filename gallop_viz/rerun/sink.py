@@ -210,11 +210,11 @@ class RerunSink(Sink):
         frames' arrays; log them once there are a batch's worth, or `max_latency_s` after the last
         batch went out (so frames that come slowly, paced for a live view, go out as they come)."""
         one = np.ndim(values[0]) == 3  # a frame's cable (N, P, 3), not a batch's (n, N, P, 3)
-        size = self._size(np.asarray(values[0][0] if not one else values[0]).nbytes)
-        if self._n_held + n > size:
-            self.flush()
-        if n > size:
-            self.write_batch(FrameBatch(*values))
+        if self._n_held and self._n_held + n > len(self._held[0]):
+            self.flush()  # no room left
+        size = self._size(np.asarray(values[0] if one else values[0][0]).nbytes)
+        if not self._n_held and n >= size:
+            self._take(FrameBatch(*values), owned=False)
             return
         if not self._n_held:
             shapes = (None if v is None else np.shape(v)[0 if one else 1 :] for v in values)
@@ -224,7 +224,7 @@ class RerunSink(Sink):
             if held is not None:
                 held[k : k + n] = v
         self._n_held = k + n
-        if self._n_held >= size or time.monotonic() - self._flushed >= self.max_latency_s:
+        if self._n_held >= len(self._held[0]) or time.monotonic() - self._flushed >= self.max_latency_s:
             self.flush()
 
     def flush(self) -> None:
@@ -332,10 +332,11 @@ def _strips(xyz):
 
 
 def _owned(values: np.ndarray, dtype) -> pa.Array:
-    """The values, flat, converted to `dtype` in one pass into memory of Arrow's own."""
+    """The values, flat, converted to `dtype` in one pass into memory of Arrow's own (a strided view
+    read in place: `reshape(-1)` would copy it first)."""
     dtype = np.dtype(dtype)
     buf = pa.allocate_buffer(values.size * dtype.itemsize)
-    np.frombuffer(buf, dtype=dtype)[...] = values.reshape(-1)
+    np.frombuffer(buf, dtype=dtype).reshape(values.shape)[...] = values
     return pa.Array.from_buffers(pa.from_numpy_dtype(dtype), values.size, [None, buf])
 
 

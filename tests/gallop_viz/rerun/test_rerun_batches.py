@@ -151,6 +151,18 @@ def test_one_big_batch_equals_small_ones_and_frames_one_by_one(tmp_path):
     assert without_start_time(small) == without_start_time(big)
 
 
+@pytest.mark.parametrize("cut", [1, 100, 300, 700])
+def test_a_long_run_in_batches_of_any_size_holds_every_frame(cut, tmp_path):
+    """Batches grow from FIRST_BATCH frames as the run goes on: frames one by one, small batches and
+    batches larger than the first ones all arrive, in order, once."""
+    sim, frames = run("thesis-8m", 30.0)
+    assert len(frames) > 4 * rerun_sink.FIRST_BATCH + 100  # batches of 256, 256, 512, then the rest
+    cuts = [*range(0, len(frames), cut), len(frames)]
+    cols = read_columns(record(tmp_path / "long.rrd", sim.info(), frames, cuts=cuts))
+    assert cols["/tension/horizontal"]["step"] == [f.step for f in frames]
+    assert [v[0] for v in cols["/energy/total"]["Scalars:scalars"]] == [f.energy_J for f in frames]
+
+
 def test_batch_arrays_may_change_after_write_batch(tmp_path):
     """The solver may fill a batch's arrays again once `write_batch` returns: what was logged stays."""
     sim, frames = run("gallop-thesis-10ms", 6.0)
