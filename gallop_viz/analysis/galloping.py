@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gallop_viz.sinks.base import Sink
+from gallop_viz.sinks.base import BatchBuffer, Sink
 from solver import Frame, RunInfo, RunStats
 from solver.run.batch import FrameBatch
 
@@ -53,6 +53,8 @@ EARLY_FRACTION = 0.1
 GROWTH_RATIO = 2.0
 ONSET_FRACTION = 0.5
 MAX_LOOPS = 12
+#: Frames of small batches held and folded at once (the numpy calls of a fold cost ~0.5 ms whatever its size).
+FOLD_FRAMES = 64
 #: Motion below this peak-to-peak amplitude [m] counts as none (no loops, no onset).
 TINY_M = 1e-6
 
@@ -257,12 +259,14 @@ class GallopingSink(Sink):
         self._swings = [0.0, 0.0, 0.0]  # from vertical, along, across [deg]
         self.first: Frame | None = None
         self.last: Frame | None = None
+        self._buffer = BatchBuffer(FOLD_FRAMES)
 
     def write(self, f: Frame) -> None:
         self.write_batch(FrameBatch.of_frames([f]))
 
     def write_batch(self, batch: FrameBatch) -> None:
-        """Fold a batch into the extremes, the history and the peaks (numpy over the batch)."""
+        """Batches are folded FOLD_FRAMES frames at a time (`_fold`; a solver's batches may be a few
+        frames each); every result below folds the ones held first."""
         b = len(batch)
         if not b:
             return
@@ -270,6 +274,17 @@ class GallopingSink(Sink):
             self.first = batch.frame(0)
         self.last = batch.frame(b - 1)
         self.frames += b
+        for ready in self._buffer.add(batch):
+            self._take(ready)
+
+    def _fold(self) -> None:
+        """Take the frames held by the buffer."""
+        for ready in self._buffer.flush():
+            self._take(ready)
+
+    def _take(self, batch: FrameBatch) -> None:
+        """Fold a batch into the extremes, the history and the peaks (numpy over the batch)."""
+        b = len(batch)
         cable = np.asarray(batch.cable_xyz, dtype=float)  # (B, N, P, 3)
         n_spans, n_pts = cable.shape[1:3]
         yz = cable[..., 1:3]
@@ -310,6 +325,7 @@ class GallopingSink(Sink):
 
     def _extents(self) -> np.ndarray | None:
         """Peak-to-peak extent of each point's projections so far, (D, N, P); None before a frame."""
+        self._fold()
         if self._pmin is not None:
             return self._pmax - self._pmin
         if self._zmin is not None:
@@ -319,35 +335,43 @@ class GallopingSink(Sink):
     @property
     def peak_tension_N(self) -> float:
         """The largest horizontal tension of the frames [N] (0 before the first)."""
+        self._fold()
         return self._peak[0]
 
     @property
     def peak_tension_t_s(self) -> float:
+        self._fold()
         return self._peak[1]
 
     @property
     def peak_clamp_N(self) -> float:
         """The largest conductor tension at the clamps, H |dr/dx| of the end segments [N]."""
+        self._fold()
         return self._clamp
 
     @property
     def swing_deg(self) -> float:
+        self._fold()
         return self._swings[0]
 
     @property
     def swing_along_deg(self) -> float:
+        self._fold()
         return self._swings[1]
 
     @property
     def swing_across_deg(self) -> float:
+        self._fold()
         return self._swings[2]
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
+        self._fold()
         self.stats = stats
 
     # -- results ------------------------------------------------------------------------------------
     @property
     def moves_out_of_plane(self) -> bool:
+        self._fold()
         return self._pmin is not None and float(np.max(self._pmax[0] - self._pmin[0])) > TINY_M
 
     def span_points(self) -> np.ndarray:
@@ -360,6 +384,7 @@ class GallopingSink(Sink):
 
     def trajectories(self) -> tuple[np.ndarray, np.ndarray]:
         """(times (T,) [s], kept (y, z) of every point (T, N, P, 2) [m])."""
+        self._fold()
         return self.history.t.copy(), self.history.yz.astype(float)
 
     def windows(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

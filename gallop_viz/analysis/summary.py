@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 
-from gallop_viz.analysis.galloping import GallopingSink
-from gallop_viz.sinks.base import Sink
+from gallop_viz.analysis.galloping import FOLD_FRAMES, GallopingSink
+from gallop_viz.sinks.base import BatchBuffer, Sink
 from solver import Frame, RunInfo, RunStats
 from solver.model.statics import static_Y
 from solver.run.batch import FrameBatch
@@ -38,15 +38,28 @@ class SummarySink(Sink):
         self.frames = 0
         self.galloping = GallopingSink()
         self.galloping.begin(info)
+        self._buffer = BatchBuffer(FOLD_FRAMES)
 
     def write(self, f: Frame) -> None:
         self.write_batch(FrameBatch.of_frames([f]))
 
     def write_batch(self, batch: FrameBatch) -> None:
-        """The extremes of a batch at once (numpy over its arrays)."""
+        """Batches are held and taken FOLD_FRAMES frames at a time (`_fold`, numpy over them)."""
         b = len(batch)
         if not b:
             return
+        if self.first is None:
+            self.first = batch.frame(0)
+        self.last = batch.frame(b - 1)
+        self.frames += b
+        for ready in self._buffer.add(batch):
+            self._take(ready)
+
+    def _fold(self) -> None:
+        for ready in self._buffer.flush():
+            self._take(ready)
+
+    def _take(self, batch: FrameBatch) -> None:
         z = batch.cable_xyz[..., 2]  # (B, N, P)
         self.z_min = min(self.z_min, float(z.min()))
         self.z_max = max(self.z_max, float(z.max()))
@@ -55,13 +68,10 @@ class SummarySink(Sink):
         self.down = max(self.down, float(-d.min()))
         if batch.string_swing_deg.size:
             self.swing = max(self.swing, float(np.abs(batch.string_swing_deg).max()))
-        if self.first is None:
-            self.first = batch.frame(0)
-        self.last = batch.frame(b - 1)
-        self.frames += b
         self.galloping.write_batch(batch)
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
+        self._fold()
         self.stats = stats
         self.error = error
 
@@ -106,6 +116,7 @@ class SummarySink(Sink):
         return f" (under the mean wind {t:.1f} N)" if t > 0.0 else ""
 
     def lines(self) -> list[str]:
+        self._fold()
         info, st = self.info, self.stats
         to_s = 1.0 / info.omega_ref
         out = [

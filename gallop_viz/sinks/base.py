@@ -118,6 +118,47 @@ _CSV_NUMBERS = [SCALARS.index(name) for name in (*CSV_COLUMNS[:5], "energy_J", "
 _CSV_LATE = [SCALARS.index(name) for name in ("y_drift_star", "work_in_J", "damping_loss_J")]
 
 
+class BatchBuffer:
+    """Gathers small batches into batches of `rows` frames, for a sink whose cost is per batch more than
+    per frame (a few numpy calls over the whole batch): `add(batch)` yields what is ready to take, `flush()`
+    what is held. A batch of `rows` frames or more passes through as it is; smaller ones are copied into
+    one buffer (reused after each batch it yields: take what it yields before adding more)."""
+
+    def __init__(self, rows: int = 64) -> None:
+        self.rows = rows
+        self._buf: list[np.ndarray | None] = []
+        self._n = 0
+
+    def add(self, batch: FrameBatch) -> Iterator[FrameBatch]:
+        b, fields = len(batch), _row_fields(batch)
+        fits = self._buf and all(
+            (h is None) == (x is None) and (x is None or h.shape[1:] == x.shape[1:])
+            for h, x in zip(self._buf, fields, strict=True)
+        )
+        if self._n and (self._n + b > self.rows or not fits):
+            yield from self.flush()
+        if b >= self.rows:
+            yield batch
+            return
+        if not fits:
+            self._buf = [None if x is None else np.empty((self.rows, *x.shape[1:])) for x in fields]
+        for held, new in zip(self._buf, fields, strict=True):
+            if new is not None:
+                held[self._n : self._n + b] = new
+        self._n += b
+        if self._n == self.rows:
+            yield from self.flush()
+
+    def flush(self) -> Iterator[FrameBatch]:
+        if self._n:
+            n, self._n = self._n, 0
+            yield FrameBatch(*(None if x is None else x[:n] for x in self._buf))
+
+
+def _row_fields(batch: FrameBatch) -> list[np.ndarray | None]:
+    return [getattr(batch, f.name) for f in dataclasses.fields(FrameBatch)]
+
+
 def batch_lines(batch: FrameBatch, first: Frame | None = None) -> list[str]:
     """`",".join(frame_row(f, first))` for each frame of the batch (the same text): the numbers of all
     its frames taken at once from its arrays, one formatting per row. `first`: the run's first frame

@@ -3,10 +3,12 @@ makes the sinks after it take the frames one at a time, `end` comes however the 
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
-from gallop_viz.sinks.base import Sink, run_batches_to_sinks, run_to_sinks
+from gallop_viz.sinks.base import BatchBuffer, Sink, run_batches_to_sinks, run_to_sinks
 from solver import Simulation, load_scenario
+from solver.run.batch import FrameBatch
 
 
 class Log(Sink):
@@ -50,3 +52,19 @@ def test_per_frame_form_gives_the_frames_themselves_and_ends_on_interrupt(run):
         gen.throw(KeyboardInterrupt)
     assert events[-1] == ("a", "end", "KeyboardInterrupt")
     assert [e[1] for e in events[:-1]] == [[f.step] for f in frames[:5]]
+
+
+def test_batch_buffer_gathers_small_batches_into_whole_ones(run):
+    info, batches = run
+    frames = [f for b in batches for f in b.frames()]
+    whole = FrameBatch.of_frames(frames)
+    buf, got = BatchBuffer(rows=10), []
+    cuts = [0, 3, 4, 9, 25, 26, 30, len(frames)]  # smaller and larger than the buffer, one of 16 passes through
+    for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+        for ready in buf.add(whole.slice(a, b)):
+            got.append((len(ready), ready.scalars.copy(), ready.cable_xyz.copy()))  # the buffer is reused
+    got += [(len(r), r.scalars.copy(), r.cable_xyz.copy()) for r in buf.flush()]
+    assert list(buf.flush()) == []
+    assert [n for n, *_ in got] == [9, 16, 5, len(frames) - 30]
+    assert np.array_equal(np.concatenate([s for _, s, _ in got]), whole.scalars)
+    assert np.array_equal(np.concatenate([c for *_, c in got]), whole.cable_xyz)
