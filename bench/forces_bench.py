@@ -1,13 +1,13 @@
-"""Aerodynamic force evaluations of the forced ader3 kernel: ns per point.
+"""Aerodynamic force evaluations of the compiled kernels (`physics_nb.forces`, the one compiled force): ns per point.
 
     python bench/forces_bench.py [--scenario gallop-thesis-10ms] [--points 720]
 
 Velocities of a galloping run (the cell values less the boundary rate, every 50th frame after the
-200th), tiled to --points (720: one span's 9 space-time points x 40 cells x 2 rows, one `_forces` call of
-the predictor). Times, inside compiled loops (no dispatch), `ader3_source_nb._forces` (vectorised loops,
-the table's pieces selected) against `forcing_nb._force` point by point (libm atan2 and hypot, a piece
-search per point: what the general kernels do), checks they agree to 1e-14 and prints the angles'
-pieces. Medians of 9 runs of 2000 calls.
+200th), tiled to --points (720: one span's 9 space-time points x 40 cells x 2 rows, one `forces` call of
+the ader3 predictor). Times, inside a compiled loop (no dispatch), `physics_nb.forces` (vectorised loops,
+the table's pieces selected) on all points at once and one point a call (a piece search per point), checks
+both against the numpy force (`Forcing.accelerations`) to 1e-13 and prints the angles' pieces. Medians of
+9 runs of 2000 calls.
 """
 
 from __future__ import annotations
@@ -24,21 +24,20 @@ from numba import njit
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from solver import Simulation, load_scenario  # noqa: E402
-from solver.model import forcing_nb
-from solver.schemes import ader3_source_nb  # noqa: E402
+from solver.model.physics_nb import forces  # noqa: E402
 
 
 @njit
 def _fused(Y, Z, FY, FZ, A, SP, aero, prm, reps):
     for _ in range(reps):
-        ader3_source_nb._forces(Y, Z, FY, FZ, A, SP, aero, prm)
+        forces(Y, Z, FY, FZ, A, SP, aero, prm)
 
 
 @njit
 def _pointwise(Y, Z, FY, FZ, A, SP, aero, prm, reps):
     for _ in range(reps):
         for p in range(Y.size):
-            FY[p], FZ[p] = forcing_nb._force(Y[p], Z[p], aero, prm)
+            forces(Y[p : p + 1], Z[p : p + 1], FY[p : p + 1], FZ[p : p + 1], A[p : p + 1], SP[p : p + 1], aero, prm)
 
 
 def main() -> None:
@@ -58,7 +57,7 @@ def main() -> None:
     aero, prm = sim.forcing._nb_args
     n = Y.size
     out = {}
-    for name, fn in (("ader3_source_nb._forces", _fused), ("forcing_nb._force per point", _pointwise)):
+    for name, fn in (("forces, all points", _fused), ("forces, a point a call", _pointwise)):
         FY, FZ, AS = np.empty(n), np.empty(n), np.empty((2, 2 * n))
         fn(Y, Z, FY, FZ, AS[0], AS[1], aero, prm, 10)
         ts = []
@@ -68,15 +67,17 @@ def main() -> None:
             ts.append((time.perf_counter() - t0) / 2000 / n * 1e9)
         out[name] = (statistics.median(ts), FY.copy(), FZ.copy())
     (t1, y1, z1), (t2, y2, z2) = out.values()
-    err = max(np.max(np.abs(y1 - y2)) / np.max(np.abs(y2)), np.max(np.abs(z1 - z2)) / np.max(np.abs(z2)))
+    ay, az = sim.forcing.accelerations(Y, Z)[:2]
+    err = max(np.max(np.abs(y - ay)) / np.max(np.abs(ay)) for y in (y1, y2))
+    err = max(err, max(np.max(np.abs(z - az)) / np.max(np.abs(az)) for z in (z1, z2)))
     alpha = prm[4] + np.arctan2(-prm[6] * Z, prm[1] - prm[6] * Y)
     pieces = np.unique(np.clip(np.searchsorted(aero[1], alpha, side="right") - 1, 0, aero[1].size - 2))
     print(f"points       {n} ({a.scenario}), angles {np.degrees(alpha.min()):.1f}..{np.degrees(alpha.max()):.1f} deg, "
           f"table pieces {pieces.tolist()}")  # fmt: skip
     for name, (t, _, _) in out.items():
         print(f"{name:28s} {t:6.2f} ns/point")
-    print(f"ratio        {t2 / t1:.2f}x; largest difference {err:.1e} of the force")
-    assert err < 1e-14
+    print(f"ratio        {t2 / t1:.2f}x; largest difference from numpy {err:.1e} of the force")
+    assert err < 1e-13
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ modes = cells). The numba kernels are compiled (or loaded from the cache) by a w
 and the first-call compile time with an empty cache is measured separately (`--compile`).
 Prints a markdown table. Takes ~2 minutes at the default budget.
 
-`--ader3`: ader3 with the general ADER kernels (`ader_nb`, GALLOP_ADER3_FAST=0) and with the fast
+`--ader3`: ader3 with the general ADER kernels (`ader_nb`, `Ader.fast` False) and with the fast
 linear-map kernels (`ader3_nb`, the default) side by side, interleaved, median of `--repeats` runs at each
 size, then the issue's line: 100 spans x 100 cells, 60 s simulated at cfl 0.9 (as bench/cases_bench.py).
 """
@@ -51,12 +51,19 @@ def scenario(spans: int, cells: int, scheme: str, steps: int | None = None):
     return sc
 
 
+def simulation(sc, fast: bool = True) -> Simulation:
+    """The run of sc; fast False: an ADER scheme with the general compiled kernel (`Ader.fast`)."""
+    sim = Simulation(sc)
+    if hasattr(sim.scheme, "fast"):
+        sim.scheme.fast = sim.scheme.fast and fast
+    return sim
+
+
 def rate(spans: int, cells: int, scheme: str, kernels: str, budget: float, fast: bool = True) -> tuple[float, int]:
     os.environ["GALLOP_KERNELS"] = kernels
-    os.environ[ader.FAST_ENV] = "1" if fast else "0"
     steps = 8
     while True:
-        sim = Simulation(scenario(spans, cells, scheme, steps))
+        sim = simulation(scenario(spans, cells, scheme, steps), fast)
         for _ in sim.frames():
             pass
         wall = sim.stats.solver_wall_s
@@ -103,8 +110,7 @@ def ader3_fast(sizes, budget: float, repeats: int) -> None:
     """ader3: general numba kernels against ader3_nb, interleaved, medians."""
     os.environ["GALLOP_KERNELS"] = "numba"
     for fast in (False, True):  # warm-up
-        os.environ[ader.FAST_ENV] = "1" if fast else "0"
-        list(Simulation(scenario(2, 20, "ader3", 4)).frames())
+        list(simulation(scenario(2, 20, "ader3", 4), fast).frames())
     print("| ader3, spans x cells | general numba [cell-updates/s] | ader3_nb [cell-updates/s] | speed-up |")
     print("|---|---|---|---|")
     for spans, cells in sizes:
@@ -117,8 +123,7 @@ def ader3_fast(sizes, budget: float, repeats: int) -> None:
     walls = {False: [], True: []}
     for _ in range(repeats):
         for fast in (False, True):
-            os.environ[ader.FAST_ENV] = "1" if fast else "0"
-            sim = Simulation(long_line())
+            sim = simulation(long_line(), fast)
             for _ in sim.frames():
                 pass
             walls[fast].append(sim.stats.solver_wall_s)
@@ -129,19 +134,17 @@ def ader3_fast(sizes, budget: float, repeats: int) -> None:
         print(f"\n100 spans x 100 cells, 60 s simulated, ader3 cfl 0.9, {label}: {sim.n_steps} steps, compute "
               f"{c:.3f} s (median of {repeats}), {sim.n_steps * cells / c:.3g} cell-updates/s, "
               f"real-time factor {60.0 / c:.0f}x")  # fmt: skip
-    os.environ.pop(ader.FAST_ENV, None)
 
 
 def ader_all(sizes, budget: float, repeats: int) -> None:
-    """Every ADER scheme: general numba kernels (GALLOP_ADER3_FAST=0) against the fast linear-map ones
+    """Every ADER scheme: general numba kernels (`Ader.fast` False) against the fast linear-map ones
     (`ader3_nb` for ader3, `ader_lin_nb` for the other fixed stencils; ENO has no fast kernel), interleaved,
     medians."""
     os.environ["GALLOP_KERNELS"] = "numba"
     names = [name for name, _, _ in ader.SCHEMES]
     for s in names:  # warm-up: compile or load every kernel
         for fast in (False, True):
-            os.environ[ader.FAST_ENV] = "1" if fast else "0"
-            list(Simulation(scenario(2, 20, s, 4)).frames())
+            list(simulation(scenario(2, 20, s, 4), fast).frames())
     print("| scheme | spans x cells | general numba [cell-updates/s] | fast [cell-updates/s] | speed-up |")
     print("|---|---|---|---|---|")
     for s in names:
@@ -152,7 +155,6 @@ def ader_all(sizes, budget: float, repeats: int) -> None:
                     runs[fast].append(rate(spans, cells, s, "numba", budget, fast)[0])
             old, new = (float(np.median(runs[k])) for k in (False, True))
             print(f"| {s} | {spans}x{cells} | {old:.3g} | {new:.3g} | {new / old:.1f}x |", flush=True)
-    os.environ.pop(ader.FAST_ENV, None)
 
 
 def main() -> None:

@@ -4,14 +4,16 @@ ones ("general") or numpy, and the comparison of two runs (tension history, posi
 import numpy as np
 
 from solver import Simulation
-from solver.schemes import ader, kernels
+from solver.schemes import kernels
 
 
 def make_sim(monkeypatch, sc, which: str) -> Simulation:
-    """which: "fast" (the linear-map kernels: ader3_nb, ader_lin_nb), "general" (ader_nb) or "numpy"."""
+    """which: "fast" (the linear-map kernels: ader3_nb, ader_lin_nb, ader3_source_nb), "general" (ader_nb,
+    ader_source_nb: `Ader.fast` set False) or "numpy"."""
     monkeypatch.setenv(kernels.ENV, "numpy" if which == "numpy" else "numba")
-    monkeypatch.setenv(ader.FAST_ENV, "1" if which == "fast" else "0")
     sim = Simulation(sc)
+    if which == "general":
+        sim.scheme.fast = False
     assert getattr(sim.scheme, "fast", False) == (which == "fast")
     return sim
 
@@ -64,3 +66,20 @@ def assert_forced_runs_agree(a, fa, b, fb, rtol: float) -> None:
     assert a.stats.steps == b.stats.steps == a.n_steps
     assert a.stats.unloaded_events == b.stats.unloaded_events
     assert a.stats.slack_intervals_star == b.stats.slack_intervals_star
+
+
+def advance(sim, kernel, T: float, n0: int, n: int, limit: float | None = None):
+    """n steps of a compiled kernel (`CableScheme.compiled`) from step n0 through the run driver
+    (`compiled_loop.run`, one frame at the end): (T* after each step done, first step index of each
+    unloaded support or -1, status, [work, loss], the frame's batch)."""
+    from solver.run import compiled_loop
+    from solver.run.batch import FrameBatch
+
+    N = sim.scenario.line.n_spans
+    batch = FrameBatch.empty(1, N, sim.s.size, N - 1, sim.geometry.tower_top[1:-1])
+    Ts, first, acc = np.empty(n), np.full(max(N - 1, 0), -1, dtype=np.int64), np.zeros(2)
+    out = (batch.cable_xyz, batch.string_end_xyz, batch.string_swing_deg, batch.support_pull_N, batch.scalars)
+    limit = sim.scheme.cfl_limit if limit is None else limit
+    _, status, done, _ = compiled_loop.run_kernel(kernel, T, n0, np.array([n]), sim.dt_star, sim.scheme.ds_min,
+                                                  limit, N, *sim._frame_constants(), out, Ts, first, acc)  # fmt: skip
+    return Ts[:done], first, status, acc, batch

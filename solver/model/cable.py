@@ -28,16 +28,47 @@ def w2_segments(w: np.ndarray, ds: float) -> np.ndarray:
     return ds * (a * a + a * b + b * b) / 3.0
 
 
+def tension_law(S0: float, w2_total: float, Lambda: float) -> float:
+    """T* = S0 + w2_total / (2 Lambda), w2_total = sum_n integral w_n^2 (eq 3.18 for N spans; compiled:
+    `physics_nb.tension`)."""
+    return S0 + w2_total / (2.0 * Lambda)
+
+
 def tension_star(S0: float, w2_per_span: np.ndarray, Lambda: float | None = None) -> float:
     """T* = S0 + (1/(2N)) sum_n integral w_n^2 (MODEL.md section 2); with spans of different lengths
     N is Lambda, the sum of their lengths in reference units (docs/sections.md)."""
     n = w2_per_span.shape[0] if Lambda is None else Lambda
-    return float(S0 + np.sum(w2_per_span) / (2.0 * n))
+    return float(tension_law(S0, np.sum(w2_per_span), n))
 
 
 def wave_speed(T: float) -> float:
     """c = sqrt(T*) while taut; 0 when slack (T* <= 0: the cable carries no compression)."""
     return math.sqrt(T) if T > 0.0 else 0.0
+
+
+def flux(vl, wl, vr, wr, T, c):
+    """Godunov flux (F_v, F_w) of u_t + A u_s = 0, A = [[0, -T], [-1, 0]] (eq 3.12), between the states
+    (vl, wl) and (vr, wr): A^2 = T I, so |A| = c I and F = A (uL + uR) / 2 - (c / 2) (uR - uL), with
+    T = T+ and c = sqrt(T+) (no division by c). Arrays broadcast (compiled: `physics_nb.flux`)."""
+    return -T * 0.5 * (wl + wr) - 0.5 * c * (vr - vl), -0.5 * (vl + vr) - 0.5 * c * (wr - wl)
+
+
+def end_flux_left(vr, wr, b, T, c):
+    """The span-end rule at s = 0 (eqs 4.46-4.62): v = b prescribed, the outgoing q+ = v + c w from the
+    interior trace (vr, wr), so F_v = -T w* = -T wr - c (vr - b) and F_w = -b."""
+    return -T * wr - c * (vr - b)
+
+
+def end_flux_right(vl, wl, b, T, c):
+    """The mirror image of `end_flux_left` at s = 1 (outgoing q- = -v + c w): F_v = -T wl - c (b - vl)."""
+    return -T * wl - c * (b - vl)
+
+
+def upwind_end(w_end, w_in, v_end, v_in, nu, r, jump):
+    """The span-end rule on nodes (eq 4.51): w at s = 0 after an upwind step of the outgoing
+    characteristic, nu = c dt/ds, r = dt/ds, jump = (b^{n+1} - b^n) / c (regularised); at s = 1 with -v
+    and -jump."""
+    return w_end + (nu * (w_in - w_end) + r * (v_in - v_end) - jump)
 
 
 def reconstruct_Y(w: np.ndarray, ds: float) -> tuple[np.ndarray, np.ndarray]:

@@ -199,17 +199,17 @@ class Forcing:
 
     @cached_property
     def _nb_args(self) -> tuple[tuple, tuple]:
-        """The aero set and the parameters as the compiled kick takes them (`forcing_nb.kick`)."""
-        from solver.model import forcing_nb
+        """The aero set and the parameters as the compiled kernels take them (`physics_nb.forces`)."""
+        from solver.model import physics_nb
 
         a, none1, none2 = self.aero, np.zeros(1), np.zeros((4, 1))
         if a is None:
-            aero = (forcing_nb.NONE, none1, none2, none2, none1, none1)
+            aero = (physics_nb.NONE, none1, none2, none2, none1, none1)
         elif a.kind == "polynomial":
-            aero = (forcing_nb.POLYNOMIAL, none1, none2, none2, np.asarray(a.cl, float), np.asarray(a.cd, float))
+            aero = (physics_nb.POLYNOMIAL, none1, none2, none2, np.asarray(a.cl, float), np.asarray(a.cd, float))
         else:
             sp = a._splines
-            aero = (forcing_nb.TABLE, np.asarray(sp["cl"].x, float), np.ascontiguousarray(sp["cl"].c),
+            aero = (physics_nb.TABLE, np.asarray(sp["cl"].x, float), np.ascontiguousarray(sp["cl"].c),
                     np.ascontiguousarray(sp["cd"].c), none1, none1)  # fmt: skip
             assert np.array_equal(sp["cl"].x, sp["cd"].x)
         ref = a.alpha_ref_rad if a is not None else 0.0

@@ -33,6 +33,18 @@ class FrameBatch:
     section_tension_N: np.ndarray | None = None
     section_tension_star: np.ndarray | None = None
 
+    @staticmethod
+    def empty(frames: int, n_spans: int, n_points: int, n_strings: int, pivots: np.ndarray) -> FrameBatch:
+        """A batch of `frames` frames to fill (the solver's), the string pivots (which never move) set."""
+        return FrameBatch(
+            np.empty((frames, n_spans, n_points, 3)),
+            np.broadcast_to(pivots, (frames, n_strings, 3)).copy(),
+            np.empty((frames, n_strings, 3)),
+            np.empty((frames, n_strings)),
+            np.empty((frames, n_strings)),
+            np.empty((frames, len(SCALARS))),
+        )
+
     def __len__(self) -> int:
         return self.scalars.shape[0]
 

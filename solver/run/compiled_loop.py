@@ -1,57 +1,176 @@
-"""The run loop of `Simulation.frames` for a scheme with compiled kernels.
+"""The one compiled run loop: any scheme's steps between outputs and the output frames, in one call.
 
-Same steps, same frames, same statistics as the per-step loop in `simulation.py`, but the steps
-between two frames run in one call of the scheme's compiled `advance` (unforced runs) or
-`advance_forced` (wind and damping: the sources in the ADER predictor or by Strang splitting, with the
-work and damping-loss accumulators; `schemes/ader_source_nb.py`), each with the tension law, the
-stability check and the support pulls, and the per-step statistics (tension extremes, slack intervals,
-unloaded supports) are taken afterwards from the returned tension history with numpy.
+`run` is specialised by numba on the scheme's three compiled functions, passed in as arguments:
+
+    step(state, prm, T, t, dt) -> (T* of the new state, work, loss)   one step and the tension law
+    ends(state, prm, w0, w1)                                          w at s = 0 and s = 1 of every row
+    nodes(state, prm, t, vn, wn)                                      node values of v and w
+
+(`state`: the scheme's arrays, updated in place; `prm`: its constants; both tuples of the scheme's choice,
+built by `CableScheme.compiled`). Per step it checks stability (c dt/ds at most the scheme's limit),
+records T*, stops on a non-finite T*, and watches the support pulls (`physics_nb.pull`); after the steps
+of each frame it builds the frame (`frame_nb.frame_arrays`) into the arrays of a `FrameBatch`. Python
+(`batches`) then takes the run statistics of the whole batch from the tension history with numpy.
+
+Caching: numba cannot keep a function with dispatcher arguments in its disk cache across processes (the
+index it rewrites holds the dispatcher types of earlier processes, whose objects are gone: numba issue
+#2956), so `run` itself is not cached; each kind of step has a cached entry below (`ENTRIES`) that calls
+`run` with its functions as globals, and so holds the specialised driver in its own cached code. An entry
+is keyed on this file only: after editing a scheme's kernel, clear the caches (`solver/nb_cache.py`).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Iterator
 
 import numpy as np
+from numba import njit
 
 from solver.errors import SimulationError, StabilityError
-from solver.run.frames import Frame
-from solver.schemes.base import CableScheme
+from solver.model.physics_nb import NONFINITE, OK, UNSTABLE, pull, wave_speed
+from solver.run.batch import FrameBatch
+from solver.run.frame_nb import frame_arrays
+from solver.schemes import ader3_nb, ader3_source_nb, ader_lin_nb, ader_nb, ader_source_nb, modal_nb, upwind_nb
 
-#: Forced runs: the methods that `advance_forced` replaces, by the scheme's `source_method`.
-_FORCED_NEEDS = {"predictor": ("step", "step_forced"), "strang": ("step", "source_points", "add_at_points")}
+#: Cell-steps of one compiled call at most (at least one frame a call): a live viewer gets frames in
+#: bursts of ~20-30 ms of compute.
+MAX_CELL_STEPS = 100_000
 
 
-def applies(sim) -> bool:
-    """True when `frames(sim)` runs sim: numba kernels and a compiled loop that is the scheme's own (no
-    subclass of the class defining it changed a method it replaces); for a forced run, an
-    `advance_forced` for the scheme's source_method (the predictor only where `step_forced` exists)."""
-    scheme = sim.scheme
-    if not scheme.has_compiled_loop():
-        return False
-    if sim.forcing is None:
-        return True
-    needs = _FORCED_NEEDS.get(scheme.source_method)
-    owner = next((k for k in type(scheme).__mro__ if "advance_forced" in vars(k)), None)
-    if needs is None or owner is None:
-        return False
-    if scheme.source_method == "predictor" and owner.step_forced is CableScheme.step_forced:
-        return False
-    return all(getattr(type(scheme), name) is getattr(owner, name) for name in needs)
+@njit
+def run(step, ends, nodes, state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+    """Frames after ks[0], ks[0] + ks[1], ... steps from step n0 (T the tension there; ks[0] = 0 gives the
+    frame of the current state). Frame f goes into row f of out = (cable, string ends, swing, pull,
+    scalars) (`FrameBatch` arrays); Ts gets T* after every step, first[k] the index in Ts of the first step
+    after which support k + 1 pulls upwards (left alone if already >= 0); acc = [work, loss] accumulated.
+    Returns (frames built, status, steps done, T*): status UNSTABLE stops before a step whose
+    c dt/ds > limit, NONFINITE after a step whose T* is not finite (the last entry of Ts)."""
+    cable, string_end, swing, pull_N, scal = out
+    N, forced, s = head[0], head[1], head[5]
+    rows = 2 * N if forced else N
+    vn = np.empty((rows, s.size))
+    wn = np.empty((rows, s.size))
+    w0 = np.empty(rows)
+    w1 = np.empty(rows)
+    n = n0
+    o = 0
+    for f in range(ks.size):
+        for _ in range(ks[f]):
+            if wave_speed(T) * dt / ds_min > limit * (1.0 + 1e-12):
+                return f, UNSTABLE, o, T
+            T, work, loss = step(state, prm, T, n * dt, dt)
+            acc[0] += work
+            acc[1] += loss
+            Ts[o] = T
+            o += 1
+            n += 1
+            if not math.isfinite(T):
+                return f, NONFINITE, o, T
+            if n_pull > 1:
+                ends(state, prm, w0, w1)
+                for k in range(n_pull - 1):
+                    if first[k] < 0 and pull(T, w1[k], w0[k + 1]) < 0.0:
+                        first[k] = o - 1
+        nodes(state, prm, n * dt, vn, wn)
+        frame_arrays(vn, wn, T, n * dt, acc[0], acc[1], n, head, tail, units, cable[f], string_end[f], swing[f],
+                     pull_N[f], scal[f])  # fmt: skip
+    return ks.size, OK, o, T
+
+
+# -- the cached entries, one per kind of step: run(step, ends, nodes, ...) with the scheme's functions ----------
+@njit(cache=True)
+def _upwind(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+    return run(upwind_nb.run_step, upwind_nb.run_ends, upwind_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit,
+               n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
+
+
+@njit(cache=True)
+def _upwind_forced(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+    return run(upwind_nb.run_step_forced, upwind_nb.run_ends, upwind_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min,
+               limit, n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
+
+
+@njit(cache=True)
+def _ader(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+    return run(ader_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit, n_pull,
+               head, tail, units, out, Ts, first, acc)  # fmt: skip
+
+
+@njit(cache=True)
+def _ader_forced(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+    return run(ader_source_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit,
+               n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
+
+
+@njit(cache=True)
+def _ader_lin(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+    return run(ader_lin_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min,
+               limit, n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
+
+
+@njit(cache=True)
+def _ader3(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+    return run(ader3_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit,
+               n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
+
+
+@njit(cache=True)
+def _ader3_forced(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+    return run(ader3_source_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes, state, prm, T, n0, ks,
+               dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
+
+
+@njit(cache=True)
+def _modal(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+    return run(modal_nb.run_step, modal_nb.run_ends, modal_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit,
+               n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
+
+
+#: (step, ends, nodes) of a scheme's kernel -> its cached entry.
+ENTRIES = {
+    (upwind_nb.run_step, upwind_nb.run_ends, upwind_nb.run_nodes): _upwind,
+    (upwind_nb.run_step_forced, upwind_nb.run_ends, upwind_nb.run_nodes): _upwind_forced,
+    (ader_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes): _ader,
+    (ader_source_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes): _ader_forced,
+    (ader_lin_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes): _ader_lin,
+    (ader3_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes): _ader3,
+    (ader3_source_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes): _ader3_forced,
+    (modal_nb.run_step, modal_nb.run_ends, modal_nb.run_nodes): _modal,
+}
+
+
+def run_kernel(kernel: tuple, *args):
+    """`run` of a kernel (step, ends, nodes, state, prm) with the other arguments of `run`, through its cached
+    entry (any other functions: `run` compiled in this process)."""
+    step, ends, nodes, state, prm = kernel
+    entry = ENTRIES.get((step, ends, nodes))
+    if entry is None:
+        return run(step, ends, nodes, state, prm, *args)
+    return entry(state, prm, *args)
+
+
+def schedule(n: int, every: int, n_steps: int, frames: int, start: bool = False) -> list[int]:
+    """Steps before each of the next (at most) `frames` frames from step n: a frame every `every` steps
+    and at the last step; with start, first the frame of step n itself (0 steps)."""
+    ks = [0] if start else []
+    while n < n_steps and len(ks) < frames:
+        k = min((n // every + 1) * every, n_steps) - n
+        ks.append(k)
+        n += k
+    return ks
 
 
 def track(stats, Ts: np.ndarray, n_first: int, dt: float, slack_since: float | None) -> float | None:
     """Update stats with the tensions Ts at steps n_first, n_first + 1, ...; returns the open slack start."""
     if Ts.size == 0:
         return slack_since
-    values = Ts.tolist()  # a few steps a frame: Python's min/max beat numpy's reductions here
-    lo = min(values)
-    stats.tension_min_star = min(stats.tension_min_star, lo)
-    stats.tension_max_star = max(stats.tension_max_star, max(values))
-    if slack_since is None and lo > 0.0:  # taut throughout: nothing opens or closes
-        return None
+    stats.tension_min_star = min(stats.tension_min_star, float(Ts.min()))
+    stats.tension_max_star = max(stats.tension_max_star, float(Ts.max()))
     slack = Ts <= 0.0
+    if slack_since is None and not slack.any():  # taut throughout: nothing opens or closes
+        return None
     before = np.array([slack_since is not None])
     for j in np.flatnonzero(np.diff(np.concatenate([before, slack]))):
         t = (n_first + int(j)) * dt
@@ -63,69 +182,74 @@ def track(stats, Ts: np.ndarray, n_first: int, dt: float, slack_since: float | N
     return slack_since
 
 
-def unloaded_events(stats, first: np.ndarray, n: int, dt: float, unloaded: np.ndarray) -> None:
-    """Record the supports first pulling upwards in the steps after step n (first[s]: the index of that
-    step, -1 none), each support once a run (unloaded)."""
-    if first.size and max(first.tolist()) >= 0:
-        for i, s in sorted((int(i), int(s)) for s, i in enumerate(first) if i >= 0 and not unloaded[s]):
-            stats.unloaded_events.append(((n + i + 1) * dt, s + 1))
-            unloaded[s] = True
-
-
-def stop(sim, status: int, n: int, done: int, T: float) -> None:
-    """Raise the error of a compiled advance from step n that stopped (status 1: unstable, 2: non-finite)
-    after `done` good steps (T the tension after them), with the run statistics at the stop."""
+def stop(sim, status: int, n: int, T: float) -> None:
+    """Raise the error of a run that stopped at step n (status UNSTABLE: before the step, T the tension
+    there; NONFINITE: the step n made T* non-finite), with the run statistics at the stop."""
     stats, dt, st = sim.stats, sim.dt_star, sim.statics
-    t = (n + done) * dt
-    stats.steps, stats.t_star = n + done, t
-    if status == 1:
-        c = np.sqrt(max(T, 0.0))
+    if status == UNSTABLE:
+        stats.steps, stats.t_star = n, n * dt
+        c = math.sqrt(max(T, 0.0))
         limit, ds_min = sim.scheme.cfl_limit, sim.scheme.ds_min
         raise StabilityError(
-            f"tension {T * st.T_ref:.5g} N at t = {st.seconds(t):.4g} s makes c dt/ds = "
+            f"tension {T * st.T_ref:.5g} N at t = {st.seconds(n * dt):.4g} s makes c dt/ds = "
             f"{c * dt / ds_min:.3g} > {limit:g}: reduce the time step"
         )
-    raise SimulationError(f"non-finite tension at t = {st.seconds(t + dt):.4g} s (step {n + done + 1})")
+    stats.steps, stats.t_star = n - 1, (n - 1) * dt
+    raise SimulationError(f"non-finite tension at t = {st.seconds(n * dt):.4g} s (step {n})")
 
 
-def frames(sim) -> Iterator[Frame]:
-    """`Simulation.frames` for a run that `applies`."""
-    st, stats, scheme = sim.statics, sim.stats, sim.scheme
+def kernel(sim) -> tuple | None:
+    """The scheme's compiled functions and arrays for `run` (`CableScheme.compiled`), or None where the run
+    steps in Python (numpy kernels, a subclass that changed a step)."""
+    return sim.scheme.compiled(sim.forcing, sim.dt_star, sim.statics.S0)
+
+
+def batches(sim, kernel, size: int) -> Iterator[FrameBatch]:
+    """`Simulation.batches` for a run with compiled kernels: kernel = (step, ends, nodes, state, prm)
+    (`CableScheme.compiled`). Batches of at most `size` frames and `MAX_CELL_STEPS` cell-steps (at least
+    one frame); the generator runs one batch ahead of its consumer."""
+    stats, scheme = sim.stats, sim.scheme
     dt, limit, every, n_steps = sim.dt_star, scheme.cfl_limit, sim.every_steps, sim.n_steps
-    n_spans = sim.scenario.line.n_spans
+    n_spans, n_points = sim.scenario.line.n_spans, sim.s.size
+    head, tail, units = sim._frame_constants()
+    pivots = sim.geometry.tower_top[1:-1]
     unloaded = np.zeros(max(n_spans - 1, 0), dtype=bool)
-    start = time.perf_counter()
-    solver_wall = 0.0
-    T = sim.T0
+    cap = max(1, MAX_CELL_STEPS // (scheme.v.size if hasattr(scheme, "v") else scheme.z.size) // every)
+    T, n, solver_wall = sim.T0, 0, 0.0
     slack_since = track(stats, np.array([T]), 0, dt, None)
-    n = 0
-    while True:
+    ks = schedule(0, every, n_steps, min(size, cap), start=True)
+    while ks:
+        batch = FrameBatch.empty(len(ks), n_spans, n_points, n_spans - 1, pivots)
+        Ts = np.empty(sum(ks))
+        first = np.full(max(n_spans - 1, 0), -1, dtype=np.int64)
+        acc = np.array([sim.work_star, sim.loss_star])
+        out = (batch.cable_xyz, batch.string_end_xyz, batch.string_swing_deg, batch.support_pull_N, batch.scalars)
+        start = time.perf_counter()
+        ks_arr = np.array(ks, dtype=np.int64)
+        f_done, status, done, T_end = run_kernel(kernel, T, n, ks_arr, dt, scheme.ds_min, limit, n_spans, head, tail,
+                                                 units, out, Ts, first, acc)  # fmt: skip
+        solver_wall += time.perf_counter() - start
+        scheme.after_run((n + done) * dt)
+        sim.work_star, sim.loss_star = float(acc[0]), float(acc[1])
+        good = done - (status == NONFINITE)
+        slack_since = track(stats, Ts[:good], n + 1, dt, slack_since)
+        for k in np.flatnonzero((first >= 0) & ~unloaded):
+            stats.unloaded_events.append(((n + int(first[k]) + 1) * dt, int(k) + 1))
+        unloaded |= first >= 0
+        stats.unloaded_events.sort()
+        n += done
         stats.steps, stats.t_star = n, n * dt
-        if n % every == 0 or n == n_steps:
-            solver_wall += time.perf_counter() - start
+        if f_done:
+            stats.solver_wall_s = solver_wall
             if slack_since is not None:  # report the open interval up to now
                 stats.slack_intervals_star.append([slack_since, n * dt])
-            yield sim.frame(n, n * dt, T)
+            yield batch if f_done == len(ks) else batch.slice(0, f_done)
             if slack_since is not None:
                 stats.slack_intervals_star.pop()
-            start = time.perf_counter()
-        if n == n_steps:
-            break
-        k = min((n // every + 1) * every, n_steps) - n
-        if sim.forcing is None:
-            Ts, first, status = scheme.advance(T, n, k, dt, st.S0, limit, n_spans)
-        else:  # work and loss accumulate step by step in the kernel, as in the per-step loop
-            acc = np.array([sim.work_star, sim.loss_star])
-            Ts, first, status = scheme.advance_forced(T, n, k, dt, st.S0, limit, n_spans, sim.forcing, acc)
-            sim.work_star, sim.loss_star = float(acc[0]), float(acc[1])
-        done = Ts.size - (status == 2)
-        slack_since = track(stats, Ts[:done], n + 1, dt, slack_since)
-        unloaded_events(stats, first, n, dt, unloaded)
-        if status != 0:
-            T = float(Ts[-1]) if done else T
-            stop(sim, status, n, done, T)
-        n += k
-        T = float(Ts[-1])
+        if status != OK:
+            stop(sim, status, n, T_end)
+        T = T_end
+        ks = schedule(n, every, n_steps, min(size, cap))
     if slack_since is not None:
         stats.slack_intervals_star.append([slack_since, n_steps * dt])
-    stats.solver_wall_s = solver_wall + (time.perf_counter() - start)
+    stats.solver_wall_s = solver_wall

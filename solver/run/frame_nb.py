@@ -13,6 +13,8 @@ import math
 import numpy as np
 from numba import njit
 
+from solver.model.physics_nb import pull as support_pull
+
 
 @njit(cache=True)
 def _trapezoid(dens, i, h):  # pragma: no cover - compiled
@@ -24,15 +26,18 @@ def _trapezoid(dens, i, h):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def frame_arrays(v, w, N, forced, ds, T, sigma, lengths, s, L, xs, ys, a, tower_x, rate, mu, t_star, work0,
-                 Y0, Z0, fz0, fy0, cable, ends, swing, pull, scal, step, loss, units):  # fmt: skip  # pragma: no cover
+def frame_arrays(v, w, T, t_star, work0, loss, step, head, tail, units, cable, ends, swing, pull, scal):  # noqa: E501  # pragma: no cover
     """Fill cable (N, M+1, 3), ends (N-1, 3), swing (N-1,), pull (N-1,) [N] and scal (11,), the frame's
-    numbers in `frames.SCALARS` order (what `Frame.of_row` builds the Frame from).
-    v, w: node values (N rows, or 2N when forced: vertical then across); ds: cell size per row (N,);
-    sigma, lengths: per span; rate: boundary rate per row (v = rate t*); step: the frame's step;
-    loss: the damping loss since t = 0 (scaled); units: (T_ref [N], omega_ref [1/s], Lambda, energy
-    scale [J]). Returns (energy integral, largest |drift|, static work of the mean wind since t = 0
-    (forced), all scaled)."""
+    numbers in `frames.SCALARS` order (what `FrameBatch.frame` builds the Frame from).
+    v, w: node values (N rows, or 2N when forced: vertical then across); T, t_star: the frame's T* and t*;
+    work0, loss: the dynamic aerodynamic work and the damping loss since t = 0 (scaled); step: the
+    frame's step. head = (N, forced, ds per row (N,), sigma, lengths, s, L, x scale, y scale, string
+    length a, tower x, rate per row (v = rate t*), mu), tail = (Y0, Z0, fz0, fy0) of a forced run,
+    units = (T_ref [N], omega_ref [1/s], Lambda, energy scale [J]) (`Simulation._frame_constants`).
+    Returns (energy integral, largest |drift|, static work of the mean wind since t = 0 (forced), all
+    scaled)."""
+    N, forced, ds, sigma, lengths, s, L, xs, ys, a, tower_x, rate, mu = head
+    Y0, Z0, fz0, fy0 = tail
     T_ref, omega_ref, Lambda, e_scale = units[0], units[1], units[2], units[3]
     rows, n1 = w.shape
     Y = np.empty((rows, n1))
@@ -76,7 +81,7 @@ def frame_arrays(v, w, N, forced, ds, T, sigma, lengths, s, L, xs, ys, a, tower_
         ends[k, 1] = 0.0
         ends[k, 2] = lift
         swing[k] = math.degrees(math.asin(min(max(delta / a, -1.0), 1.0)))
-        pull[k] = Tp * (w[k, n1 - 1] - w[k + 1, 0]) * T_ref
+        pull[k] = support_pull(T, w[k, n1 - 1], w[k + 1, 0]) * T_ref
     for n in range(N):
         for j in range(n1):
             cable[n, j, 0] = tower_x[n] + L * lengths[n] * s[j] + xs * Xe[n, j]

@@ -9,9 +9,6 @@ Scaled quantities are carried alongside with a `_star` suffix.
 
 from __future__ import annotations
 
-import collections
-import sys
-import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -208,26 +205,6 @@ class FrameBlock:
             np.empty((rows, len(SCALARS))),
         )
 
-    @staticmethod
-    def reused(rows: int, n_spans: int, n_points: int, n_strings: int) -> FrameBlock:
-        """A block of these dimensions for the solver to fill: a retired one (`retire`) that nothing
-        holds any more, else a new one (`empty`). Its rows hold what they held before until written."""
-        with _RETIRED_LOCK:
-            for block in _RETIRED:
-                if block.cable_xyz.shape == (rows, n_spans, n_points, 3) and block.string_end_xyz.shape[1] == n_strings:
-                    if _unheld(block):
-                        _RETIRED.remove(block)
-                        return block
-        return FrameBlock.empty(rows, n_spans, n_points, n_strings)
-
-    def retire(self) -> None:
-        """The solver wrote its last row here: the block may be filled again (`reused`) once no frame,
-        view or sink refers to it or its arrays. A new block is fresh memory, which the kernel faults
-        in page by page (~250 pages a block, ~2.5 us each measured here); a sink that holds a few
-        blocks while it writes them out would otherwise get fresh memory for every block."""
-        with _RETIRED_LOCK:
-            _RETIRED.append(self)
-
     @property
     def rows(self) -> int:
         return self.cable_xyz.shape[0]
@@ -242,22 +219,6 @@ class FrameBlock:
             ok = a.dtype == np.float64 and a.flags.c_contiguous
             known[name] = (a.__array_interface__["data"][0], a.strides[0]) if ok else None
         return known[name]
-
-
-#: Blocks the solver is through with, the newest last (at most RETIRED_BLOCKS: older ones are let go).
-RETIRED_BLOCKS = 8
-_RETIRED: collections.deque[FrameBlock] = collections.deque(maxlen=RETIRED_BLOCKS)
-_RETIRED_LOCK = threading.Lock()
-
-
-def _unheld(block: FrameBlock) -> bool:
-    """Does nothing but `_RETIRED` (and the caller's one name) refer to the block or its arrays? A
-    frame refers to its block (`block_row`) and its arrays are views of the block's (their `base`),
-    so a block no frame, view or sink holds has these counts (`sys.getrefcount` adds its argument)."""
-    if sys.getrefcount(block) > 4:  # _RETIRED, the caller's name, this function's and getrefcount's argument
-        return False
-    arrays = (block.__dict__[name] for name in (*BLOCK_FIELDS, "scalars"))
-    return all(sys.getrefcount(a) <= 3 for a in arrays)  # the field, the loop's name, the argument
 
 
 def stacked(frames: Sequence[Frame], name: str) -> np.ndarray:

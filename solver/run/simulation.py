@@ -24,9 +24,9 @@ from solver.errors import InputError, SimulationError, StabilityError
 from solver.model import cable as model
 from solver.model.forcing import Forcing, energy_star_3d
 from solver.model.statics import Statics, solve_statics, static_Y
-from solver.run import block_loop, compiled_loop, frame_nb
+from solver.run import compiled_loop, frame_nb
 from solver.run.batch import FrameBatch, batched
-from solver.run.frames import Frame, FrameBlock, LineGeometry, RunInfo
+from solver.run.frames import Frame, LineGeometry, RunInfo
 from solver.run.stats import RunStats  # noqa: F401 - re-exported (it lived here)
 from solver.scenario import InitialShape, Scenario
 
@@ -308,26 +308,25 @@ class Simulation:
 
     def _frame_nb(self, step: int, t_star: float, T: float) -> Frame:
         """`frame` with the arrays and numbers built in one compiled call (`solver.run.frame_nb`, same formulas)."""
-        head, tail, units = self._frame_consts_cached()
+        head, tail, units = self._frame_constants()
         v, w = self.scheme.nodes()
-        block, row = self._block_row(self.scenario.line.n_spans, self.s.size)
+        N = self.scenario.line.n_spans
+        b = FrameBatch.empty(1, N, self.s.size, N - 1, self.geometry.tower_top[1:-1])
         frame_nb.frame_arrays(
-            np.ascontiguousarray(v), np.ascontiguousarray(w), *head[:3], T, *head[3:], t_star, self.work_star, *tail,
-            block.cable_xyz[row], block.string_end_xyz[row], block.string_swing_deg[row], block.support_pull_N[row],
-            block.scalars[row], step, self.loss_star, units,
+            np.ascontiguousarray(v), np.ascontiguousarray(w), T, t_star, self.work_star, self.loss_star, step, head,
+            tail, units, b.cable_xyz[0], b.string_end_xyz[0], b.string_swing_deg[0], b.support_pull_N[0], b.scalars[0],
         )  # fmt: skip
-        return Frame.of_row(block, row)
-
-    def _frame_consts_cached(self) -> tuple[tuple, tuple, np.ndarray]:
-        """`_frame_constants`, computed once a run."""
-        consts = getattr(self, "_frame_consts", None)
-        if consts is None:
-            consts = self._frame_consts = self._frame_constants()
-        return consts
+        return b.frame(0)
 
     def _frame_constants(self) -> tuple[tuple, tuple, np.ndarray]:
-        """What does not change during a run: the arguments of `frame_nb.frame_arrays` before T*, those
-        after the work and its `units` (T_ref [N], omega_ref [1/s], Lambda, the energy scale [J])."""
+        """What does not change during a run: the head, tail and units arguments of `frame_nb.frame_arrays`
+        (units: T_ref [N], omega_ref [1/s], Lambda, the energy scale [J]); computed once a run."""
+        consts = self.__dict__.get("_frame_consts")
+        if consts is None:
+            consts = self._frame_consts = self._frame_constants_now()
+        return consts
+
+    def _frame_constants_now(self) -> tuple[tuple, tuple, np.ndarray]:
         st, p, g = self.statics, self.scenario.line, self.geometry
         N = p.n_spans
         forced = self.forcing is not None
@@ -342,26 +341,6 @@ class Simulation:
         units = np.array([st.T_ref, st.omega_ref, self.Lambda, st.energy_scale_J], dtype=float)
         return head, (Y0, Z0, fz0, fy0), units
 
-    def _block_row(self, n_spans: int, n_points: int) -> tuple[FrameBlock, int]:
-        """The FrameBlock and row for the next frame: another block (of ~1 MB, at most 256 frames; a
-        retired one where one is free, `FrameBlock.reused`) when the last is full. Frames are views of
-        their block's rows, so sinks take a batch without copies."""
-        block, row, _ = self._block_rows(n_spans, n_points, 1)
-        self._row = row
-        return block, row
-
-    def _block_rows(self, n_spans: int, n_points: int, count: int) -> tuple[FrameBlock, int, int]:
-        """(block, first row, rows free from it, at most count) for the next frames; the caller sets
-        `self._row` to the last row it used."""
-        block, row = getattr(self, "_block", None), getattr(self, "_row", 0) + 1
-        if block is None or row >= block.rows:
-            self._retire_block()
-            rows = int(np.clip(2**20 // (8 * 3 * n_spans * n_points + 1), 1, 256))
-            block, row = FrameBlock.reused(rows, n_spans, n_points, n_spans - 1), 0
-            block.string_pivot_xyz[:] = self.geometry.tower_top[1:-1]  # the pivots never move
-            self._block = block
-        return block, row, min(count, block.rows - row)
-
     def _kick(self, t_star: float, tau: float) -> None:
         work, loss = self.forcing.kick(self.scheme, t_star, tau)
         self.work_star += work
@@ -369,30 +348,27 @@ class Simulation:
 
     # -- the run --------------------------------------------------------------------------------
     def batches(self, size: int = 256) -> Iterator[FrameBatch]:
-        """The run's frames in batches of at most `size` (struct of arrays, `solver.run.batch`)."""
-        return batched(self.frames(), size)
+        """The run's frames in batches of at most `size` (struct of arrays, `solver.run.batch`): with compiled
+        kernels built natively by the compiled run (`solver.run.compiled_loop`), else grouped from `frames`.
+        Raises SimulationError (after the last good frames) on non-finite values."""
+        kernel = compiled_loop.kernel(self)
+        if kernel is None:
+            return batched(self._frames(), size)
+        return compiled_loop.batches(self, kernel, size)
 
     def frames(self) -> Iterator[Frame]:
-        """Step to the end time, yielding a frame at step 0, every `every_steps` steps and at the
-        last step. Raises SimulationError (after the last good frame) on non-finite values."""
-        try:
+        """Step to the end time, yielding a frame at step 0, every `every_steps` steps and at the last
+        step (the frames of `batches`, as views of their rows). Raises SimulationError (after the last
+        good frame) on non-finite values."""
+        kernel = compiled_loop.kernel(self)
+        if kernel is None:
             yield from self._frames()
-        finally:  # the last block may be filled again once its frames are let go
-            self._retire_block()
-
-    def _retire_block(self) -> None:
-        """The solver is through with its current block (`FrameBlock.retire`); the next is another."""
-        block, self._block = getattr(self, "_block", None), None
-        if block is not None:
-            block.retire()
+            return
+        for batch in compiled_loop.batches(self, kernel, 256):
+            yield from batch.frames()
 
     def _frames(self) -> Iterator[Frame]:
-        if block_loop.applies(self):  # steps and frames of a block of frames in one compiled call
-            yield from block_loop.frames(self)
-            return
-        if compiled_loop.applies(self):  # steps between frames in compiled code
-            yield from compiled_loop.frames(self)
-            return
+        """The per-step loop in Python: numpy kernels (the reference), or a scheme without a compiled step."""
         st, stats, scheme = self.statics, self.stats, self.scheme
         S0, dt, limit = st.S0, self.dt_star, scheme.cfl_limit
         start = time.perf_counter()

@@ -15,7 +15,6 @@ Conversions at the interface (`base.CableScheme`):
 
 from __future__ import annotations
 
-import os
 from math import comb, factorial
 
 import numpy as np
@@ -24,9 +23,6 @@ from solver.errors import InputError
 from solver.schemes import ader_core, ader_source, kernels
 from solver.schemes.base import CableScheme
 from solver.schemes.reconstruct import coefficients, eno_starts, evaluate, fixed_starts, stencil_matrices
-
-#: Environment switch of the fast fixed-stencil kernels (`Ader.fast`): "0" builds schemes with the general ones.
-FAST_ENV = "GALLOP_ADER3_FAST"
 
 
 class Ader(CableScheme):
@@ -63,10 +59,10 @@ class Ader(CableScheme):
             self._PQ = self._xq[..., None] ** np.arange(self.order)
             #: powers of the local coordinate at the right (+1/2) and left (-1/2) faces (`nodes`)
             self._node_powers = (np.asarray(0.5) ** np.arange(self.order), np.asarray(-0.5) ** np.arange(self.order))
-        #: Fixed stencils with numba kernels: `step` and `advance` run the linear-map kernels of `ader3_nb`
-        #: (m = 3, r = 1) or `ader_lin_nb` (other m, r); False (ENO, or GALLOP_ADER3_FAST=0 when the scheme is
-        #: built): the general `ader_nb` ones.
-        self.fast = self.kernels == "numba" and self.shift is not None and os.environ.get(FAST_ENV, "1") != "0"
+        #: Fixed stencils with numba kernels step by the linear-map kernels (`ader3_nb` for m = 3, r = 1,
+        #: `ader_lin_nb` for the others: 6-22x the general `ader_nb` kernel, which ENO runs; see `compiled`).
+        #: Set it False to run the general kernel instead (the tests compare the two).
+        self.fast = self.kernels == "numba" and self.shift is not None
 
     # -- representation -------------------------------------------------------------------------
     def _coefficients(self) -> tuple[np.ndarray, np.ndarray]:
@@ -236,64 +232,61 @@ class Ader(CableScheme):
         cw = self._coefficients()[1]
         return evaluate(cw[:, 0], -0.5), evaluate(cw[:, -1], 0.5)
 
-    def advance(self, T: float, n0: int, n: int, dt_star: float, S0: float, limit: float, n_pull: int):
-        """Compiled steps n0 -> n0 + n with the tension law (see `base.CableScheme.advance`)."""
-        cv, cw = (c.copy() for c in self._coefficients())
+    def after_run(self, t_star: float) -> None:
+        self.t_star = t_star
+        self._coef = None
+
+    def compiled(self, forcing, dt_star: float, S0: float) -> tuple | None:
+        """The run driver's functions (see `base.CableScheme.compiled`). Measured (bench/kernels_bench.py
+        --ader-all, cell-updates/s at 2 x 100 and 100 x 100 cells, against the general `ader_nb` kernel):
+        `ader3_nb` 20-22x (and 1.6-2.4x `ader_lin_nb` for m = 3), `ader_lin_nb` 6.3-17.6x; forced ader3 with
+        the sources in the predictor, `ader3_source_nb` 8.3x `ader_source_nb` (bench/sweep_bench.py --step)."""
+        if self.kernels != "numba":
+            return None
+        from solver.schemes import ader3_nb, ader3_source_nb, ader_lin_nb, ader_source_nb
+
+        m, r, nb = self.order, self.shift, self._nb
+        tabs, rates, lam, ds = self._tabs(dt_star), self._rates(), float(self.tension_spans), self.ds_rows
         starts, eno = self._stencil()
-        Ts, first = np.empty(n), np.full(max(n_pull - 1, 0), -1, dtype=np.int64)
-        if self.fast and (self.order, self.shift) != (3, 1):
-            from solver.schemes import ader_lin_nb
-
-            done, status = ader_lin_nb.advance(
-                self.v, self.w, cv, cw, self.order, self.shift, T, n0, n, dt_star, self.ds_rows, self._rates(), S0,
-                float(self.tension_spans), limit, n_pull, self._tabs(dt_star), Ts, first,
-            )  # fmt: skip
-        elif self.fast:
-            from solver.schemes import ader3_nb
-
-            done, status = ader3_nb.advance(
-                self.v, self.w, cv, cw, stencil_matrices(3), T, n0, n, dt_star, self.ds_rows, self._rates(), S0,
-                float(self.tension_spans), limit, n_pull, self._tabs(dt_star), Ts, first,
-            )  # fmt: skip
-        else:
-            done, status = self._nb.advance(
-                self.v, self.w, cv, cw, starts, eno, stencil_matrices(self.order), T, n0, n, dt_star,
-                self.ds_rows, self._rates(), S0, self.tension_spans, limit, n_pull, self._tabs(dt_star), Ts, first,
-            )  # fmt: skip
-        steps = done + (status == 2)
-        if steps:
-            self.t_star = (n0 + steps - 1) * dt_star + dt_star
-        self._coef = (cv, cw) if steps else self._coef
-        return Ts[:steps], first, status
-
-    def advance_forced(self, T: float, n0: int, n: int, dt_star: float, S0: float, limit: float, n_pull: int,
-                       forcing, acc: np.ndarray):  # fmt: skip
-        """Compiled forced steps n0 -> n0 + n (`ader_source_nb.advance_ader`): the sources of `forcing` in
-        the predictor or by Strang splitting (`source_method`); acc = [work, loss] accumulated in place.
-        Returns as `advance`."""
-        if self.fast and (self.order, self.shift) == (3, 1) and self.source_method == "predictor":
-            from solver.schemes import (
-                ader3_source_nb,  # ader3: the fused predictor step (GALLOP_ADER3_FAST=0: the general one)
-            )
-
-            return ader3_source_nb.advance_forced(self, T, n0, n, dt_star, S0, limit, n_pull, forcing, acc)
-        from solver.schemes import ader_source_nb
-
-        cv, cw = (c.copy() for c in self._coefficients())
-        starts, eno = self._stencil()
-        Ts, first = np.empty(n), np.full(max(n_pull - 1, 0), -1, dtype=np.int64)
-        method = ader_source_nb.PREDICTOR if self.source_method == "predictor" else ader_source_nb.STRANG
-        done, status = ader_source_nb.advance_ader(
-            self.v, self.w, cv, cw, starts, eno, stencil_matrices(self.order), T, n0, n, dt_star, self.ds_rows,
-            self._rates(), S0, float(self.tension_spans), limit, n_pull, self._tabs(dt_star),
-            ader_source_nb.source_tables(self.order, dt_star), forcing.n_spans, *forcing._nb_args, method, Ts, first,
-            acc,
-        )  # fmt: skip
-        steps = done + (status == 2)
-        if steps:
-            self.t_star = (n0 + steps - 1) * dt_star + dt_star
-        self._coef = (cv, cw) if steps else self._coef
-        return Ts[:steps], first, status
+        C = stencil_matrices(m)
+        v, w = self.v, self.w
+        cv, cw = (np.ascontiguousarray(c).copy() for c in self._coefficients())
+        eR, eL = ader_lin_nb.tables(m, 0 if r is None else r)[4:6]
+        prm = (C, tabs, rates, starts, eno, eR, eL, ds, S0, lam)  # the common ADER prm (`ader_nb.run_step`)
+        if forcing is None:
+            if not self._own(Ader, "step"):
+                return None
+            if self.fast and (m, r) == (3, 1):
+                sc = ader3_nb.scratch(*v.shape)
+                ader3_nb.sums(v, w, C, sc[7], sc[0])
+                return ader3_nb.run_step, nb.run_ends, nb.run_nodes, (v, w, cv, cw, *sc), prm
+            if self.fast:
+                state, (du, di) = ader_lin_nb.run_state(v, w, ds, m, r)
+                return (
+                    ader_lin_nb.run_step,
+                    nb.run_ends,
+                    nb.run_nodes,
+                    state,
+                    prm + (ader_lin_nb.tables(m, r), r, du, di),
+                )
+            state = (v, w, cv, cw, *nb.scratch(v.shape[0], v.shape[1], m), np.empty(v.shape[0]))
+            return nb.run_step, nb.run_ends, nb.run_nodes, state, prm
+        predictor = self.source_method == "predictor"
+        needs = ("step", "step_forced") if predictor else ("step", "source_points", "add_at_points")
+        if self.source_method not in ("predictor", "strang") or not self._own(Ader, *needs):
+            return None
+        N, (aero, aprm) = forcing.n_spans, forcing._nb_args
+        if v.shape[0] != 2 * N:
+            raise ValueError(f"a forced run needs 2 N rows, got {v.shape[0]} for N = {N}")
+        if self.fast and predictor and (m, r) == (3, 1):
+            sc = ader3_source_nb.step_scratch(*v.shape)
+            ader3_nb.sums(v, w, C, sc[7], sc[0])
+            extra = (ader3_source_nb.tables(dt_star), N, aero, aprm)
+            return ader3_source_nb.run_step, nb.run_ends, nb.run_nodes, (v, w, cv, cw, sc), prm + extra
+        method = ader_source_nb.PREDICTOR if predictor else ader_source_nb.STRANG
+        extra = (ader_source_nb.source_tables(m, dt_star), N, aero, aprm, method)
+        state = ader_source_nb.run_state(v, w, cv, cw, N, m)
+        return ader_source_nb.run_step, nb.run_ends, nb.run_nodes, state, prm + extra
 
 
 def make(order: int, shift: int | None, name: str, summary: str) -> type[Ader]:

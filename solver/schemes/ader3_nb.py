@@ -33,13 +33,12 @@ sums differs. ds is one value per row (spans of different lengths), Lambda a flo
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
-from solver.schemes.ader_nb import coefficients
-from solver.schemes.upwind_nb import NONFINITE, OK, UNSTABLE
+from solver.model.physics_nb import tension as tension_law
+from solver.schemes.ader_lin_nb import _face_weights, _lane_sum
+from solver.schemes.ader_nb import gauss_tension
 
 M = 3  # order: polynomial coefficients per cell, Gauss points in space and time
 
@@ -79,67 +78,6 @@ def _trace_map(Tk, ds, tabs, TM):  # pragma: no cover - compiled
             TM[1, 1, jv + 1, g] = p
             TM[1, 2, jv, g] = h1 * p * tv
             TM[1, 2, jv + 1, g] = p * p + q
-
-
-@njit(cache=True)
-def _face_weights(TM, C, Tg, cg, wt, G, Gb):  # pragma: no cover - compiled
-    """The time-averaged face fluxes as weights on cell averages, from the trace map TM.
-
-    G[out, comp, o]: interior face f (cells f - 1 and f both centred, r = 1), flux out (0: F_v, 1: F_w)
-    per unit average of component comp in cell f - 2 + o, o = 0..3.
-    Gb[e, out, comp, o]: the faces next to the span ends, on the averages of the end stencil (cells
-    o = 0..2 at s = 0, n - 3 + o at s = 1): e = 0 face 0 (F_v without the boundary-data term), 1 face 1,
-    2 face n - 1, 3 face n (F_v without the boundary-data term)."""
-    m = M
-    ng = Tg.shape[0]
-    G[:] = 0.0
-    Gb[:] = 0.0
-    for comp in range(2):
-        for d in range(m):
-            # flux per unit coefficient d of component comp: left cell of a face (its right traces 0, 1),
-            # right cell (left traces 2, 3), the cell at s = 0 (left traces), the cell at s = 1 (right traces)
-            fvL = fwL = fvR = fwR = f0 = f1 = 0.0
-            for g in range(ng):
-                vl, wl = TM[comp, d, 0, g], TM[comp, d, 1, g]
-                vr, wr = TM[comp, d, 2, g], TM[comp, d, 3, g]
-                fvL += (-Tg[g] * 0.5 * wl + 0.5 * cg[g] * vl) * wt[g]
-                fwL += (-0.5 * vl + 0.5 * cg[g] * wl) * wt[g]
-                fvR += (-Tg[g] * 0.5 * wr - 0.5 * cg[g] * vr) * wt[g]
-                fwR += (-0.5 * vr - 0.5 * cg[g] * wr) * wt[g]
-                f0 += (-Tg[g] * wr - cg[g] * vr) * wt[g]
-                f1 += (-Tg[g] * wl + cg[g] * vl) * wt[g]
-            for o in range(m):
-                c0, c1, c2 = C[0, d, o], C[1, d, o], C[2, d, o]
-                G[0, comp, o] += fvL * c1  # left cell f - 1: averages f - 2 + o
-                G[1, comp, o] += fwL * c1
-                G[0, comp, o + 1] += fvR * c1  # right cell f: averages f - 1 + o
-                G[1, comp, o + 1] += fwR * c1
-                Gb[0, 0, comp, o] += f0 * c0  # cell 0 (r = 0)
-                Gb[1, 0, comp, o] += fvL * c0 + fvR * c1  # cells 0 (r = 0) | 1 (r = 1)
-                Gb[1, 1, comp, o] += fwL * c0 + fwR * c1
-                Gb[2, 0, comp, o] += fvL * c1 + fvR * c2  # cells n - 2 (r = 1) | n - 1 (r = 2)
-                Gb[2, 1, comp, o] += fwL * c1 + fwR * c2
-                Gb[3, 0, comp, o] += f1 * c2  # cell n - 1 (r = 2)
-
-
-@njit(cache=True)
-def _lane_sum(x, n):  # pragma: no cover - compiled
-    """sum of x[:n] in 8 interleaved partial sums (vectorises without fastmath; a fixed order)."""
-    a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
-    nb = n // 8
-    for jb in range(nb):
-        j = 8 * jb
-        a0 += x[j]
-        a1 += x[j + 1]
-        a2 += x[j + 2]
-        a3 += x[j + 3]
-        a4 += x[j + 4]
-        a5 += x[j + 5]
-        a6 += x[j + 6]
-        a7 += x[j + 7]
-    for j in range(8 * nb, n):
-        a0 += x[j]
-    return ((a0 + a1) + (a2 + a3)) + ((a4 + a5) + (a6 + a7))
 
 
 @njit(cache=True)
@@ -197,7 +135,7 @@ def tension(S, ds, S0, n_tension):  # pragma: no cover - compiled
     total = 0.0
     for i in range(S.shape[0]):
         total += ds[i] * S[i, 0]
-    return S0 + total / (2.0 * n_tension)
+    return tension_law(S0, total, n_tension)
 
 
 @njit(cache=True)
@@ -230,12 +168,8 @@ def step_into(v, w, T, t_star, dt, ds, rate, law, n_tension, tabs, C, S, TM, G, 
         Tk[1] = t1 / n_tension
         Tk[2] = t2 / n_tension
     kc = kct = kw = kwt = 0.0  # sums over the Gauss times of c wt, c tau wt, wt, tau wt (boundary data)
+    gauss_tension(Tk, tpk, fact, Tg, cg)
     for g in range(ng):
-        acc = 0.0
-        for k in range(m):
-            acc += Tk[k] * tpk[k, g] / fact[k]
-        Tg[g] = max(acc, 0.0)
-        cg[g] = math.sqrt(Tg[g])
         kc += cg[g] * wt[g]
         kct += cg[g] * taus[g] * wt[g]
         kw += wt[g]
@@ -245,7 +179,7 @@ def step_into(v, w, T, t_star, dt, ds, rate, law, n_tension, tabs, C, S, TM, G, 
         h = ds[i]
         if h != ds_map:  # the linear maps depend on the cell size
             _trace_map(Tk, h, tabs, TM)
-            _face_weights(TM, C, Tg, cg, wt, G, Gb)
+            _face_weights(TM, C, 1, Tg, cg, wt, G, Gb)
             ds_map = h
         vi, wi = v[i], w[i]
         # interior faces f = 2..n-2: cells f-1 and f both centred
@@ -290,49 +224,14 @@ def step(v, w, T, t_star, dt, ds, rate, law, n_tension, tabs, C):  # pragma: no 
     step_into(v, w, T, t_star, dt, ds, rate, law, n_tension, tabs, C, S, TM, G, Gb, Fv, Fw, sm)
 
 
+# -- the run driver's step (`solver.run.compiled_loop.run`; ends and nodes: `ader_nb.run_ends`, `run_nodes`):
+# state (v, w, cv, cw, S, TM, G, Gb, Fv, Fw, sm, t), S the sums of the current state on entry and after every
+# step; prm the common ADER prm (`ader_nb.run_step`) ----------------------------------------------------------
 @njit(cache=True)
-def advance(v, w, cv, cw, C, T, n0, n, dt, ds, rate, S0, n_tension, limit, n_pull, tabs, Ts, first_neg):  # noqa: E501  # pragma: no cover
-    """Steps n0 -> n0 + n with the tension law, as `ader_nb.advance` (same outputs and status codes);
-    cv, cw get the coefficients of the final state."""
-    pR, pL = tabs[8], tabs[9]
-    rows, nc = v.shape
-    m = M
-    S, TM, G, Gb, Fv, Fw, sm, t = scratch(rows, nc)
-    sums(v, w, C, t, S)
-    ds_min = ds.min()
-    starts = np.empty(nc, dtype=np.int64)
-    for c in range(nc):
-        starts[c] = min(max(c - 1, 0), nc - m)
-    eR = np.zeros(m)  # w at s = 1 (cell n - 1, r = 2) and s = 0 (cell 0, r = 0) as weights on the averages
-    eL = np.zeros(m)
-    for o in range(m):
-        for d in range(m):
-            eR[o] += C[2, d, o] * pR[d]
-            eL[o] += C[0, d, o] * pL[d]
-    done = n
-    status = OK
-    for i in range(n):
-        c = math.sqrt(T) if T > 0.0 else 0.0
-        if c * dt / ds_min > limit * (1.0 + 1e-12):
-            done, status = i, UNSTABLE
-            break
-        step_into(v, w, T, (n0 + i) * dt, dt, ds, rate, True, n_tension, tabs, C, S, TM, G, Gb, Fv, Fw, sm)
-        sums(v, w, C, t, S)
-        T = tension(S, ds, S0, n_tension)
-        Ts[i] = T
-        if not math.isfinite(T):
-            done, status = i, NONFINITE
-            break
-        Tp = max(T, 0.0)
-        for k in range(n_pull - 1):
-            if first_neg[k] < 0:
-                right = 0.0
-                left = 0.0
-                for o in range(m):
-                    right += eR[o] * w[k, nc - m + o]
-                    left += eL[o] * w[k + 1, o]
-                if Tp * (right - left) < 0.0:
-                    first_neg[k] = i
-    coefficients(v, starts, False, C, cv)
-    coefficients(w, starts, False, C, cw)
-    return done, status
+def run_step(state, prm, T, t, dt):  # pragma: no cover - compiled
+    """One step, the sums of the new state and its T*: (T*, 0, 0)."""
+    v, w, _, _, S, TM, G, Gb, Fv, Fw, sm, tt = state
+    C, tabs, rate, _, _, _, _, ds, S0, Lam = prm
+    step_into(v, w, T, t, dt, ds, rate, True, Lam, tabs, C, S, TM, G, Gb, Fv, Fw, sm)
+    sums(v, w, C, tt, S)
+    return tension(S, ds, S0, Lam), 0.0, 0.0

@@ -38,16 +38,15 @@ each, two thirds of the step; ~8 ns each since the pieces are selected (bench/fo
 
 from __future__ import annotations
 
-import math
 from functools import lru_cache
 
 import numpy as np
 from numba import njit
 
-from solver.model.forcing_nb import NONE, POLYNOMIAL, _horner, _poly
-from solver.schemes.ader3_nb import _face_weights, _trace_map, sums, tension
-from solver.schemes.reconstruct import stencil_matrices
-from solver.schemes.upwind_nb import NONFINITE, OK, UNSTABLE
+from solver.model.physics_nb import damping, forces
+from solver.schemes.ader3_nb import _trace_map, sums, tension
+from solver.schemes.ader_lin_nb import _face_weights
+from solver.schemes.ader_nb import gauss_tension
 
 M = 3
 
@@ -77,137 +76,6 @@ def tables(dt: float) -> np.ndarray:
     ft[11:14] = wq[:, None] * wq[None, :]
     ft[14] = taus
     return ft
-
-
-# -- the aerodynamic force at many points ----------------------------------------------------------
-# atan by Cephes' `atan` (S. L. Moshier): reduction to |x| <= 0.66 (tan(3 pi/8) < |x|: pi/2 - atan(1/|x|),
-# 0.66 < |x|: pi/4 + atan((|x| - 1)/(|x| + 1))), then x + x z P(z)/Q(z), z = x^2; relative error < 2.3e-16
-# (tests/test_ader3_forced_fast.py checks it and atan2 against math.atan2). Written with selects only, so
-# the loop over the points vectorises (libm's atan2 is a scalar call).
-_T3P8 = 2.41421356237309504880
-_MOREBITS = 6.123233995736765886130e-17
-_P0, _P1, _P2 = -8.750608600031904122785e-1, -1.615753718733365076637e1, -7.500855792314704667340e1
-_P3, _P4 = -1.228866684490136173410e2, -6.485021904942025371773e1
-_Q0, _Q1, _Q2 = 2.485846490142306297962e1, 1.650270098316988542046e2, 4.328810604912902668951e2
-_Q3, _Q4 = 4.853903996359136964868e2, 1.945506571482613964425e2
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _atan(x):  # pragma: no cover - compiled
-    """atan(x) (Cephes), branch-free."""
-    ax = abs(x)
-    big = ax > _T3P8
-    mid = ax > 0.66
-    xr = -1.0 / ax if big else ((ax - 1.0) / (ax + 1.0) if mid else ax)
-    y0 = 0.5 * math.pi if big else (0.25 * math.pi if mid else 0.0)
-    corr = _MOREBITS if big else (0.5 * _MOREBITS if mid else 0.0)
-    z = xr * xr
-    num = (((_P0 * z + _P1) * z + _P2) * z + _P3) * z + _P4
-    den = ((((z + _Q0) * z + _Q1) * z + _Q2) * z + _Q3) * z + _Q4
-    z = z * num / den
-    z = xr * z + xr
-    r = y0 + (z + corr)
-    return -r if x < 0.0 else r
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def atan2(y, x):  # pragma: no cover - compiled
-    """math.atan2(y, x) to rounding for finite y, x: atan(y / x), +-pi for x < 0 (the sign of y), 0 at (0, 0)."""
-    t = _atan(y / x)
-    t = t + math.copysign(math.pi, y) if x < 0.0 else t
-    return 0.0 if (y == 0.0 and x == 0.0) else t
-
-
-@njit(cache=True, inline="always")
-def _piece(xs, a, top):  # pragma: no cover - compiled
-    """The table piece of a (x0 <= a <= xK): the largest lo <= top with xs[lo] <= a."""
-    lo = 0
-    while lo < top and xs[lo + 1] <= a:
-        lo += 1
-    return lo
-
-
-@njit(cache=True, error_model="numpy")
-def _forces(Y, Z, FY, FZ, A, SP, aero, prm):  # pragma: no cover - compiled
-    """FY, FZ = the dynamic force (f_y - f_y0, f_z - f_z0) at scaled velocities Y (across), Z (vertical) of
-    flat arrays (`forcing_nb._force`, with |V_r| = sqrt(V_ry^2 + V_rz^2) for hypot and `atan2` above for
-    math.atan2: the same to an ulp); A, SP: scratch. Loops that vectorise: the speeds and angles (clamped
-    to the table), their range; then, when the angles fall in at most 16 pieces of a cubic table, each of
-    those pieces evaluated at every point and taken where the angle is past its first knot (~1 ns a
-    piece and point; the pieces in increasing order, so a point ends with the piece of the scalar
-    search: the same numbers). A search per point and its gathers do not vectorise and mispredict (the
-    angles hop between pieces: alpha0 often sits on a knot), 20-30 ns a point here (bench/forces_bench.py);
-    it is kept for wider ranges. The forces last."""
-    kind, xs, ccl, ccd, pcl, pcd = aero
-    alpha_ref, U, rho, d, alpha0, c_star, vel_scale, force_scale, fy0, fz0 = prm
-    n = Y.size
-    if kind == NONE or not U > 0.0:
-        for p in range(n):
-            FY[p] = 0.0
-            FZ[p] = 0.0
-        return
-    qd = 0.5 * rho * d
-    if kind == POLYNOMIAL:
-        for p in range(n):
-            vry = U - vel_scale * Y[p]
-            vrz = -(vel_scale * Z[p])
-            SP[p] = math.sqrt(vry * vry + vrz * vrz)
-            A[p] = alpha0 + atan2(vrz, vry)
-        for p in range(n):
-            vry = U - vel_scale * Y[p]
-            vrz = -(vel_scale * Z[p])
-            cl, cd = _horner(pcl, A[p] - alpha_ref), _horner(pcd, A[p] - alpha_ref)
-            q = qd * SP[p]
-            FY[p] = q * (cd * vry - cl * vrz) * force_scale - fy0
-            FZ[p] = q * (cd * vrz + cl * vry) * force_scale - fz0
-        return
-    x0, xK = xs[0], xs[xs.size - 1]
-    top = xs.size - 2
-    for p in range(n):
-        vry = U - vel_scale * Y[p]
-        vrz = -(vel_scale * Z[p])
-        SP[p] = math.sqrt(vry * vry + vrz * vrz)
-        A[p] = min(max(alpha0 + atan2(vrz, vry), x0), xK)
-    a_min = xK
-    a_max = x0
-    for p in range(n):
-        a_min = min(a_min, A[p])
-        a_max = max(a_max, A[p])
-    lo_min, lo_max = _piece(xs, a_min, top), _piece(xs, a_max, top)
-    if ccl.shape[0] == 4 and lo_max - lo_min < 16:  # cubic pieces, `_poly` unrolled
-        for j in range(lo_min, lo_max + 1):
-            xj = xs[j]
-            l3, l2, l1, l0 = ccl[3, j], ccl[2, j], ccl[1, j], ccl[0, j]
-            d3, d2, d1, d0 = ccd[3, j], ccd[2, j], ccd[1, j], ccd[0, j]
-            first = j == lo_min
-            for p in range(n):
-                a = A[p]
-                s = a - xj
-                z2 = s * s
-                z3 = z2 * s
-                cl = ((l3 + l2 * s) + l1 * z2) + l0 * z3
-                cd = ((d3 + d2 * s) + d1 * z2) + d0 * z3
-                take = first or a >= xj
-                FY[p] = cl if take else FY[p]  # C_L, C_D for now
-                FZ[p] = cd if take else FZ[p]
-    else:
-        inv_h = (xs.size - 1) / (xK - x0)
-        for p in range(n):
-            a = A[p]
-            lo = min(max(int((a - x0) * inv_h), 0), top)  # a guess for equal spacing, then moved
-            while lo > 0 and xs[lo] > a:
-                lo -= 1
-            while lo < top and xs[lo + 1] <= a:
-                lo += 1
-            s = a - xs[lo]
-            FY[p], FZ[p] = _poly(ccl, lo, s), _poly(ccd, lo, s)
-    for p in range(n):
-        vry = U - vel_scale * Y[p]
-        vrz = -(vel_scale * Z[p])
-        cl, cd = FY[p], FZ[p]
-        q = qd * SP[p]
-        FY[p] = q * (cd * vry - cl * vrz) * force_scale - fy0
-        FZ[p] = q * (cd * vrz + cl * vry) * force_scale - fz0
 
 
 @njit(cache=True)
@@ -273,7 +141,7 @@ def _span_sources(v, w, i, N, ds, rate, t_star, T0, T1, tabs, C, ft, aero, prm, 
             for g in range(9):
                 for c in range(n):
                     P[2 + k, g, c] = P[k, g, c] + P[6 + k, g, c]
-        _forces(Yf, Zf, FYf, FZf, Af, SPf, aero, prm)
+        forces(Yf, Zf, FYf, FZf, Af, SPf, aero, prm)
         if p == M - 1:  # the power of the dynamic force and the damping loss
             for q in range(M):
                 for j in range(M):
@@ -282,7 +150,7 @@ def _span_sources(v, w, i, N, ds, rate, t_star, T0, T1, tabs, C, ft, aero, prm, 
                     ls = 0.0
                     for c in range(n):
                         z, y, fz, fy = P[2, g, c], P[3, g, c], P[4, g, c], P[5, g, c]
-                        dy, dz = -c_star * y, -c_star * z
+                        dy, dz = damping(y, c_star), damping(z, c_star)
                         pw += fy * y + fz * z
                         ls += -(dy * y + dz * z)
                     power += pw * ft[11 + q, j]
@@ -290,7 +158,7 @@ def _span_sources(v, w, i, N, ds, rate, t_star, T0, T1, tabs, C, ft, aero, prm, 
         for k in range(2):  # the sources S = f - c* u_t (over the forces)
             for g in range(9):
                 for c in range(n):
-                    P[4 + k, g, c] = P[4 + k, g, c] + -c_star * P[2 + k, g, c]
+                    P[4 + k, g, c] = P[4 + k, g, c] + damping(P[2 + k, g, c], c_star)
         for k in range(2):
             row = i if k == 0 else N + i
             S = P[4 + k]
@@ -373,12 +241,8 @@ def step_into(v, w, T, t_star, dt, ds, rate, n_tension, tabs, C, ft, N, aero, pr
         Tk[2] = (t2 + E) / n_tension
     kc = kct = kw = kwt = 0.0  # end data: sums over the Gauss times of c wt, c tau wt, wt, tau wt
     ka = kb1 = kb2 = kc1 = kc2 = 0.0  # source terms: sums of wt T tau^2/2, wt c tau, wt c tau^2/2, wt tau, ...
+    gauss_tension(Tk, tpk, fact, Tg, cg)
     for g in range(ng):
-        acc = 0.0
-        for k in range(m):
-            acc += Tk[k] * tpk[k, g] / fact[k]
-        Tg[g] = max(acc, 0.0)
-        cg[g] = math.sqrt(Tg[g])
         kc += cg[g] * wt[g]
         kct += cg[g] * taus[g] * wt[g]
         kw += wt[g]
@@ -393,7 +257,7 @@ def step_into(v, w, T, t_star, dt, ds, rate, n_tension, tabs, C, ft, N, aero, pr
         h = ds[i]
         if h != ds_map:
             _trace_map(Tk, h, tabs, TM)
-            _face_weights(TM, C, Tg, cg, wt, G, Gb)
+            _face_weights(TM, C, 1, Tg, cg, wt, G, Gb)
             ds_map = h
         vi, wi = v[i], w[i]
         p0, p1, p2, p3 = G[0, 0, 0], G[0, 0, 1], G[0, 0, 2], G[0, 0, 3]
@@ -478,19 +342,6 @@ def step_scratch(rows, n):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _coefficients(u, C, out):  # pragma: no cover - compiled
-    """out[i, c, d]: the reconstruction's coefficients of every cell (`ader_nb.coefficients` for r = 1)."""
-    rows, n = u.shape
-    for i in range(rows):
-        for d in range(M):
-            c0, c1, c2 = C[1, d, 0], C[1, d, 1], C[1, d, 2]
-            for c in range(1, n - 1):
-                out[i, c, d] = c0 * u[i, c - 1] + c1 * u[i, c] + c2 * u[i, c + 1]
-            out[i, 0, d] = C[0, d, 0] * u[i, 0] + C[0, d, 1] * u[i, 1] + C[0, d, 2] * u[i, 2]
-            out[i, n - 1, d] = C[2, d, 0] * u[i, n - 3] + C[2, d, 1] * u[i, n - 2] + C[2, d, 2] * u[i, n - 1]
-
-
-@njit(cache=True)
 def step(v, w, T, t_star, dt, ds, rate, n_tension, tabs, C, ft, N, aero, prm):  # pragma: no cover - compiled
     """One forced step in place (`ader_source_nb.step_into` with src for ader3); returns (work, loss)."""
     sc = step_scratch(v.shape[0], v.shape[1])
@@ -498,83 +349,15 @@ def step(v, w, T, t_star, dt, ds, rate, n_tension, tabs, C, ft, N, aero, prm):  
     return step_into(v, w, T, t_star, dt, ds, rate, n_tension, tabs, C, ft, N, aero, prm, sc)
 
 
+# -- the run driver's step (`solver.run.compiled_loop.run`; ends and nodes: `ader_nb.run_ends`, `run_nodes`):
+# state (v, w, cv, cw, sc), sc = `step_scratch` with the sums of the current state; prm the common ADER prm
+# (`ader_nb.run_step`) + (ft, N, aero, aprm) ------------------------------------------------------------------
 @njit(cache=True)
-def advance(v, w, cv, cw, C, T, n0, n, dt, ds, rate, S0, n_tension, limit, n_pull, tabs, ft, N, aero, prm, Ts, first_neg, acc):  # noqa: E501  # pragma: no cover  # fmt: skip
-    """Forced steps n0 -> n0 + n with the sources in the predictor and the tension law, as
-    `ader_source_nb.advance_ader` with PREDICTOR (same outputs, status codes, acc = [work, loss]
-    accumulated step by step); cv, cw get the coefficients of the final state."""
-    pR, pL = tabs[8], tabs[9]
-    rows, nc = v.shape
-    m = M
-    sc = step_scratch(rows, nc)
-    S, t = sc[0], sc[7]
-    sums(v, w, C, t, S)
-    ds_min = ds.min()
-    eR = np.zeros(m)
-    eL = np.zeros(m)
-    for o in range(m):
-        for d in range(m):
-            eR[o] += C[2, d, o] * pR[d]
-            eL[o] += C[0, d, o] * pL[d]
-    done = n
-    status = OK
-    for i in range(n):
-        c = math.sqrt(T) if T > 0.0 else 0.0
-        if c * dt / ds_min > limit * (1.0 + 1e-12):
-            done, status = i, UNSTABLE
-            break
-        work, loss = step_into(v, w, T, (n0 + i) * dt, dt, ds, rate, n_tension, tabs, C, ft, N, aero, prm, sc)
-        acc[0] += work
-        acc[1] += loss
-        sums(v, w, C, t, S)
-        T = tension(S, ds, S0, n_tension)
-        Ts[i] = T
-        if not math.isfinite(T):
-            done, status = i, NONFINITE
-            break
-        Tp = max(T, 0.0)
-        for k in range(n_pull - 1):
-            if first_neg[k] < 0:
-                right = 0.0
-                left = 0.0
-                for o in range(m):
-                    right += eR[o] * w[k, nc - m + o]
-                    left += eL[o] * w[k + 1, o]
-                if Tp * (right - left) < 0.0:
-                    first_neg[k] = i
-    _coefficients(v, C, cv)
-    _coefficients(w, C, cw)
-    return done, status
-
-
-def static_args(scheme, dt: float, forcing) -> tuple:
-    """The arguments of `advance` that stay the same from call to call (C, ds, rates, n_tension, tabs,
-    ft, N, aero, prm), kept on the scheme for dt, the forcing and the boundary rates."""
-    rates = scheme._rates()
-    cached = scheme.__dict__.get("_ader3_forced")
-    if cached is None or cached[0][0] != dt or cached[0][1] is not forcing or cached[0][2] is not rates:
-        if scheme.v.shape[0] != 2 * forcing.n_spans:
-            raise ValueError(f"forced ader3 needs 2 N rows, got {scheme.v.shape[0]} for N = {forcing.n_spans}")
-        aero, prm = forcing._nb_args
-        static = (stencil_matrices(M), scheme.ds_rows, rates, float(scheme.tension_spans), scheme._tabs(dt), tables(dt),
-                  forcing.n_spans, aero, prm)  # fmt: skip
-        scheme._ader3_forced = cached = ((dt, forcing, rates), static)
-    return cached[1]
-
-
-def advance_forced(scheme, T: float, n0: int, n: int, dt: float, S0: float, limit: float, n_pull: int, forcing, acc):
-    """`Ader.advance_forced` of ader3 with the sources in the predictor (called from there): `advance` with
-    the scheme's state, its arguments that stay the same kept on the scheme (for dt, the forcing, the
-    boundary rates); acc = [work, loss] accumulated in place. Returns as `Ader.advance`."""
-    C, ds, rates, n_tension, tabs, ft, N, aero, prm = static_args(scheme, dt, forcing)
-    shape = scheme.v.shape + (M,)
-    cv, cw, Ts = np.empty(shape), np.empty(shape), np.empty(n)
-    first = np.empty(max(n_pull - 1, 0), dtype=np.int64)
-    first.fill(-1)
-    done, status = advance(scheme.v, scheme.w, cv, cw, C, T, n0, n, dt, ds, rates, S0, n_tension, limit, n_pull, tabs,
-                           ft, N, aero, prm, Ts, first, acc)  # fmt: skip
-    steps = done + (status == 2)
-    if steps:
-        scheme.t_star = (n0 + steps - 1) * dt + dt
-        scheme._coef = (cv, cw)
-    return Ts[:steps], first, status
+def run_step(state, prm, T, t, dt):  # pragma: no cover - compiled
+    """One forced step with the sources in the predictor, the sums of the new state and its T*:
+    (T*, work, loss)."""
+    v, w, _, _, sc = state
+    C, tabs, rate, _, _, _, _, ds, S0, Lam, ft, N, aero, aprm = prm
+    work, loss = step_into(v, w, T, t, dt, ds, rate, Lam, tabs, C, ft, N, aero, aprm, sc)
+    sums(v, w, C, sc[7], sc[0])
+    return tension(sc[0], ds, S0, Lam), work, loss

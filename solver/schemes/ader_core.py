@@ -41,6 +41,7 @@ from math import comb, factorial
 
 import numpy as np
 
+from solver.model.cable import end_flux_left, end_flux_right, flux
 from solver.schemes.reconstruct import derivative, evaluate, per_row
 
 
@@ -129,8 +130,7 @@ def step(
     else:
         vl, wl = vR_face[..., :-1, :], wR_face[..., :-1, :]
         vr, wr = vL_face[..., 1:, :], wL_face[..., 1:, :]
-    fv = -Tg * 0.5 * (wl + wr) - 0.5 * cg * (vr - vl)
-    fw = -0.5 * (vl + vr) - 0.5 * cg * (wr - wl)
+    fv, fw = flux(vl, wl, vr, wr, Tg, cg)
     Fv, Fw = fv @ wt, fw @ wt  # time averages over the step
     lam = dt / per_row(ds, v.ndim)
     if S_bar is not None:
@@ -142,8 +142,8 @@ def step(
     b = vb(taus)  # (g,)
     vr0, wr0 = vL_face[..., 0, :], wL_face[..., 0, :]  # interior trace at s = 0
     vl1, wl1 = vR_face[..., -1, :], wR_face[..., -1, :]  # interior trace at s = 1
-    Fv0 = (-Tg * wr0 - cg * (vr0 - b)) @ wt
-    Fv1 = (-Tg * wl1 - cg * (b - vl1)) @ wt
+    Fv0 = end_flux_left(vr0, wr0, b, Tg, cg) @ wt
+    Fv1 = end_flux_right(vl1, wl1, b, Tg, cg) @ wt
     Fwb = np.broadcast_to(np.reshape(-(b @ wt), np.shape(b)[:-1] + (1,)), Fv0.shape + (1,))  # b: (g,) or (rows, g)
     Fv_all = np.concatenate([Fv0[..., None], Fv, Fv1[..., None]], axis=-1)
     Fw_all = np.concatenate([Fwb, Fw, Fwb], axis=-1)

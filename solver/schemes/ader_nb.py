@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from solver.schemes.upwind_nb import NONFINITE, OK, UNSTABLE
+from solver.model.physics_nb import end_flux_left, end_flux_right, flux, tension
 
 #: Placeholders of `flux_update`'s source arguments for a step without sources.
 _NO_S = np.zeros((1, 1, 1, 1))
@@ -169,12 +169,7 @@ def flux_update(v, w, V, W, Tk, t_star, dt, ds, rate, tabs, tr, src, S, rule):  
     ng = taus.shape[0]
     Tg = np.empty(ng)
     cg = np.empty(ng)
-    for g in range(ng):
-        acc = 0.0
-        for k in range(m):
-            acc += Tk[k] * tpk[k, g] / fact[k]
-        Tg[g] = max(acc, 0.0)
-        cg[g] = math.sqrt(Tg[g])
+    gauss_tension(Tk, tpk, fact, Tg, cg)
     xs = np.empty((4, m))
     # tr: v right, w right, v left, w left traces of every cell at the Gauss times
     Fv = np.empty(n + 1)
@@ -209,15 +204,15 @@ def flux_update(v, w, V, W, Tk, t_star, dt, ds, rate, tabs, tr, src, S, rule):  
             av = 0.0
             aw = 0.0
             for g in range(ng):
-                vl, wl, vr, wr = tr[0, f - 1, g], tr[1, f - 1, g], tr[2, f, g], tr[3, f, g]
-                av += (-Tg[g] * 0.5 * (wl + wr) - 0.5 * cg[g] * (vr - vl)) * wt[g]
-                aw += (-0.5 * (vl + vr) - 0.5 * cg[g] * (wr - wl)) * wt[g]
+                fv, fw = flux(tr[0, f - 1, g], tr[1, f - 1, g], tr[2, f, g], tr[3, f, g], Tg[g], cg[g])
+                av += fv * wt[g]
+                aw += fw * wt[g]
             Fv[f], Fw[f] = av, aw
         a0 = 0.0
         a1 = 0.0
         for g in range(ng):
-            a0 += (-Tg[g] * tr[3, 0, g] - cg[g] * (tr[2, 0, g] - b[g])) * wt[g]
-            a1 += (-Tg[g] * tr[1, n - 1, g] - cg[g] * (b[g] - tr[0, n - 1, g])) * wt[g]
+            a0 += end_flux_left(tr[2, 0, g], tr[3, 0, g], b[g], Tg[g], cg[g]) * wt[g]
+            a1 += end_flux_right(tr[0, n - 1, g], tr[1, n - 1, g], b[g], Tg[g], cg[g]) * wt[g]
         Fv[0], Fv[n], Fw[0], Fw[n] = a0, a1, -fwb, -fwb
         for c in range(n):
             if src:
@@ -231,37 +226,93 @@ def flux_update(v, w, V, W, Tk, t_star, dt, ds, rate, tabs, tr, src, S, rule):  
 
 
 @njit(cache=True)
-def advance(v, w, cv, cw, starts, eno, C, T, n0, n, dt, ds, rate, S0, n_tension, limit, n_pull, tabs, Ts, first_neg):  # noqa: E501  # pragma: no cover
-    """Steps n0 -> n0 + n with the tension law; cv, cw hold the current state's coefficients on entry
-    and on return. Same outputs and status codes as `upwind_nb.advance`."""
-    PQ, wq, pR, pL = tabs[1], tabs[2], tabs[8], tabs[9]
-    buf = np.empty(v.shape[0])
-    m = cv.shape[2]
-    V, W, Wq, tr = scratch(v.shape[0], v.shape[1], m)
-    ds_min = ds.min()
-    for i in range(n):
-        c = math.sqrt(T) if T > 0.0 else 0.0
-        if c * dt / ds_min > limit * (1.0 + 1e-12):
-            return i, UNSTABLE
-        step_into(v, w, cv, cw, T, (n0 + i) * dt, dt, ds, rate, True, n_tension, tabs, V, W, Wq, tr)
-        coefficients(v, starts, eno, C, cv)
-        coefficients(w, starts, eno, C, cw)
-        w2_per_span(cw, PQ, wq, ds, buf)
-        T = S0 + buf.sum() / (2.0 * n_tension)
-        Ts[i] = T
-        if not math.isfinite(T):
-            return i, NONFINITE
-        Tp = max(T, 0.0)
-        for k in range(n_pull - 1):
-            if first_neg[k] < 0:
-                right = 0.0
-                left = 0.0
-                for d in range(m):
-                    right += cw[k, cw.shape[1] - 1, d] * pR[d]
-                    left += cw[k + 1, 0, d] * pL[d]
-                if Tp * (right - left) < 0.0:
-                    first_neg[k] = i
-    return n, OK
+def gauss_tension(Tk, tpk, fact, Tg, cg):  # pragma: no cover - compiled
+    """T(tau) = sum_k T^(k) tau^k / k! at the Gauss times, clipped at 0 (a predicted T crossing zero inside
+    a step is slack there), and c = sqrt(T+) there."""
+    m = Tk.shape[0]
+    for g in range(Tg.shape[0]):
+        acc = 0.0
+        for k in range(m):
+            acc += Tk[k] * tpk[k, g] / fact[k]
+        Tg[g] = max(acc, 0.0)
+        cg[g] = math.sqrt(Tg[g])
+
+
+# -- the run driver's functions (`solver.run.compiled_loop.run`) ------------------------------------------
+# Every ADER kernel's state starts (v, w, cv, cw, ...) and its prm (C, tabs, rate, starts, eno, eR, eL, ds, S0,
+# Lambda, ...), so `run_ends` and `run_nodes` serve them all. General kernel (ENO and any stencil): state
+# + (V, W, Wq, tr, buf), cv, cw the coefficients of the current state on entry and after every step.
+@njit(cache=True)
+def run_step(state, prm, T, t, dt):  # pragma: no cover - compiled
+    """One ADER step with the tension law's predictor, the new coefficients, and the new T*: (T*, 0, 0)."""
+    v, w, cv, cw, V, W, Wq, tr, buf = state[:9]
+    C, tabs, rate, starts, eno, _, _, ds, S0, Lam = prm[:10]
+    step_into(v, w, cv, cw, T, t, dt, ds, rate, True, Lam, tabs, V, W, Wq, tr)
+    coefficients(v, starts, eno, C, cv)
+    coefficients(w, starts, eno, C, cw)
+    return tension(S0, w2_per_span(cw, tabs[1], tabs[2], ds, buf).sum(), Lam), 0.0, 0.0
+
+
+@njit(cache=True)
+def run_ends(state, prm, w0, w1):  # pragma: no cover - compiled
+    """w at s = 0 and s = 1 of every row: from the averages with the end stencils' weights (eL, eR) for a
+    fixed stencil, from the coefficients cw (kept current by the ENO kernels' steps) for ENO."""
+    if prm[4]:
+        tabs = prm[1]
+        ends_of(state[3], tabs[8], tabs[9], w0, w1)
+    else:
+        ends_fixed(state[1], prm[5], prm[6], w0, w1)
+
+
+@njit(cache=True)
+def run_nodes(state, prm, t, vn, wn):  # pragma: no cover - compiled
+    """Node values of v and w (`Ader.nodes`) from the reconstruction of the averages."""
+    v, w, cv, cw = state[:4]
+    C, tabs, rate, starts, eno = prm[:5]
+    coefficients(v, starts, eno, C, cv)
+    coefficients(w, starts, eno, C, cw)
+    nodes_of(cv, cw, rate, t, tabs[8], tabs[9], vn, wn)
+
+
+@njit(cache=True)
+def ends_of(cw, pR, pL, w0, w1):  # pragma: no cover - compiled
+    """w at s = 0 and s = 1 of every row from the coefficients cw (rows, n, m)."""
+    rows, n, m = cw.shape
+    for i in range(rows):
+        a = 0.0
+        b = 0.0
+        for d in range(m):
+            a += cw[i, 0, d] * pL[d]
+            b += cw[i, n - 1, d] * pR[d]
+        w0[i] = a
+        w1[i] = b
+
+
+@njit(cache=True)
+def nodes_of(cv, cw, rate, t, pR, pL, vn, wn):  # pragma: no cover - compiled
+    """Node values of both components (`Ader.nodes`), v at the span ends the boundary value rate t."""
+    nodes(cv, pR, pL, vn)
+    nodes(cw, pR, pL, wn)
+    n1 = vn.shape[1]
+    for i in range(vn.shape[0]):
+        vn[i, 0] = rate[i] * t
+        vn[i, n1 - 1] = rate[i] * t
+
+
+@njit(cache=True)
+def ends_fixed(w, eR, eL, w0, w1):  # pragma: no cover - compiled
+    """w at s = 0 and s = 1 of every row from the averages w (rows, n) of a fixed stencil: eL, eR the end
+    cells' traces as weights on the m averages of their one-sided stencils."""
+    rows, n = w.shape
+    m = eR.shape[0]
+    for i in range(rows):
+        a = 0.0
+        b = 0.0
+        for o in range(m):
+            a += eL[o] * w[i, o]
+            b += eR[o] * w[i, n - m + o]
+        w0[i] = a
+        w1[i] = b
 
 
 @njit(cache=True)

@@ -20,36 +20,17 @@ time-derivative order first, source values (rows, n, q, j) at space point q and 
 
 from __future__ import annotations
 
-import math
 from functools import lru_cache
 
 import numpy as np
 from numba import njit
 
-from solver.model.forcing_nb import _force, kick
-from solver.schemes import upwind_nb
-from solver.schemes.ader_nb import _at_gauss, _pair_integral, coefficients, flux_update
-from solver.schemes.upwind_nb import NONFINITE, OK, UNSTABLE
+from solver.model.forcing_nb import kick
+from solver.model.physics_nb import damping, forces, tension
+from solver.schemes.ader_nb import _at_gauss, _pair_integral, coefficients, flux_update, w2_per_span
 
 
 # -- the ADER step, with or without the sources in the predictor --------------------------------------
-@njit(cache=True)
-def w2_total(cw, PQ, wq, ds):  # pragma: no cover - compiled
-    """sum over rows of int w^2 (Ader.w2_per_span summed)."""
-    rows, n, m = cw.shape
-    total = 0.0
-    for i in range(rows):
-        acc = 0.0
-        for c in range(n):
-            for g in range(PQ.shape[0]):
-                x = 0.0
-                for d in range(m):
-                    x += cw[i, c, d] * PQ[g, d]
-                acc += x * x * wq[g]
-        total += ds[i] * acc
-    return total
-
-
 @njit(cache=True)
 def _predictor(cv, cw, T, ds, law, n_tension, combs, PQ, wq, V, W, Wq, Sk, use_src, Tk):  # pragma: no cover
     """ader_core.predictor: V[k], W[k] (k = 0..m-1) and T^(k) into Tk; with use_src the source's
@@ -90,17 +71,10 @@ def _predictor(cv, cw, T, ds, law, n_tension, combs, PQ, wq, V, W, Wq, Sk, use_s
 
 
 @njit(cache=True)
-def _forces(Y, Z, FY, FZ, aero, prm):  # pragma: no cover - compiled
-    """FY, FZ = `_force` at every point of the flat velocity arrays Y, Z."""
-    for p in range(Y.size):
-        FY[p], FZ[p] = _force(Y[p], Z[p], aero, prm)
-
-
-@njit(cache=True)
 def _source(V, PQ, tpow, t_star, taus, rate, N, aero, prm, S, buf, rule, ds, with_work):  # pragma: no cover
     """The source S (rows, n, q, j) at the space-time Gauss points of the predicted v (`Forcing.point_source`);
     with_work: also (work, loss), the sums over spans of ds times the Gauss sums (rule[q, j]) of the
-    dynamic force's power and of the damping loss (`SourcePredictor`), else (0, 0). buf: (4, N n q j)."""
+    dynamic force's power and of the damping loss (`SourcePredictor`), else (0, 0). buf: (6, N n q j)."""
     m, rows, n, _ = V.shape
     mq, mt = PQ.shape[0], taus.shape[0]
     c_star = prm[5]
@@ -124,7 +98,7 @@ def _source(V, PQ, tpow, t_star, taus, rate, N, aero, prm, S, buf, rule, ds, wit
                     Z[p] = vz - rate[i] * tt
                     Y[p] = vy - rate[N + i] * tt
                     p += 1
-    _forces(Y, Z, FY, FZ, aero, prm)
+    forces(Y, Z, FY, FZ, buf[4], buf[5], aero, prm)
     work = 0.0
     loss = 0.0
     p = 0
@@ -136,7 +110,7 @@ def _source(V, PQ, tpow, t_star, taus, rate, N, aero, prm, S, buf, rule, ds, wit
                 for j in range(mt):
                     y, z, fy, fz = Y[p], Z[p], FY[p], FZ[p]
                     p += 1
-                    dy, dz = -c_star * y, -c_star * z
+                    dy, dz = damping(y, c_star), damping(z, c_star)
                     S[i, c, q, j] = fz + dz
                     S[N + i, c, q, j] = fy + dy
                     if with_work:
@@ -189,7 +163,7 @@ def step_into(v, w, cv, cw, T, t_star, dt, ds, rate, law, n_tension, tabs, stabs
     work = 0.0
     loss = 0.0
     if src:
-        buf = np.empty((4, N * n * m * m))
+        buf = np.empty((6, N * n * m * m))
         for p in range(m):
             _predictor(cv, cw, T, ds, law, n_tension, combs, PQ, wq, V, W, Wq, Sk, p > 0, Tk)
             work, loss = _source(V, PQ, tpow, t_star, taus, rate, N, aero, prm, S, buf, rule, ds, p == m - 1)
@@ -233,109 +207,46 @@ def _ader_kick(v, cv, PQ, wq, ds, b, N, tau, aero, prm, vp, wp, dv, ks):  # prag
     return work, loss
 
 
+# -- the run driver's step (`solver.run.compiled_loop.run`; ends and nodes: `ader_nb.run_ends`, `run_nodes`):
+# state (v, w, cv, cw, V, W, Wq, tr, buf, sc, vp, wp, dv, ks, b), prm the common ADER prm (`ader_nb.run_step`)
+# + (stabs, N, aero, aprm, method) -----------------------------------------------------------------------------
 @njit(cache=True)
-def advance_ader(v, w, cv, cw, starts, eno, C, T, n0, n, dt, ds, rate, S0, n_tension, limit, n_pull, tabs, stabs, N, aero, prm, method, Ts, first_neg, acc):  # noqa: E501  # pragma: no cover  # fmt: skip
-    """Forced ADER steps n0 -> n0 + n (t* = step dt) with the tension law: method PREDICTOR (the sources
-    in the predictor, `Ader.step_forced`) or STRANG (`Forcing.kick`, step, `Forcing.kick`). cv, cw hold
-    the state's coefficients on entry and on return; acc = [work, loss] accumulated step by step.
-    Ts, first_neg, the return value and the status codes as in `upwind_nb.advance`."""
-    PQ, wq, pR, pL = tabs[1], tabs[2], tabs[8], tabs[9]
-    rows, nc, m = cv.shape
-    sc = scratch(rows, nc, m)
-    ds_min = ds.min()
-    P = nc * m
-    vp, dv = np.empty((rows, P)), np.empty((rows, P))
-    wp, ks = np.empty((N, P)), np.empty((12, N, P))
-    b = np.empty(rows)
-    for i in range(n):
-        c = math.sqrt(T) if T > 0.0 else 0.0
-        if c * dt / ds_min > limit * (1.0 + 1e-12):
-            return i, UNSTABLE
-        t = (n0 + i) * dt
-        if method == PREDICTOR:
-            work, loss = step_into(v, w, cv, cw, T, t, dt, ds, rate, True, n_tension, tabs, stabs, True, N, aero,
-                                   prm, sc)  # fmt: skip
-            acc[0] += work
-            acc[1] += loss
-        else:
+def run_step(state, prm, T, t, dt):  # pragma: no cover - compiled
+    """A forced ADER step with the tension law: method PREDICTOR (the sources in the predictor,
+    `Ader.step_forced`) or STRANG (`Forcing.kick`, step, `Forcing.kick`). cv, cw hold the state's
+    coefficients on entry and on return. Returns (T*, work, loss) of the step."""
+    v, w, cv, cw, _, _, _, _, buf, sc, vp, wp, dv, ks, b = state
+    C, tabs, rate, starts, eno, _, _, ds, S0, Lam, stabs, N, aero, aprm, method = prm
+    PQ, wq = tabs[1], tabs[2]
+    rows = v.shape[0]
+    if method == PREDICTOR:
+        work, loss = step_into(v, w, cv, cw, T, t, dt, ds, rate, True, Lam, tabs, stabs, True, N, aero, aprm, sc)
+    else:
+        work = 0.0
+        loss = 0.0
+        for half in range(2):
+            if half == 1:
+                step_into(v, w, cv, cw, T, t, dt, ds, rate, True, Lam, tabs, stabs, False, N, aero, aprm, sc)
+                coefficients(v, starts, eno, C, cv)
             for r in range(rows):
-                b[r] = rate[r] * t
-            work, loss = _ader_kick(v, cv, PQ, wq, ds, b, N, 0.5 * dt, aero, prm, vp, wp, dv, ks)
-            acc[0] += work
-            acc[1] += loss
+                b[r] = rate[r] * (t + half * dt)
+            wk, ls = _ader_kick(v, cv, PQ, wq, ds, b, N, 0.5 * dt, aero, aprm, vp, wp, dv, ks)
+            work += wk
+            loss += ls
             coefficients(v, starts, eno, C, cv)
-            step_into(v, w, cv, cw, T, t, dt, ds, rate, True, n_tension, tabs, stabs, False, N, aero, prm, sc)
-            coefficients(v, starts, eno, C, cv)
-            for r in range(rows):
-                b[r] = rate[r] * (t + dt)
-            work, loss = _ader_kick(v, cv, PQ, wq, ds, b, N, 0.5 * dt, aero, prm, vp, wp, dv, ks)
-            acc[0] += work
-            acc[1] += loss
-        coefficients(v, starts, eno, C, cv)
-        coefficients(w, starts, eno, C, cw)
-        T = S0 + w2_total(cw, PQ, wq, ds) / (2.0 * n_tension)
-        Ts[i] = T
-        if not math.isfinite(T):
-            return i, NONFINITE
-        Tp = max(T, 0.0)
-        for k in range(n_pull - 1):
-            if first_neg[k] < 0:
-                right = 0.0
-                left = 0.0
-                for d in range(m):
-                    right += cw[k, nc - 1, d] * pR[d]
-                    left += cw[k + 1, 0, d] * pL[d]
-                if Tp * (right - left) < 0.0:
-                    first_neg[k] = i
-    return n, OK
+    coefficients(v, starts, eno, C, cv)
+    coefficients(w, starts, eno, C, cw)
+    return tension(S0, w2_per_span(cw, PQ, wq, ds, buf).sum(), Lam), work, loss
 
 
-@njit(cache=True)
-def advance_upwind(v, w, T, n0, n, dt, ds, rate, c_reg, S0, n_tension, limit, n_pull, N, aero, prm, Ts, first_neg, acc):  # noqa: E501  # pragma: no cover  # fmt: skip
-    """Forced upwind steps n0 -> n0 + n by Strang splitting (`Forcing.kick` at the nodes with trapezoid
-    weights, `upwind_nb.step`, `Forcing.kick`), with the tension law; outputs as `advance_ader`."""
-    rows, n1 = v.shape
-    buf = np.empty(rows)
-    ds_min = ds.min()
-    dv = np.empty((rows, n1))
-    wp, ks = np.empty((N, n1)), np.empty((12, N, n1))
-    for i in range(N):
-        for j in range(n1):
-            wp[i, j] = ds[i]
-        wp[i, 0] *= 0.5
-        wp[i, n1 - 1] *= 0.5
-    b = np.empty(rows)
-    for i in range(n):
-        c = math.sqrt(T) if T > 0.0 else 0.0
-        if c * dt / ds_min > limit * (1.0 + 1e-12):
-            return i, UNSTABLE
-        t = (n0 + i) * dt
-        for r in range(rows):
-            b[r] = rate[r] * t
-        work, loss = kick(v, wp, b, N, 0.5 * dt, aero, prm, dv, ks)
-        acc[0] += work
-        acc[1] += loss
-        for r in range(rows):
-            for j in range(1, n1 - 1):
-                v[r, j] += dv[r, j]
-        upwind_nb.step(v, w, T, t, dt, ds, rate, c_reg)
-        for r in range(rows):
-            b[r] = rate[r] * (t + dt)
-        work, loss = kick(v, wp, b, N, 0.5 * dt, aero, prm, dv, ks)
-        acc[0] += work
-        acc[1] += loss
-        for r in range(rows):
-            for j in range(1, n1 - 1):
-                v[r, j] += dv[r, j]
-        T = upwind_nb.tension(w, ds, S0, n_tension, buf)
-        Ts[i] = T
-        if not math.isfinite(T):
-            return i, NONFINITE
-        Tp = max(T, 0.0)
-        for k in range(n_pull - 1):
-            if first_neg[k] < 0 and Tp * (w[k, n1 - 1] - w[k + 1, 0]) < 0.0:
-                first_neg[k] = i
-    return n, OK
+def run_state(v, w, cv, cw, N: int, m: int) -> tuple:
+    """The state tuple of `run_step` around the averages v, w and their coefficients cv, cw."""
+    from solver.schemes.ader_nb import scratch as ader_scratch
+
+    rows, n = v.shape
+    P = n * m
+    return (v, w, cv, cw, *ader_scratch(rows, n, m), np.empty(rows), scratch(rows, n, m), np.empty((rows, P)),
+            np.empty((N, P)), np.empty((rows, P)), np.empty((12, N, P)), np.empty(rows))  # fmt: skip
 
 
 @lru_cache(maxsize=16)

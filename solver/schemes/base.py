@@ -114,22 +114,18 @@ class CableScheme(ABC):
         w = self.nodes()[1]
         return w[:, 0], w[:, -1]
 
-    def advance(
-        self, T: float, n0: int, n: int, dt_star: float, S0: float, limit: float, n_pull: int
-    ) -> tuple[np.ndarray, np.ndarray, int]:
-        """Run steps n0 -> n0 + n (t* = step dt*) in compiled code with the tension law of an unforced
-        run, T* = S0 + (1/(2N)) sum int w^2. Returns (T* after each step done, first step index at which
-        the pull on each inner support of the first n_pull rows is negative or -1, status): status 1 stops
-        before a step whose c dt*/ds > limit, status 2 after a step whose T* is not finite (its T* is the
-        last entry). Only schemes with `kernels == "numba"` implement it."""
-        raise NotImplementedError(f"scheme {self.name} has no compiled run loop")
+    def compiled(self, forcing, dt_star: float, S0: float) -> tuple | None:
+        """(step, ends, nodes, state, prm) for the compiled run driver (`solver.run.compiled_loop.run`): the
+        scheme's compiled functions and its arrays and constants, for a run with the tension law
+        T* = S0 + sum int w^2 / (2 Lambda), time step dt_star and the sources of `forcing` (None: none).
+        None where the run steps in Python: numpy kernels, no compiled step for this source method, or a
+        subclass that changed a method the compiled step replaces (`_own`)."""
+        return None
 
-    def has_compiled_loop(self) -> bool:
-        """True when the compiled `advance` is this scheme's own: numba kernels, and `step` not
-        changed by a subclass of the class that defines `advance` (such a subclass steps one by one)."""
-        if self.kernels != "numba":
-            return False
-        for klass in type(self).__mro__:
-            if "advance" in vars(klass):
-                return klass is not CableScheme and type(self).step is vars(klass).get("step")
-        return False
+    def after_run(self, t_star: float) -> None:
+        """The compiled driver left the state (in place) at t* = t_star: forget what depends on the state."""
+        return None
+
+    def _own(self, klass: type, *names: str) -> bool:
+        """numba kernels, and the methods `names` those of `klass` (not changed by a subclass)."""
+        return self.kernels == "numba" and all(getattr(type(self), n) is getattr(klass, n) for n in names)

@@ -22,6 +22,7 @@ from scipy.fft import dct, dst
 from scipy.interpolate import CubicSpline
 
 from solver.errors import InputError
+from solver.model.cable import tension_law
 from solver.model.modes import ModalCable
 from solver.schemes import kernels
 from solver.schemes.base import CableScheme
@@ -90,7 +91,7 @@ class Modal(CableScheme):
     def _accel(self, z: np.ndarray) -> np.ndarray:
         """z'' of the flat coefficients: tension law, then the modal equations with T+."""
         w2 = self._w2_static - 8.0 * float(np.dot(z, self._g)) + 0.5 * float(np.dot(z * z, self._k2))
-        T = self.system.S0 + w2 / (2.0 * self.n_spans)
+        T = tension_law(self.system.S0, w2, self.n_spans)
         Tp = T if T > 0.0 else 0.0
         return (Tp - self.mu) * self._g8 - Tp * self._k2 * z
 
@@ -157,18 +158,21 @@ class Modal(CableScheme):
         kc0, kc1 = self._end_weights()
         return -4.0 + self.z @ kc0, 4.0 + self.z @ kc1
 
-    def advance(self, T: float, n0: int, n: int, dt_star: float, S0: float, limit: float, n_pull: int):
-        """Compiled steps n0 -> n0 + n (see `base.CableScheme.advance`); the tension law is the modes' own."""
+    def after_run(self, t_star: float) -> None:
+        self.t_star = t_star
+        self._nodes = None
+
+    def compiled(self, forcing, dt_star: float, S0: float) -> tuple | None:
+        """`modal_nb.run_step` and the node tables (see `base.CableScheme.compiled`; forced runs: none)."""
+        if forcing is not None or not self._own(Modal, "step"):
+            return None
         self.z, self.zt = np.ascontiguousarray(self.z), np.ascontiguousarray(self.zt)
-        z, zt = self.z.ravel(), self.zt.ravel()  # views: the kernel updates the state in place
-        Ts, first = np.empty(n), np.full(max(n_pull - 1, 0), -1, dtype=np.int64)
-        sys_ = self.system
-        done, status = self._nb.advance(
-            z, zt, T, n, dt_star, self._k2, self._g, self._g8, self._w2_static, sys_.S0, self.n_spans, self.mu,
-            self.ds, limit, *self._end_weights(), Ts, first,
-        )  # fmt: skip
-        steps = done + (status == 2)
-        if steps:
-            self.t_star = (n0 + steps - 1) * dt_star + dt_star
-            self._nodes = None
-        return Ts[:steps], first, status
+        kp, s = self.system.k_pi, self._s
+        if self.cells <= _DIRECT_MAX:
+            sin, kcos = self._sin, self._kcos
+        else:  # the numpy nodes use DST/DCT here; the compiled ones sum the tables
+            sin, kcos = np.sin(np.outer(kp, s)), kp[:, None] * np.cos(np.outer(kp, s))
+        prm = (self._k2, self._g, self._g8, self._w2_static, self.system.S0, self.n_spans, self.mu, sin, kcos,
+               *self._end_weights(), s)  # fmt: skip
+        nb = self._nb
+        return nb.run_step, nb.run_ends, nb.run_nodes, (self.z.ravel(), self.zt.ravel()), prm

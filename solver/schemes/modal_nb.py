@@ -7,12 +7,10 @@ dot products use BLAS), so the two versions agree to round-off.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
-from solver.schemes.upwind_nb import NONFINITE, OK, UNSTABLE
+from solver.model.physics_nb import tension as tension_law
 
 
 @njit(cache=True)
@@ -23,7 +21,7 @@ def _accel(z, k2, g, g8, w2_static, S0, n_spans, mu, out):  # pragma: no cover -
         dg += z[i] * g[i]
         dk += z[i] * z[i] * k2[i]
     w2 = w2_static - 8.0 * dg + 0.5 * dk
-    T = S0 + w2 / (2.0 * n_spans)
+    T = tension_law(S0, w2, n_spans)
     Tp = T if T > 0.0 else 0.0
     for i in range(z.size):
         out[i] = (Tp - mu) * g8[i] - Tp * k2[i] * z[i]
@@ -66,32 +64,52 @@ def tension(z, g_modes, k2_modes, S0, n_spans):  # pragma: no cover - compiled
             dg += x * g_modes[k]
             dk += x * x * k2_modes[k]
         total += 16.0 / 3.0 - 8.0 * dg + 0.5 * dk
-    return S0 + total / (2.0 * n_spans)
+    return tension_law(S0, total, n_spans)
+
+
+# -- the run driver's functions (`solver.run.compiled_loop.run`): state (z, zt) flat, prm (k2, g, g8, w2_static,
+# S0, n_spans, mu, sin, kcos, kc0, kc1, s) with the node tables sin[k, j] = sin(k pi s_j), kcos = k pi cos(..) --
+@njit(cache=True)
+def run_step(state, prm, T, t, dt):  # pragma: no cover - compiled
+    """One RK4 step and the modes' tension: (T*, 0, 0)."""
+    z, zt = state
+    k2, g, g8, w2_static, S0, n_spans, mu = prm[:7]
+    K = prm[9].size
+    step(z, zt, dt, k2, g, g8, w2_static, S0, n_spans, mu)
+    return tension(z, g[:K], k2[:K], S0, n_spans), 0.0, 0.0
 
 
 @njit(cache=True)
-def advance(z, zt, T, n, h, k2, g, g8, w2_static, S0, n_spans, mu, ds, limit, kc0, kc1, Ts, first_neg):  # noqa: E501  # pragma: no cover
-    """n steps with the tension law; pulls from w(0) = -4 + z . kc0, w(1) = 4 + z . kc1 per span.
-    Same outputs and status codes as `upwind_nb.advance`."""
+def run_ends(state, prm, w0, w1):  # pragma: no cover - compiled
+    """w(0) = -4 + z . kc0 and w(1) = 4 + z . kc1 per span."""
+    z = state[0]
+    kc0, kc1 = prm[9], prm[10]
     K = kc0.size
-    g_modes, k2_modes = g[:K], k2[:K]
-    for i in range(n):
-        c = math.sqrt(T) if T > 0.0 else 0.0
-        if c * h / ds > limit * (1.0 + 1e-12):
-            return i, UNSTABLE
-        step(z, zt, h, k2, g, g8, w2_static, S0, n_spans, mu)
-        T = tension(z, g_modes, k2_modes, S0, n_spans)
-        Ts[i] = T
-        if not math.isfinite(T):
-            return i, NONFINITE
-        Tp = max(T, 0.0)
-        for s in range(n_spans - 1):
-            if first_neg[s] < 0:
-                right = 0.0
-                left = 0.0
-                for k in range(K):
-                    right += z[s * K + k] * kc1[k]
-                    left += z[(s + 1) * K + k] * kc0[k]
-                if Tp * ((4.0 + right) - (-4.0 + left)) < 0.0:
-                    first_neg[s] = i
-    return n, OK
+    for i in range(w0.size):
+        a = 0.0
+        b = 0.0
+        for k in range(K):
+            a += z[i * K + k] * kc0[k]
+            b += z[i * K + k] * kc1[k]
+        w0[i] = -4.0 + a
+        w1[i] = 4.0 + b
+
+
+@njit(cache=True)
+def run_nodes(state, prm, t, vn, wn):  # pragma: no cover - compiled
+    """v = zt . sin + 8 mu t (exact 8 mu t at the ends), w = 8 s - 4 + z . kcos at the nodes (`Modal.nodes`)."""
+    z, zt = state
+    mu, sin, kcos, s = prm[6], prm[7], prm[8], prm[11]
+    K, n1 = sin.shape
+    vb = 8.0 * mu * t
+    for i in range(vn.shape[0]):
+        for j in range(n1):
+            a = 0.0
+            b = 0.0
+            for k in range(K):
+                a += zt[i * K + k] * sin[k, j]
+                b += z[i * K + k] * kcos[k, j]
+            vn[i, j] = a + vb
+            wn[i, j] = (8.0 * s[j] - 4.0) + b
+        vn[i, 0] = vb
+        vn[i, n1 - 1] = vb

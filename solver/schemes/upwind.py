@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from solver.model.cable import w2_segments, wave_speed
+from solver.model.cable import upwind_end, w2_segments, wave_speed
 from solver.schemes import kernels
 from solver.schemes.base import CableScheme
 
@@ -68,25 +68,20 @@ class Upwind(CableScheme):
     def end_slopes(self) -> tuple[np.ndarray, np.ndarray]:
         return self.w[:, 0], self.w[:, -1]
 
-    def advance(self, T: float, n0: int, n: int, dt_star: float, S0: float, limit: float, n_pull: int):
-        """Compiled steps n0 -> n0 + n with the tension law (see `base.CableScheme.advance`)."""
-        Ts, first = np.empty(n), np.full(max(n_pull - 1, 0), -1, dtype=np.int64)
-        rest = (self._rates(), self.c_reg, S0, self.tension_spans, limit, n_pull, Ts, first)
-        done, status = self._nb.advance(self.v, self.w, T, n0, n, dt_star, self.ds_rows, *rest)
-        return Ts[: done + (status == 2)], first, status
-
-    def advance_forced(self, T: float, n0: int, n: int, dt_star: float, S0: float, limit: float, n_pull: int,
-                       forcing, acc: np.ndarray):  # fmt: skip
-        """Compiled forced steps n0 -> n0 + n by Strang splitting (`ader_source_nb.advance_upwind`);
-        acc = [work, loss] accumulated in place. Returns as `advance`."""
-        from solver.schemes import ader_source_nb
-
-        Ts, first = np.empty(n), np.full(max(n_pull - 1, 0), -1, dtype=np.int64)
-        done, status = ader_source_nb.advance_upwind(
-            self.v, self.w, T, n0, n, dt_star, self.ds_rows, self._rates(), self.c_reg, S0, float(self.tension_spans),
-            limit, n_pull, forcing.n_spans, *forcing._nb_args, Ts, first, acc,
-        )  # fmt: skip
-        return Ts[: done + (status == 2)], first, status
+    def compiled(self, forcing, dt_star: float, S0: float) -> tuple | None:
+        """`upwind_nb.run_step` (free) or `run_step_forced` (Strang splitting; see `base.CableScheme.compiled`)."""
+        nb = self._nb if self.kernels == "numba" else None
+        state = (self.v, self.w, np.empty_like(self.v), np.empty_like(self.w), self._w2) if nb else ()
+        prm = (self.ds_rows, self._rates(), self.c_reg, S0, float(self.tension_spans)) if nb else ()
+        if forcing is None:
+            return (nb.run_step, nb.run_ends, nb.run_nodes, state, prm) if self._own(Upwind, "step") else None
+        if self.source_method != "strang" or not self._own(Upwind, "step", "source_points", "add_at_points"):
+            return None
+        N, (rows, n1) = forcing.n_spans, self.v.shape
+        wp = np.repeat(self.ds_rows[:N, None], n1, axis=1)
+        wp[:, [0, -1]] *= 0.5
+        state += (np.empty((rows, n1)), wp, np.empty((12, N, n1)), np.empty(rows))
+        return nb.run_step_forced, nb.run_ends, nb.run_nodes, state, prm + (N, *forcing._nb_args)
 
     def nodes(self) -> tuple[np.ndarray, np.ndarray]:
         return self.v, self.w
@@ -121,7 +116,7 @@ class Upwind(CableScheme):
         inv_c = c / np.maximum(c, self.c_reg) ** 2
         jump = (vb_new - vb_old) * inv_c
         nu, r = nu[:, 0], r[:, 0]
-        w[:, 0] += nu * (wn[:, 1] - wn[:, 0]) + r * (vn[:, 1] - vn[:, 0]) - jump
-        w[:, -1] += nu * (wn[:, -2] - wn[:, -1]) - r * (vn[:, -2] - vn[:, -1]) + jump
+        w[:, 0] = upwind_end(wn[:, 0], wn[:, 1], vn[:, 0], vn[:, 1], nu, r, jump)
+        w[:, -1] = upwind_end(wn[:, -1], wn[:, -2], -vn[:, -1], -vn[:, -2], nu, r, -jump)
         v[:, 0] = vb_new
         v[:, -1] = vb_new

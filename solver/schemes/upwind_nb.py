@@ -1,6 +1,7 @@
-"""Compiled (numba) kernels of the upwind scheme: the step of `upwind.Upwind` (eqs 4.10, 4.46-4.51),
-the tension integral (eq 3.18 with the exact piecewise-linear w^2 of `model.w2_segments`) and a
-driver that runs many steps in one call (tension, stability check, support pulls included).
+"""Compiled (numba) kernels of the upwind scheme (`upwind.Upwind`): the step (eqs 4.10, 4.46-4.51), the
+tension integral (eq 3.18 with the exact piecewise-linear w^2 of `cable.w2_segments`), and the three
+functions the run driver (`solver.run.compiled_loop.run`) takes: `run_step` (free) or `run_step_forced`
+(Strang splitting with the wind and damping kick), `run_ends`, `run_nodes`.
 
 Each expression is written in the order of the numpy code, so both round alike; only the sums over
 nodes run in a different order (sequential here, pairwise in numpy).
@@ -8,13 +9,11 @@ nodes run in a different order (sequential here, pairwise in numpy).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
-#: Status codes of the multi-step drivers (shared by every compiled scheme).
-OK, UNSTABLE, NONFINITE = 0, 1, 2
+from solver.model.forcing_nb import kick
+from solver.model.physics_nb import tension, upwind_end, wave_speed
 
 
 @njit(cache=True)
@@ -29,7 +28,7 @@ def step(v, w, T, t_star, dt, ds, rate, c_reg):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def w2_per_span(w, ds, out):  # pragma: no cover - compiled
-    """integral w^2 per row of the piecewise-linear interpolant (`model.w2_segments`); ds per row.
+    """integral w^2 per row of the piecewise-linear interpolant (`cable.w2_segments`); ds per row.
     Four running sums over the segments (j mod 4), so the additions do not wait on each other."""
     rows, n1 = w.shape
     m = n1 - 1
@@ -53,17 +52,10 @@ def w2_per_span(w, ds, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def tension(w, ds, S0, n_tension, buf):  # pragma: no cover - compiled
-    """T* = S0 + (1/(2 Lambda)) sum over rows of integral w^2 (Lambda = N for equal spans)."""
-    w2_per_span(w, ds, buf)
-    return S0 + buf.sum() / (2.0 * n_tension)
-
-
-@njit(cache=True)
 def step_into(v, w, vo, wo, T, t_star, dt, ds, rate, c_reg):  # pragma: no cover - compiled
     """One step (eqs 4.10, 4.46-4.51) from (v, w) into (vo, wo); ds, rate, c_reg: cell size, boundary rate
     of v and regularising speed per row. Reading only old values lets the node loop vectorise."""
-    c = math.sqrt(T) if T > 0.0 else 0.0
+    c = wave_speed(T)
     rows, n1 = v.shape
     for i in range(rows):
         nu = c * dt / ds[i]
@@ -75,46 +67,63 @@ def step_into(v, w, vo, wo, T, t_star, dt, ds, rate, c_reg):  # pragma: no cover
             vn, wn, vc, wc, vp, wp = vi[j + 1], wi[j + 1], vi[j], wi[j], vi[j - 1], wi[j - 1]
             voi[j] = vc + (0.5 * nu * (vn - 2.0 * vc + vp) + 0.5 * c * nu * (wn - wp))
             woi[j] = wc + (0.5 * r * (vn - vp) + 0.5 * nu * (wn - 2.0 * wc + wp))
-        v0, w0, v1, w1 = vi[0], wi[0], vi[1], wi[1]
-        va, wa, vb_, wb_ = vi[n1 - 1], wi[n1 - 1], vi[n1 - 2], wi[n1 - 2]
         vb_old = rate[i] * t_star
         vb_new = rate[i] * (t_star + dt)
         jump = (vb_new - vb_old) * inv_c
-        woi[0] = w0 + (nu * (w1 - w0) + r * (v1 - v0) - jump)
-        woi[n1 - 1] = wa + (nu * (wb_ - wa) - r * (vb_ - va) + jump)
+        woi[0] = upwind_end(wi[0], wi[1], vi[0], vi[1], nu, r, jump)
+        woi[n1 - 1] = upwind_end(wi[n1 - 1], wi[n1 - 2], -vi[n1 - 1], -vi[n1 - 2], nu, r, -jump)
         voi[0] = vb_new
         voi[n1 - 1] = vb_new
 
 
+# -- the run driver's functions: state (v, w, vo, wo, buf), prm (ds, rate, c_reg, S0, Lambda) -----------------
 @njit(cache=True)
-def advance(v, w, T, n0, n, dt, ds, rate, c_reg, S0, n_tension, limit, n_pull, Ts, first_neg):  # pragma: no cover
-    """Steps n0 -> n0 + n (t* = step dt). Ts[i]: T* after step i; first_neg[k]: first i at which the
-    pull on inner support k + 1 of the first n_pull rows is negative (-1: never).
-    Returns (steps done, status): UNSTABLE before a step whose c dt/ds > limit, NONFINITE after one.
-    The steps alternate between (v, w) and a second pair of arrays (`step_into`); the state ends in
-    (v, w) however the call returns."""
-    buf = np.empty(v.shape[0])
-    ds_min = ds.min()
-    a, b = v, w
-    x, y = np.empty_like(v), np.empty_like(w)
-    done, status = n, OK
-    for i in range(n):
-        c = math.sqrt(T) if T > 0.0 else 0.0
-        if c * dt / ds_min > limit * (1.0 + 1e-12):
-            done, status = i, UNSTABLE
-            break
-        step_into(a, b, x, y, T, (n0 + i) * dt, dt, ds, rate, c_reg)
-        a, b, x, y = x, y, a, b
-        T = tension(b, ds, S0, n_tension, buf)
-        Ts[i] = T
-        if not math.isfinite(T):
-            done, status = i, NONFINITE
-            break
-        Tp = max(T, 0.0)
-        for k in range(n_pull - 1):
-            if first_neg[k] < 0 and Tp * (b[k, b.shape[1] - 1] - b[k + 1, 0]) < 0.0:
-                first_neg[k] = i
-    if a is not v:  # an odd number of steps: the state is in the second pair
-        v[:] = a
-        w[:] = b
-    return done, status
+def run_step(state, prm, T, t, dt):  # pragma: no cover - compiled
+    """One step and the tension law of the new state: (T*, 0, 0)."""
+    v, w, vo, wo, buf = state[:5]
+    ds, rate, c_reg, S0, Lam = prm[:5]
+    step_into(v, w, vo, wo, T, t, dt, ds, rate, c_reg)
+    v[:] = vo
+    w[:] = wo
+    return tension(S0, w2_per_span(w, ds, buf).sum(), Lam), 0.0, 0.0
+
+
+@njit(cache=True)
+def run_step_forced(state, prm, T, t, dt):  # pragma: no cover - compiled
+    """A forced step by Strang splitting (`Forcing.kick` at the nodes with trapezoid weights, the step,
+    `Forcing.kick`; the span ends keep v = vb); state + (dv, wp, ks, b), prm + (N, aero, aprm).
+    Returns (T*, work, loss) of the step."""
+    v, w, vo, wo, buf, dv, wp, ks, b = state
+    ds, rate, c_reg, S0, Lam, N, aero, aprm = prm
+    rows, n1 = v.shape
+    work = 0.0
+    loss = 0.0
+    Tn = T
+    for half in range(2):
+        if half == 1:
+            Tn = run_step(state, prm, T, t, dt)[0]  # the kicks change v only: Tn is the new state's T*
+        for r in range(rows):
+            b[r] = rate[r] * (t + half * dt)
+        wk, ls = kick(v, wp, b, N, 0.5 * dt, aero, aprm, dv, ks)
+        work += wk
+        loss += ls
+        for r in range(rows):
+            for j in range(1, n1 - 1):
+                v[r, j] += dv[r, j]
+    return Tn, work, loss
+
+
+@njit(cache=True)
+def run_ends(state, prm, w0, w1):  # pragma: no cover - compiled
+    """w at s = 0 and s = 1 of every row."""
+    w = state[1]
+    for i in range(w.shape[0]):
+        w0[i] = w[i, 0]
+        w1[i] = w[i, w.shape[1] - 1]
+
+
+@njit(cache=True)
+def run_nodes(state, prm, t, vn, wn):  # pragma: no cover - compiled
+    """(v, w) at the nodes: the state itself."""
+    vn[:] = state[0]
+    wn[:] = state[1]

@@ -1,5 +1,6 @@
-"""The compiled run loop of forced runs (`compiled_loop.frames` -> `advance_forced`, kernels in
-`solver/schemes/ader_source_nb.py`) against the per-step loop of `Simulation.frames` (ADER `step_forced`
+"""The compiled run driver of forced runs (`compiled_loop.run` with the steps of
+`solver/schemes/ader_source_nb.py`, `ader3_source_nb.py`, `upwind_nb.py`) against the per-step loop of
+`Simulation.frames` (ADER `step_forced`
 with the numpy source predictor; Strang splitting with `Forcing.kick` and the scheme's step).
 
 gallop-thesis-10ms shortened (2 N rows, one boundary rate per row, wind and damping): the tension at
@@ -31,10 +32,10 @@ def _run(monkeypatch, sc, compiled: bool, method: str | None = None):
     sim = Simulation(sc)
     if method is not None:
         sim.scheme.source_method = method
-    assert compiled_loop.applies(sim)
+    assert compiled_loop.kernel(sim) is not None
     with monkeypatch.context() as m:
         if not compiled:
-            m.setattr(compiled_loop, "applies", lambda s: False)
+            m.setattr(compiled_loop, "kernel", lambda s: None)
         frames = list(sim.frames())
     return sim, frames
 
@@ -96,7 +97,7 @@ def test_unstable_step_raises_as_per_step_loop(monkeypatch):
         frames = []
         with monkeypatch.context() as m:
             if not compiled:
-                m.setattr(compiled_loop, "applies", lambda s: False)
+                m.setattr(compiled_loop, "kernel", lambda s: None)
             with pytest.raises(StabilityError) as err:
                 frames.extend(sim.frames())
         out.append((str(err.value), len(frames), sim.stats.steps))
@@ -114,17 +115,17 @@ def test_applies(monkeypatch):
     """The compiled loop runs only what it replaces: numba kernels, the scheme's own methods, a method it has."""
     monkeypatch.setenv(kernels.ENV, "numba")
     sc = _wind(cells_per_span=20)
-    assert compiled_loop.applies(Simulation(sc))
+    assert compiled_loop.kernel(Simulation(sc)) is not None
     monkeypatch.setattr("solver.schemes.get", lambda name: _OwnStep)
     sim = Simulation(sc)
-    assert not compiled_loop.applies(sim)
+    assert compiled_loop.kernel(sim) is None
     sim.scheme.source_method = "strang"  # Strang does not use step_forced
-    assert compiled_loop.applies(sim)
+    assert compiled_loop.kernel(sim) is not None
     monkeypatch.undo()
     monkeypatch.setenv(kernels.ENV, "numba")
     up = Simulation(sc.with_overrides(scheme="upwind", cfl=0.9))
-    assert compiled_loop.applies(up)
+    assert compiled_loop.kernel(up) is not None
     up.scheme.source_method = "predictor"  # upwind has no source-coupled step
-    assert not compiled_loop.applies(up)
+    assert compiled_loop.kernel(up) is None
     monkeypatch.setenv(kernels.ENV, "numpy")
-    assert not compiled_loop.applies(Simulation(sc))
+    assert compiled_loop.kernel(Simulation(sc)) is None

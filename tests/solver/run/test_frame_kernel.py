@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from solver import Simulation, load_scenario
-from solver.run import block_loop
 
 FIELDS = ("cable_xyz", "string_end_xyz", "string_swing_deg", "support_pull_N", "energy_J", "y_drift_star", "work_in_J")
 
@@ -14,7 +13,7 @@ def _worst(sc) -> dict[str, float]:
     assert sim.scheme.kernels == "numba"
     worst: dict[str, float] = {}
     n = 0
-    for f in sim.frames():
+    for f in (b.frame(0) for b in sim.batches(1)):
         sim.scheme.kernels = "numpy"  # the numpy frame of the same state
         ref = sim.frame(f.step, f.t_star, f.tension_star)
         sim.scheme.kernels = "numba"
@@ -37,9 +36,8 @@ def _worst(sc) -> dict[str, float]:
     ids=["slack", "wind", "unequal-spans"],
 )
 def test_compiled_frame_equals_numpy_frame(monkeypatch, sc):
-    # the numpy frame is built from the solver's state at the frame: frame by frame (in blocks of frames
-    # the state runs ahead; those frames equal these bit for bit, tests/test_frame_blocks.py)
-    monkeypatch.setenv(block_loop.ENV, "0")
+    # the numpy frame is built from the solver's state at the frame: batches of one frame, so the state
+    # does not run ahead (batches of more frames are the same frames, tests/solver/run/test_frame_blocks.py)
     worst = _worst(sc)
     assert max(worst.values()) < 1e-13, worst
     assert worst["cable_xyz"] == 0.0  # the same operations in the same order

@@ -1,11 +1,11 @@
 """The fused forced ader3 step (`solver/schemes/ader3_source_nb.py`, sources in the space-time predictor)
-against the general compiled one (`ader_source_nb.advance_ader`, GALLOP_ADER3_FAST=0) and the numpy
-per-step reference (`Ader.step_forced`): the same runs to round-off.
+against the general compiled one (`ader_source_nb.run_step`, `Ader.fast` False) and the numpy per-step
+reference (`Ader.step_forced`): the same runs to round-off.
 
 gallop-thesis-10ms shortened (2 N rows, wind and damping): the tension after every step, the state, the
 work and damping-loss accumulators and the run statistics; unequal spans (one cell size per row);
 polynomial and no aerodynamics; slack (T* <= 0) and taut single steps of the kernels called directly;
-the cheaper arithmetic of the force (Cephes atan for libm's atan2, sqrt for hypot) against the original.
+the compiled force (`physics_nb.forces`: Cephes atan for libm's atan2, sqrt for hypot) against numpy's.
 """
 
 from __future__ import annotations
@@ -18,9 +18,8 @@ import pytest
 
 from solver import Simulation, load_scenario
 from solver.errors import StabilityError
-from solver.model import forcing_nb
-from solver.run import block_loop, compiled_loop
-from solver.schemes import ader, ader3_frames_nb, ader3_source_nb, ader_source_nb, kernels
+from solver.model import physics_nb
+from solver.schemes import ader3_source_nb, ader_source_nb, kernels
 from solver.schemes.reconstruct import stencil_matrices
 from tests.fast_kernels import assert_forced_runs_agree, close
 
@@ -33,17 +32,21 @@ RTOL = 1e-11
 def _sim(monkeypatch, sc, which: str) -> Simulation:
     """which: "fast" (ader3_source_nb), "general" (ader_source_nb) or "numpy" (per-step `step_forced`)."""
     monkeypatch.setenv(kernels.ENV, "numba")
-    monkeypatch.setenv(ader.FAST_ENV, "1" if which == "fast" else "0")
     sim = Simulation(sc)
-    assert sim.scheme.fast == (which == "fast")
-    assert compiled_loop.applies(sim)
+    sim.scheme.fast = which == "fast"
+    assert _module(sim).endswith("ader3_source_nb" if which == "fast" else "ader_source_nb")
     return sim
+
+
+def _module(sim) -> str:
+    """The module of the step the run driver gets."""
+    return sim.scheme.compiled(sim.forcing, sim.dt_star, sim.statics.S0)[0].py_func.__module__
 
 
 def _frames(monkeypatch, sim, which: str):
     with monkeypatch.context() as m:
-        if which == "numpy":
-            m.setattr(compiled_loop, "applies", lambda s: False)
+        if which == "numpy":  # no compiled kernel: the per-step loop of `Simulation._frames`
+            m.setattr(type(sim.scheme), "compiled", lambda self, *args: None)
         return list(sim.frames())
 
 
@@ -112,29 +115,14 @@ def test_unstable_step_raises_as_general(monkeypatch):
 
 
 def test_switch_selects_the_kernel(monkeypatch):
-    """GALLOP_ADER3_FAST=0 (or Strang splitting) runs the general kernel; the default the fused one, in
-    blocks of frames (`ader3_frames_nb.advance_frames`) or, with GALLOP_FRAME_BLOCKS=0, frame by frame."""
-    calls = []
-
-    def spy(module, name):
-        real = getattr(module, name)
-        monkeypatch.setattr(module, name, lambda *args: calls.append(name) or real(*args))
-
-    spy(ader3_source_nb, "advance")
-    spy(ader3_frames_nb, "advance_frames")
-    for which, method, blocks, used in (
-        ("fast", None, "1", "advance_frames"),
-        ("fast", None, "0", "advance"),
-        ("general", None, "1", None),
-        ("fast", "strang", "1", None),
-    ):
-        calls.clear()
-        monkeypatch.setenv(block_loop.ENV, blocks)
-        sim = _sim(monkeypatch, _wind(cells_per_span=12, t_end_s=0.5, every_steps=10), which)
+    """`Ader.fast` False (or Strang splitting) runs the general kernel; the default the fused one."""
+    for which, method, want in (("fast", None, "ader3_source_nb"), ("general", None, "ader_source_nb"),
+                                ("fast", "strang", "ader_source_nb")):  # fmt: skip
+        sim = Simulation(_wind(cells_per_span=12, t_end_s=0.5, every_steps=10))
+        sim.scheme.fast = which == "fast"
         if method is not None:
             sim.scheme.source_method = method
-        list(sim.frames())
-        assert set(calls) == ({used} if used else set())
+        assert _module(sim).endswith(want)
 
 
 @pytest.mark.parametrize("T", [0.9, -0.3])
@@ -178,7 +166,7 @@ def test_atan2_to_rounding():
             (0.66, 1.0), (2.4142135623730951, 1.0), (1e-300, 1e300), (0.0, 0.0)]  # fmt: skip
     y = np.concatenate([y, [e[0] for e in edge]])
     x = np.concatenate([x, [e[1] for e in edge]])
-    ours = np.array([ader3_source_nb.atan2(a, b) for a, b in zip(y, x, strict=True)])
+    ours = np.array([physics_nb.atan2(a, b) for a, b in zip(y, x, strict=True)])
     ref = np.array([math.atan2(a, b) for a, b in zip(y, x, strict=True)])
     ref[-1] = 0.0
     assert np.max(np.abs(ours - ref)) <= 2.0 * np.spacing(np.pi)
@@ -187,9 +175,9 @@ def test_atan2_to_rounding():
 
 
 @pytest.mark.parametrize("aero", ["iced-crescent-illustrative", "den-hartog-cubic", "bare-circular"])
-def test_forces_match_the_general_force(aero):
-    """`_forces` (vectorised angle loop) against `forcing_nb._force` point by point, over velocities up to
-    beyond the wind speed (relative wind reversed, angles clipped to the table)."""
+def test_forces_match_numpy(aero):
+    """`physics_nb.forces` (vectorised angle loop) against the numpy force (`Forcing.accelerations`), over
+    velocities up to beyond the wind speed (relative wind reversed, angles clipped to the table)."""
     sc = load_scenario("gallop-thesis-10ms")
     sc = dataclasses.replace(sc, wind=dataclasses.replace(sc.wind, aero=aero))
     f = Simulation(sc.with_overrides(cells_per_span=8, t_end_s=0.1)).forcing
@@ -199,36 +187,32 @@ def test_forces_match_the_general_force(aero):
     Y = np.concatenate([rng.normal(0.0, 0.5, n), rng.uniform(-6.0, 6.0, n)])
     Z = np.concatenate([rng.normal(0.0, 0.5, n), rng.uniform(-6.0, 6.0, n)])
     FY, FZ, A, SP = (np.empty(Y.size) for _ in range(4))
-    ader3_source_nb._forces(Y, Z, FY, FZ, A, SP, aero_args, prm)
-    ref = np.array([forcing_nb._force(y, z, aero_args, prm) for y, z in zip(Y, Z, strict=True)])
-    scale = np.max(np.abs(ref)) + abs(prm[8]) + abs(prm[9])  # the total force's size
-    assert np.max(np.abs(FY - ref[:, 0])) <= 1e-14 * scale
-    assert np.max(np.abs(FZ - ref[:, 1])) <= 1e-14 * scale
+    physics_nb.forces(Y, Z, FY, FZ, A, SP, aero_args, prm)
+    ay, az = f.accelerations(Y, Z)[:2]
+    scale = np.max(np.abs(ay)) + np.max(np.abs(az)) + abs(prm[8]) + abs(prm[9])  # the total force's size
+    assert np.max(np.abs(FY - ay)) <= 1e-13 * scale
+    assert np.max(np.abs(FZ - az)) <= 1e-13 * scale
 
 
 @pytest.mark.parametrize("knots", [13, 37])
 def test_forces_pieces_selected_as_searched(knots):
     """The table's pieces evaluated at all points and selected (at most 16 pieces in a call) give the
     numbers of the search per point (one point a call: one piece; a 37-knot table over all angles: more
-    than 16 pieces, the search), bit for bit, and `forcing_nb._force` to 1e-14."""
+    than 16 pieces, the search), bit for bit."""
     from scipy.interpolate import CubicSpline
 
     f = Simulation(load_scenario("gallop-thesis-10ms").with_overrides(cells_per_span=8, t_end_s=0.1)).forcing
     _, prm = f._nb_args
     xs = np.linspace(-math.pi, math.pi, knots)
     cl, cd = CubicSpline(xs, 0.4 * np.sin(3 * xs)), CubicSpline(xs, 1.1 + 0.2 * np.cos(xs))
-    aero = (forcing_nb.TABLE, xs, np.ascontiguousarray(cl.c), np.ascontiguousarray(cd.c), np.zeros(1), np.zeros(1))
+    aero = (physics_nb.TABLE, xs, np.ascontiguousarray(cl.c), np.ascontiguousarray(cd.c), np.zeros(1), np.zeros(1))
     rng = np.random.default_rng(5)
     Y, Z = rng.uniform(-8.0, 8.0, 3000), rng.uniform(-8.0, 8.0, 3000)  # every direction of the relative wind
     FY, FZ, A, SP = (np.empty(Y.size) for _ in range(4))
-    ader3_source_nb._forces(Y, Z, FY, FZ, A, SP, aero, prm)
+    physics_nb.forces(Y, Z, FY, FZ, A, SP, aero, prm)
     one = np.empty((Y.size, 2))
     for p in range(Y.size):
         fy, fz, a, sp = (np.empty(1) for _ in range(4))
-        ader3_source_nb._forces(Y[p : p + 1], Z[p : p + 1], fy, fz, a, sp, aero, prm)
+        physics_nb.forces(Y[p : p + 1], Z[p : p + 1], fy, fz, a, sp, aero, prm)
         one[p] = fy[0], fz[0]
     assert np.array_equal(FY, one[:, 0]) and np.array_equal(FZ, one[:, 1])
-    ref = np.array([forcing_nb._force(y, z, aero, prm) for y, z in zip(Y, Z, strict=True)])
-    scale = np.max(np.abs(ref)) + abs(prm[8]) + abs(prm[9])
-    assert np.max(np.abs(FY - ref[:, 0])) <= 1e-14 * scale
-    assert np.max(np.abs(FZ - ref[:, 1])) <= 1e-14 * scale

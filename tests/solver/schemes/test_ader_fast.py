@@ -1,7 +1,7 @@
 """The fast ader3 kernels (`solver/schemes/ader3_nb.py`, the step as a linear map) against the general
-numba kernels (`ader_nb`, GALLOP_ADER3_FAST=0) and the numpy reference: same runs to round-off.
+numba kernels (`ader_nb`, `Ader.fast` False) and the numpy reference: same runs to round-off.
 
-Full thesis runs through the compiled run loop (`Ader.advance`): tension at every frame, cable positions,
+Full thesis runs through the compiled run driver (`compiled_loop.run`): tension at every frame, cable positions,
 tension extremes, slack intervals and unloaded supports; slack phases (thesis-15m, thesis-6m); unequal
 spans (a cell size per row); the 3-D layout (2 N rows, each with its boundary rate, Lambda = N) with wind
 by Strang splitting through `Ader.step`; and the kernels called directly on a 3-D state.
@@ -16,8 +16,7 @@ import pytest
 
 from solver import Simulation, load_scenario
 from solver.schemes import ader
-from solver.schemes.reconstruct import stencil_matrices
-from tests.fast_kernels import compare_runs, make_sim
+from tests.fast_kernels import advance, compare_runs, make_sim
 
 pytest.importorskip("numba")
 
@@ -36,7 +35,7 @@ def _compare(monkeypatch, sc, ref: str = "general", rtol: float = RTOL) -> Simul
 def test_full_thesis_8m_run_against_general_kernels(monkeypatch):
     sc = load_scenario("thesis-8m").with_overrides(scheme="ader3", cells_per_span=60, every_steps=10)
     sim = _compare(monkeypatch, sc)
-    assert sim.scheme._coef is not None  # advance leaves the coefficients of the final state
+    assert sim.scheme.t_star == sim.n_steps * sim.dt_star  # the driver leaves the scheme's clock at the end
 
 
 def test_thesis_8m_against_numpy(monkeypatch):
@@ -85,30 +84,22 @@ def test_3d_wind_strang_through_step(monkeypatch):
 
 
 def test_kernels_on_a_3d_state(monkeypatch):
-    """`ader3_nb.advance` against `ader_nb.advance` from a 3-D state (2 N rows, one boundary rate per row,
-    Lambda = N) after some wind, without the sources: tensions, states, coefficients, support pulls."""
-    from solver.schemes import ader3_nb, ader_nb
-
+    """`ader3_nb.run_step` against `ader_nb.run_step` through the run driver from a 3-D state (2 N rows, one
+    boundary rate per row, Lambda = N) after some wind, without the sources: tensions, states, frame."""
     sim = _sim(monkeypatch, load_scenario("gallop-thesis-10ms").with_overrides(cells_per_span=20, t_end_s=4.0), "fast")
     list(sim.frames())
     s = sim.scheme
-    n, dt = 400, sim.dt_star
+    v0, w0 = s.v.copy(), s.w.copy()
     out = []
     for fast in (True, False):
-        v, w = s.v.copy(), s.w.copy()
-        cv, cw = (c.copy() for c in s._coefficients())
-        Ts, first = np.empty(n), np.full(s.v.shape[0] - 1, -1, dtype=np.int64)
-        args = (sim.n_steps, n, dt, s.ds_rows, s._rates(), sim.statics.S0, float(s.tension_spans), 1.0, s.v.shape[0])
-        if fast:
-            r = ader3_nb.advance(v, w, cv, cw, stencil_matrices(3), sim.T0, *args, s._tabs(dt), Ts, first)
-        else:
-            starts, eno = s._stencil()
-            r = ader_nb.advance(v, w, cv, cw, starts, eno, stencil_matrices(3), sim.T0, *args, s._tabs(dt), Ts, first)
-        out.append((r, Ts, first, v, w, cv, cw))
+        s.v[:], s.w[:], s.fast = v0, w0, fast
+        kernel = s.compiled(None, sim.dt_star, sim.statics.S0)
+        assert kernel[0].py_func.__module__.endswith("ader3_nb" if fast else "ader_nb")
+        Ts, first, status, _, batch = advance(sim, kernel, sim.T0, sim.n_steps, 400)
+        out.append((status, Ts, s.v.copy(), s.w.copy(), batch.cable_xyz, batch.scalars))
     (ra, *a), (rb, *b) = out
-    assert ra == rb == (n, 0)
-    assert np.array_equal(a[1], b[1])
-    for x, y in zip(a[:1] + a[2:], b[:1] + b[2:], strict=True):
+    assert ra == rb == 0
+    for x, y in zip(a, b, strict=True):
         assert np.max(np.abs(x - y)) <= RTOL * np.max(np.abs(y))
 
 

@@ -1,8 +1,8 @@
 """The general-m linear-map ADER kernels (`solver/schemes/ader_lin_nb.py`: ader2, ader2-r0, ader4, ader4-r2,
-ader5) against the general numba kernels (`ader_nb`, GALLOP_ADER3_FAST=0) and the numpy reference: same runs
+ader5) against the general numba kernels (`ader_nb`, `Ader.fast` False) and the numpy reference: same runs
 to round-off.
 
-Full thesis runs through the compiled run loop (`Ader.advance`): tension at every frame, cable positions,
+Full thesis runs through the compiled run driver (`compiled_loop.run`): tension at every frame, cable positions,
 tension extremes, slack intervals and unloaded supports; slack phases (thesis-15m, thesis-6m); unequal spans
 (a section of line-sections without its wind: a cell size per row); the 3-D layout (2 N rows, each with its
 boundary rate, Lambda = N) with wind by Strang splitting through `Ader.step`; the kernels called directly on
@@ -19,7 +19,7 @@ import pytest
 from solver import Simulation, load_scenario
 from solver.schemes import ader, kernels
 from solver.schemes.reconstruct import stencil_matrices
-from tests.fast_kernels import compare_runs, make_sim
+from tests.fast_kernels import advance, compare_runs, make_sim
 
 pytest.importorskip("numba")
 
@@ -39,23 +39,26 @@ def _compare(monkeypatch, sc, ref: str = "general", rtol: float = RTOL) -> Simul
 
 
 def test_selection(monkeypatch):
-    """Every fixed stencil is fast with numba kernels; ENO, numpy kernels and GALLOP_ADER3_FAST=0 are not."""
+    """Every fixed stencil is fast with numba kernels and runs its linear-map kernel in the driver; ENO runs
+    the general one; numpy kernels have no compiled run."""
     monkeypatch.setenv(kernels.ENV, "numba")
-    monkeypatch.setenv(ader.FAST_ENV, "1")
     for name, cls in CLASSES.items():
-        assert cls(2, 12, 0.1).fast == (cls.shift is not None), name
-    monkeypatch.setenv(ader.FAST_ENV, "0")
-    assert not any(cls(2, 12, 0.1).fast for cls in CLASSES.values())
+        s = cls(2, 12, 0.1)
+        s.init_state(np.zeros((2, 13)), np.zeros((2, 13)))
+        assert s.fast == (cls.shift is not None), name
+        module = s.compiled(None, 0.01, -1.0)[0].py_func.__module__
+        want = "ader_nb" if cls.shift is None else ("ader3_nb" if name == "ader3" else "ader_lin_nb")
+        assert module.endswith(want), (name, module)
     monkeypatch.setenv(kernels.ENV, "numpy")
-    monkeypatch.setenv(ader.FAST_ENV, "1")
     assert not any(cls(2, 12, 0.1).fast for cls in CLASSES.values())
+    assert all(cls(2, 12, 0.1).compiled(None, 0.01, -1.0) is None for cls in CLASSES.values())
 
 
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_full_thesis_8m_run_against_general_kernels(monkeypatch, scheme):
     sc = load_scenario("thesis-8m").with_overrides(scheme=scheme, cells_per_span=40, every_steps=10)
     sim = _compare(monkeypatch, sc)
-    assert sim.scheme._coef is not None  # advance leaves the coefficients of the final state
+    assert sim.scheme.t_star == sim.n_steps * sim.dt_star  # the driver leaves the scheme's clock at the end
 
 
 @pytest.mark.parametrize("scheme", ["ader2-r0", "ader5"])
@@ -109,32 +112,22 @@ def test_3d_wind_strang_through_step(monkeypatch, scheme):
 
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_kernels_on_a_3d_state(monkeypatch, scheme):
-    """`ader_lin_nb.advance` against `ader_nb.advance` from a 3-D state (2 N rows, one boundary rate per
-    row, Lambda = N) after some wind, without the sources: tensions, states, coefficients, support pulls."""
-    from solver.schemes import ader_lin_nb, ader_nb
-
+    """`ader_lin_nb.run_step` against `ader_nb.run_step` through the run driver from a 3-D state (2 N rows,
+    one boundary rate per row, Lambda = N) after some wind, without the sources: tensions, states, frame."""
     sc = load_scenario("gallop-thesis-10ms").with_overrides(scheme=scheme, cells_per_span=16, t_end_s=2.0)
     sim = _sim(monkeypatch, sc, "fast")
     list(sim.frames())
     s = sim.scheme
-    m, r = s.order, s.shift
-    n, dt = 300, sim.dt_star
+    v0, w0 = s.v.copy(), s.w.copy()
     out = []
     for fast in (True, False):
-        v, w = s.v.copy(), s.w.copy()
-        cv, cw = (c.copy() for c in s._coefficients())
-        Ts, first = np.empty(n), np.full(s.v.shape[0] - 1, -1, dtype=np.int64)
-        args = (sim.n_steps, n, dt, s.ds_rows, s._rates(), sim.statics.S0, float(s.tension_spans), 1.0, s.v.shape[0])
-        if fast:
-            res = ader_lin_nb.advance(v, w, cv, cw, m, r, sim.T0, *args, s._tabs(dt), Ts, first)
-        else:
-            starts, eno = s._stencil()
-            res = ader_nb.advance(v, w, cv, cw, starts, eno, stencil_matrices(m), sim.T0, *args, s._tabs(dt), Ts, first)
-        out.append((res, Ts, first, v, w, cv, cw))
+        s.v[:], s.w[:], s.fast = v0, w0, fast
+        Ts, first, status, _, batch = advance(sim, s.compiled(None, sim.dt_star, sim.statics.S0), sim.T0, sim.n_steps,
+                                              300)  # fmt: skip
+        out.append((status, Ts, s.v.copy(), s.w.copy(), batch.cable_xyz, batch.scalars))
     (ra, *a), (rb, *b) = out
-    assert ra == rb == (n, 0)
-    assert np.array_equal(a[1], b[1])
-    for x, y in zip(a[:1] + a[2:], b[:1] + b[2:], strict=True):
+    assert ra == rb == 0
+    for x, y in zip(a, b, strict=True):
         assert np.max(np.abs(x - y)) <= RTOL * np.max(np.abs(y))
 
 
@@ -157,25 +150,26 @@ def test_step_matches_general_step(monkeypatch, scheme):
 
 
 def test_m3_against_ader3_nb(monkeypatch):
-    """The general-m kernel for m = 3, r = 1 against the hand-specialised `ader3_nb` (same map)."""
-    from solver.schemes import ader3_nb, ader_lin_nb
+    """The general-m kernel for m = 3, r = 1 against the hand-specialised `ader3_nb` (same map), both
+    through the run driver."""
+    from solver.schemes import ader_lin_nb
 
     sim = _sim(monkeypatch, load_scenario("thesis-8m").with_overrides(scheme="ader3", cells_per_span=30), "fast")
     s = sim.scheme
-    n, dt = 500, sim.dt_star
+    v0, w0 = s.v.copy(), s.w.copy()
+    dt, S0 = sim.dt_star, sim.statics.S0
     out = []
     for lin in (True, False):
-        v, w = s.v.copy(), s.w.copy()
-        cv, cw = (c.copy() for c in s._coefficients())
-        Ts, first = np.empty(n), np.full(s.v.shape[0] - 1, -1, dtype=np.int64)
-        args = (0, n, dt, s.ds_rows, s._rates(), sim.statics.S0, float(s.tension_spans), 1.0, s.v.shape[0])
+        s.v[:], s.w[:] = v0, w0
+        kernel = s.compiled(None, dt, S0)
         if lin:
-            res = ader_lin_nb.advance(v, w, cv, cw, 3, 1, sim.T0, *args, s._tabs(dt), Ts, first)
-        else:
-            res = ader3_nb.advance(v, w, cv, cw, stencil_matrices(3), sim.T0, *args, s._tabs(dt), Ts, first)
-        out.append((res, Ts, v, w))
+            state, (du, di) = ader_lin_nb.run_state(s.v, s.w, s.ds_rows, 3, 1)
+            _, ends, nodes, _, prm = kernel  # ader3_nb's: the common ADER prm first
+            kernel = (ader_lin_nb.run_step, ends, nodes, state, prm + (ader_lin_nb.tables(3, 1), 1, du, di))
+        Ts, _, status, _, batch = advance(sim, kernel, sim.T0, 0, 500)
+        out.append((status, Ts, s.v.copy(), s.w.copy(), batch.cable_xyz))
     (ra, *a), (rb, *b) = out
-    assert ra == rb == (n, 0)
+    assert ra == rb == 0
     for x, y in zip(a, b, strict=True):
         assert np.max(np.abs(x - y)) <= RTOL * np.max(np.abs(y))
 
@@ -207,10 +201,10 @@ def test_step_kernel_on_random_states(scheme):
 
 
 def test_generated_loops_up_to_date():
-    """The unrolled interior loops in ader_lin_nb.py are the text `generated_block` produces (regenerate with
-    `python -m solver.schemes.ader_lin_nb` after changing `tables` or `_source`)."""
+    """The unrolled interior loops in ader_lin_loops_nb.py are the text `generated_block` produces (regenerate
+    with `python -m solver.schemes.ader_lin_loops_nb` after changing `tables` or `_source`)."""
     from pathlib import Path
 
-    from solver.schemes import ader_lin_nb
+    from solver.schemes import ader_lin_loops_nb
 
-    assert ader_lin_nb.generated_block() in Path(ader_lin_nb.__file__).read_text()
+    assert ader_lin_loops_nb.generated_block() in Path(ader_lin_loops_nb.__file__).read_text()

@@ -124,20 +124,22 @@ def test_one_step_agrees_on_a_rough_state(monkeypatch, scheme):
         assert np.max(np.abs(a - b)) <= 1e-13 * max(1.0, np.max(np.abs(a)))
 
 
-@pytest.mark.parametrize("scheme", ["upwind", "ader3", "modal"])
+@pytest.mark.parametrize("scheme", ["upwind", "ader3", "ader3-eno", "ader2", "modal"])
 def test_compiled_loop_stops_on_instability_and_nan(monkeypatch, scheme):
+    """The run driver stops before a step above the stability limit and after a step that made T* non-finite,
+    for every kind of compiled step."""
+    from tests.fast_kernels import advance
+
     monkeypatch.setenv(kernels.ENV, "numba")
     sim = Simulation(load_scenario("thesis-8m").with_overrides(scheme=scheme, cells_per_span=20))
-    sch, dt = sim.scheme, sim.dt_star
-    Ts, first, status = sch.advance(sim.T0, 0, 5, dt, sim.statics.S0, 1e-6, 2)
+    sch, dt, S0 = sim.scheme, sim.dt_star, sim.statics.S0
+    Ts, first, status, _, _ = advance(sim, sch.compiled(None, dt, S0), sim.T0, 0, 5, limit=1e-6)
     assert status == 1 and Ts.size == 0 and first.tolist() == [-1]
-    Ts, _, status = sch.advance(sim.T0, 0, 4, dt, sim.statics.S0, sch.cfl_limit, 2)
+    Ts, _, status, _, _ = advance(sim, sch.compiled(None, dt, S0), sim.T0, 0, 4)
     assert status == 0 and Ts.size == 4 and np.all(np.isfinite(Ts))
     state = sch.z if scheme == "modal" else sch.w
     state[0, 3] = np.nan
-    if scheme.startswith("ader"):
-        sch._coef = None
-    Ts, _, status = sch.advance(float(Ts[-1]), 4, 6, dt, sim.statics.S0, sch.cfl_limit, 2)
+    Ts, _, status, _, _ = advance(sim, sch.compiled(None, dt, S0), float(Ts[-1]), 4, 6)
     assert status == 2 and Ts.size == 1 and np.isnan(Ts[-1])
 
 
