@@ -11,7 +11,9 @@ sink) and the run with the sink, each through `run_to_sinks` (frames) and, where
 them, `run_batches_to_sinks` (Simulation.batches()). The clock stops when every sink's `wait` has
 returned and the file is complete (RerunSink disconnects at `end`; the old worker process of
 GALLOP_ROOT=/work/ref closes it beside the run, which `wait` waits for). Wall and process CPU (all
-threads: Rerun encodes and writes on its own) over bare, per frame and against the budget.
+threads: Rerun encodes and writes on its own; the old worker's CPU is its own process's, not counted)
+and the CPU of the solver's thread over bare, per frame and against the budget. On a shared machine
+the wall is the figure others' load inflates (the bare run's own wall is then up to ~2x its CPU).
 """
 
 from __future__ import annotations
@@ -65,22 +67,22 @@ def sinks_of(kind: str, path: Path) -> list:
     return [RerunSink(rec)]
 
 
-def one(sc, kind: str, path: Path) -> tuple[float, float, int]:
-    """(wall [s], process CPU [s], frames) of one run, until the file is complete."""
+def one(sc, kind: str, path: Path) -> tuple[float, float, float, int]:
+    """(wall, process CPU, this thread's CPU [s], frames) of one run, until the file is complete."""
     path.unlink(missing_ok=True)
     sim = Simulation(sc)
     sinks = sinks_of(kind, path)
-    c0, t0 = time.process_time(), time.perf_counter()
+    c0, m0, t0 = time.process_time(), time.thread_time(), time.perf_counter()
     if kind.endswith("batches"):
         n = sum(len(b) for b in run_batches_to_sinks(sim.info(), sim.batches(), sinks, sim.stats))
     else:
         n = sum(1 for _ in run_to_sinks(sim.info(), sim.frames(), sinks, sim.stats))
     for s in sinks:
         s.wait()
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    wall, cpu, main = time.perf_counter() - t0, time.process_time() - c0, time.thread_time() - m0
     if sinks and not path.stat().st_size:
         raise SystemExit(f"{kind}: empty .rrd")
-    return wall, cpu, n
+    return wall, cpu, main, n
 
 
 def main() -> None:
@@ -92,14 +94,12 @@ def main() -> None:
     if worker is not None:
         worker.start_worker()
     print(f"checkout {os.environ.get('GALLOP_ROOT', 'this one')}, rerun-sdk {rr.__version__}, {a.repeat} repeats\n")
-    head = (
-        "case | frames | path | bare [ms] | over bare [ms] | us/frame | budget [ms] | within | CPU over [ms] | us/frame"
-    )
-    print(f"| {head} | .rrd [MB] |\n" + "|---" * 11 + "|")
+    head = "case | frames | path | bare [ms] | wall over bare [ms] | us/frame | budget [ms] | within"
+    print(f"| {head} | CPU over bare: process, solver's thread [ms] | .rrd [MB] |\n" + "|---" * 10 + "|")
     for case in a.cases.split(","):
         name, t_end = CASES[case]
         sc = load_scenario(name) if t_end is None else load_scenario(name).with_overrides(t_end_s=t_end)
-        runs: dict[str, list[tuple[float, float, int]]] = {k: [] for k in kinds}
+        runs: dict[str, list[tuple[float, float, float, int]]] = {k: [] for k in kinds}
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "run.rrd"
             for k in kinds:
@@ -110,14 +110,16 @@ def main() -> None:
             size = path.stat().st_size / 1e6
         for path_kind in ("", "-batches")[: len(kinds) // 2]:
             bare, sink = runs["bare" + path_kind], runs["rerun" + path_kind]
-            n = bare[0][2]
-            bw, sw = statistics.median(r[0] for r in bare), statistics.median(r[0] for r in sink)
-            bc, sc_ = statistics.median(r[1] for r in bare), statistics.median(r[1] for r in sink)
+            n = bare[0][3]
+
+            def over(j: int, bare=bare, sink=sink) -> float:
+                return (statistics.median(r[j] for r in sink) - statistics.median(r[j] for r in bare)) * 1e3
+
+            bw, wall = statistics.median(r[0] for r in bare) * 1e3, over(0)
             budget = BUDGET_US * n * 1e-3 + BUDGET_RUN_MS
-            over, cpu = (sw - bw) * 1e3, (sc_ - bc) * 1e3
             label = "batches" if path_kind else "frames"
-            row = f"| {case} | {n} | {label} | {bw * 1e3:.0f} | {over:.1f} | {over / n * 1e3:.1f} | {budget:.0f} "
-            print(row + f"| {'yes' if over <= budget else 'NO'} | {cpu:.1f} | {cpu / n * 1e3:.1f} | {size:.1f} |")
+            row = f"| {case} | {n} | {label} | {bw:.0f} | {wall:.1f} | {wall / n * 1e3:.1f} | {budget:.0f} "
+            print(row + f"| {'yes' if wall <= budget else 'NO'} | {over(1):.1f}, {over(2):.1f} | {size:.1f} |")
 
 
 if __name__ == "__main__":
