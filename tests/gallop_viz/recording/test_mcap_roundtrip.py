@@ -171,3 +171,23 @@ def test_format_1_recordings_with_json_scalars_are_still_read():
     assert rec.channels[fmt.TOPIC_SCALARS].schema == "gallop.Scalars.v1" and rec.complete
     frames = list(rec.frames())
     assert len(frames) == len(rec.scalars) == 1001 and frames[-1].tension_N == rec.tension_N[-1] > 0
+
+
+def test_format_2_recordings_of_the_former_writer_are_still_read(capsys):
+    """data/ref-format2.mcap: written by gallop's former hand-written MCAP writer (main at ae98ed6) for
+    thesis-asym, 1 s, 16 cells a span, geometry every 3rd frame. Read as it was, its frames are those of a
+    run of the scenario it holds (the goldens' tolerance: 1e-8 of the peak tension, 1e-6 m)."""
+    path = Path(__file__).resolve().parent / "data" / "ref-format2.mcap"
+    rec = open_recording(path)
+    assert rec.format_version == 2 and rec.complete and rec.channels[fmt.TOPIC_SCALARS].schema == "gallop.v2.Scalars"
+    frames = list(rec.frames())
+    assert len(frames) == len(rec.scalars) == rec.channels[fmt.TOPIC_SCALARS].messages > 30
+    assert len(rec.geometry_times_ns) == len(range(0, len(frames), 3)) + ((len(frames) - 1) % 3 != 0)
+    sc = parse_scenario(tomllib.loads(rec.scenario_toml), "thesis-asym", "recording")
+    again = list(Simulation(sc).frames())
+    T = np.array([f.tension_N for f in again])
+    assert len(again) == len(frames) and np.abs(rec.tension_N - T).max() <= 1e-8 * T.max()
+    for k, f in enumerate(frames):  # the held shape is that of the last geometry frame
+        assert np.abs(f.cable_xyz - again[k - k % 3 if k < len(frames) - 1 else k].cable_xyz).max() <= 1e-6
+    assert main(["info", str(path)]) == 0
+    assert "gallop-mcap format 2" in capsys.readouterr().out
