@@ -192,6 +192,8 @@ class McapSink(Sink):
     def write_batch(self, batch: FrameBatch) -> None:
         """The batch's frames in order (its numbers taken as rows at once). Stops at a non-finite
         frame: the frames before it are written."""
+        if not len(batch):
+            return
         ok = _finite_rows(batch)
         good = len(batch) if ok.all() else int(np.argmin(ok))
         rows = batch.scalars[:good].tolist()

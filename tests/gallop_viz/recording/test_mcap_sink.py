@@ -65,7 +65,8 @@ def write(path, sim, frames, batch=None, **kw):
             raise
         sink.end(sim.stats)
     else:
-        batches = (FrameBatch.of_frames(frames[i : i + batch]) for i in range(0, len(frames), batch))
+        batches = [FrameBatch.of_frames(frames[i : i + batch]) for i in range(0, len(frames), batch)]
+        batches.insert(1, batches[0].slice(0, 0))  # an empty batch writes nothing
         for _ in run_batches_to_sinks(sim.info(), batches, [sink], sim.stats):
             pass
     return sink
