@@ -1,7 +1,6 @@
 """`gallop run` and `gallop scenarios` as a user calls them."""
 
 import csv
-import importlib.util
 import io
 import subprocess
 import sys
@@ -80,17 +79,14 @@ def test_every_command_is_listed_with_its_own_help():
     assert all(name in listing for name in COMMANDS)
 
 
-#: What a help text or a listing must not load (numba imports the bare `scipy` package itself).
-HEAVY = (
-    *("scipy.interpolate", "scipy.integrate", "scipy.fft", "scipy.optimize", "scipy.special"),
-    *("rerun", "viser", "dask", "distributed", "matplotlib", "mcap", "foxglove", "pyarrow", "tqdm"),
-)
+#: What a help text or a listing must not load.
+HEAVY = ("numba", "scipy", "rerun", "viser", "dask", "distributed", "matplotlib", "mcap", "foxglove", "pyarrow", "tqdm")
 
 
 @pytest.mark.parametrize("argv", [["--help"], ["scenarios"], ["compare", "--help"], ["sweep", "--help"]])
 def test_help_and_scenarios_import_nothing_heavy(argv):
-    """In a fresh process: no numerics, viewer or recording library is loaded by these commands (numba
-    only through `solver/nb_cache.py`, which `import solver` runs while it exists)."""
+    """In a fresh process: no numerics (numba, scipy's solvers), viewer or recording library is loaded by
+    these commands."""
     code = (
         "import sys; from gallop_viz.cli.main import main\n"
         f"try:\n    main({argv!r})\nexcept SystemExit:\n    pass\n"
@@ -100,8 +96,6 @@ def test_help_and_scenarios_import_nothing_heavy(argv):
     loaded = out.split("\n")[-2].split()
     heavy = [m for m in loaded if any(m == h or m.startswith(h + ".") for h in HEAVY)]
     assert not heavy, heavy
-    if importlib.util.find_spec("solver.nb_cache") is None:
-        assert "numba" not in loaded
 
 
 def test_compile_notice_speaks_only_when_the_first_batch_is_slow():
