@@ -121,22 +121,24 @@ class GeometryMessage:
             line.color.r, line.color.g, line.color.b, line.color.a = rgba
             for _ in range(n):
                 line.points.add()
-        self._points = [list(e.lines[0].points) for e in self.msg.entities]
+        self._points = [p for e in self.msg.entities for p in e.lines[0].points]  # the spans', the strings'
         self._y_set = False  # some point has y != 0 (the in-plane lines of a 2-D run leave y unset)
 
     def encode(self, t_s: float, cable: np.ndarray, pivots: np.ndarray, ends: np.ndarray) -> bytes:
         ns = fmt.t_ns(t_s)
         for entity in self.msg.entities:
             entity.timestamp.seconds, entity.timestamp.nanos = divmod(ns, 1_000_000_000)
-        lines = [*cable.tolist(), [p for pair in zip(pivots.tolist(), ends.tolist(), strict=True) for p in pair]]
-        y_now = bool(cable[..., 1].any() or pivots[:, 1].any() or ends[:, 1].any())
+        strings = np.stack([pivots, ends], axis=1).reshape(-1, 3)  # each string's pivot, then its lower end
+        xyz = np.concatenate([cable.reshape(-1, 3), strings])
+        y_now = bool(xyz[:, 1].any())
         if y_now or self._y_set:
-            for points, xyz in zip(self._points, lines, strict=False):
-                for p, (x, y, z) in zip(points, xyz, strict=True):
-                    p.x, p.y, p.z = x, y, z
+            for p, x, y, z in zip(self._points, *xyz.T.tolist(), strict=True):
+                p.x = x
+                p.y = y
+                p.z = z
         else:  # y = 0 everywhere, and already 0 in the message
-            for points, xyz in zip(self._points, lines, strict=False):
-                for p, (x, _, z) in zip(points, xyz, strict=True):
-                    p.x, p.z = x, z
+            for p, x, z in zip(self._points, *xyz[:, ::2].T.tolist(), strict=True):
+                p.x = x
+                p.z = z
         self._y_set = y_now
         return self.msg.SerializeToString()
