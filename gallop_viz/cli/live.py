@@ -319,7 +319,10 @@ def _open_rerun(session: LiveSession, args, rrd_path: Path | None, every: int, l
         sinks.append(server)
         session._closers.append(rec.disconnect)
         close_on_end = False
-    rec.set_sinks(*sinks)
+    try:
+        rec.set_sinks(*sinks)
+    except RuntimeError as exc:  # the file could not be created (Rerun says why)
+        raise InputError(f"--rrd {rrd_path}: {str(exc).splitlines()[0]}") from None
     sink = RerunSink(rec, every=every, close_on_end=close_on_end)
     session.sinks.append(sink)
     if rrd_path is not None:

@@ -58,6 +58,7 @@ def test_rrd_and_csv_hold_the_same_frames(tmp_path):
     "args, words",
     [
         (["--rrd", "/no/such/folder/x.rrd"], "folder /no/such/folder does not exist"),
+        (["--rrd", "/proc/x.rrd"], "--rrd /proc/x.rrd: Failed to create file"),
         (["--speed", "0"], "--speed must be a number > 0"),
         (["--speed", "fast"], "--speed must be a number > 0"),
         (["--rerun-every", "0"], "--rerun-every must be an integer >= 1"),
