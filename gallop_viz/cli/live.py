@@ -322,7 +322,8 @@ def _open_rerun(session: LiveSession, args, rrd_path: Path | None, every: int, l
     try:
         rec.set_sinks(*sinks)
     except RuntimeError as exc:  # the file could not be created (Rerun says why)
-        raise InputError(f"--rrd {rrd_path}: {str(exc).splitlines()[0]}") from None
+        what = f"--rrd {rrd_path}" if rrd_path is not None else "--viewer rerun"
+        raise InputError(f"{what}: {str(exc).splitlines()[0]}") from None
     sink = RerunSink(rec, every=every, close_on_end=close_on_end)
     session.sinks.append(sink)
     if rrd_path is not None:
