@@ -27,9 +27,14 @@ exact integrals of the degree-2 polynomials (the m Gauss points of `ader_nb` are
     int w^2 = ds ww,  T' = (1/Lambda) sum A1,  T'' = (1/Lambda) sum (T+ A2 + A3) / ds
 
 (Leibniz rule on the tension law with W1 = V0_s, W2 = T+ W0_ss; ds cancels in T'). Same results as
-`ader_nb.step_into` / `ader_nb.advance` to round-off (`tests/test_ader_fast.py`): only the order of the
+`ader_nb.step_into` / `ader_nb.run_step` to round-off (`tests/solver/schemes/test_ader_fast.py`): only the order of the
 sums differs. ds is one value per row (spans of different lengths), Lambda a float.
-"""
+
+Kept for its measured gain (cell-updates/s in the solver, this machine, main before the redesign): 20-22x the
+general `ader_nb` kernel (bench/kernels_bench.py --ader-all: 7.5e6 -> 1.48e8 at 2 x 100, 7.7e6 -> 1.7e8 at
+100 x 100), and 1.6-2.4x `ader_lin_nb` run for m = 3 with generated loops (1.54e8 / 6.56e7 at 2 x 100,
+2.12e8 / 1.07e8 at 100 x 100, 2.73e8 / 1.68e8 at 2 x 1000), the only kernel that meets the 1e8 floor
+at 2 x 100."""
 
 from __future__ import annotations
 

@@ -21,19 +21,16 @@ way `ader3_nb` rewrites the unforced step:
   their part of the next velocities; the second pass stores each cell's S^(0), S^(1), d/dx S^(0) at the
   faces and the T'' term, the third the space-time average and the power and loss sums. Then T^(2), the
   linear face fluxes plus the source's flux terms, the update. The work arrays are views of one buffer
-  allocated per `advance` call (`step_scratch`); a view per cell inside the loops would cost reference
+  allocated once a run (`step_scratch`); a view per cell inside the loops would cost reference
   counting, so they index plainly.
 
-The aerodynamic force (`_forces`) is `forcing_nb._force`'s arithmetic but for |V_r| = sqrt(V_ry^2 +
-V_rz^2) instead of hypot and `atan2` (Cephes' atan, branch-free, so the angle loop vectorises) instead of
-libm's: both the same to an ulp or two (tested), so the forces agree to ~1e-16 of their size; a table's
-pieces are evaluated piece by piece at all points and selected (vectorises; the same piece as the search
-per point). Results agree with
-`ader_source_nb.advance_ader` (PREDICTOR) and the numpy `Ader.step_forced` to round-off, ~1e-14 relative
-over hundreds of steps (tests/test_ader3_forced_fast.py). Rows: 2N (N vertical, then N across-line), one
-cell size and boundary rate per row, Lambda (n_tension) a float. Measured (bench/sweep_bench.py --step):
-4.5x the general kernel's step at 2 spans x 40 cells with the force evaluations (2,160 per step) at ~17 ns
-each, two thirds of the step; ~8 ns each since the pieces are selected (bench/forces_bench.py).
+The aerodynamic force is `physics_nb.forces` (the one compiled force, which every kernel calls). Results
+agree with `ader_source_nb.run_step` (PREDICTOR) and the numpy `Ader.step_forced` to round-off, ~1e-14
+relative over hundreds of steps (tests/solver/schemes/test_ader3_forced_fast.py). Rows: 2N (N vertical, then
+N across-line), one cell size and boundary rate per row, Lambda (n_tension) a float.
+
+Kept for its measured gain (bench/sweep_bench.py --step, gallop-thesis-10ms at 2 spans x 40 cells, main before
+the redesign): 50.7 us a step against 422.7 us for the general `ader_source_nb` step, 8.3x.
 """
 
 from __future__ import annotations

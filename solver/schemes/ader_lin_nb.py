@@ -28,11 +28,14 @@ law, `ader_core.predictor`), and those come from a few sums over the cells of th
 4. Per row: the n - m interior faces by those weights (one vectorised loop), the end faces, the boundary
    data v = rate (t* + tau), the update u -= dt/ds (F_{c+1} - F_c).
 
-Same results as `ader_nb.step_into` / `ader_nb.advance` to round-off (`tests/test_ader_lin.py`): only the
+Same results as `ader_nb.step_into` / `ader_nb.run_step` to round-off (tests/solver/schemes/test_ader_lin.py): only the
 order of sums (and exact moments instead of Gauss quadrature in the tension integrals) differ. ds is one
 value per row (spans of different lengths), Lambda a float. The vectorised interior loops are generated for
 m = 2, 4, 5 (`ader_lin_loops_nb.GENERATED`); any other m runs the same maps with loops over the stencil (slower).
-"""
+
+Kept for its measured gain over the general `ader_nb` kernel (bench/kernels_bench.py --ader-all, cell-updates/s
+at 2 x 100 and 100 x 100 cells, main before the redesign): ader2 6.7x / 8.8x, ader2-r0 7.4x / 11.6x, ader4
+10.7x / 17.3x, ader4-r2 6.3x / 17.1x, ader5 11.2x / 17.6x."""
 
 from __future__ import annotations
 

@@ -1,7 +1,8 @@
 """Compiled (numba) kernels of the ADER schemes (`ader.py`, `ader_core.py`, `reconstruct.py`; thesis
 section 4.3): reconstruction (fixed stencil or ENO, eq 4.35), the Cauchy-Kovalevskaya predictor with the
 tension law's time derivatives (MODEL.md section 5), Godunov fluxes at the Gauss times, characteristic
-span ends (eqs 4.46-4.62), the tension integral, and a driver that runs many steps in one call.
+span ends (eqs 4.46-4.62; fluxes and span ends from `solver.model.physics_nb`), the tension integral, and the
+functions the run driver takes (`run_step`, and `run_ends`, `run_nodes` for every ADER kernel).
 
 Arrays: averages (rows, n); coefficients (rows, n, m) in the local coordinate x in [-1/2, 1/2];
 predictor terms (m, rows, n, m) with the time-derivative order first. Tables that numpy computes

@@ -1,19 +1,17 @@
-"""Compiled (numba) run loops of forced runs (wind and damping; `solver.model.forcing`): many steps in one call.
+"""Compiled (numba) forced ADER step (wind and damping; `solver.model.forcing`) for any stencil, and its
+`run_step` for the run driver (`solver.run.compiled_loop.run`).
 
-- ADER with the sources in the space-time predictor (`ader_source.SourcePredictor` inside
-  `ader_core.step`): m Picard passes of the Cauchy-Kovalevskaya predictor with the source's time
-  derivatives fitted at the m x m space-time Gauss points, then the finite-volume update with the
-  space-time Gauss average of the source (`advance_predictor`).
-- ADER and upwind with Strang splitting (`Forcing.kick`: half a source step by RK4 at the scheme's
-  source points, the transport step, half a source step; `advance_strang_ader`, `advance_strang_upwind`).
+- Sources in the space-time predictor (`ader_source.SourcePredictor` inside `ader_core.step`): m Picard
+  passes of the Cauchy-Kovalevskaya predictor with the source's time derivatives fitted at the m x m
+  space-time Gauss points, then the finite-volume update with the space-time Gauss average of the source.
+- Strang splitting (`Forcing.kick`: half a source step by RK4 at the scheme's source points, the transport
+  step, half a source step; `_ader_kick`).
 
-Each loop also runs the tension law T* = S0 + (1/(2 Lambda)) sum int w^2, the stability check before a
-step, the support pulls and the work and damping-loss accumulators, with the status codes of
-`upwind_nb.advance`. Cell sizes come per row (`ds`, shape (rows,)) and Lambda (`n_tension`) as a float.
-The arithmetic follows the numpy code operation by operation (no fastmath); only the order of some
-sums differs, so results agree with the per-step loop to round-off (tests/test_forced_compiled.py).
-
-Aerodynamics and the RK4 source step: `solver.model.forcing_nb` (`_force`, `kick`).
+The step returns the tension law's T* = S0 + (1/(2 Lambda)) sum int w^2 of the new state and the work and
+damping loss of the step. Cell sizes come per row (`ds`, shape (rows,)) and Lambda (`n_tension`) as a float.
+The arithmetic follows the numpy code operation by operation (no fastmath); only the order of some sums
+differs, so results agree with the per-step loop to round-off (tests/solver/run/test_forced_compiled.py).
+The force: `solver.model.physics_nb.forces`; the RK4 source step: `solver.model.forcing_nb.kick`.
 Arrays: ADER averages (rows, n), coefficients (rows, n, m), predictor terms (m, rows, n, m) with the
 time-derivative order first, source values (rows, n, q, j) at space point q and time point j.
 """

@@ -71,7 +71,9 @@ class Upwind(CableScheme):
     def compiled(self, forcing, dt_star: float, S0: float) -> tuple | None:
         """`upwind_nb.run_step` (free) or `run_step_forced` (Strang splitting; see `base.CableScheme.compiled`)."""
         nb = self._nb if self.kernels == "numba" else None
-        state = (self.v, self.w, np.empty_like(self.v), np.empty_like(self.w), self._w2) if nb else ()
+        cur = np.zeros(1, dtype=np.int64)  # which pair holds the state (`upwind_nb.run_step`)
+        state = (self.v, self.w, np.empty_like(self.v), np.empty_like(self.w), self._w2, cur) if nb else ()
+        self._run_state = state
         prm = (self.ds_rows, self._rates(), self.c_reg, S0, float(self.tension_spans)) if nb else ()
         if forcing is None:
             return (nb.run_step, nb.run_ends, nb.run_nodes, state, prm) if self._own(Upwind, "step") else None
@@ -82,6 +84,13 @@ class Upwind(CableScheme):
         wp[:, [0, -1]] *= 0.5
         state += (np.empty((rows, n1)), wp, np.empty((12, N, n1)), np.empty(rows))
         return nb.run_step_forced, nb.run_ends, nb.run_nodes, state, prm + (N, *forcing._nb_args)
+
+    def after_run(self, t_star: float) -> None:
+        """The state into (v, w) if the driver's steps left it in the other pair."""
+        state = self.__dict__.get("_run_state")
+        if state and state[5][0] == 1:
+            self.v[:], self.w[:] = state[2], state[3]
+            state[5][0] = 0
 
     def nodes(self) -> tuple[np.ndarray, np.ndarray]:
         return self.v, self.w

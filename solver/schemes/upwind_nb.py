@@ -76,16 +76,25 @@ def step_into(v, w, vo, wo, T, t_star, dt, ds, rate, c_reg):  # pragma: no cover
         voi[n1 - 1] = vb_new
 
 
-# -- the run driver's functions: state (v, w, vo, wo, buf), prm (ds, rate, c_reg, S0, Lambda) -----------------
+# -- the run driver's functions: state (v, w, vo, wo, buf, cur), prm (ds, rate, c_reg, S0, Lambda) --------------
+# The steps alternate between (v, w) and (vo, wo) (no copy a step); cur[0] says which pair holds the state
+# (0: v, w), and `Upwind.after_run` moves it back into (v, w).
+@njit(cache=True, inline="always")
+def _pair(state):  # pragma: no cover - compiled
+    """(v, w) of the current state, (v, w) of the other pair."""
+    if state[5][0] == 0:
+        return state[0], state[1], state[2], state[3]
+    return state[2], state[3], state[0], state[1]
+
+
 @njit(cache=True)
 def run_step(state, prm, T, t, dt):  # pragma: no cover - compiled
     """One step and the tension law of the new state: (T*, 0, 0)."""
-    v, w, vo, wo, buf = state[:5]
     ds, rate, c_reg, S0, Lam = prm[:5]
+    v, w, vo, wo = _pair(state)
     step_into(v, w, vo, wo, T, t, dt, ds, rate, c_reg)
-    v[:] = vo
-    w[:] = wo
-    return tension(S0, w2_per_span(w, ds, buf).sum(), Lam), 0.0, 0.0
+    state[5][0] = 1 - state[5][0]
+    return tension(S0, w2_per_span(wo, ds, state[4]).sum(), Lam), 0.0, 0.0
 
 
 @njit(cache=True)
@@ -93,15 +102,16 @@ def run_step_forced(state, prm, T, t, dt):  # pragma: no cover - compiled
     """A forced step by Strang splitting (`Forcing.kick` at the nodes with trapezoid weights, the step,
     `Forcing.kick`; the span ends keep v = vb); state + (dv, wp, ks, b), prm + (N, aero, aprm).
     Returns (T*, work, loss) of the step."""
-    v, w, vo, wo, buf, dv, wp, ks, b = state
-    ds, rate, c_reg, S0, Lam, N, aero, aprm = prm
-    rows, n1 = v.shape
+    dv, wp, ks, b = state[6:]
+    rate, N, aero, aprm = prm[1], prm[5], prm[6], prm[7]
+    rows, n1 = dv.shape
     work = 0.0
     loss = 0.0
     Tn = T
     for half in range(2):
         if half == 1:
             Tn = run_step(state, prm, T, t, dt)[0]  # the kicks change v only: Tn is the new state's T*
+        v = _pair(state)[0]
         for r in range(rows):
             b[r] = rate[r] * (t + half * dt)
         wk, ls = kick(v, wp, b, N, 0.5 * dt, aero, aprm, dv, ks)
@@ -116,7 +126,7 @@ def run_step_forced(state, prm, T, t, dt):  # pragma: no cover - compiled
 @njit(cache=True)
 def run_ends(state, prm, w0, w1):  # pragma: no cover - compiled
     """w at s = 0 and s = 1 of every row."""
-    w = state[1]
+    w = _pair(state)[1]
     for i in range(w.shape[0]):
         w0[i] = w[i, 0]
         w1[i] = w[i, w.shape[1] - 1]
@@ -125,5 +135,6 @@ def run_ends(state, prm, w0, w1):  # pragma: no cover - compiled
 @njit(cache=True)
 def run_nodes(state, prm, t, vn, wn):  # pragma: no cover - compiled
     """(v, w) at the nodes: the state itself."""
-    vn[:] = state[0]
-    wn[:] = state[1]
+    v, w = _pair(state)[:2]
+    vn[:] = v
+    wn[:] = w
