@@ -74,41 +74,7 @@ CSV_COLUMNS = (
 )
 
 
-def frame_row(f: Frame, first: Frame | None = None) -> list[str]:
-    """One CSV row. energy_balance_J = E - E0 - W_in + D_loss (work of the wind, damping loss since
-    the `first` frame; the balance's residual, i.e. the scheme's error), E0 from `first` (default f)."""
-    first = f if first is None else first
-    work = float(getattr(f, "work_in_J", 0.0))
-    loss = float(getattr(f, "damping_loss_J", 0.0))
-    balance = f.energy_J - first.energy_J - (work - getattr(first, "work_in_J", 0.0))
-    balance += loss - getattr(first, "damping_loss_J", 0.0)
-    y = f.cable_xyz[..., 1]
-    z = f.cable_xyz[..., 2]
-    swing = float(np.max(np.abs(f.string_swing_deg))) if f.string_swing_deg.size else 0.0
-    pull = float(np.min(f.support_pull_N)) if f.support_pull_N.size else math.nan
-    return [
-        f"{f.t_s:.9g}",
-        f"{f.t_star:.9g}",
-        str(f.step),
-        f"{f.tension_N:.9g}",
-        f"{f.tension_star:.12g}",
-        f"{f.energy_J:.12g}",
-        f"{f.energy_star:.12g}",
-        str(int(f.slack)),
-        f"{float(z.min()):.6g}",
-        f"{float(z.max()):.6g}",
-        f"{swing:.6g}",
-        f"{pull:.6g}",
-        f"{f.y_drift_star:.3g}",
-        f"{float(y.min()):.6g}",
-        f"{float(y.max()):.6g}",
-        f"{work:.12g}",
-        f"{loss:.12g}",
-        f"{balance:.6g}",
-    ]
-
-
-#: frame_row's formats, in CSV_COLUMNS order (filled by `frame_lines`).
+#: A CSV row's formats, in CSV_COLUMNS order (filled by `batch_lines`).
 _ROW = "%.9g,%.9g,%d,%.9g,%.12g,%.12g,%.12g,%d,%.6g,%.6g,%.6g,%.6g,%.3g,%.6g,%.6g,%.12g,%.12g,%.6g"
 
 
@@ -160,9 +126,10 @@ def _row_fields(batch: FrameBatch) -> list[np.ndarray | None]:
 
 
 def batch_lines(batch: FrameBatch, first: Frame | None = None) -> list[str]:
-    """`",".join(frame_row(f, first))` for each frame of the batch (the same text): the numbers of all
-    its frames taken at once from its arrays, one formatting per row. `first`: the run's first frame
-    (for energy_balance_J; default the batch's first)."""
+    """The CSV rows (CSV_COLUMNS, then each section's tension) of the frames of a batch: the numbers of
+    all its frames taken at once from its arrays, one formatting per row. energy_balance_J = E - E0 -
+    W_in + D_loss (the work of the wind and the damping loss since the run's `first` frame, default the
+    batch's first: the balance's residual, i.e. the scheme's error)."""
     b = len(batch)
     if not b:
         return []
@@ -195,20 +162,6 @@ def batch_lines(batch: FrameBatch, first: Frame | None = None) -> list[str]:
         tail = np.asarray(batch.section_tension_N, dtype=float).tolist()
         lines = [line + "".join(f",{x:.9g}" for x in row) for line, row in zip(lines, tail, strict=True)]
     return lines
-
-
-def frame_lines(frames: list[Frame], first: Frame | None = None) -> list[str]:
-    """`batch_lines` of a list of frames (without the section columns)."""
-    if not frames:
-        return []
-    first = frames[0] if first is None else first
-    batch = FrameBatch.of_frames(frames)
-    return batch_lines(dataclasses.replace(batch, section_tension_N=None, section_tension_star=None), first)
-
-
-def frame_rows(frames: list[Frame], first: Frame | None = None) -> list[list[str]]:
-    """`[frame_row(f, first) for f in frames]` (`frame_lines` split into fields)."""
-    return [line.split(",") for line in frame_lines(frames, first)]
 
 
 class CsvSink(Sink):

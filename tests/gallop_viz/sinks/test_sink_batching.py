@@ -6,13 +6,14 @@ tests/gallop_viz/rerun/test_rerun_batches.py.)"""
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
 
 from gallop_viz.analysis.galloping import TINY_M
 from gallop_viz.analysis.trails import Trails
-from gallop_viz.sinks.base import CsvSink, frame_row, frame_rows, run_batches_to_sinks, run_to_sinks
+from gallop_viz.sinks.base import CsvSink, batch_lines, run_batches_to_sinks, run_to_sinks
 from solver import Simulation, load_scenario
 from solver.run.batch import FrameBatch
 from tests.gallop_viz.analysis.test_galloping import base_info, synthetic_frames, wind_info  # noqa: F401 (fixture)
@@ -38,6 +39,44 @@ def wind_run():
 
 
 # -- CSV ----------------------------------------------------------------------------------------
+def frame_row(f, first=None) -> list[str]:
+    """One CSV row, frame by frame in Python floats (the reference of `batch_lines`): energy_balance_J =
+    E - E0 - W_in + D_loss since the `first` frame (default f)."""
+    first = f if first is None else first
+    work = float(getattr(f, "work_in_J", 0.0))
+    loss = float(getattr(f, "damping_loss_J", 0.0))
+    balance = f.energy_J - first.energy_J - (work - getattr(first, "work_in_J", 0.0))
+    balance += loss - getattr(first, "damping_loss_J", 0.0)
+    y = f.cable_xyz[..., 1]
+    z = f.cable_xyz[..., 2]
+    swing = float(np.max(np.abs(f.string_swing_deg))) if f.string_swing_deg.size else 0.0
+    pull = float(np.min(f.support_pull_N)) if f.support_pull_N.size else math.nan
+    return [
+        f"{f.t_s:.9g}",
+        f"{f.t_star:.9g}",
+        str(f.step),
+        f"{f.tension_N:.9g}",
+        f"{f.tension_star:.12g}",
+        f"{f.energy_J:.12g}",
+        f"{f.energy_star:.12g}",
+        str(int(f.slack)),
+        f"{float(z.min()):.6g}",
+        f"{float(z.max()):.6g}",
+        f"{swing:.6g}",
+        f"{pull:.6g}",
+        f"{f.y_drift_star:.3g}",
+        f"{float(y.min()):.6g}",
+        f"{float(y.max()):.6g}",
+        f"{work:.12g}",
+        f"{loss:.12g}",
+        f"{balance:.6g}",
+    ]
+
+
+def frame_rows(frames, first=None) -> list[list[str]]:
+    return [ln.split(",") for ln in batch_lines(FrameBatch.of_frames(frames), first)] if frames else []
+
+
 @pytest.mark.parametrize("which", ["plane_run", "wind_run"])
 def test_csv_rows_in_batches_equal_row_by_row(which, request, tmp_path):
     sim, frames = request.getfixturevalue(which)
