@@ -30,7 +30,6 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from solver.errors import InputError
 
@@ -49,8 +48,10 @@ class AeroSet:
     alpha_ref_rad: float = 0.0  # polynomial expansion point
 
     @cached_property
-    def _splines(self) -> dict[str, CubicSpline]:
+    def _splines(self) -> dict:
         a = np.asarray(self.alpha_rad)
+        from scipy.interpolate import CubicSpline  # here: a run without a table set needs no scipy
+
         return {k: CubicSpline(a, np.asarray(v), bc_type="not-a-knot") for k, v in (("cl", self.cl), ("cd", self.cd))}
 
     def _curve(self, key: str, alpha: np.ndarray, der: int) -> np.ndarray:
