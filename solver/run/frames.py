@@ -9,8 +9,7 @@ Scaled quantities are carried alongside with a `_star` suffix.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -118,49 +117,14 @@ class Frame:
     #: and T* (its own scales); tension_N above is then the largest of them. None for one section.
     section_tension_N: np.ndarray | None = None
     section_tension_star: np.ndarray | None = None
-    #: (block, row) when the arrays above are row `row` of a FrameBlock (frames of the compiled
-    #: path); consumers of many frames take the block's rows at once (`stacked`). Set by the solver
-    #: after construction (`in_block`); not an init field, so `dataclasses.replace` (which may swap
-    #: an array) gives a frame without it.
-    block_row: tuple[FrameBlock, int] | None = field(default=None, init=False, compare=False, repr=False)
-
-    def in_block(self, block: FrameBlock, row: int) -> Frame:
-        """This frame, marked as holding views of `block`'s row `row` (the solver's frames only)."""
-        object.__setattr__(self, "block_row", (block, row))
-        return self
-
-    @staticmethod
-    def of_row(block: FrameBlock, row: int) -> Frame:
-        """The Frame of block row `row`: its numbers are the row's `scalars` (SCALARS, written by
-        `frame_nb.frame_arrays`), its arrays views of the row."""
-        step, slack, t_s, t_star, T_N, T, E_J, E, drift, work_J, loss_J = block.scalars[row].tolist()
-        return Frame(
-            int(step),
-            t_s,
-            t_star,
-            T_N,
-            T,
-            E_J,
-            E,
-            slack != 0.0,
-            block.cable_xyz[row],
-            block.string_pivot_xyz[row],
-            block.string_end_xyz[row],
-            block.string_swing_deg[row],
-            block.support_pull_N[row],
-            drift,
-            work_J,
-            loss_J,
-        ).in_block(block, row)
-
     @property
     def scalars(self) -> np.ndarray:
         """(11,) float64: the frame's numbers in SCALARS order (step and slack as 0/1 too), what a
-        FrameBlock's `scalars` row holds."""
+        FrameBatch's `scalars` row holds."""
         return np.array([getattr(self, name) for name in SCALARS], dtype=float)
 
 
-#: The numbers of a frame in a FrameBlock's `scalars` row, in this order (steps < 2**53 are exact).
+#: The numbers of a frame in a FrameBatch's `scalars` row, in this order (steps < 2**53 are exact).
 SCALARS = (
     "step",
     "slack",
@@ -176,98 +140,8 @@ SCALARS = (
 )
 
 
-#: The per-frame arrays a FrameBlock holds, by Frame field name.
+#: The per-frame arrays a FrameBatch holds, by Frame field name.
 BLOCK_FIELDS = ("cable_xyz", "string_pivot_xyz", "string_end_xyz", "string_swing_deg", "support_pull_N")
-
-
-@dataclass(frozen=True, eq=False)
-class FrameBlock:
-    """The arrays of `rows` consecutive frames of one run, one row each (the solver fills row j and
-    hands out Frames whose arrays are views of it): cable_xyz (R, N, M + 1, 3), string_pivot_xyz and
-    string_end_xyz (R, K, 3), string_swing_deg and support_pull_N (R, K); scalars (R, 11) the frames'
-    numbers (SCALARS), from which their Frames were built, so sinks take a batch's numbers as rows too."""
-
-    cable_xyz: np.ndarray
-    string_pivot_xyz: np.ndarray
-    string_end_xyz: np.ndarray
-    string_swing_deg: np.ndarray
-    support_pull_N: np.ndarray
-    scalars: np.ndarray
-
-    @staticmethod
-    def empty(rows: int, n_spans: int, n_points: int, n_strings: int) -> FrameBlock:
-        return FrameBlock(
-            np.empty((rows, n_spans, n_points, 3)),
-            np.empty((rows, n_strings, 3)),
-            np.empty((rows, n_strings, 3)),
-            np.empty((rows, n_strings)),
-            np.empty((rows, n_strings)),
-            np.empty((rows, len(SCALARS))),
-        )
-
-    @property
-    def rows(self) -> int:
-        return self.cable_xyz.shape[0]
-
-    def row_address(self, name: str) -> tuple[int, int] | None:
-        """(address of row 0, bytes per row) of field `name`, for readers of raw memory (the Rerun
-        worker process), who read rows r0 .. r0 + n - 1 as one byte range; None unless the
-        field is float64 in C order. Looked up once a block (its arrays never move)."""
-        known = self.__dict__.setdefault("_row_addresses", {})
-        if name not in known:
-            a = getattr(self, name)
-            ok = a.dtype == np.float64 and a.flags.c_contiguous
-            known[name] = (a.__array_interface__["data"][0], a.strides[0]) if ok else None
-        return known[name]
-
-
-def stacked(frames: Sequence[Frame], name: str) -> np.ndarray:
-    """`np.stack([getattr(f, name) for f in frames])`, as a view of the frames' FrameBlock rows when
-    they are consecutive rows of blocks (no copy for one block, one concatenation across blocks)."""
-    return stacked_fields(frames, (name,))[0]
-
-
-def stacked_fields(frames: Sequence[Frame], names: Sequence[str]) -> tuple[np.ndarray, ...]:
-    """`stacked(frames, name)` for each of names: views of the block rows of runs of frames that are
-    consecutive rows of one block (one concatenation across blocks), else copies.
-
-    The frames are cut into such runs by list comparisons at C speed. A frame's `block_row` is set by
-    the solver only, with its arrays the block's rows, and `dataclasses.replace` drops it, so the
-    rows are the frames' arrays; a frame without one makes the whole batch a plain stack."""
-    runs = block_runs(frames)
-    if not runs:
-        return _plain_stacks(frames, names)
-    if len(runs) == 1:
-        block, r0, n = runs[0]
-        return tuple(getattr(block, name)[r0 : r0 + n] for name in names)
-    return tuple(np.concatenate([getattr(block, name)[r0 : r0 + n] for block, r0, n in runs]) for name in names)
-
-
-def _plain_stacks(frames: Sequence[Frame], names: Sequence[str]) -> tuple[np.ndarray, ...]:
-    return tuple(np.stack([getattr(f, name) for f in frames]) for name in names)
-
-
-def block_runs(frames: Sequence[Frame]) -> list[tuple[FrameBlock, int, int]]:
-    """(block, first row, rows) of each run of the frames that are consecutive rows of one block, in
-    order; [] when a frame is not a block's row (or there are none)."""
-    return row_runs([f.block_row for f in frames])
-
-
-def row_runs(rows: Sequence[tuple[FrameBlock, int] | None]) -> list[tuple[FrameBlock, int, int]]:
-    """`block_runs` of frames given by their `block_row`s (a consumer may keep those and let the
-    frames go)."""
-    if not rows or None in rows:
-        return []
-    runs, j = [], 0
-    while j < len(rows):
-        block, r0 = rows[j]
-        n = min(len(rows) - j, block.rows - r0)
-        expect = list(zip([block] * n, range(r0, r0 + n), strict=True))
-        if rows[j : j + n] != expect:  # blocks compare by identity (eq=False); cut at the first odd row
-            n = next(i for i, (got, want) in enumerate(zip(rows[j : j + n], expect, strict=True)) if got != want)
-        runs.append((block, r0, n))
-        j += n
-    return runs
 
 
 @dataclass(frozen=True)
