@@ -117,6 +117,7 @@ class Frame:
     #: and T* (its own scales); tension_N above is then the largest of them. None for one section.
     section_tension_N: np.ndarray | None = None
     section_tension_star: np.ndarray | None = None
+
     @property
     def scalars(self) -> np.ndarray:
         """(11,) float64: the frame's numbers in SCALARS order (step and slack as 0/1 too), what a
