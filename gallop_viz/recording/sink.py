@@ -12,7 +12,7 @@ at every `geometry_every`-th frame when that is given; always at the last frame,
 the final shape. Setting a SceneUpdate's points costs ~0.25-0.5 us a point in Python (30-60 us a frame
 of the thesis line, against ~7 us for its scalars: bench/mcap_bench.py), hence the cadence: 10 a
 simulated second (still ~25 pictures a span's wave crossing or a galloping period) keeps a recording
-of `gallop run thesis-8m` near 20 us a frame; 30 a second would double that.
+of `gallop run thesis-8m` at ~30 us of CPU a frame; 30 a second cost ~50, every frame ~95.
 Crash safety: the header, metadata and static scene are on disk before the first frame; the open
 chunk is closed and flushed every `flush_every_s` of simulated time (FLUSH_EVERY_S, 1 s), so a SIGKILL
 loses at most that much; Ctrl-C/SIGTERM and solver failures reach `end`, which writes `gallop.end` and
