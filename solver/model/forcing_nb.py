@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from solver.model.physics_nb import damping, forces
+from solver.model.physics_nb import forces, source
 
 
 @njit(cache=True)
@@ -47,10 +47,10 @@ def kick(vp, wp, b, N, tau, aero, prm, dv, ks):  # pragma: no cover - compiled
             for j in range(P):
                 y, z = ys[i, j], zs[i, j]
                 fy, fz = FY[i * P + j], FZ[i * P + j]
-                dy, dz = damping(y, c_star), damping(z, c_star)
-                p_ += (fy * y + fz * z) * wp[i, j]
-                l_ += -(dy * y + dz * z) * wp[i, j]
-                ky[i, j], kz[i, j] = fy + dy, fz + dz
+                sy, sz, pw_, ls_ = source(y, z, fy, fz, c_star)
+                p_ += pw_ * wp[i, j]
+                l_ += ls_ * wp[i, j]
+                ky[i, j], kz[i, j] = sy, sz
             power += p_
             loss += l_
         pw[st], ls[st] = power, loss

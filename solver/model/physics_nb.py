@@ -219,3 +219,12 @@ def forces(Y, Z, FY, FZ, A, SP, aero, prm):  # pragma: no cover - compiled
 def damping(u, c_star):  # pragma: no cover - compiled
     """The structural damping acceleration -c* u at the scaled velocity u."""
     return -c_star * u
+
+
+@njit(cache=True, inline="always")
+def source(y, z, fy, fz, c_star):  # pragma: no cover - compiled
+    """The sources of the v equations at velocities (y, z) = (Z*_t, Y*_t) with the dynamic aerodynamic
+    accelerations (fy, fz) of `forces`: (S across, S vertical, power density of the dynamic force, damping
+    loss density) (`Forcing.point_source`)."""
+    dy, dz = damping(y, c_star), damping(z, c_star)
+    return fy + dy, fz + dz, fy * y + fz * z, -(dy * y + dz * z)

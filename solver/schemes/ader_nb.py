@@ -226,7 +226,7 @@ def flux_update(v, w, V, W, Tk, t_star, dt, ds, rate, tabs, tr, src, S, rule):  
             w[i, c] -= lam * (Fw[c + 1] - Fw[c])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def gauss_tension(Tk, tpk, fact, Tg, cg):  # pragma: no cover - compiled
     """T(tau) = sum_k T^(k) tau^k / k! at the Gauss times, clipped at 0 (a predicted T crossing zero inside
     a step is slack there), and c = sqrt(T+) there."""
@@ -254,7 +254,7 @@ def run_step(state, prm, T, t, dt):  # pragma: no cover - compiled
     return tension(S0, w2_per_span(cw, tabs[1], tabs[2], ds, buf).sum(), Lam), 0.0, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def run_ends(state, prm, w0, w1):  # pragma: no cover - compiled
     """w at s = 0 and s = 1 of every row: from the averages with the end stencils' weights (eL, eR) for a
     fixed stencil, from the coefficients cw (kept current by the ENO kernels' steps) for ENO."""
@@ -275,7 +275,7 @@ def run_nodes(state, prm, t, vn, wn):  # pragma: no cover - compiled
     nodes_of(cv, cw, rate, t, tabs[8], tabs[9], vn, wn)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def ends_of(cw, pR, pL, w0, w1):  # pragma: no cover - compiled
     """w at s = 0 and s = 1 of every row from the coefficients cw (rows, n, m)."""
     rows, n, m = cw.shape
@@ -300,7 +300,7 @@ def nodes_of(cv, cw, rate, t, pR, pL, vn, wn):  # pragma: no cover - compiled
         vn[i, n1 - 1] = rate[i] * t
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def ends_fixed(w, eR, eL, w0, w1):  # pragma: no cover - compiled
     """w at s = 0 and s = 1 of every row from the averages w (rows, n) of a fixed stencil: eL, eR the end
     cells' traces as weights on the m averages of their one-sided stencils."""

@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from solver.model.forcing_nb import kick
-from solver.model.physics_nb import damping, forces, tension
+from solver.model.physics_nb import forces, source, tension
 from solver.schemes.ader_nb import _at_gauss, _pair_integral, coefficients, flux_update, w2_per_span
 
 
@@ -108,12 +108,12 @@ def _source(V, PQ, tpow, t_star, taus, rate, N, aero, prm, S, buf, rule, ds, wit
                 for j in range(mt):
                     y, z, fy, fz = Y[p], Z[p], FY[p], FZ[p]
                     p += 1
-                    dy, dz = damping(y, c_star), damping(z, c_star)
-                    S[i, c, q, j] = fz + dz
-                    S[N + i, c, q, j] = fy + dy
+                    sy, sz, pw_, ls_ = source(y, z, fy, fz, c_star)
+                    S[i, c, q, j] = sz
+                    S[N + i, c, q, j] = sy
                     if with_work:
-                        pw += (fy * y + fz * z) * rule[q, j]
-                        ls += -(dy * y + dz * z) * rule[q, j]
+                        pw += pw_ * rule[q, j]
+                        ls += ls_ * rule[q, j]
         work += ds[i] * pw
         loss += ds[i] * ls
     return work, loss
