@@ -1,10 +1,10 @@
 """The one compiled run loop: any scheme's steps between outputs and the output frames, in one call.
 
-`run` is specialised by numba on the scheme's three compiled functions, passed in as arguments:
+`run` is specialised by numba on the scheme's two compiled functions, passed in as arguments:
 
-    step(state, prm, T, t, dt) -> (T* of the new state, work, loss)   one step and the tension law
-    ends(state, prm, w0, w1)                                          w at s = 0 and s = 1 of every row
-    nodes(state, prm, t, vn, wn)                                      node values of v and w
+    step(state, prm, T, t, dt, w0, w1) -> (T* of the new state, work, loss)   one step, the tension law, and
+                                          w at s = 0 and s = 1 of every row of the new state into w0, w1
+    nodes(state, prm, t, vn, wn)          node values of v and w
 
 (`state`: the scheme's arrays, updated in place; `prm`: its constants; both tuples of the scheme's choice,
 built by `CableScheme.compiled`). Per step it checks stability (c dt/ds at most the scheme's limit),
@@ -40,7 +40,7 @@ MAX_CELL_STEPS = 100_000
 
 
 @njit
-def run(step, ends, nodes, state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+def run(step, nodes, state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
     """Frames after ks[0], ks[0] + ks[1], ... steps from step n0 (T the tension there; ks[0] = 0 gives the
     frame of the current state). Frame f goes into row f of out = (cable, string ends, swing, pull,
     scalars) (`FrameBatch` arrays); Ts gets T* after every step, first[k] the index in Ts of the first step
@@ -60,7 +60,7 @@ def run(step, ends, nodes, state, prm, T, n0, ks, dt, ds_min, limit, n_pull, hea
         for _ in range(ks[f]):
             if wave_speed(T) * dt / ds_min > limit * (1.0 + 1e-12):
                 return f, UNSTABLE, o, T
-            T, work, loss = step(state, prm, T, n * dt, dt)
+            T, work, loss = step(state, prm, T, n * dt, dt, w0, w1)
             acc[0] += work
             acc[1] += loss
             Ts[o] = T
@@ -69,7 +69,6 @@ def run(step, ends, nodes, state, prm, T, n0, ks, dt, ds_min, limit, n_pull, hea
             if not math.isfinite(T):
                 return f, NONFINITE, o, T
             if n_pull > 1:
-                ends(state, prm, w0, w1)
                 for k in range(n_pull - 1):
                     if first[k] < 0 and pull(T, w1[k], w0[k + 1]) < 0.0:
                         first[k] = o - 1
@@ -79,75 +78,75 @@ def run(step, ends, nodes, state, prm, T, n0, ks, dt, ds_min, limit, n_pull, hea
     return ks.size, OK, o, T
 
 
-# -- the cached entries, one per kind of step: run(step, ends, nodes, ...) with the scheme's functions ----------
+# -- the cached entries, one per kind of step: run(step, nodes, ...) with the scheme's functions -----------------
 @njit(cache=True)
 def _upwind(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
-    return run(upwind_nb.run_step, upwind_nb.run_ends, upwind_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit,
+    return run(upwind_nb.run_step, upwind_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit,
                n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
 
 
 @njit(cache=True)
 def _upwind_forced(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
-    return run(upwind_nb.run_step_forced, upwind_nb.run_ends, upwind_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min,
+    return run(upwind_nb.run_step_forced, upwind_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min,
                limit, n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
 
 
 @njit(cache=True)
 def _ader(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
-    return run(ader_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit, n_pull,
+    return run(ader_nb.run_step, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit, n_pull,
                head, tail, units, out, Ts, first, acc)  # fmt: skip
 
 
 @njit(cache=True)
 def _ader_forced(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
-    return run(ader_source_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit,
+    return run(ader_source_nb.run_step, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit,
                n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
 
 
 @njit(cache=True)
 def _ader_lin(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
-    return run(ader_lin_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min,
+    return run(ader_lin_nb.run_step, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min,
                limit, n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
 
 
 @njit(cache=True)
 def _ader3(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
-    return run(ader3_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit,
+    return run(ader3_nb.run_step, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit,
                n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
 
 
 @njit(cache=True)
 def _ader3_forced(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
-    return run(ader3_source_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes, state, prm, T, n0, ks,
+    return run(ader3_source_nb.run_step, ader_nb.run_nodes, state, prm, T, n0, ks,
                dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
 
 
 @njit(cache=True)
 def _modal(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
-    return run(modal_nb.run_step, modal_nb.run_ends, modal_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit,
+    return run(modal_nb.run_step, modal_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit,
                n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
 
 
-#: (step, ends, nodes) of a scheme's kernel -> its cached entry.
+#: (step, nodes) of a scheme's kernel -> its cached entry.
 ENTRIES = {
-    (upwind_nb.run_step, upwind_nb.run_ends, upwind_nb.run_nodes): _upwind,
-    (upwind_nb.run_step_forced, upwind_nb.run_ends, upwind_nb.run_nodes): _upwind_forced,
-    (ader_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes): _ader,
-    (ader_source_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes): _ader_forced,
-    (ader_lin_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes): _ader_lin,
-    (ader3_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes): _ader3,
-    (ader3_source_nb.run_step, ader_nb.run_ends, ader_nb.run_nodes): _ader3_forced,
-    (modal_nb.run_step, modal_nb.run_ends, modal_nb.run_nodes): _modal,
+    (upwind_nb.run_step, upwind_nb.run_nodes): _upwind,
+    (upwind_nb.run_step_forced, upwind_nb.run_nodes): _upwind_forced,
+    (ader_nb.run_step, ader_nb.run_nodes): _ader,
+    (ader_source_nb.run_step, ader_nb.run_nodes): _ader_forced,
+    (ader_lin_nb.run_step, ader_nb.run_nodes): _ader_lin,
+    (ader3_nb.run_step, ader_nb.run_nodes): _ader3,
+    (ader3_source_nb.run_step, ader_nb.run_nodes): _ader3_forced,
+    (modal_nb.run_step, modal_nb.run_nodes): _modal,
 }
 
 
 def run_kernel(kernel: tuple, *args):
-    """`run` of a kernel (step, ends, nodes, state, prm) with the other arguments of `run`, through its cached
+    """`run` of a kernel (step, nodes, state, prm) with the other arguments of `run`, through its cached
     entry (any other functions: `run` compiled in this process)."""
-    step, ends, nodes, state, prm = kernel
-    entry = ENTRIES.get((step, ends, nodes))
+    step, nodes, state, prm = kernel
+    entry = ENTRIES.get((step, nodes))
     if entry is None:
-        return run(step, ends, nodes, state, prm, *args)
+        return run(step, nodes, state, prm, *args)
     return entry(state, prm, *args)
 
 
@@ -205,7 +204,7 @@ def kernel(sim) -> tuple | None:
 
 
 def batches(sim, kernel, size: int) -> Iterator[FrameBatch]:
-    """`Simulation.batches` for a run with compiled kernels: kernel = (step, ends, nodes, state, prm)
+    """`Simulation.batches` for a run with compiled kernels: kernel = (step, nodes, state, prm)
     (`CableScheme.compiled`). Batches of at most `size` frames and `MAX_CELL_STEPS` cell-steps (at least
     one frame); the generator runs one batch ahead of its consumer."""
     stats, scheme = sim.stats, sim.scheme

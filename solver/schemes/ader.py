@@ -259,18 +259,17 @@ class Ader(CableScheme):
             if self.fast and (m, r) == (3, 1):
                 sc = ader3_nb.scratch(*v.shape)
                 ader3_nb.sums(v, w, C, sc[7], sc[0])
-                return ader3_nb.run_step, nb.run_ends, nb.run_nodes, (v, w, cv, cw, *sc), prm
+                return ader3_nb.run_step, nb.run_nodes, (v, w, cv, cw, *sc), prm
             if self.fast:
                 state, (du, di) = ader_lin_nb.run_state(v, w, ds, m, r)
                 return (
                     ader_lin_nb.run_step,
-                    nb.run_ends,
                     nb.run_nodes,
                     state,
                     prm + (ader_lin_nb.tables(m, r), r, du, di),
                 )
             state = (v, w, cv, cw, *nb.scratch(v.shape[0], v.shape[1], m), np.empty(v.shape[0]))
-            return nb.run_step, nb.run_ends, nb.run_nodes, state, prm
+            return nb.run_step, nb.run_nodes, state, prm
         predictor = self.source_method == "predictor"
         needs = ("step", "step_forced") if predictor else ("step", "source_points", "add_at_points")
         if self.source_method not in ("predictor", "strang") or not self._own(Ader, *needs):
@@ -282,11 +281,11 @@ class Ader(CableScheme):
             sc = ader3_source_nb.step_scratch(*v.shape)
             ader3_nb.sums(v, w, C, sc[7], sc[0])
             extra = (ader3_source_nb.tables(dt_star), N, aero, aprm)
-            return ader3_source_nb.run_step, nb.run_ends, nb.run_nodes, (v, w, cv, cw, sc), prm + extra
+            return ader3_source_nb.run_step, nb.run_nodes, (v, w, cv, cw, sc), prm + extra
         method = ader_source_nb.PREDICTOR if predictor else ader_source_nb.STRANG
         extra = (ader_source_nb.source_tables(m, dt_star), N, aero, aprm, method)
         state = ader_source_nb.run_state(v, w, cv, cw, N, m)
-        return ader_source_nb.run_step, nb.run_ends, nb.run_nodes, state, prm + extra
+        return ader_source_nb.run_step, nb.run_nodes, state, prm + extra
 
 
 def make(order: int, shift: int | None, name: str, summary: str) -> type[Ader]:

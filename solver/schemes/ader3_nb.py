@@ -43,7 +43,7 @@ from numba import njit
 
 from solver.model.physics_nb import tension as tension_law
 from solver.schemes.ader_lin_nb import _face_weights, _lane_sum
-from solver.schemes.ader_nb import gauss_tension
+from solver.schemes.ader_nb import gauss_tension, run_ends
 
 M = 3  # order: polynomial coefficients per cell, Gauss points in space and time
 
@@ -229,14 +229,15 @@ def step(v, w, T, t_star, dt, ds, rate, law, n_tension, tabs, C):  # pragma: no 
     step_into(v, w, T, t_star, dt, ds, rate, law, n_tension, tabs, C, S, TM, G, Gb, Fv, Fw, sm)
 
 
-# -- the run driver's step (`solver.run.compiled_loop.run`; ends and nodes: `ader_nb.run_ends`, `run_nodes`):
+# -- the run driver's step (`solver.run.compiled_loop.run`; nodes: `ader_nb.run_nodes`):
 # state (v, w, cv, cw, S, TM, G, Gb, Fv, Fw, sm, t), S the sums of the current state on entry and after every
 # step; prm the common ADER prm (`ader_nb.run_step`) ----------------------------------------------------------
 @njit(cache=True)
-def run_step(state, prm, T, t, dt):  # pragma: no cover - compiled
+def run_step(state, prm, T, t, dt, w0, w1):  # pragma: no cover - compiled
     """One step, the sums of the new state and its T*: (T*, 0, 0)."""
     v, w, _, _, S, TM, G, Gb, Fv, Fw, sm, tt = state
     C, tabs, rate, _, _, _, _, ds, S0, Lam = prm
     step_into(v, w, T, t, dt, ds, rate, True, Lam, tabs, C, S, TM, G, Gb, Fv, Fw, sm)
     sums(v, w, C, tt, S)
+    run_ends(state, prm, w0, w1)
     return tension(S, ds, S0, Lam), 0.0, 0.0

@@ -43,7 +43,7 @@ from numba import njit
 from solver.model.physics_nb import damping, forces
 from solver.schemes.ader3_nb import _trace_map, sums, tension
 from solver.schemes.ader_lin_nb import _face_weights
-from solver.schemes.ader_nb import gauss_tension
+from solver.schemes.ader_nb import gauss_tension, run_ends
 
 M = 3
 
@@ -346,15 +346,16 @@ def step(v, w, T, t_star, dt, ds, rate, n_tension, tabs, C, ft, N, aero, prm):  
     return step_into(v, w, T, t_star, dt, ds, rate, n_tension, tabs, C, ft, N, aero, prm, sc)
 
 
-# -- the run driver's step (`solver.run.compiled_loop.run`; ends and nodes: `ader_nb.run_ends`, `run_nodes`):
+# -- the run driver's step (`solver.run.compiled_loop.run`; nodes: `ader_nb.run_nodes`):
 # state (v, w, cv, cw, sc), sc = `step_scratch` with the sums of the current state; prm the common ADER prm
 # (`ader_nb.run_step`) + (ft, N, aero, aprm) ------------------------------------------------------------------
 @njit(cache=True)
-def run_step(state, prm, T, t, dt):  # pragma: no cover - compiled
+def run_step(state, prm, T, t, dt, w0, w1):  # pragma: no cover - compiled
     """One forced step with the sources in the predictor, the sums of the new state and its T*:
     (T*, work, loss)."""
     v, w, _, _, sc = state
     C, tabs, rate, _, _, _, _, ds, S0, Lam, ft, N, aero, aprm = prm
     work, loss = step_into(v, w, T, t, dt, ds, rate, Lam, tabs, C, ft, N, aero, aprm, sc)
     sums(v, w, C, sc[7], sc[0])
+    run_ends(state, prm, w0, w1)
     return tension(sc[0], ds, S0, Lam), work, loss

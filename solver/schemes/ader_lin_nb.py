@@ -48,7 +48,7 @@ from numba import njit
 from solver.model.physics_nb import end_flux_left, end_flux_right, flux
 from solver.model.physics_nb import tension as tension_law
 from solver.schemes.ader_lin_loops_nb import _flux_int2, _flux_int4, _flux_int5, _sums_int2, _sums_int4, _sums_int5
-from solver.schemes.ader_nb import gauss_tension
+from solver.schemes.ader_nb import gauss_tension, run_ends
 from solver.schemes.reconstruct import stencil_matrices
 
 
@@ -414,7 +414,7 @@ def step(v, w, T, t_star, dt, ds, rate, law, n_tension, tabs, m, r) -> None:
     _step(v, w, T, t_star, dt, ds, rate, law, n_tension, tabs, tables(m, r), r)
 
 
-# -- the run driver's step (`solver.run.compiled_loop.run`; ends and nodes: `ader_nb.run_ends`, `run_nodes`):
+# -- the run driver's step (`solver.run.compiled_loop.run`; nodes: `ader_nb.run_nodes`):
 # state (v, w, cv, cw, sc, G, Gb), sc[0] the sums of the current state on entry and after every step; prm the
 # common ADER prm (`ader_nb.run_step`) + (lt, r, du, di) -------------------------------------------------------
 def run_state(v, w, ds, m, r) -> tuple:
@@ -431,11 +431,12 @@ def run_state(v, w, ds, m, r) -> tuple:
 
 
 @njit(cache=True)
-def run_step(state, prm, T, t, dt):  # pragma: no cover - compiled
+def run_step(state, prm, T, t, dt, w0, w1):  # pragma: no cover - compiled
     """One step, the sums of the new state and its T*: (T*, 0, 0)."""
     v, w, _, _, sc, G, Gb = state
     _, tabs, rate, _, _, _, _, ds, S0, Lam, lt, r, du, di = prm
     C, prods, Bw = lt[0], lt[1], lt[3]
     step_into(v, w, T, t, dt, ds, du, di, rate, True, Lam, tabs, lt, r, G, Gb, sc)
     sums(v, w, C, r, prods, Bw, sc[1], sc[2], sc[3], sc[0])
+    run_ends(state, prm, w0, w1)
     return tension(sc[0], ds, S0, Lam), 0.0, 0.0

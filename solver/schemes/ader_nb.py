@@ -2,7 +2,7 @@
 section 4.3): reconstruction (fixed stencil or ENO, eq 4.35), the Cauchy-Kovalevskaya predictor with the
 tension law's time derivatives (MODEL.md section 5), Godunov fluxes at the Gauss times, characteristic
 span ends (eqs 4.46-4.62; fluxes and span ends from `solver.model.physics_nb`), the tension integral, and the
-functions the run driver takes (`run_step`, and `run_ends`, `run_nodes` for every ADER kernel).
+functions the run driver takes (`run_step`, and `run_nodes` and the end slopes `run_ends` for every ADER kernel).
 
 Arrays: averages (rows, n); coefficients (rows, n, m) in the local coordinate x in [-1/2, 1/2];
 predictor terms (m, rows, n, m) with the time-derivative order first. Tables that numpy computes
@@ -244,13 +244,15 @@ def gauss_tension(Tk, tpk, fact, Tg, cg):  # pragma: no cover - compiled
 # Lambda, ...), so `run_ends` and `run_nodes` serve them all. General kernel (ENO and any stencil): state
 # + (V, W, Wq, tr, buf), cv, cw the coefficients of the current state on entry and after every step.
 @njit(cache=True)
-def run_step(state, prm, T, t, dt):  # pragma: no cover - compiled
-    """One ADER step with the tension law's predictor, the new coefficients, and the new T*: (T*, 0, 0)."""
+def run_step(state, prm, T, t, dt, w0, w1):  # pragma: no cover - compiled
+    """One ADER step with the tension law's predictor, the new coefficients, the new end slopes into w0, w1
+    and the new T*: (T*, 0, 0)."""
     v, w, cv, cw, V, W, Wq, tr, buf = state[:9]
     C, tabs, rate, starts, eno, _, _, ds, S0, Lam = prm[:10]
     step_into(v, w, cv, cw, T, t, dt, ds, rate, True, Lam, tabs, V, W, Wq, tr)
     coefficients(v, starts, eno, C, cv)
     coefficients(w, starts, eno, C, cw)
+    run_ends(state, prm, w0, w1)
     return tension(S0, w2_per_span(cw, tabs[1], tabs[2], ds, buf).sum(), Lam), 0.0, 0.0
 
 

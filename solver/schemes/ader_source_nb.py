@@ -25,7 +25,7 @@ from numba import njit
 
 from solver.model.forcing_nb import kick
 from solver.model.physics_nb import forces, source, tension
-from solver.schemes.ader_nb import _at_gauss, _pair_integral, coefficients, flux_update, w2_per_span
+from solver.schemes.ader_nb import _at_gauss, _pair_integral, coefficients, flux_update, run_ends, w2_per_span
 
 
 # -- the ADER step, with or without the sources in the predictor --------------------------------------
@@ -205,11 +205,11 @@ def _ader_kick(v, cv, PQ, wq, ds, b, N, tau, aero, prm, vp, wp, dv, ks):  # prag
     return work, loss
 
 
-# -- the run driver's step (`solver.run.compiled_loop.run`; ends and nodes: `ader_nb.run_ends`, `run_nodes`):
+# -- the run driver's step (`solver.run.compiled_loop.run`; nodes: `ader_nb.run_nodes`):
 # state (v, w, cv, cw, V, W, Wq, tr, buf, sc, vp, wp, dv, ks, b), prm the common ADER prm (`ader_nb.run_step`)
 # + (stabs, N, aero, aprm, method) -----------------------------------------------------------------------------
 @njit(cache=True)
-def run_step(state, prm, T, t, dt):  # pragma: no cover - compiled
+def run_step(state, prm, T, t, dt, w0, w1):  # pragma: no cover - compiled
     """A forced ADER step with the tension law: method PREDICTOR (the sources in the predictor,
     `Ader.step_forced`) or STRANG (`Forcing.kick`, step, `Forcing.kick`). cv, cw hold the state's
     coefficients on entry and on return. Returns (T*, work, loss) of the step."""
@@ -234,6 +234,7 @@ def run_step(state, prm, T, t, dt):  # pragma: no cover - compiled
             coefficients(v, starts, eno, C, cv)
     coefficients(v, starts, eno, C, cv)
     coefficients(w, starts, eno, C, cw)
+    run_ends(state, prm, w0, w1)
     return tension(S0, w2_per_span(cw, PQ, wq, ds, buf).sum(), Lam), work, loss
 
 

@@ -115,7 +115,7 @@ class CableScheme(ABC):
         return w[:, 0], w[:, -1]
 
     def compiled(self, forcing, dt_star: float, S0: float) -> tuple | None:
-        """(step, ends, nodes, state, prm) for the compiled run driver (`solver.run.compiled_loop.run`): the
+        """(step, nodes, state, prm) for the compiled run driver (`solver.run.compiled_loop.run`): the
         scheme's compiled functions and its arrays and constants, for a run with the tension law
         T* = S0 + sum int w^2 / (2 Lambda), time step dt_star and the sources of `forcing` (None: none).
         None where the run steps in Python: numpy kernels, no compiled step for this source method, or a

@@ -175,4 +175,4 @@ class Modal(CableScheme):
         prm = (self._k2, self._g, self._g8, self._w2_static, self.system.S0, self.n_spans, self.mu, sin, kcos,
                *self._end_weights(), s)  # fmt: skip
         nb = self._nb
-        return nb.run_step, nb.run_ends, nb.run_nodes, (self.z.ravel(), self.zt.ravel()), prm
+        return nb.run_step, nb.run_nodes, (self.z.ravel(), self.zt.ravel()), prm

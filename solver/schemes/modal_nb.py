@@ -70,16 +70,17 @@ def tension(z, g_modes, k2_modes, S0, n_spans):  # pragma: no cover - compiled
 # -- the run driver's functions (`solver.run.compiled_loop.run`): state (z, zt) flat, prm (k2, g, g8, w2_static,
 # S0, n_spans, mu, sin, kcos, kc0, kc1, s) with the node tables sin[k, j] = sin(k pi s_j), kcos = k pi cos(..) --
 @njit(cache=True)
-def run_step(state, prm, T, t, dt):  # pragma: no cover - compiled
+def run_step(state, prm, T, t, dt, w0, w1):  # pragma: no cover - compiled
     """One RK4 step and the modes' tension: (T*, 0, 0)."""
     z, zt = state
     k2, g, g8, w2_static, S0, n_spans, mu = prm[:7]
     K = prm[9].size
     step(z, zt, dt, k2, g, g8, w2_static, S0, n_spans, mu)
+    run_ends(state, prm, w0, w1)
     return tension(z, g[:K], k2[:K], S0, n_spans), 0.0, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def run_ends(state, prm, w0, w1):  # pragma: no cover - compiled
     """w(0) = -4 + z . kc0 and w(1) = 4 + z . kc1 per span."""
     z = state[0]

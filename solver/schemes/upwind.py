@@ -76,14 +76,14 @@ class Upwind(CableScheme):
         self._run_state = state
         prm = (self.ds_rows, self._rates(), self.c_reg, S0, float(self.tension_spans)) if nb else ()
         if forcing is None:
-            return (nb.run_step, nb.run_ends, nb.run_nodes, state, prm) if self._own(Upwind, "step") else None
+            return (nb.run_step, nb.run_nodes, state, prm) if self._own(Upwind, "step") else None
         if self.source_method != "strang" or not self._own(Upwind, "step", "source_points", "add_at_points"):
             return None
         N, (rows, n1) = forcing.n_spans, self.v.shape
         wp = np.repeat(self.ds_rows[:N, None], n1, axis=1)
         wp[:, [0, -1]] *= 0.5
         state += (np.empty((rows, n1)), wp, np.empty((12, N, n1)), np.empty(rows))
-        return nb.run_step_forced, nb.run_ends, nb.run_nodes, state, prm + (N, *forcing._nb_args)
+        return nb.run_step_forced, nb.run_nodes, state, prm + (N, *forcing._nb_args)
 
     def after_run(self, t_star: float) -> None:
         """The state into (v, w) if the driver's steps left it in the other pair."""

@@ -1,7 +1,7 @@
 """Compiled (numba) kernels of the upwind scheme (`upwind.Upwind`): the step (eqs 4.10, 4.46-4.51), the
 tension integral (eq 3.18 with the exact piecewise-linear w^2 of `cable.w2_segments`), and the three
 functions the run driver (`solver.run.compiled_loop.run`) takes: `run_step` (free) or `run_step_forced`
-(Strang splitting with the wind and damping kick), `run_ends`, `run_nodes`.
+(Strang splitting with the wind and damping kick), `run_nodes`.
 
 Each expression is written in the order of the numpy code, so both round alike; only the sums over
 nodes run in a different order (sequential here, pairwise in numpy).
@@ -88,17 +88,18 @@ def _pair(state):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def run_step(state, prm, T, t, dt):  # pragma: no cover - compiled
-    """One step and the tension law of the new state: (T*, 0, 0)."""
+def run_step(state, prm, T, t, dt, w0, w1):  # pragma: no cover - compiled
+    """One step, the new state's end slopes into w0, w1, and its tension: (T*, 0, 0)."""
     ds, rate, c_reg, S0, Lam = prm[:5]
     v, w, vo, wo = _pair(state)
     step_into(v, w, vo, wo, T, t, dt, ds, rate, c_reg)
     state[5][0] = 1 - state[5][0]
+    run_ends(state, prm, w0, w1)
     return tension(S0, w2_per_span(wo, ds, state[4]).sum(), Lam), 0.0, 0.0
 
 
 @njit(cache=True)
-def run_step_forced(state, prm, T, t, dt):  # pragma: no cover - compiled
+def run_step_forced(state, prm, T, t, dt, w0, w1):  # pragma: no cover - compiled
     """A forced step by Strang splitting (`Forcing.kick` at the nodes with trapezoid weights, the step,
     `Forcing.kick`; the span ends keep v = vb); state + (dv, wp, ks, b), prm + (N, aero, aprm).
     Returns (T*, work, loss) of the step."""
@@ -110,7 +111,7 @@ def run_step_forced(state, prm, T, t, dt):  # pragma: no cover - compiled
     Tn = T
     for half in range(2):
         if half == 1:
-            Tn = run_step(state, prm, T, t, dt)[0]  # the kicks change v only: Tn is the new state's T*
+            Tn = run_step(state, prm, T, t, dt, w0, w1)[0]  # the kicks change v only: Tn is the new state's T*
         v = _pair(state)[0]
         for r in range(rows):
             b[r] = rate[r] * (t + half * dt)
@@ -123,7 +124,7 @@ def run_step_forced(state, prm, T, t, dt):  # pragma: no cover - compiled
     return Tn, work, loss
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def run_ends(state, prm, w0, w1):  # pragma: no cover - compiled
     """w at s = 0 and s = 1 of every row."""
     w = _pair(state)[1]

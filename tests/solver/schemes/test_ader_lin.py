@@ -164,8 +164,8 @@ def test_m3_against_ader3_nb(monkeypatch):
         kernel = s.compiled(None, dt, S0)
         if lin:
             state, (du, di) = ader_lin_nb.run_state(s.v, s.w, s.ds_rows, 3, 1)
-            _, ends, nodes, _, prm = kernel  # ader3_nb's: the common ADER prm first
-            kernel = (ader_lin_nb.run_step, ends, nodes, state, prm + (ader_lin_nb.tables(3, 1), 1, du, di))
+            _, nodes, _, prm = kernel  # ader3_nb's: the common ADER prm first
+            kernel = (ader_lin_nb.run_step, nodes, state, prm + (ader_lin_nb.tables(3, 1), 1, du, di))
         Ts, _, status, _, batch = advance(sim, kernel, sim.T0, 0, 500)
         out.append((status, Ts, s.v.copy(), s.w.copy(), batch.cable_xyz))
     (ra, *a), (rb, *b) = out
