@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 
 def w2_segments(w: np.ndarray, ds: float) -> np.ndarray:
@@ -156,10 +155,15 @@ def tension_bound_star(
     With Y(0) = Y(1) = 0, Poincare gives |integral Y_n| <= ||w_n|| / pi, and Cauchy-Schwarz with
     the tension law gives sum_n ||w_n|| <= N sqrt(2 (T - S0)). Hence
     E / N >= T+^2 / 2 - (8 mu / pi) sqrt(2 (T - S0)) at every instant; the bound is the largest T
-    where equality holds (the state's own T0 satisfies the inequality, so it brackets the root).
+    where equality holds (the state's own T0 satisfies the inequality, so a root lies above it).
     Used to choose a time step that stays stable for the whole run. Spans of lengths lambda_n
     (docs/sections.md): |int Y_n| <= lambda_n^(3/2) ||w_n|| / pi, so N -> Lambda = sum lambda and
     the square root gains the factor sum lambda^3 / Lambda.
+
+    Solved in closed form: with T = S0 + u^2 / 2 (u >= 0) equality is the quartic
+    u^4 / 8 + S0 u^2 / 2 - k u + S0^2 / 2 - e = 0 (k = 8 mu / pi, e = E / N), whose largest real root
+    (polished by Newton's method) is the largest T >= S0; below S0 (only where S0 > 0) the root is
+    sqrt(2 e).
     """
     if lengths is None:
         e, k = E / n_spans, 8.0 * mu / math.pi
@@ -172,9 +176,17 @@ def tension_bound_star(
         return 0.5 * Tp * Tp - k * math.sqrt(2.0 * max(T - S0, 0.0)) - e
 
     lo = max(T0, 0.0)
-    if f(lo) > 0.0:  # round-off at the bracket's edge
+    if f(lo) > 0.0:  # round-off at the state's own tension
         return lo
-    hi = 2.0 * (lo + 1.0)
-    while f(hi) < 0.0:
-        hi *= 2.0
-    return float(brentq(f, lo, hi, xtol=1e-12))
+    roots = np.roots([0.125, 0.0, 0.5 * S0, -k, 0.5 * S0 * S0 - e])
+    real = [r.real for r in roots if abs(r.imag) <= 1e-7 * max(1.0, abs(r)) and r.real >= 0.0]
+    if real:
+        u = max(real)
+        for _ in range(3):
+            slope = (0.5 * u * u + S0) * u - k
+            if slope == 0.0:
+                break
+            u -= (((0.125 * u * u + 0.5 * S0) * u - k) * u + 0.5 * S0 * S0 - e) / slope
+        if S0 + 0.5 * u * u >= lo:
+            return float(S0 + 0.5 * u * u)
+    return math.sqrt(2.0 * e)
