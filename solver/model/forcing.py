@@ -51,7 +51,6 @@ from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.optimize import brentq
 
 from solver.model.aero import AeroSet, forces, load_aero
 from solver.model.cable import trapezoid_total
@@ -121,6 +120,8 @@ class Forcing:
         rhs = (8.0 / 3.0) * (qz * qz + qy * qy) * self.r3
         if qy == 0.0 and qz == self.mu:
             return self.mu
+        from scipy.optimize import brentq  # a wind run's own import (a run without wind returns above)
+
         lo = max(self.S0, 0.0)
         hi = lo + 1.0
         while hi * hi * (hi - self.S0) < rhs:

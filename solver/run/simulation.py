@@ -17,7 +17,6 @@ import time
 from collections.abc import Iterator
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from solver import schemes
 from solver.errors import InputError, SimulationError, StabilityError
@@ -49,6 +48,8 @@ def initial_Y(shape: InitialShape, s: np.ndarray, statics: Statics, span: int = 
     if shape.kind == "min_sag":
         return (shape.value / statics.params.sag) * static_Y(s)
     span_m = float(statics.params.span_lengths_m[span])
+    from scipy.interpolate import CubicSpline  # only a profile shape needs scipy
+
     spline = CubicSpline(np.asarray(shape.x_m) / span_m, np.asarray(shape.z_m) / statics.y_scale_m)
     Y = spline(s)
     Y[0] = Y[-1] = 0.0

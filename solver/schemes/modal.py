@@ -18,8 +18,6 @@ init_state gets node values: Z = Y0 - P at the nodes is interpolated by a not-a-
 from __future__ import annotations
 
 import numpy as np
-from scipy.fft import dct, dst
-from scipy.interpolate import CubicSpline
 
 from solver.errors import InputError
 from solver.model.cable import tension_law
@@ -63,6 +61,8 @@ class Modal(CableScheme):
 
     def _project(self, values: np.ndarray) -> np.ndarray:
         """Sine coefficients 2 integral f sin(k pi s) of the spline through node values (n_spans, M + 1)."""
+        from scipy.interpolate import CubicSpline  # scipy is loaded by the runs that use modal
+
         x, wq = np.polynomial.legendre.leggauss(_GAUSS)
         h = self.ds
         sq = (self._s[:-1, None] + 0.5 * h * (x[None, :] + 1.0)).ravel()
@@ -138,6 +138,8 @@ class Modal(CableScheme):
         """Series parts of v and w at s_j = j / M in O(M log M): with K = M modes,
         sum_k a_k sin(k pi j / M) is a DST-I over k < M (mode M vanishes at the nodes) and
         sum_k b_k cos(k pi j / M) a DCT-I with b_0 = 0 and the end term b_M counted once."""
+        from scipy.fft import dct, dst  # scipy is loaded by the runs that use modal
+
         M, kp = self.cells, self.system.k_pi
         v = np.zeros((self.n_spans, M + 1))
         v[:, 1:M] = 0.5 * dst(self.zt[:, : M - 1], type=1, axis=1)
