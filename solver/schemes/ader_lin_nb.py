@@ -39,50 +39,21 @@ at 2 x 100 and 100 x 100 cells, main before the redesign): ader2 6.7x / 8.8x, ad
 
 from __future__ import annotations
 
-from functools import cache
-from math import comb, factorial
-
 import numpy as np
 from numba import njit
 
 from solver.model.physics_nb import end_flux_left, end_flux_right, flux
 from solver.model.physics_nb import tension as tension_law
-from solver.schemes.ader_lin_loops_nb import _flux_int2, _flux_int4, _flux_int5, _sums_int2, _sums_int4, _sums_int5
+from solver.schemes.ader_lin_loops_nb import (
+    _flux_int2,
+    _flux_int4,
+    _flux_int5,
+    _sums_int2,
+    _sums_int4,
+    _sums_int5,
+    tables,
+)
 from solver.schemes.ader_nb import gauss_tension, run_ends
-from solver.schemes.reconstruct import stencil_matrices
-
-
-@cache
-def tables(m: int, r: int) -> tuple:
-    """(C, prods, gl, Bw, eR, eL, combs, ff) of the order-m stencil with left shift r:
-
-    gl[q] = (l, l'), l <= l', l + l' <= m - 1: the Gram entries; prods[p] = (comp a, degree d, comp b,
-    degree d') (comp 0 v, 1 w): the products of polynomial coefficients a_d b_d' they need; Bw[q, p]: sum q
-    in the local coordinate as a combination of the products p; eR, eL: w at s = 1 (cell n - 1) and s = 0
-    (cell 0) as weights on the end stencil's averages; combs[a, b] = C(a, b); ff[d, l] = d! / (d - l)!."""
-    C = stencil_matrices(m)
-    gl, terms = [], []
-    for l in range(m):
-        for lp in range(l, m - l):
-            gl.append((l, lp))
-            cl, clp = (1 if l % 2 == 0 else 0), (1 if lp % 2 == 0 else 0)
-            for d in range(l, m):
-                for dp in range(lp, m):
-                    k = d - l + dp - lp
-                    if k % 2:
-                        continue  # int x^k over [-1/2, 1/2] vanishes
-                    f = factorial(d) / factorial(d - l) * factorial(dp) / factorial(dp - lp)
-                    a, b = (cl, d), (clp, dp)
-                    terms.append((len(gl) - 1, min(a, b) + max(a, b), f * 0.5**k / (k + 1)))
-    keys = sorted({t[1] for t in terms})
-    Bw = np.zeros((len(gl), len(keys)))
-    for q, key, f in terms:
-        Bw[q, keys.index(key)] += f
-    pR, pL = 0.5 ** np.arange(m), (-0.5) ** np.arange(m)
-    eR, eL = C[m - 1].T @ pR, C[0].T @ pL
-    combs = np.array([[float(comb(a, b)) for b in range(m)] for a in range(m)])
-    ff = np.array([[factorial(d) / factorial(d - l) if l <= d else 0.0 for l in range(m)] for d in range(m)])
-    return C, np.array(keys, dtype=np.int64), np.array(gl, dtype=np.int64), Bw, eR, eL, combs, ff
 
 
 @njit(cache=True)
