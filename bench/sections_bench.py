@@ -18,7 +18,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from solver import Simulation  # noqa: E402
+from solver import simulate  # noqa: E402
 from solver.scenario import parse_scenario  # noqa: E402
 
 
@@ -49,9 +49,9 @@ def main() -> None:
     a = ap.parse_args()
     for wind in (False, True):
         sc = parse_scenario(document(a.sections, a.spans_per_section, a.t_end, wind), "long-line")
-        list(Simulation(sc.with_overrides(t_end_s=0.5)).frames())  # compile / load the kernels
+        list(simulate(sc.with_overrides(t_end_s=0.5)).frames())  # compile / load the kernels
         t0 = time.perf_counter()
-        sim = Simulation(sc)
+        sim = simulate(sc)
         n = sum(1 for _ in sim.frames())
         wall = time.perf_counter() - t0
         kind = "12 m/s wind, 3-D" if wind else "free, 2-D"

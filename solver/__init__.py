@@ -5,7 +5,7 @@ Imports no viewer or recording library. Entry points: `load_scenario`, `Simulati
 
 import importlib
 
-from solver import nb_cache  # noqa: F401  first: numba's cache locators for the compiled modules
+from solver import nb_cache  # noqa: F401  first: numba's cache folder, keyed on the kernels' sources
 from solver.errors import GallopError, InputError, SimulationError, StabilityError
 from solver.run.frames import Frame, LineGeometry, RunInfo
 from solver.run.stats import RunStats
@@ -20,6 +20,8 @@ _LAZY = {
     "load_scenario": "scenario.parse",
     "shipped_names": "scenario.parse",
     "Simulation": "run.simulation",
+    "LineSimulation": "run.sections",
+    "simulate": "run.sections",
 }
 
 
@@ -41,6 +43,7 @@ __all__ = [
     "Frame",
     "GallopError",
     "InputError",
+    "LineSimulation",
     "LineGeometry",
     "LineParams",
     "RunInfo",
@@ -51,6 +54,7 @@ __all__ = [
     "StabilityError",
     "Statics",
     "load_scenario",
+    "simulate",
     "shipped_names",
     "solve_statics",
 ]

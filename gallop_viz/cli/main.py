@@ -176,7 +176,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from gallop_viz.analysis.summary import SummarySink
     from gallop_viz.cli.progress import CompileNotice, Progress
     from gallop_viz.sinks.base import CsvSink, Sink, run_batches_to_sinks
-    from solver import Simulation, load_scenario
+    from solver import load_scenario, simulate
 
     start = time.perf_counter()
     plugins = _plugins(RUN_OPTION_MODULES)
@@ -186,7 +186,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario).with_overrides(**run_overrides(args))
     notice = CompileNotice()  # says so on stderr if the first frames are slow to come (numba compiling)
     try:
-        sim = Simulation(scenario)
+        sim = simulate(scenario)
         info = sim.info()
         summary = SummarySink()
         sinks: list[Sink] = [summary]

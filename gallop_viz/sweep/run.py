@@ -55,7 +55,8 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
     solver's steps; wall_s: the whole case (parse, statics, run, measures). A line of several tension
     sections adds section_k_peak_tension_N per section; static_tension_N is then the largest section's.
     """
-    from solver import Simulation  # the numerics: not for `gallop sweep --help`
+
+    from solver import simulate  # the numerics: not for `gallop sweep --help`
 
     start = time.perf_counter()
     row: dict[str, Any] = {"status": "error", "error": ""}
@@ -63,7 +64,7 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
         if "__error__" in data:
             raise GallopError(data["__error__"])
         scenario = parse_scenario(data, name, source)
-        sim = Simulation(scenario)
+        sim = simulate(scenario)
         info = sim.info()
         sink = GallopingSink()
         row |= {"cells_per_span": scenario.numerics.cells_per_span, "n_steps": sim.n_steps, "dt_s": sim.dt_s}

@@ -175,3 +175,9 @@ def _union(intervals: list[list[float]]) -> list[list[float]]:
         else:
             out.append([a, b])
     return out
+
+
+def simulate(scenario: Scenario) -> Simulation | LineSimulation:
+    """The run of a scenario: a `Simulation` for one tension section, a `LineSimulation` (one Simulation
+    per section, in lockstep) for several. Iterate its `batches()` or `frames()` once."""
+    return LineSimulation(scenario) if scenario.more_sections else Simulation(scenario)

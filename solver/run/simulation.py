@@ -57,17 +57,16 @@ def initial_Y(shape: InitialShape, s: np.ndarray, statics: Statics, span: int = 
 
 
 class Simulation:
-    """One run of a scenario. Build it, then iterate `frames()` once. A scenario of several tension
-    sections builds a `solver.run.sections.LineSimulation` (same interface)."""
-
-    def __new__(cls, scenario: Scenario):
-        if cls is Simulation and len(scenario.more_sections):
-            from solver.run.sections import LineSimulation
-
-            return LineSimulation(scenario)
-        return super().__new__(cls)
+    """One run of a scenario of one tension section. Build it, then iterate `batches()` or `frames()`
+    once. A line of several tension sections runs as `solver.run.sections.LineSimulation` (same
+    interface); `solver.simulate(scenario)` builds whichever the scenario needs."""
 
     def __init__(self, scenario: Scenario) -> None:
+        if scenario.more_sections:
+            raise InputError(
+                f"scenario {scenario.name} has {len(scenario.sections)} tension sections: "
+                "build its run with solver.simulate(scenario)"
+            )
         self.scenario = scenario
         p = scenario.line
         self.statics = st = solve_statics(p)

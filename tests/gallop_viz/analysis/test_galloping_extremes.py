@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from gallop_viz.analysis.galloping import clamp_tensions, string_swings
-from solver import Simulation, load_scenario
+from solver import load_scenario, simulate
 from solver.run.batch import FrameBatch
 
 
@@ -45,7 +45,7 @@ def swings_of_frame(pivots, ends):
     ids=["wind", "slack", "sections"],
 )
 def test_batch_extremes_equal_frame_by_frame(sc):
-    sim = Simulation(sc)
+    sim = simulate(sc)
     info = sim.info()
     frames = list(sim.frames())
     b = FrameBatch.of_frames(frames)

@@ -12,13 +12,13 @@ from rerun.chunk import RrdReader
 from gallop_viz.rerun import sink as rerun_sink
 from gallop_viz.rerun.sink import RerunSink
 from gallop_viz.sinks.base import run_batches_to_sinks, run_to_sinks
-from solver import Simulation, load_scenario
+from solver import load_scenario, simulate
 from solver.run.batch import FrameBatch
 from tests.gallop_viz.rerun.test_rerun_sink import read_columns
 
 
 def run(name: str, t_end_s: float):
-    sim = Simulation(load_scenario(name).with_overrides(t_end_s=t_end_s))
+    sim = simulate(load_scenario(name).with_overrides(t_end_s=t_end_s))
     return sim, list(sim.frames())
 
 

@@ -65,16 +65,16 @@ def test_rows_match_direct_runs_and_bad_cases_are_recorded(tmp_path):
 
 
 def test_an_unexpected_exception_fails_only_its_case(tmp_path, monkeypatch):
-    import solver  # run_case takes Simulation from it when it runs
+    import solver  # run_case takes simulate from it when it runs
 
-    real = solver.Simulation
+    real = solver.simulate
 
     def flaky(scenario):
         if scenario.line.sag == 7.0:
             raise ZeroDivisionError("boom")
         return real(scenario)
 
-    monkeypatch.setattr(solver, "Simulation", flaky)
+    monkeypatch.setattr(solver, "simulate", flaky)
     res = run_sweep(load_spec(write_spec(tmp_path, '[grid]\n"line.sag_m" = [9.0, 7.0, 8.0]\n')), workers=1)
     rows = [res.rows[c.case_id] for c in res.cases]
     assert [r["status"] for r in rows] == ["ok", "error", "ok"]

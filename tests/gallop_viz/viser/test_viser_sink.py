@@ -16,7 +16,7 @@ import zstandard
 from gallop_viz.sinks import drawing
 from gallop_viz.sinks.base import Sink, run_to_sinks
 from gallop_viz.viser.sink import ViserSink, polyline_segments
-from solver import Simulation, load_scenario
+from solver import load_scenario, simulate
 
 EXPECTED_NODES = {
     "/line",
@@ -113,7 +113,7 @@ def server():
 
 
 def run_into(server, scenario="thesis-asym", t_end_s=0.5, **kw):
-    sim = Simulation(load_scenario(scenario).with_overrides(t_end_s=t_end_s))
+    sim = simulate(load_scenario(scenario).with_overrides(t_end_s=t_end_s))
     keep, sink = Keep(), ViserSink(server, **kw)
     for _ in run_to_sinks(sim.info(), sim.frames(), [keep, sink], sim.stats):
         pass
@@ -181,7 +181,7 @@ def test_viser_record_file_holds_every_frame(server, tmp_path):
 
 
 def test_exaggeration_scales_motion_about_the_chord():
-    sim = Simulation(load_scenario("thesis-asym").with_overrides(t_end_s=1.0))
+    sim = simulate(load_scenario("thesis-asym").with_overrides(t_end_s=1.0))
     frame = list(sim.frames())[-1]
     x_ref = drawing.chord_x(sim.geometry, frame.cable_xyz.shape[1])
     same = drawing.exaggerate_cable(frame.cable_xyz, x_ref, 1.0)

@@ -26,7 +26,7 @@ def test_bound_equals_the_bracketed_root_on_physical_lines():
         hi = 2.0 * (lo + 1.0)
         while _f(hi, E, n, mu, S0) < 0.0:
             hi *= 2.0
-        ref = brentq(lambda T: _f(T, E, n, mu, S0), lo, hi, xtol=1e-14, rtol=1e-15)
+        ref = brentq(_f, lo, hi, args=(E, n, mu, S0), xtol=1e-14, rtol=1e-15)
         got = tension_bound_star(E, T0, n, mu, S0)
         assert abs(got - ref) <= 1e-11 * max(1.0, ref)
 

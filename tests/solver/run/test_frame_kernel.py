@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from solver import Simulation, load_scenario
+from solver import load_scenario, simulate
 
 FIELDS = ("cable_xyz", "string_end_xyz", "string_swing_deg", "support_pull_N", "energy_J", "y_drift_star", "work_in_J")
 
 
 def _worst(sc) -> dict[str, float]:
-    sim = Simulation(sc)
+    sim = simulate(sc)
     assert sim.scheme.kernels == "numba"
     worst: dict[str, float] = {}
     n = 0

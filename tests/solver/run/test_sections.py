@@ -7,7 +7,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from solver import InputError, LineParams, Simulation, load_scenario, solve_statics
+from solver import InputError, LineParams, load_scenario, simulate, solve_statics
 from solver.model.statics import ruling_span
 from solver.scenario import InitialShape, parse_scenario, scenario_to_toml
 from tests.conftest import series
@@ -67,7 +67,7 @@ def test_ruling_span_and_section_statics():
 
 @pytest.mark.parametrize("scheme", ["upwind", "ader3"])
 def test_unequal_spans_steady_state_stays_steady(scheme):
-    sim = Simulation(_section([320.0, 250.0, 400.0], scheme=scheme))
+    sim = simulate(_section([320.0, 250.0, 400.0], scheme=scheme))
     frames = list(sim.frames())
     T = series(frames, "tension_N")
     assert np.ptp(T) < 1e-10 * T[0]
@@ -82,9 +82,9 @@ def test_unequal_spans_steady_state_stays_steady(scheme):
 
 
 def test_equal_spans_given_as_a_list_match_n_spans_bit_for_bit():
-    a = list(Simulation(_section([320.0, 320.0], t_end_s=5.0, initial=None)).frames())
+    a = list(simulate(_section([320.0, 320.0], t_end_s=5.0, initial=None)).frames())
     sc = load_scenario("thesis-steady").with_overrides(scheme="ader3", cells_per_span=40, t_end_s=5.0, cfl=0.9)
-    b = list(Simulation(sc).frames())
+    b = list(simulate(sc).frames())
     assert np.array_equal(series(a, "tension_N"), series(b, "tension_N"))
 
 
@@ -94,7 +94,7 @@ def test_energy_is_conserved_and_converges_on_unequal_spans():
         sc = _section([320.0, 250.0, 400.0], scheme="ader3", cells=cells, t_end_s=10.0)
         moved = tuple(dataclasses.replace(s, kind="factor", value=0.85) for s in sc.initial)
         sc = dataclasses.replace(sc, initial=moved)
-        frames = list(Simulation(sc).frames())
+        frames = list(simulate(sc).frames())
         E = series(frames, "energy_J")
         assert np.ptp(series(frames, "tension_N")) > 0.2 * frames[0].tension_N  # it really moves
         drifts.append(abs(E[-1] - E[0]))
@@ -107,14 +107,14 @@ def test_span_frequency_follows_its_own_length():
     rings at f = sqrt(H/m) / S_n: the per-span wave speed in physical units."""
     base = load_scenario("thesis-steady")
     spans = [320.0, 250.0, 400.0]
-    sag = Simulation(_section(spans)).info().span_sags_m[1]
+    sag = simulate(_section(spans)).info().span_sags_m[1]
     x = np.linspace(0.0, spans[1], 81)
     z = 4 * sag * (x / spans[1]) * (x / spans[1] - 1) + 0.05 * np.sin(2 * np.pi * x / spans[1])
     z[[0, -1]] = 0.0
     bumped = InitialShape("profile", 1.0, tuple(x), tuple(z))
     sc = _section(spans, scheme="ader3", cells=60, t_end_s=30.0, initial=(base.initial[0], bumped, base.initial[0]))
     sc = sc.with_overrides(every_steps=1)
-    sim = Simulation(sc)
+    sim = simulate(sc)
     frames = list(sim.frames())
     q = sim.scheme.cells // 4  # quarter point of span 2, the mode's antinode
     z = np.array([f.cable_xyz[1, q, 2] for f in frames])
@@ -129,7 +129,7 @@ def test_span_frequency_follows_its_own_length():
 
 def test_two_sections_run_as_two_independent_lines():
     sc = parse_scenario(_doc(), "two")
-    line = Simulation(sc)
+    line = simulate(sc)
     frames = list(line.frames())
     info = line.info()
     assert [s.n_spans for s in info.sections] == [3, 2] and info.n_spans == 5
@@ -146,7 +146,7 @@ def test_two_sections_run_as_two_independent_lines():
     for k in range(2):
         dt = line.sims[k].dt_star
         ov = {"dt_star": dt, "every_steps": line.every_steps, "t_end_star": line.n_steps * dt}
-        alone = Simulation(sc.section_scenario(k).with_overrides(**ov))
+        alone = simulate(sc.section_scenario(k).with_overrides(**ov))
         T_alone = series(list(alone.frames()), "tension_N")
         T_line = np.array([fr.section_tension_N[k] for fr in frames])
         assert np.max(np.abs(T_alone - T_line)) <= 1e-9 * T_alone.max()
@@ -196,7 +196,7 @@ def test_initial_span_entries_count_the_whole_line():
 
 def test_modal_refuses_unequal_spans():
     with pytest.raises(InputError, match="equal length"):
-        Simulation(_section([320.0, 250.0], scheme="modal"))
+        simulate(_section([320.0, 250.0], scheme="modal"))
 
 
 @pytest.mark.parametrize("span", [250.0, 327.2, 420.0])
