@@ -41,9 +41,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from solver.model.physics_nb import tension as tension_law
-from solver.schemes.ader_lin_nb import _face_weights, _lane_sum
-from solver.schemes.ader_nb import gauss_tension, run_ends
+from solver.schemes.ader_lin_nb import _face_weights, _lane_sum, tension
+from solver.schemes.ader_nb import end_data_sums, run_ends
 
 M = 3  # order: polynomial coefficients per cell, Gauss points in space and time
 
@@ -135,15 +134,6 @@ def sums(v, w, C, t, S):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def tension(S, ds, S0, n_tension):  # pragma: no cover - compiled
-    """T* = S0 + (1/(2 Lambda)) sum over rows of ds ww."""
-    total = 0.0
-    for i in range(S.shape[0]):
-        total += ds[i] * S[i, 0]
-    return tension_law(S0, total, n_tension)
-
-
-@njit(cache=True)
 def scratch(rows, n):  # pragma: no cover - compiled
     """Work arrays of `step_into`: per-row sums S, trace map TM, face weights G and Gb, fluxes Fv and Fw,
     sm (T^(k), T and c at the Gauss times), per-cell terms t."""
@@ -152,12 +142,41 @@ def scratch(rows, n):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def faces(vi, wi, G, Gb, m, n, cb, fwb, Fv, Fw):  # pragma: no cover - compiled
+    """The face fluxes Fv, Fw (n + 1) of one row of n cell averages (vi, wi) by the linear map: the interior
+    faces f = 2..n-2 by the 16 weights G on the averages of cells f-2..f+1 (a loop that vectorises), the
+    faces 0, 1, n-1, n by the end weights Gb on the m end cells, plus the boundary data v = b(tau) at the
+    span ends: F_v gets +- cb = int c b, F_w = -fwb = -int b (sums over the Gauss times)."""
+    p0, p1, p2, p3 = G[0, 0, 0], G[0, 0, 1], G[0, 0, 2], G[0, 0, 3]
+    q0, q1, q2, q3 = G[0, 1, 0], G[0, 1, 1], G[0, 1, 2], G[0, 1, 3]
+    r0, r1, r2, r3 = G[1, 0, 0], G[1, 0, 1], G[1, 0, 2], G[1, 0, 3]
+    s0, s1, s2, s3 = G[1, 1, 0], G[1, 1, 1], G[1, 1, 2], G[1, 1, 3]
+    for j in range(n - 3):  # face f = j + 2 (indices from j: non-negative, so the loop vectorises)
+        va, vb, vc, vd = vi[j], vi[j + 1], vi[j + 2], vi[j + 3]
+        wa, wb, wc, wd = wi[j], wi[j + 1], wi[j + 2], wi[j + 3]
+        Fv[j + 2] = (p0 * va + p1 * vb + p2 * vc + p3 * vd) + (q0 * wa + q1 * wb + q2 * wc + q3 * wd)
+        Fw[j + 2] = (r0 * va + r1 * vb + r2 * vc + r3 * vd) + (s0 * wa + s1 * wb + s2 * wc + s3 * wd)
+    f0 = f1v = f1w = fn1v = fn1w = fn = 0.0
+    for o in range(m):
+        va, wa, vz, wz = vi[o], wi[o], vi[n - 3 + o], wi[n - 3 + o]
+        f0 += Gb[0, 0, 0, o] * va + Gb[0, 0, 1, o] * wa
+        f1v += Gb[1, 0, 0, o] * va + Gb[1, 0, 1, o] * wa
+        f1w += Gb[1, 1, 0, o] * va + Gb[1, 1, 1, o] * wa
+        fn1v += Gb[2, 0, 0, o] * vz + Gb[2, 0, 1, o] * wz
+        fn1w += Gb[2, 1, 0, o] * vz + Gb[2, 1, 1, o] * wz
+        fn += Gb[3, 0, 0, o] * vz + Gb[3, 0, 1, o] * wz
+    Fv[0], Fw[0] = f0 + cb, -fwb
+    Fv[1], Fw[1] = f1v, f1w
+    Fv[n - 1], Fw[n - 1] = fn1v, fn1w
+    Fv[n], Fw[n] = fn - cb, -fwb
+
+
+@njit(cache=True)
 def step_into(v, w, T, t_star, dt, ds, rate, law, n_tension, tabs, C, S, TM, G, Gb, Fv, Fw, sm):  # noqa: E501  # pragma: no cover
     """One ADER-3 step in place; S holds the sums of the current state (`sums`) when law and T > 0."""
     taus, tpk, fact, wt = tabs[3], tabs[4], tabs[5], tabs[7]
     rows, n = v.shape
     m = M
-    ng = taus.shape[0]
     Tk = sm[0:m]
     Tg = sm[m : 2 * m]
     cg = sm[2 * m : 3 * m]
@@ -172,13 +191,7 @@ def step_into(v, w, T, t_star, dt, ds, rate, law, n_tension, tabs, C, S, TM, G, 
             t2 += (Tk[0] * S[i, 2] + S[i, 3]) / ds[i]
         Tk[1] = t1 / n_tension
         Tk[2] = t2 / n_tension
-    kc = kct = kw = kwt = 0.0  # sums over the Gauss times of c wt, c tau wt, wt, tau wt (boundary data)
-    gauss_tension(Tk, tpk, fact, Tg, cg)
-    for g in range(ng):
-        kc += cg[g] * wt[g]
-        kct += cg[g] * taus[g] * wt[g]
-        kw += wt[g]
-        kwt += taus[g] * wt[g]
+    kc, kct, kw, kwt = end_data_sums(Tk, tpk, fact, taus, wt, Tg, cg)  # the boundary data's sums
     ds_map = -1.0
     for i in range(rows):
         h = ds[i]
@@ -187,33 +200,7 @@ def step_into(v, w, T, t_star, dt, ds, rate, law, n_tension, tabs, C, S, TM, G, 
             _face_weights(TM, C, 1, Tg, cg, wt, G, Gb)
             ds_map = h
         vi, wi = v[i], w[i]
-        # interior faces f = 2..n-2: cells f-1 and f both centred
-        p0, p1, p2, p3 = G[0, 0, 0], G[0, 0, 1], G[0, 0, 2], G[0, 0, 3]
-        q0, q1, q2, q3 = G[0, 1, 0], G[0, 1, 1], G[0, 1, 2], G[0, 1, 3]
-        r0, r1, r2, r3 = G[1, 0, 0], G[1, 0, 1], G[1, 0, 2], G[1, 0, 3]
-        s0, s1, s2, s3 = G[1, 1, 0], G[1, 1, 1], G[1, 1, 2], G[1, 1, 3]
-        for j in range(n - 3):  # face f = j + 2 (indices from j: non-negative, so the loop vectorises)
-            va, vb, vc, vd = vi[j], vi[j + 1], vi[j + 2], vi[j + 3]
-            wa, wb, wc, wd = wi[j], wi[j + 1], wi[j + 2], wi[j + 3]
-            Fv[j + 2] = (p0 * va + p1 * vb + p2 * vc + p3 * vd) + (q0 * wa + q1 * wb + q2 * wc + q3 * wd)
-            Fw[j + 2] = (r0 * va + r1 * vb + r2 * vc + r3 * vd) + (s0 * wa + s1 * wb + s2 * wc + s3 * wd)
-        # faces 0, 1 (averages 0..2) and n-1, n (averages n-3..n-1)
-        f0 = f1v = f1w = fn1v = fn1w = fn = 0.0
-        for o in range(m):
-            va, wa, vz, wz = vi[o], wi[o], vi[n - 3 + o], wi[n - 3 + o]
-            f0 += Gb[0, 0, 0, o] * va + Gb[0, 0, 1, o] * wa
-            f1v += Gb[1, 0, 0, o] * va + Gb[1, 0, 1, o] * wa
-            f1w += Gb[1, 1, 0, o] * va + Gb[1, 1, 1, o] * wa
-            fn1v += Gb[2, 0, 0, o] * vz + Gb[2, 0, 1, o] * wz
-            fn1w += Gb[2, 1, 0, o] * vz + Gb[2, 1, 1, o] * wz
-            fn += Gb[3, 0, 0, o] * vz + Gb[3, 0, 1, o] * wz
-        # span ends: v = b(tau) = rate (t* + tau); F_v gets +- int c b, F_w = -int b
-        cb = rate[i] * (t_star * kc + kct)
-        fwb = rate[i] * (t_star * kw + kwt)
-        Fv[0], Fw[0] = f0 + cb, -fwb
-        Fv[1], Fw[1] = f1v, f1w
-        Fv[n - 1], Fw[n - 1] = fn1v, fn1w
-        Fv[n], Fw[n] = fn - cb, -fwb
+        faces(vi, wi, G, Gb, m, n, rate[i] * (t_star * kc + kct), rate[i] * (t_star * kw + kwt), Fv, Fw)
         lam = dt / h
         for c in range(n):
             vi[c] -= lam * (Fv[c + 1] - Fv[c])

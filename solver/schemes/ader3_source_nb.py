@@ -41,9 +41,9 @@ import numpy as np
 from numba import njit
 
 from solver.model.physics_nb import damping, forces
-from solver.schemes.ader3_nb import _trace_map, sums, tension
+from solver.schemes.ader3_nb import _trace_map, faces, sums, tension
 from solver.schemes.ader_lin_nb import _face_weights
-from solver.schemes.ader_nb import gauss_tension, run_ends
+from solver.schemes.ader_nb import end_data_sums, run_ends
 
 M = 3
 
@@ -236,14 +236,9 @@ def step_into(v, w, T, t_star, dt, ds, rate, n_tension, tabs, C, ft, N, aero, pr
         E += e
     if T > 0.0:
         Tk[2] = (t2 + E) / n_tension
-    kc = kct = kw = kwt = 0.0  # end data: sums over the Gauss times of c wt, c tau wt, wt, tau wt
+    kc, kct, kw, kwt = end_data_sums(Tk, tpk, fact, taus, wt, Tg, cg)  # the boundary data's sums
     ka = kb1 = kb2 = kc1 = kc2 = 0.0  # source terms: sums of wt T tau^2/2, wt c tau, wt c tau^2/2, wt tau, ...
-    gauss_tension(Tk, tpk, fact, Tg, cg)
     for g in range(ng):
-        kc += cg[g] * wt[g]
-        kct += cg[g] * taus[g] * wt[g]
-        kw += wt[g]
-        kwt += taus[g] * wt[g]
         ka += wt[g] * Tg[g] * tpow[2, g]
         kb1 += wt[g] * cg[g] * tpow[1, g]
         kb2 += wt[g] * cg[g] * tpow[2, g]
@@ -257,30 +252,7 @@ def step_into(v, w, T, t_star, dt, ds, rate, n_tension, tabs, C, ft, N, aero, pr
             _face_weights(TM, C, 1, Tg, cg, wt, G, Gb)
             ds_map = h
         vi, wi = v[i], w[i]
-        p0, p1, p2, p3 = G[0, 0, 0], G[0, 0, 1], G[0, 0, 2], G[0, 0, 3]
-        q0, q1, q2, q3 = G[0, 1, 0], G[0, 1, 1], G[0, 1, 2], G[0, 1, 3]
-        r0, r1, r2, r3 = G[1, 0, 0], G[1, 0, 1], G[1, 0, 2], G[1, 0, 3]
-        s0, s1, s2, s3 = G[1, 1, 0], G[1, 1, 1], G[1, 1, 2], G[1, 1, 3]
-        for j in range(n - 3):  # face f = j + 2
-            va, vb, vc, vd = vi[j], vi[j + 1], vi[j + 2], vi[j + 3]
-            wa, wb, wc, wd = wi[j], wi[j + 1], wi[j + 2], wi[j + 3]
-            Fv[j + 2] = (p0 * va + p1 * vb + p2 * vc + p3 * vd) + (q0 * wa + q1 * wb + q2 * wc + q3 * wd)
-            Fw[j + 2] = (r0 * va + r1 * vb + r2 * vc + r3 * vd) + (s0 * wa + s1 * wb + s2 * wc + s3 * wd)
-        f0 = f1v = f1w = fn1v = fn1w = fn = 0.0
-        for o in range(m):
-            va, wa, vz, wz = vi[o], wi[o], vi[n - 3 + o], wi[n - 3 + o]
-            f0 += Gb[0, 0, 0, o] * va + Gb[0, 0, 1, o] * wa
-            f1v += Gb[1, 0, 0, o] * va + Gb[1, 0, 1, o] * wa
-            f1w += Gb[1, 1, 0, o] * va + Gb[1, 1, 1, o] * wa
-            fn1v += Gb[2, 0, 0, o] * vz + Gb[2, 0, 1, o] * wz
-            fn1w += Gb[2, 1, 0, o] * vz + Gb[2, 1, 1, o] * wz
-            fn += Gb[3, 0, 0, o] * vz + Gb[3, 0, 1, o] * wz
-        cb = rate[i] * (t_star * kc + kct)
-        fwb = rate[i] * (t_star * kw + kwt)
-        Fv[0], Fw[0] = f0 + cb, -fwb
-        Fv[1], Fw[1] = f1v, f1w
-        Fv[n - 1], Fw[n - 1] = fn1v, fn1w
-        Fv[n], Fw[n] = fn - cb, -fwb
+        faces(vi, wi, G, Gb, m, n, rate[i] * (t_star * kc + kct), rate[i] * (t_star * kw + kwt), Fv, Fw)
         # the source's flux terms: cell c as the left state of face c + 1 (its right traces) and as the
         # right state of face c (its left traces); at the span ends F_v = -T w - c (v - b) takes twice the
         # one-sided term, F_w = -b none

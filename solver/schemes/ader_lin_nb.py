@@ -53,7 +53,7 @@ from solver.schemes.ader_lin_loops_nb import (
     _sums_int5,
     tables,
 )
-from solver.schemes.ader_nb import gauss_tension, run_ends
+from solver.schemes.ader_nb import end_data_sums, run_ends
 
 
 @njit(cache=True)
@@ -319,17 +319,10 @@ def step_into(v, w, T, t_star, dt, ds, du, di, rate, law, n_tension, tabs, lt, r
     taus, tpk, fact, wt = tabs[3], tabs[4], tabs[5], tabs[7]
     rows, n = v.shape
     m = C.shape[0]
-    ng = taus.shape[0]
     Tk[:] = 0.0
     Tk[0] = max(T, 0.0)
     _structure(S, gl, ds, n_tension, combs, law and T > 0.0, Tk, al, be, Gt)
-    kc = kct = kw = kwt = 0.0  # sums over the Gauss times of c wt, c tau wt, wt, tau wt (boundary data)
-    gauss_tension(Tk, tpk, fact, Tg, cg)
-    for g in range(ng):
-        kc += cg[g] * wt[g]
-        kct += cg[g] * taus[g] * wt[g]
-        kw += wt[g]
-        kwt += taus[g] * wt[g]
+    kc, kct, kw, kwt = end_data_sums(Tk, tpk, fact, taus, wt, Tg, cg)  # the boundary data's sums
     _time_series(al, be, tabs, ff, X)
     for u in range(du.shape[0]):  # the linear maps depend on the cell size
         _trace_map(X, du[u], TM)

@@ -80,6 +80,17 @@ def _at_gauss(a, PQ, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def tension_derivative(k, Wq, combs, wq, ds, n_tension):  # pragma: no cover - compiled
+    """T^(k) = (1/(2 Lambda)) d^k/dt^k sum int w^2 by the Leibniz rule, from the Gauss-point values Wq[0..k]
+    of d^j w / dt^j (MODEL.md section 5: the predictor carries the tension's time derivatives)."""
+    total = 0.0
+    for a in range(k // 2 + 1):
+        weight = combs[k, a] if 2 * a == k else combs[k, a] * 2.0
+        total += weight * _pair_integral(Wq[a], Wq[k - a], wq, ds)
+    return total / (2.0 * n_tension)
+
+
+@njit(cache=True)
 def _pair_integral(f, h, wq, ds):  # pragma: no cover - compiled
     """sum over rows of ds[row] * sum over cells and Gauss points of f h wq (ader_core.cell_integral)."""
     rows, n, ng = f.shape
@@ -138,11 +149,7 @@ def step_into(v, w, cv, cw, T, t_star, dt, ds, rate, law, n_tension, tabs, V, W,
         if k >= 1:  # T^(k) from the tension law (Leibniz rule), needs W[0..k]
             _at_gauss(W[k], PQ, Wq[k])
             if law and T > 0.0:
-                total = 0.0
-                for a in range(k // 2 + 1):
-                    weight = combs[k, a] if 2 * a == k else combs[k, a] * 2.0
-                    total += weight * _pair_integral(Wq[a], Wq[k - a], wq, ds)
-                Tk[k] = total / (2.0 * n_tension)
+                Tk[k] = tension_derivative(k, Wq, combs, wq, ds, n_tension)
         if k == m - 1:
             break
         for i in range(rows):  # V[k+1] = sum_j C(k, j) T^(j) d/ds W[k-j];  W[k+1] = d/ds V[k]
@@ -237,6 +244,20 @@ def gauss_tension(Tk, tpk, fact, Tg, cg):  # pragma: no cover - compiled
             acc += Tk[k] * tpk[k, g] / fact[k]
         Tg[g] = max(acc, 0.0)
         cg[g] = math.sqrt(Tg[g])
+
+
+@njit(cache=True)
+def end_data_sums(Tk, tpk, fact, taus, wt, Tg, cg):  # pragma: no cover - compiled
+    """`gauss_tension`, then the sums over the Gauss times (weights wt) that the characteristic span ends
+    need for the boundary data v = rate (t* + tau): (sum c wt, sum c tau wt, sum wt, sum tau wt)."""
+    gauss_tension(Tk, tpk, fact, Tg, cg)
+    kc = kct = kw = kwt = 0.0
+    for g in range(Tg.shape[0]):
+        kc += cg[g] * wt[g]
+        kct += cg[g] * taus[g] * wt[g]
+        kw += wt[g]
+        kwt += taus[g] * wt[g]
+    return kc, kct, kw, kwt
 
 
 # -- the run driver's functions (`solver.run.compiled_loop.run`) ------------------------------------------

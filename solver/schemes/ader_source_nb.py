@@ -25,7 +25,7 @@ from numba import njit
 
 from solver.model.forcing_nb import kick
 from solver.model.physics_nb import forces, source, tension
-from solver.schemes.ader_nb import _at_gauss, _pair_integral, coefficients, flux_update, run_ends, w2_per_span
+from solver.schemes.ader_nb import _at_gauss, coefficients, flux_update, run_ends, tension_derivative, w2_per_span
 
 
 # -- the ADER step, with or without the sources in the predictor --------------------------------------
@@ -44,11 +44,7 @@ def _predictor(cv, cw, T, ds, law, n_tension, combs, PQ, wq, V, W, Wq, Sk, use_s
     for k in range(m):
         if k >= 1 and law and T > 0.0:  # T^(k) from the tension law (Leibniz rule), needs W[0..k]
             _at_gauss(W[k], PQ, Wq[k])
-            total = 0.0
-            for a in range(k // 2 + 1):
-                weight = combs[k, a] if 2 * a == k else combs[k, a] * 2.0
-                total += weight * _pair_integral(Wq[a], Wq[k - a], wq, ds)
-            Tk[k] = total / (2.0 * n_tension)
+            Tk[k] = tension_derivative(k, Wq, combs, wq, ds, n_tension)
         if k == m - 1:
             break
         for i in range(rows):  # V[k+1] = sum_j C(k, j) T^(j) d/ds W[k-j] (+ S^(k));  W[k+1] = d/ds V[k]
