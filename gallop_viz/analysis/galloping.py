@@ -42,8 +42,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gallop_viz.sinks.base import BatchBuffer, Sink
-from solver import Frame, RunInfo, RunStats
+from gallop_viz.sinks.base import FoldingSink
+from solver import RunInfo, RunStats
 from solver.run.batch import FrameBatch
 
 N_DIRECTIONS = 36
@@ -236,7 +236,7 @@ def string_swings(pivots: np.ndarray, ends: np.ndarray) -> np.ndarray:
     return np.degrees(np.stack([swing, along, across], axis=2).max(axis=1))
 
 
-class GallopingSink(Sink):
+class GallopingSink(FoldingSink):
     """Collects the galloping outputs of a run; `results()` and `lines()` after (or during) it."""
 
     def begin(self, info: RunInfo) -> None:
@@ -253,34 +253,10 @@ class GallopingSink(Sink):
         self._zmax: np.ndarray | None = None
         self.history = History(HISTORY_MAX)
         self.history.reserve(info.n_steps // max(info.every_steps, 1) + 2)  # the run's frames, about
-        self.frames = 0
+        self.start(FOLD_FRAMES)
         self._peak = [0.0, 0.0]  # tension [N], its time [s]
         self._clamp = 0.0
         self._swings = [0.0, 0.0, 0.0]  # from vertical, along, across [deg]
-        self.first: Frame | None = None
-        self.last: Frame | None = None
-        self._buffer = BatchBuffer(FOLD_FRAMES)
-
-    def write(self, f: Frame) -> None:
-        self.write_batch(FrameBatch.of_frames([f]))
-
-    def write_batch(self, batch: FrameBatch) -> None:
-        """Batches are folded FOLD_FRAMES frames at a time (`_fold`; a solver's batches may be a few
-        frames each); every result below folds the ones held first."""
-        b = len(batch)
-        if not b:
-            return
-        if self.first is None:
-            self.first = batch.frame(0)
-        self.last = batch.frame(b - 1)
-        self.frames += b
-        for ready in self._buffer.add(batch):
-            self._take(ready)
-
-    def _fold(self) -> None:
-        """Take the frames held by the buffer."""
-        for ready in self._buffer.flush():
-            self._take(ready)
 
     def _take(self, batch: FrameBatch) -> None:
         """Fold a batch into the extremes, the history and the peaks (numpy over the batch)."""

@@ -8,19 +8,15 @@ import math
 import numpy as np
 
 from gallop_viz.analysis.galloping import FOLD_FRAMES, GallopingSink
-from gallop_viz.sinks.base import BatchBuffer, Sink
-from solver import Frame, RunInfo, RunStats
+from gallop_viz.sinks.base import FoldingSink
+from solver import RunInfo, RunStats
 from solver.model.statics import static_Y
 from solver.run.batch import FrameBatch
 
 
-class SummarySink(Sink):
+class SummarySink(FoldingSink):
     """Collects geometric extremes from the frames; tension extremes and slack come from the
     solver's per-step statistics."""
-
-    first: Frame | None = None
-    last: Frame | None = None
-    frames = 0
 
     def begin(self, info: RunInfo) -> None:
         self.info = info
@@ -33,31 +29,9 @@ class SummarySink(Sink):
         self.up = 0.0  # largest displacement above the static shape [m]
         self.down = 0.0
         self.swing = 0.0
-        self.first: Frame | None = None
-        self.last: Frame | None = None
-        self.frames = 0
+        self.start(FOLD_FRAMES)
         self.galloping = GallopingSink()
         self.galloping.begin(info)
-        self._buffer = BatchBuffer(FOLD_FRAMES)
-
-    def write(self, f: Frame) -> None:
-        self.write_batch(FrameBatch.of_frames([f]))
-
-    def write_batch(self, batch: FrameBatch) -> None:
-        """Batches are held and taken FOLD_FRAMES frames at a time (`_fold`, numpy over them)."""
-        b = len(batch)
-        if not b:
-            return
-        if self.first is None:
-            self.first = batch.frame(0)
-        self.last = batch.frame(b - 1)
-        self.frames += b
-        for ready in self._buffer.add(batch):
-            self._take(ready)
-
-    def _fold(self) -> None:
-        for ready in self._buffer.flush():
-            self._take(ready)
 
     def _take(self, batch: FrameBatch) -> None:
         z = batch.cable_xyz[..., 2]  # (B, N, P)

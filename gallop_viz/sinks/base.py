@@ -164,6 +164,40 @@ def batch_lines(batch: FrameBatch, first: Frame | None = None) -> list[str]:
     return lines
 
 
+class FoldingSink(Sink):
+    """A sink that folds batches into running results with numpy, `rows` frames at a time (small batches
+    gathered by a BatchBuffer): subclasses set up in `begin` (calling `start`) and implement `_take(batch)`;
+    `_fold()` takes what is held before a result is read. Keeps the first and last frame and the count."""
+
+    def start(self, rows: int) -> None:
+        self.first: Frame | None = None
+        self.last: Frame | None = None
+        self.frames = 0
+        self._buffer = BatchBuffer(rows)
+
+    def write(self, frame: Frame) -> None:
+        self.write_batch(FrameBatch.of_frames([frame]))
+
+    def write_batch(self, batch: FrameBatch) -> None:
+        b = len(batch)
+        if not b:
+            return
+        if self.first is None:
+            self.first = batch.frame(0)
+        self.last = batch.frame(b - 1)
+        self.frames += b
+        for ready in self._buffer.add(batch):
+            self._take(ready)
+
+    def _fold(self) -> None:
+        """Take the frames the buffer holds."""
+        for ready in self._buffer.flush():
+            self._take(ready)
+
+    def _take(self, batch: FrameBatch) -> None:
+        raise NotImplementedError
+
+
 class CsvSink(Sink):
     """One row per frame; columns CSV_COLUMNS (energy in J, slack as 0/1), then one tension column per
     tension section on a line of several. Rows are written and flushed once `flush_every` are held and
