@@ -142,7 +142,8 @@ def support_pull_star(w: np.ndarray, T: float) -> np.ndarray:
     """Net downward pull of the two spans on each inner support, T* (w(1; k) - w(0; k + 1)).
 
     Positive (8 mu in the static state) keeps the suspension string loaded; negative means the
-    string goes slack and the clamp is pushed up - outside the model (MODEL.md section 2a).
+    string goes slack and the clamp is pushed up - outside the model (MODEL.md section 2a). Scaled: in
+    newtons it is T_ref eps times this (the physical slope is dz/dx = eps w), m g L per inner support at rest.
     """
     return max(T, 0.0) * (w[:-1, -1] - w[1:, 0])
 

@@ -33,12 +33,13 @@ def frame_arrays(v, w, T, t_star, work0, loss, step, head, tail, units, cable, e
     work0, loss: the dynamic aerodynamic work and the damping loss since t = 0 (scaled); step: the
     frame's step. head = (N, forced, ds per row (N,), sigma, lengths, s, L, x scale, y scale, string
     length a, tower x, rate per row (v = rate t*), mu), tail = (Y0, Z0, fz0, fy0) of a forced run,
-    units = (T_ref [N], omega_ref [1/s], Lambda, energy scale [J]) (`Simulation._frame_constants`).
+    units = (T_ref [N], omega_ref [1/s], Lambda, energy scale [J], pull scale T_ref eps [N]: the physical
+    slope is dz/dx = eps w, MODEL.md section 2a) (`Simulation._frame_constants`).
     Returns (energy integral, largest |drift|, static work of the mean wind since t = 0 (forced), all
     scaled)."""
     N, forced, ds, sigma, lengths, s, L, xs, ys, a, tower_x, rate, mu = head
     Y0, Z0, fz0, fy0 = tail
-    T_ref, omega_ref, Lambda, e_scale = units[0], units[1], units[2], units[3]
+    T_ref, omega_ref, Lambda, e_scale, pull_scale = units[0], units[1], units[2], units[3], units[4]
     rows, n1 = w.shape
     Y = np.empty((rows, n1))
     drift_max = 0.0
@@ -81,7 +82,7 @@ def frame_arrays(v, w, T, t_star, work0, loss, step, head, tail, units, cable, e
         ends[k, 1] = 0.0
         ends[k, 2] = lift
         swing[k] = math.degrees(math.asin(min(max(delta / a, -1.0), 1.0)))
-        pull[k] = support_pull(T, w[k, n1 - 1], w[k + 1, 0]) * T_ref
+        pull[k] = support_pull(T, w[k, n1 - 1], w[k + 1, 0]) * pull_scale
     for n in range(N):
         for j in range(n1):
             cable[n, j, 0] = tower_x[n] + L * lengths[n] * s[j] + xs * Xe[n, j]

@@ -280,7 +280,7 @@ class Simulation:
         pivots = g.tower_top[1:-1]
         ends = np.stack([pivots[:, 0] + delta, np.zeros(N - 1), lift], axis=1)
         swing = np.degrees(np.arcsin(np.clip(delta / a, -1.0, 1.0)))
-        pull = model.support_pull_star(w, T) * st.T_ref
+        pull = model.support_pull_star(w, T) * (st.T_ref * st.eps)  # N: dz/dx = eps w (MODEL.md 2a)
         extra = {}
         if self.forcing is None:
             E = model.energy_star(v, Y, T, st.mu, t_star, self.dsr, self.Lambda)
@@ -320,7 +320,8 @@ class Simulation:
 
     def _frame_constants(self) -> tuple[tuple, tuple, np.ndarray]:
         """What does not change during a run: the head, tail and units arguments of `frame_nb.frame_arrays`
-        (units: T_ref [N], omega_ref [1/s], Lambda, the energy scale [J]); computed once a run."""
+        (units: T_ref [N], omega_ref [1/s], Lambda, the energy scale [J], the pull scale T_ref eps [N]); computed
+        once a run."""
         consts = self.__dict__.get("_frame_consts")
         if consts is None:
             consts = self._frame_consts = self._frame_constants_now()
@@ -338,7 +339,7 @@ class Simulation:
             rate = np.full(N, 8.0 * st.mu)
         head = (N, forced, np.ascontiguousarray(self.scheme.ds_rows[:N]), st.sigma, self.lengths, self.s, st.L)
         head += (st.x_scale_m, st.y_scale_m, p.string_length, np.ascontiguousarray(g.tower_top[:, 0]), rate, st.mu)
-        units = np.array([st.T_ref, st.omega_ref, self.Lambda, st.energy_scale_J], dtype=float)
+        units = np.array([st.T_ref, st.omega_ref, self.Lambda, st.energy_scale_J, st.T_ref * st.eps], dtype=float)
         return head, (Y0, Z0, fz0, fy0), units
 
     def _kick(self, t_star: float, tau: float) -> None:
