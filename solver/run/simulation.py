@@ -56,6 +56,13 @@ def initial_Y(shape: InitialShape, s: np.ndarray, statics: Statics, span: int = 
     return Y
 
 
+def perturbation(amplitude_m: float, loops: int, s: np.ndarray, statics: Statics) -> np.ndarray:
+    """Scaled perturbation amplitude sin(loops pi s) of an initial shape (zero at the span ends)."""
+    mode = np.sin(loops * math.pi * s)
+    mode[[0, -1]] = 0.0
+    return (amplitude_m / statics.y_scale_m) * mode
+
+
 class Simulation:
     """One run of a scenario of one tension section. Build it, then iterate `batches()` or `frames()`
     once. A line of several tension sections runs as `solver.run.sections.LineSimulation` (same
@@ -82,10 +89,13 @@ class Simulation:
         self.Lambda = st.Lambda if not st.equal_spans else p.n_spans
         self.dsr = self.ds if st.equal_spans else (self.lengths * self.ds)[:, None]
         self._sec = {} if st.equal_spans else {"lengths": st.lengths, "sigma": st.sigma}
-        if scenario.forced:
+        #: an across-line perturbation needs the 3-D state even in still air (no wind, no damping)
+        across = any(sh.perturb_y_m != 0.0 for sh in scenario.initial)
+        if scenario.forced or across:
             if not cls.supports_forcing:
+                what = "wind or damping sources" if scenario.forced else "out-of-plane motion (perturb_y_m)"
                 raise InputError(
-                    f"scheme {num.scheme} does not carry wind or damping sources; use one of "
+                    f"scheme {num.scheme} does not carry {what}; use one of "
                     + ", ".join(n for n in schemes.names() if schemes.get(n).supports_forcing)
                 )
             self.forcing = Forcing.build(scenario, st)
@@ -102,6 +112,7 @@ class Simulation:
                 self.scheme.set_lengths(self.lengths)
                 self.scheme.tension_spans = self.Lambda
             Y0 = np.stack([initial_Y(sh, self.s, st, n) for n, sh in enumerate(scenario.initial)])
+            Y0 += np.stack([perturbation(sh.perturb_z_m, sh.perturb_loops, self.s, st) for sh in scenario.initial])
             self.scheme.init_state(Y0, np.zeros_like(Y0))
         self.work_star = 0.0  # dynamic aerodynamic work since t = 0 (scaled)
         self.loss_star = 0.0  # damping loss since t = 0 (scaled)
@@ -134,10 +145,8 @@ class Simulation:
                 Y, Z = f.equilibrium(s, float(self.lengths[n]))
             else:
                 Y, Z = initial_Y(sh, s, st, n), np.zeros_like(s)
-            mode = np.sin(sh.perturb_loops * math.pi * s)
-            mode[[0, -1]] = 0.0
-            Ys.append(Y + sh.perturb_z_m / st.y_scale_m * mode)
-            Zs.append(Z + sh.perturb_y_m / st.y_scale_m * mode)
+            Ys.append(Y + perturbation(sh.perturb_z_m, sh.perturb_loops, s, st))
+            Zs.append(Z + perturbation(sh.perturb_y_m, sh.perturb_loops, s, st))
         return np.stack(Ys), np.stack(Zs)
 
     def _tension(self) -> float:
