@@ -37,8 +37,10 @@ viewers' trails are `gallop_viz.analysis.trails`, the PNG figure `gallop_viz.ana
 
 from __future__ import annotations
 
+import csv
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from pathlib import Path
 
 import numpy as np
 
@@ -57,6 +59,9 @@ MAX_LOOPS = 12
 FOLD_FRAMES = 64
 #: Motion below this peak-to-peak amplitude [m] counts as none (no loops, no onset).
 TINY_M = 1e-6
+#: A line of more spans than this gets the WORST_SPANS largest span lines in the summary, not one a span.
+MAX_SPAN_LINES = 10
+WORST_SPANS = 5
 
 
 def wind_of(info: RunInfo) -> dict:
@@ -415,9 +420,10 @@ class GallopingSink(FoldingSink):
             )
         return out
 
-    def lines(self, stats: RunStats | None = None) -> list[str]:
-        """Summary lines (the summary's 13-character labels): wind, per-span galloping, peak
-        tension ratios, string swing from vertical."""
+    def lines(self, stats: RunStats | None = None, table_path: str | Path | None = None) -> list[str]:
+        """Summary lines (the summary's 13-character labels): wind, per-span galloping (with wind only; on a
+        line of more than MAX_SPAN_LINES spans the WORST_SPANS largest, every span written to table_path
+        when given), peak tension ratios, string swing from vertical."""
         if not self.frames:
             return []
         info, w = self.info, self.wind
@@ -432,26 +438,11 @@ class GallopingSink(FoldingSink):
                 parts.append(f"aerodynamics {w['aero_set']}")
             parts.append(f"damping ratio {100 * w['damping_ratio']:.2f} %")
             out.append("wind         " + ", ".join(parts))
-        for r in self.results():
-            txt = f"span {r.span}: {r.total_m:.3f} m peak-to-peak at {r.total_at_m:.1f} m"
-            if r.horizontal_m > TINY_M:
-                txt += (
-                    f" (vertical {r.vertical_m:.3f} m at {r.vertical_at_m:.1f} m, "
-                    f"horizontal {r.horizontal_m:.3f} m at {r.horizontal_at_m:.1f} m)"
-                )
-            if r.loops:
-                txt += f", {r.loops} loop{'s' if r.loops > 1 else ''} ({100 * r.loops_share:.0f} %)"
-            trend = r.trend
-            if trend == "grows":
-                txt += f", grows: onset t = {r.onset_s:.2f} s" if r.onset_s is not None else ", grows"
-            elif trend == "decays":
-                txt += f", decays ({r.early_m:.3g} -> {r.final_m:.3g} m)"
-            out.append("galloping    " + txt)
-        peak = self.peak_tension_N
-        if stats is not None and stats.tension_max_star * info.T_ref_N > peak:
-            peak = stats.tension_max_star * info.T_ref_N
+        if w["wind_speed_m_s"] > 0 or self.moves_out_of_plane:  # not for a plain vertical release in still air
+            out.extend(self._span_lines(table_path))
+        peak, ratio = self._peak_and_ratio(stats)
         clamp = max(self.peak_clamp_N, peak)
-        txt = f"{peak:.1f} N horizontal = {peak / info.static_tension_N:.3f} x static; at the clamps {clamp:.1f} N"
+        txt = f"{peak:.1f} N horizontal{ratio}; at the clamps {clamp:.1f} N"
         if w["rated_strength_N"] > 0:
             txt += f" = {100 * clamp / w['rated_strength_N']:.1f} % of the rated strength {w['rated_strength_N']:.0f} N"
         out.append("peak tension " + txt)
@@ -461,3 +452,63 @@ class GallopingSink(FoldingSink):
                 f"(along the line {self.swing_along_deg:.2f} deg, across {self.swing_across_deg:.2f} deg)"
             )
         return out
+
+    def _span_lines(self, table_path: str | Path | None) -> list[str]:
+        results = self.results()
+        shown = results
+        if len(results) > MAX_SPAN_LINES:
+            shown = sorted(results, key=lambda r: -r.total_m)[:WORST_SPANS]
+        out = ["galloping    " + span_text(r) for r in shown]
+        if len(shown) < len(results):
+            rest = len(results) - len(shown)
+            where = "run with --csv PATH to get every span in PATH.spans.csv"
+            if table_path is not None:
+                write_span_table(results, table_path)
+                where = f"every span in {table_path}"
+            out.append(f"galloping    the {len(shown)} largest of {len(results)} spans above; {rest} more: {where}")
+        return out
+
+    def _peak_and_ratio(self, stats: RunStats | None) -> tuple[float, str]:
+        """The peak horizontal tension [N] and its ratio text: against the static tension of the section it
+        occurs in (a line of several tension sections has one static tension each)."""
+        info = self.info
+        peak = self.peak_tension_N
+        secs = info.sections
+        if secs:
+            his = list(stats.section_tension_max_N) if stats is not None else []
+            if len(his) != len(secs):
+                return peak, ""  # which section the frames' peak is in is not known here
+            k = int(np.argmax(his))
+            peak = max(peak, his[k])
+            return peak, f" (section {k + 1}) = {peak / secs[k].static_tension_N:.3f} x its static"
+        if stats is not None and stats.tension_max_star * info.T_ref_N > peak:
+            peak = stats.tension_max_star * info.T_ref_N
+        return peak, f" = {peak / info.static_tension_N:.3f} x static"
+
+
+def span_text(r: SpanGalloping) -> str:
+    """One span's galloping summary line (without its label)."""
+    txt = f"span {r.span}: {r.total_m:.3f} m peak-to-peak at {r.total_at_m:.1f} m"
+    if r.horizontal_m > TINY_M:
+        txt += (
+            f" (vertical {r.vertical_m:.3f} m at {r.vertical_at_m:.1f} m, "
+            f"horizontal {r.horizontal_m:.3f} m at {r.horizontal_at_m:.1f} m)"
+        )
+    if r.loops:
+        txt += f", {r.loops} loop{'s' if r.loops > 1 else ''} ({100 * r.loops_share:.0f} %)"
+    trend = r.trend
+    if trend == "grows":
+        txt += f", grows: onset t = {r.onset_s:.2f} s" if r.onset_s is not None else ", grows"
+    elif trend == "decays":
+        txt += f", decays ({r.early_m:.3g} -> {r.final_m:.3g} m)"
+    return txt
+
+
+def write_span_table(results: list[SpanGalloping], path: str | Path) -> None:
+    """Every span's galloping numbers as CSV, one row a span (amplitudes [m], positions [m], onset [s])."""
+    names = [f.name for f in fields(SpanGalloping)] + ["trend"]
+    with open(path, "w", newline="") as fh:
+        out = csv.writer(fh)
+        out.writerow(names)
+        for r in results:
+            out.writerow([getattr(r, n) if getattr(r, n) is not None else "" for n in names])

@@ -4,6 +4,8 @@ solver's step-resolved stats."""
 from __future__ import annotations
 
 import math
+import time
+from pathlib import Path
 
 import numpy as np
 
@@ -16,7 +18,10 @@ from solver.run.batch import FrameBatch
 
 class SummarySink(FoldingSink):
     """Collects geometric extremes from the frames; tension extremes and slack come from the
-    solver's per-step statistics."""
+    solver's per-step statistics. span_table_path: where a line of many spans writes every span's
+    galloping numbers (the summary shows the largest few; `galloping.MAX_SPAN_LINES`)."""
+
+    span_table_path: str | Path | None = None
 
     def begin(self, info: RunInfo) -> None:
         self.info = info
@@ -29,6 +34,11 @@ class SummarySink(FoldingSink):
         self.up = 0.0  # largest displacement above the static shape [m]
         self.down = 0.0
         self.swing = 0.0
+        self.rise = 0.0  # largest height of the cable above the chord between its span's two clamps [m]
+        #: A rise counts beyond the reduced model's own accuracy on positions: it is first order in eps, so
+        #: vertical positions carry errors of relative size eps^2, eps^2 D in metres (7 mm on the thesis line).
+        self.rise_tol_m = info.eps**2 * info.sag_m
+        self.began = time.perf_counter()
         self.start(FOLD_FRAMES)
         self.galloping = GallopingSink()
         self.galloping.begin(info)
@@ -40,6 +50,8 @@ class SummarySink(FoldingSink):
         d = z - self.z_static
         self.up = max(self.up, float(d.max()))
         self.down = max(self.down, float(-d.min()))
+        chord = z[..., :1] + (z[..., -1:] - z[..., :1]) * np.linspace(0.0, 1.0, z.shape[-1])
+        self.rise = max(self.rise, float((z - chord).max()))
         if batch.string_swing_deg.size:
             self.swing = max(self.swing, float(np.abs(batch.string_swing_deg).max()))
         self.galloping.write_batch(batch)
@@ -56,7 +68,8 @@ class SummarySink(FoldingSink):
         d = self.last.energy_J - self.first.energy_J - self.work_in_J() + self.damping_loss_J()
         motion = self.first.energy_J - self.info.static_energy_J
         rel_motion = d / motion if abs(motion) > 1e-9 * abs(self.info.static_energy_J) else math.nan
-        return d, d / abs(self.first.energy_J), rel_motion
+        e0 = abs(self.first.energy_J)
+        return d, d / e0 if e0 > 0.0 else math.nan, rel_motion  # E0 = 0: released slack from the straight chord
 
     def work_in_J(self) -> float:
         return float(getattr(self.last, "work_in_J", 0.0)) - float(getattr(self.first, "work_in_J", 0.0))
@@ -117,17 +130,50 @@ class SummarySink(FoldingSink):
         work, loss = self.work_in_J(), self.damping_loss_J()
         balance = "" if work == 0 and loss == 0 else f"; E - E0 - work in {work:.6g} J + damping loss {loss:.6g} J"
         e0 = abs(self.first.energy_J)
-        out.append(f"energy       drift {d:+.4g} J ({rel:+.3e} of |E0| = {e0:.6g} J{motion_txt}){balance}")
-        out[4:4] = self.galloping.lines(st)
+        rel_txt = f"E0 = {self.first.energy_J:.6g} J" if math.isnan(rel) else f"{rel:+.3e} of |E0| = {e0:.6g} J"
+        out.append(f"energy       drift {d:+.4g} J ({rel_txt}{motion_txt}){balance}")
+        after_tension = 2 + len(self._tension_lines())  # the galloping lines follow every tension line
+        out[after_tension:after_tension] = self.galloping.lines(st, self.span_table_path)
         warn = []
         if st.unloaded_events:
             ev = ", ".join(f"support {k} at t = {t * to_s:.3f} s" for t, k in st.unloaded_events)
             warn.append(f"suspension string unloaded (cable pushes the clamp up): {ev}")
-        if self.z_max > 1e-6:
-            warn.append(f"cable rises {self.z_max:.2f} m above its supports (large amplitude, first-order model)")
+        if self.rise > self.rise_tol_m:
+            warn.append(
+                f"cable rises {self.rise:.2f} m above the chord between its supports (large amplitude, "
+                "first-order model)"
+            )
         if self.swing >= 90.0 - 1e-9:
             warn.append("string swing reached the string length (|delta| >= a)")
         for w in warn:
             out.append(f"outside model {w}")
-        out.append(f"wall time    {st.wall_s:.2f} s (solver {st.solver_wall_s:.2f} s), {self.frames} frames")
+        out.append(self._wall_line())
         return out
+
+    def _wall_line(self) -> str:
+        """Wall time and solver time as far as they are known: a replay measured no run; a run stopped by
+        Ctrl-C summed its solver time only up to the last batch before the interrupt, or not at all."""
+        st = self.stats
+        if st is not None and st.wall_s > 0.0:
+            wall = seconds(st.wall_s)
+        else:
+            took = seconds(time.perf_counter() - self.began)
+            wall = f"not measured for a run (as on a replay: {took} to take its frames here)"
+        solver_s = st.solver_wall_s if st is not None else 0.0
+        if isinstance(self.error, KeyboardInterrupt):
+            at = f"interrupted at t = {self.last.t_s:.3f} s"
+            solver = (
+                f"solver {seconds(solver_s)} up to the last batch, {at}"
+                if solver_s > 0.0
+                else f"solver time not measured: {at}"
+            )
+        elif solver_s > 0.0:
+            solver = f"solver {seconds(solver_s)}"
+        else:
+            solver = "no solver time recorded"
+        return f"wall time    {wall} ({solver}), {self.frames} frames"
+
+
+def seconds(x: float) -> str:
+    """A duration that never reads 0.00 s unless it is 0: two decimals, milliseconds below 10 ms."""
+    return f"{x:.2f} s" if x >= 0.01 or x == 0.0 else f"{1e3 * x:.2g} ms"

@@ -101,7 +101,7 @@ def test_ellipse_png_from_the_cli(tmp_path, capsys):
     argv = ["run", "thesis-asym", "--t-end", "3", "--cells-per-span", "20", "--no-progress"]
     assert main([*argv, "--ellipse-png", str(png)]) == 0
     out = capsys.readouterr().out
-    assert f"ellipse      {png}" in out and "galloping    span 2:" in out
+    assert f"ellipse      {png}" in out and "galloping    span" not in out  # still air, in-plane: none (issue 19)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
 
 
