@@ -11,6 +11,9 @@ checkout's pyproject.toml, run by this Python with PYTHONPATH set to the checkou
     gallop info REC.mcap          target: within 2x `python -c "import numpy"` (REC recorded first)
     gallop run thesis-8m          target: within 2x `python -c "import numba"` (warm numba cache)
 
+and, beside the baselines, a script that calls one trivial cached njit function: what any program that
+runs cached numba code pays before its own work.
+
 Every command runs once first (numba's cache, the page cache), then the commands and the two
 baselines are interleaved N times (a busy machine slows all of them alike); the table gives the
 median and the smallest wall time of each and the median's ratio to its baseline's median. Not part
@@ -74,12 +77,22 @@ def record(root: Path, folder: Path) -> Path | None:
     return path
 
 
+def njit_probe(folder: Path) -> Path:
+    """A script that imports numba and calls one trivial function compiled with cache=True: the floor of any
+    program that runs cached numba code (numba loads its type registries, and scipy's BLAS, at the first
+    call), to read `gallop run`'s figure against."""
+    path = folder / "njit_probe.py"
+    path.write_text("import numba\n\n\n@numba.njit(cache=True)\ndef f(x):\n    return x + 1\n\n\nf(1)\n")
+    return path
+
+
 def measure(root: Path, runs: int, folder: Path) -> tuple[dict[str, list[float]], dict[str, tuple[list[str], str]]]:
     """(wall times of every command and baseline, the commands)."""
     cmds = commands(root, record(root, folder))
     base = {
         "import numpy": [sys.executable, "-c", "import numpy"],
         "import numba": [sys.executable, "-c", "import numba"],
+        "one cached njit call": [sys.executable, str(njit_probe(folder))],
     }
     every = {**{k: v for k, (v, _) in cmds.items()}, **base}
     for argv in every.values():  # warm: numba's cache, the page cache
@@ -96,6 +109,9 @@ def table(root: Path, times: dict[str, list[float]], cmds: dict[str, tuple[list[
     out = [f"{root}", f"  {'command':26s} {'median s':>9s} {'min s':>7s}  ratio to baseline (target <= 2)"]
     for name in ("import numpy", "import numba"):
         out.append(f"  {'python -c ' + repr(name):26s} {med[name]:9.3f} {min(times[name]):7.3f}")
+    floor = "one cached njit call"
+    ratio = med[floor] / med["import numba"]
+    out.append(f"  {floor:26s} {med[floor]:9.3f} {min(times[floor]):7.3f}  {ratio:4.2f} x `import numba` (numba's own)")
     for name, (_, base) in cmds.items():
         ratio = med[name] / med[base]
         verdict = "met" if ratio <= 2.0 else "NOT met"
