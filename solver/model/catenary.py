@@ -32,36 +32,52 @@ class Catenary:
 
 
 def _length_for(H: float, S: float, EA: float, w: float) -> float:
-    """L0 with span(L0) = S at horizontal tension H (span grows with L0)."""
-    from scipy.optimize import brentq
+    """L0 with span(L0) = S at horizontal tension H. span(L) is increasing and concave in L, so Newton's
+    method from L = 0 climbs to the root from below without overshooting."""
+    L = 0.0
+    for _ in range(200):
+        u = w * L / (2.0 * H)
+        f = H * L / EA + (2.0 * H / w) * math.asinh(u) - S
+        step = f / (H / EA + 1.0 / math.sqrt(1.0 + u * u))
+        L -= step
+        if abs(step) <= 1e-15 * S:
+            break
+    return L
 
-    def excess(L: float) -> float:
-        return H * L / EA + (2.0 * H / w) * math.asinh(w * L / (2.0 * H)) - S
 
-    hi = S
-    while excess(hi) < 0.0:
-        hi *= 1.5
-    return float(brentq(excess, 1e-9 * S, hi, xtol=1e-13 * S, rtol=1e-15))
+def _sag_and_slope(H: float, S: float, EA: float, w: float) -> tuple[float, float, float]:
+    """(sag, d sag / dH along span = S, L0) at horizontal tension H (implicit differentiation of the span
+    equation for dL0/dH)."""
+    L = _length_for(H, S, EA, w)
+    u = w * L / (2.0 * H)
+    r = math.sqrt(1.0 + u * u)
+    sag = w * L * L / (8.0 * EA) + (H / w) * (r - 1.0)
+    f_L = H / EA + 1.0 / r
+    f_H = L / EA + (2.0 / w) * (math.asinh(u) - u / r)
+    dsag = (1.0 / r - 1.0) / w - (w * L / (4.0 * EA) + 0.5 * u / r) * f_H / f_L
+    return sag, dsag, L
 
 
 def elastic_catenary(span_m: float, sag_m: float, EA_N: float, weight_N_per_m: float) -> Catenary:
-    """The elastic catenary with this span and mid-span sag (level supports)."""
-    from scipy.optimize import brentq
-
+    """The elastic catenary with this span and mid-span sag (level supports). The sag falls as H grows:
+    Newton's method on H from the parabola's H, kept inside a bracket that halves where a step leaves it
+    (numpy-free plain floats: a run's summary needs it, and importing scipy for it costs ~0.2 s)."""
     S, D, EA, w = float(span_m), float(sag_m), float(EA_N), float(weight_N_per_m)
-
-    def sag_excess(H: float) -> float:  # falls as H grows
-        L = _length_for(H, S, EA, w)
-        return w * L * L / (8.0 * EA) + (H / w) * (math.sqrt(1.0 + (w * L / (2.0 * H)) ** 2) - 1.0) - D
-
-    parabola = w * S * S / (8.0 * D)
-    lo, hi = parabola / 2.0, parabola * 2.0
-    while sag_excess(lo) < 0.0:
-        lo /= 2.0
-    while sag_excess(hi) > 0.0:
-        hi *= 2.0
-    H = float(brentq(sag_excess, lo, hi, xtol=1e-13 * parabola, rtol=1e-15))
-    L0 = _length_for(H, S, EA, w)
+    H = w * S * S / (8.0 * D)
+    lo, hi = 0.0, math.inf  # sag(lo) > D > sag(hi)
+    for _ in range(200):
+        sag, dsag, L0 = _sag_and_slope(H, S, EA, w)
+        g = sag - D
+        if g > 0.0:
+            lo = H
+        else:
+            hi = H
+        new = H - g / dsag if dsag < 0.0 else math.nan
+        if not lo < new < hi:  # outside the bracket: halve it (double while there is no upper end)
+            new = 2.0 * H if hi == math.inf else 0.5 * (lo + hi)
+        if abs(new - H) <= 1e-15 * H:
+            break
+        H = new
     T_support = math.hypot(H, 0.5 * w * L0)
     return Catenary(H, L0, T_support, T_support / EA)
 

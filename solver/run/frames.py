@@ -215,3 +215,10 @@ class RunInfo:
     #: Static mid-span sag of every span [m] (spans of different lengths sag differently); empty in
     #: recordings made before sections existed: then every span sags sag_m.
     span_sags_m: tuple[float, ...] = ()
+    #: The elastic catenary of the (ruling) span with the same span, sag, EA and weight
+    #: (`solver.model.catenary`): its horizontal tension [N], its strain at the supports, and the reduced
+    #: model's static tension against it, static_tension_N / catenary_tension_N - 1 (0: not computed, as in
+    #: recordings made before it was).
+    catenary_tension_N: float = 0.0
+    catenary_strain: float = 0.0
+    statics_error: float = 0.0
