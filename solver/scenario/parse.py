@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from solver.errors import InputError
-from solver.model.statics import LineParams, sag_for_tension
+from solver.model.statics import MAX_SAG_RATIO, LineParams, sag_for_tension
 from solver.scenario.schema import (
     DAMPING_KEYS,
     LINE_KEYS,
@@ -34,6 +34,11 @@ from solver.scenario.schema import (
     _validate_numerics,
     _validate_output,
 )  # fmt: skip
+
+#: The strongest winds measured (gusts of ~110 m/s); a steady wind beyond this is not a storm but a typo.
+MAX_WIND_M_S = 100.0
+#: Static strain at the supports beyond which no conductor holds (aluminium and steel strands break at 1-5 %).
+MAX_STATIC_STRAIN = 0.05
 
 
 def _table(data: dict, key: str, where: str) -> dict:
@@ -175,9 +180,53 @@ def parse_scenario(data: dict, name: str, source: str = "") -> Scenario:
         every_s=_number(run_t, "every_s", "run"),
     )
     _validate_output(output)
+    _check_in_range(sections, shapes, section)
     desc = data.get("description", "")
     sc = Scenario(str(data.get("name", name)), str(desc), line, shapes, numerics, output, source)
     return replace(sc, section=section, wind=wind, damping=damping, more_sections=sections[1:])
+
+
+def _check_in_range(sections: tuple[LineParams, ...], shapes: tuple[InitialShape, ...], section: Section) -> None:
+    """Inputs the reduced model cannot mean, each a one-line InputError with its limit: a release (or a
+    perturbation) further than MAX_SAG_RATIO x span from the supports, a static strain at the supports
+    beyond MAX_STATIC_STRAIN (the elastic catenary of each section's ruling span), a static tension at
+    the clamps above the conductor's rated strength."""
+    from solver.model.catenary import elastic_catenary
+
+    n = 0
+    for k, p in enumerate(sections):
+        for span in p.span_lengths_m:
+            sh, limit = shapes[n], MAX_SAG_RATIO * float(span)
+            sag = p.sag * (float(span) / p.span) ** 2
+            depth = {"factor": sh.value * sag, "min_sag": sh.value, "equilibrium": sag}.get(sh.kind)
+            if depth is None:  # a profile
+                depth = -min(sh.z_m) if max(sh.z_m) <= -min(sh.z_m) else -max(sh.z_m)
+            where = f"initial (span {n + 1})"
+            if abs(depth) > limit:
+                side = "below" if depth > 0 else "above"
+                raise InputError(
+                    f"{where}: a release {abs(depth):g} m {side} the supports is outside the shallow-cable model "
+                    f"(at most {MAX_SAG_RATIO:g} x span = {limit:g} m)"
+                )
+            for key in ("perturb_z_m", "perturb_y_m"):
+                if abs(getattr(sh, key)) > limit:
+                    raise InputError(
+                        f"{where}: {key} = {getattr(sh, key):g} m is beyond {MAX_SAG_RATIO:g} x span = {limit:g} m"
+                    )
+            n += 1
+        cat = elastic_catenary(p.span, p.sag, p.EA, p.m * p.g)
+        name = f"section {k + 1}" if len(sections) > 1 else "line"
+        if cat.strain_max > MAX_STATIC_STRAIN:
+            raise InputError(
+                f"{name}: the static strain at the supports would be {100 * cat.strain_max:.3g} % (tension "
+                f"{cat.support_tension_N:.6g} N on EA = {p.EA:g} N), beyond any conductor's breaking strain "
+                f"({100 * MAX_STATIC_STRAIN:g} %): check EA_N, mass_kg_per_m and sag_m"
+            )
+        if section.rated_strength_N > 0.0 and cat.support_tension_N > section.rated_strength_N:
+            raise InputError(
+                f"{name}: the static tension at the clamps {cat.support_tension_N:.6g} N exceeds the conductor's "
+                f"rated strength {section.rated_strength_N:.6g} N: the line would break at rest (check sag_m)"
+            )
 
 
 def _span_list(t: dict, where: str) -> tuple[float, ...] | None:
@@ -275,6 +324,8 @@ def _wind(t: Any) -> Wind:
     speed = _number(t, "speed_m_s", "wind", positive=False)
     if speed < 0.0:
         raise InputError(f"wind.speed_m_s must be >= 0 (the wind blows along +y), got {speed!r}")
+    if speed > MAX_WIND_M_S:
+        raise InputError(f"wind.speed_m_s must be <= {MAX_WIND_M_S:g} m/s (beyond any recorded storm), got {speed:g}")
     aero = t.get("aero", Wind.aero)
     if not isinstance(aero, str) or not aero:
         raise InputError(f"wind.aero must be the name of a coefficient set or a .toml path, got {aero!r}")
