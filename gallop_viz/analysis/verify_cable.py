@@ -140,7 +140,9 @@ def run_case(scenario: Scenario, row: Row, t_grid: np.ndarray, ref: ReferenceRes
     row.cfl, row.dt_star, row.steps = sim.cfl_max, sim.dt_star, sim.n_steps
     row.err_N = float(dT.max() * T_ref)
     row.rel_err = float(dT.max() / swing) if swing > 0 else math.nan
-    row.drift = float(np.max(np.abs(E - E[0])) / abs(E[0]))
+    # relative to |E0|; a release from the straight chord has E0 = 0: relative to the motion's energy E0 - E_static
+    scale = abs(E[0]) or abs(E[0] - sim.info().static_energy_J / sim.statics.energy_scale_J)
+    row.drift = float(np.max(np.abs(E - E[0])) / scale)
     row.wall_s = sim.stats.solver_wall_s
     row.tension_star, row.grid_index = T, idx
     return row

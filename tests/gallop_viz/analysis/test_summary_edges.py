@@ -129,3 +129,19 @@ def test_replay_and_interrupt_say_what_is_known(capsys, tmp_path):
             pass
     wall = sink.lines()[-1]
     assert "0.00 s" not in wall and "interrupted at t = " in wall
+
+
+def test_energy_drifts_of_the_verification_are_finite_from_the_straight_chord():
+    """`gallop verify cable --scenario` on a release from the straight chord (E0 = 0) printed an energy drift
+    of inf for every scheme: the drift is then relative to the motion's energy E0 - E_static."""
+    import numpy as np
+
+    from gallop_viz.analysis.verify_cable import DT_OUT_STAR, Row, run_case
+    from solver.verification.reference import reference_run  # its own E0 is the series' (-4e-5), not 0
+
+    sc = parse_scenario(tomllib.loads(toml_of("thesis-steady", ("factor = 1.0", "factor = 0.0"))), "chord")
+    t = DT_OUT_STAR * np.arange(round(1.0 / DT_OUT_STAR) + 1)
+    ref = reference_run(sc, t, modes=32)
+    row = run_case(sc, Row("upwind", 20, None, dt_star=DT_OUT_STAR), t, ref)
+    assert row.status == "ok", row.status
+    assert math.isfinite(row.drift) and 0.0 < row.drift < 1.0  # upwind loses a share of the motion's energy
