@@ -85,3 +85,13 @@ def elastic_catenary(span_m: float, sag_m: float, EA_N: float, weight_N_per_m: f
 def statics_error(reduced_tension_N: float, catenary: Catenary) -> float:
     """(reduced model's static tension) / (elastic catenary's H) - 1."""
     return reduced_tension_N / catenary.H_N - 1.0
+
+
+def catenary_fields(span_m: float, sag_m: float, EA_N: float, weight_N_per_m: float, reduced_tension_N: float) -> dict:
+    """RunInfo's catenary_tension_N, catenary_strain and statics_error for a line of this ruling span."""
+    cat = elastic_catenary(span_m, sag_m, EA_N, weight_N_per_m)
+    return {
+        "catenary_tension_N": cat.H_N,
+        "catenary_strain": cat.strain_max,
+        "statics_error": statics_error(reduced_tension_N, cat),
+    }

@@ -84,6 +84,10 @@ class LineSimulation:
             static_energy_J=sum(i.static_energy_J for i in infos),
             initial_energy_J=sum(i.initial_energy_J for i in infos),
             tension_bound_N=max(i.tension_bound_N for i in infos),
+            **max(  # the section whose statics are furthest from its elastic catenary
+                ({k: getattr(i, k) for k in ("catenary_tension_N", "catenary_strain", "statics_error")} for i in infos),
+                key=lambda d: abs(d["statics_error"]),
+            ),
             cfl_max=max(i.cfl_max for i in infos),
             span_sags_m=tuple(x for i in infos for x in i.span_sags_m),
             geometry=self.geometry,

@@ -21,6 +21,7 @@ import numpy as np
 from solver import schemes
 from solver.errors import InputError, SimulationError, StabilityError
 from solver.model import cable as model
+from solver.model.catenary import catenary_fields
 from solver.model.forcing import Forcing, energy_star_3d
 from solver.model.statics import Statics, solve_statics, static_Y
 from solver.run import compiled_loop, frame_nb
@@ -240,6 +241,7 @@ class Simulation:
             span_sags_m=tuple(float(x) for x in p.sag * self.lengths**2),
             geometry=self.geometry,
             **self._wind_info(),
+            **catenary_fields(p.span, p.sag, p.EA, p.m * p.g, st.static_tension_N),
         )
 
     def _wind_info(self) -> dict:
