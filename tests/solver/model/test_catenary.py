@@ -42,3 +42,17 @@ def test_reduced_statics_against_the_catenary(change, expected):
     st = solve_statics(p)
     err = statics_error(st.static_tension_N, elastic_catenary(p.span, p.sag, p.EA, p.m * p.g))
     assert err == pytest.approx(expected, abs=0.0015)
+
+
+def test_run_info_reports_the_statics_against_the_catenary():
+    from solver import load_scenario, simulate
+
+    info = simulate(load_scenario("thesis-8m")).info()
+    cat = elastic_catenary(320.0, 9.0, 2.156e7, 9.8)
+    assert info.catenary_tension_N == pytest.approx(cat.H_N, rel=1e-12)
+    assert info.statics_error == pytest.approx(info.static_tension_N / cat.H_N - 1.0, rel=1e-12)
+    assert info.catenary_strain == pytest.approx(cat.support_tension_N / 2.156e7, rel=1e-12)
+    line = simulate(load_scenario("line-sections")).info()  # the section furthest from its catenary
+    errors = [statics_error(sec.static_tension_N, elastic_catenary(p.span, p.sag, p.EA, p.m * p.g))
+              for sec, p in zip(line.sections, load_scenario("line-sections").sections, strict=True)]  # fmt: skip
+    assert line.statics_error == pytest.approx(max(errors, key=abs), rel=1e-9)
