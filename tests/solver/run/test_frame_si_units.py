@@ -143,3 +143,20 @@ def test_damping_loss_is_the_energy_lost_in_joules(kind):
     assert loss0 == 0.0 and work == 0.0
     assert loss > 0.0
     assert damped - scheme_own == pytest.approx(loss, rel=0.02)
+
+
+def test_csv_and_mcap_carry_the_pull_in_newtons(tmp_path, capsys):
+    """At the user-facing files: `gallop run --csv` (min_support_pull_N) and `--mcap` (support_pull_N)."""
+    import csv
+
+    from gallop_viz.cli.main import main
+    from gallop_viz.recording.reader import open_recording
+
+    L = simulate(steady(2)).statics.L
+    out, rec = tmp_path / "run.csv", tmp_path / "run.mcap"
+    assert main(["run", "thesis-steady", "--t-end", "0.1", "--no-progress", "--csv", str(out), "--mcap", str(rec)]) == 0
+    capsys.readouterr()
+    rows = list(csv.DictReader(out.open()))
+    assert rows and all(float(r["min_support_pull_N"]) == pytest.approx(M * G * L, rel=1e-6) for r in rows)
+    pulls = [m["support_pull_N"] for m in open_recording(rec).scalars]
+    np.testing.assert_allclose(np.array(pulls, dtype=float), M * G * L, rtol=1e-6)
