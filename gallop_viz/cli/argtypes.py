@@ -36,3 +36,28 @@ def finite_float(option: str, allow_zero: bool = False) -> Callable[[str], float
         return x
 
     return conv
+
+
+#: Output options that write a file: (option, attribute of the parsed arguments).
+OUTPUT_OPTIONS = (("--csv", "csv"), ("--mcap", "mcap"), ("--rrd", "rrd"), ("--viser-record", "viser_record"))
+
+
+def add_overwrite_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace output files (--csv, --mcap, --rrd, ...) that exist"
+    )
+
+
+def refuse_existing_outputs(args: argparse.Namespace) -> None:
+    """One-line InputError if an output file named on the command line exists and --overwrite was not
+    given (checked before anything is opened or run: the file is left untouched)."""
+    if getattr(args, "overwrite", False):
+        return
+    from pathlib import Path
+
+    from solver.errors import InputError
+
+    for option, name in OUTPUT_OPTIONS:
+        value = getattr(args, name, None)
+        if value and Path(value).is_file():  # "" for --mcap: a new file name is made
+            raise InputError(f"{option} {value}: the file exists; give --overwrite to replace it")

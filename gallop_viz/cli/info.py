@@ -20,6 +20,10 @@ def register(subparsers) -> None:
         "or truncated. With --scenario print only the scenario TOML (enough to re-run it).",
     )
     p.add_argument("file", help="a .mcap recording made by `gallop run --mcap`")
+    p.epilog = (
+        "Exit status: 0 the recording is complete (its summary and footer were read), 1 it is truncated, "
+        "interrupted or failed, 2 it cannot be read as a recording."
+    )
     p.add_argument("--scenario", action="store_true", help="print the recorded scenario as TOML and nothing else")
     p.set_defaults(func=cmd_info)
 
@@ -79,7 +83,7 @@ def cmd_info(args: argparse.Namespace) -> int:
         print(text, end="")
         return 0
     print("\n".join(describe(rec)))
-    return 0
+    return 0 if rec.complete else 1
 
 
 def _line_lines(info) -> list[str]:

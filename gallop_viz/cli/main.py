@@ -23,7 +23,7 @@ import sys
 import time
 from collections.abc import Sequence
 
-from gallop_viz.cli.argtypes import finite_float, int_at_least
+from gallop_viz.cli.argtypes import add_overwrite_argument, finite_float, int_at_least, refuse_existing_outputs
 from solver.errors import GallopError, InputError, StabilityError
 
 #: Modules that add options to `gallop run` and turn them into sinks: each has
@@ -138,6 +138,7 @@ def add_run_parser(sub) -> argparse.ArgumentParser:
     r.add_argument("--every", metavar="N|Ts", help="output cadence: every N steps, or every T seconds (e.g. 0.05s)")
     r.add_argument("--csv", metavar="PATH", help="write one row per frame (t_s,t_star,tension_N,energy,slack,...)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_overwrite_argument(r)
     r.set_defaults(func=cmd_run)
     for mod in _plugins(RUN_OPTION_MODULES):
         mod.add_run_arguments(r)
@@ -174,16 +175,19 @@ def run_overrides(args: argparse.Namespace) -> dict:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from gallop_viz.analysis.summary import SummarySink
+    from gallop_viz.cli.budget import check_run_size
     from gallop_viz.cli.progress import CompileNotice, Progress
-    from gallop_viz.sinks.base import CsvSink, Sink, run_batches_to_sinks
+    from gallop_viz.sinks.base import CsvSink, OutputError, Sink, run_batches_to_sinks
     from solver import load_scenario, simulate
 
     start = time.perf_counter()
+    refuse_existing_outputs(args)
     plugins = _plugins(RUN_OPTION_MODULES)
     for mod in plugins:
         if hasattr(mod, "before_run"):
             mod.before_run(args)
     scenario = load_scenario(args.scenario).with_overrides(**run_overrides(args))
+    check_run_size(scenario)  # says so before a long or large run; refuses one beyond the memory
     notice = CompileNotice()  # says so on stderr if the first frames are slow to come (numba compiling)
     try:
         sim = simulate(scenario)
@@ -233,6 +237,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         for mod in plugins:
             if hasattr(mod, "after_run"):
                 mod.after_run(args)
+    if isinstance(failure, OutputError):  # the file's own message says what it holds
+        sys.stderr.write(f"gallop: error: {failure} (the run stopped at t = {summary.last.t_s:.4g} s)\n")
+        return 1
     if failure is not None:
         sys.stderr.write(f"gallop: error: {failure} (frames up to t = {summary.last.t_s:.4g} s were written)\n")
         return 1
@@ -257,6 +264,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except GallopError as exc:
         sys.stderr.write(f"gallop: error: {exc}\n")
         return 2 if isinstance(exc, InputError) or isinstance(exc, StabilityError) else 1
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM outside a run's loop (which says what it kept)
+        sys.stderr.write("gallop: interrupted\n")
+        return 130
 
 
 if __name__ == "__main__":

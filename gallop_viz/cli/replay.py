@@ -20,6 +20,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from gallop_viz.cli.argtypes import add_overwrite_argument, refuse_existing_outputs
 from solver.errors import InputError
 
 if TYPE_CHECKING:
@@ -50,6 +51,7 @@ def register(subparsers) -> None:
     )
     p.add_argument("file", help="a .mcap recording, or an .rrd file")
     p.add_argument("--csv", metavar="PATH", help="write one row per recorded frame, as `gallop run --csv`")
+    add_overwrite_argument(p)
     live = _live()
     if live is not None:
         live.add_run_arguments(p)
@@ -83,12 +85,32 @@ def _open_rrd(path: Path) -> int:
         return 130
 
 
+#: Options that an .rrd replay cannot honour (the file opens in the Rerun viewer as it is): (option, attribute,
+#: value when not given).
+RRD_REFUSED = (
+    ("--csv", "csv", None),
+    ("--rrd", "rrd", None),
+    ("--viser-record", "viser_record", None),
+    ("--close-when-done", "close_when_done", False),
+    ("--speed", "speed", None),
+    ("--rerun-every", "rerun_every", 1),
+    ("--port", "port", None),
+)
+
+
 def cmd_replay(args: argparse.Namespace) -> int:
     path = Path(args.file)
     if path.suffix == ".rrd":
-        if getattr(args, "rrd", None) or getattr(args, "viewer", None) not in (None, "rerun"):
-            raise InputError(f"{path} is an .rrd file: it opens in Rerun as it is (no --rrd, no --viewer viser)")
+        given = [opt for opt, name, unset in RRD_REFUSED if getattr(args, name, unset) not in (unset, "")]
+        if getattr(args, "viewer", None) not in (None, "rerun"):
+            given.append("--viewer viser")
+        if given:
+            raise InputError(
+                f"{path} is an .rrd file: it opens in the Rerun viewer as it is, which cannot honour "
+                f"{', '.join(given)} (replay the run's .mcap recording for those)"
+            )
         return _open_rrd(path)
+    refuse_existing_outputs(args)
     from gallop_viz.analysis.summary import SummarySink
     from gallop_viz.recording.reader import open_recording
     from gallop_viz.sinks.base import CsvSink

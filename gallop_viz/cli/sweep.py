@@ -1,9 +1,15 @@
 """`gallop sweep SPEC.toml [--output DIR] [--workers N | --scheduler ADDRESS] [--retry-errors]`
 (a COMMAND_MODULES plugin). The spec format is in `gallop_viz.sweep.spec`.
 
-Exit status: 0 every case ran (a case that failed is a result: its row says why), 1 cases were lost
-by the executor (run again to retry them), 2 bad input (a malformed spec), 130 interrupted (run the
-same command again to resume: finished cases are not re-run).
+Before it starts the sweep says how many cases it will run and about how long they take (the first and
+last case's steps x cells at a conservative rate, over the workers: `gallop_viz.cli.budget`). A sweep of
+more than CONFIRM_CASES cases, or estimated beyond CONFIRM_S, does not start without --yes (exit
+2, one line saying so): a typo in a grid should not start a week of work unasked.
+
+Exit status: 0 every case ran and none failed, 1 some case failed (the count is printed; its row says
+why: run again with --retry-errors) or was lost by the executor (run again to retry it), 2 bad input
+(a malformed spec, or a large sweep without --yes), 130 interrupted (Ctrl-C or SIGTERM: run the same
+command again to resume; finished cases are kept in the journal and not re-run).
 """
 
 from __future__ import annotations
@@ -16,6 +22,9 @@ from gallop_viz.sweep.spec import load_spec
 
 #: Failed cases listed by name at the end (the table has them all).
 MAX_LISTED = 10
+#: A sweep of more cases than this to run, or estimated longer than CONFIRM_S [s], needs --yes.
+CONFIRM_CASES = 10_000
+CONFIRM_S = 3600.0
 
 
 def _workers(text: str) -> int:
@@ -51,14 +60,59 @@ def register(subparsers) -> None:
     p.add_argument("--retry-errors", action="store_true", help="run again the cases that failed before")
     p.add_argument("--no-plot", action="store_true", help="write no summary.png")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--yes",
+        action="store_true",
+        help=f"start a large sweep (more than {CONFIRM_CASES:,} cases or estimated beyond {CONFIRM_S / 3600:g} h)",
+    )
     p.set_defaults(func=cmd_sweep)
 
 
+def estimate_s(spec, workers: int) -> float | None:
+    """Rough wall time of the whole sweep [s]: the mean of its first and last case's estimates (a grid's
+    extremes) times the cases, over the workers; None where a case cannot be estimated (it will fail)."""
+    from gallop_viz.cli.budget import estimate
+    from solver.scenario import parse_scenario
+
+    cases = spec.cases()
+    per_case = []
+    for c in {id(c): c for c in (cases[0], cases[-1])}.values():
+        try:
+            per_case.append(estimate(parse_scenario(c.data, spec.base_name, spec.base_source))[3])
+        except Exception:  # noqa: BLE001 - a case that cannot be built: its own row will say why
+            return None
+    return sum(per_case) / len(per_case) * len(cases) / max(1, min(workers, len(cases)))
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
+    try:
+        return _sweep(args)
+    except KeyboardInterrupt:  # before or after the cases ran (reading the spec, writing the tables)
+        sys.stderr.write("gallop: interrupted; finished cases are kept, run the same command again to resume\n")
+        return 130
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from gallop_viz.cli.budget import duration_text
+    from solver.errors import InputError
+
     spec = load_spec(args.spec, output=args.output)
     where = executor_address(spec, args.workers, args.scheduler)
     workers = args.workers or default_workers()
-    print(f"sweep        {spec.n_cases} cases of {spec.base_name} over {', '.join(spec.parameters)}")
+    seconds = estimate_s(spec, workers)
+    guess = (
+        f", about {duration_text(seconds)} of compute on {workers} worker(s) (an estimate)"
+        if seconds is not None
+        else ""
+    )
+    print(
+        f"sweep        {spec.n_cases:,} cases of {spec.base_name} over {', '.join(spec.parameters)}{guess}", flush=True
+    )
+    if not args.yes and (spec.n_cases > CONFIRM_CASES or (seconds or 0.0) > CONFIRM_S):
+        raise InputError(
+            f"a large sweep ({spec.n_cases:,} cases{guess}): give --yes to start it "
+            f"(more than {CONFIRM_CASES:,} cases or {CONFIRM_S / 3600:g} h needs it)"
+        )
     print(
         f"executor     {'Dask cluster ' + where if where else f'{workers} local worker(s)'}; results in {spec.output}"
     )
@@ -110,4 +164,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if result.interrupted:
         sys.stderr.write("gallop: interrupted; finished cases are kept, run the same command again to resume\n")
         return 130
+    if failed:
+        sys.stderr.write(
+            f"gallop: error: {len(failed)} of {total} cases failed (status and error columns of results.csv; "
+            "--retry-errors runs them again)\n"
+        )
+        return 1
     return 0

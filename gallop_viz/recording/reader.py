@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 from mcap.exceptions import EndOfFile, McapError
-from mcap.records import Channel, Footer, Message, Metadata, Schema
+from mcap.records import Channel, DataEnd, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 from gallop_viz.recording import format as fmt
@@ -56,6 +56,8 @@ class Recording:
     channels: dict[str, ChannelCount]
     scalars: list[dict[str, Any]] = field(repr=False)
     geometry_times_ns: list[int] = field(repr=False)
+    #: the MCAP footer was read (a truncated file with a footer was closed by its writer, then cut or damaged)
+    footer: bool = False
 
     @property
     def format_version(self) -> int:
@@ -63,8 +65,9 @@ class Recording:
 
     @property
     def status(self) -> str:
-        """complete | interrupted | failed (the writer said so) | truncated (the writer never closed)."""
-        if self.end_meta is not None:
+        """complete | interrupted | failed (the writer said so) | truncated (the writer never closed the file,
+        or it was cut or damaged after: its end was not read)."""
+        if self.end_meta is not None and not self.truncated:
             return self.end_meta.get("status", "complete")
         return "truncated"
 
@@ -138,7 +141,12 @@ class Recording:
         """One line: how the recording ends."""
         last = f"t = {self.scalars[-1]['t_s']:.4g} s" if self.scalars else "no frame"
         if self.truncated:
-            return f"truncated: the writer never closed the file ({self.problem}); data up to {last} recovered"
+            why = (
+                "its end is cut or damaged after the writer closed it"
+                if self.footer
+                else "the writer never closed the file"
+            )
+            return f"truncated: {why} ({self.problem}); data up to {last} recovered"
         if self.status == "complete":
             return f"complete, ends at {last}"
         return f"{self.status} at {last}: {self.end_meta.get('error', '')}"
@@ -206,6 +214,8 @@ def _records(path: Path, state: dict) -> Iterator[Any]:
             for rec in StreamReader(fh, validate_crcs=True).records:
                 if isinstance(rec, Footer):
                     state["footer"] = True
+                elif isinstance(rec, DataEnd):
+                    state["data_end"] = True
                 yield rec
         except (EndOfFile, EOFError):
             state["problem"] = "the file ends inside a record"
@@ -233,7 +243,7 @@ def open_recording(path: str | Path) -> Recording:
     """Read a recording's metadata and scalars (one pass); raise InputError on anything unusable."""
     path = Path(path)
     _check_file(path)
-    state: dict[str, Any] = {"footer": False, "problem": ""}
+    state: dict[str, Any] = {"footer": False, "data_end": False, "problem": ""}
     meta: dict[str, dict[str, str]] = {}
     schemas: dict[int, Schema] = {}
     channels: dict[int, ChannelCount] = {}
@@ -262,7 +272,9 @@ def open_recording(path: str | Path) -> Recording:
                 scalars.append(decode_scalars(rec.data))
             elif ch.topic == fmt.TOPIC_GEOMETRY:
                 geometry_times.append(rec.log_time)
-    truncated = not state["footer"]
+    # complete: the data section's end, the summary after it and the footer were read, and the closing
+    # magic bytes after them (a file missing only its last byte has a footer but no end)
+    truncated = not (state["footer"] and state["data_end"]) or bool(state["problem"])
     if n_records == 0 and state["problem"]:  # the magic bytes were right (checked above)
         raise InputError(f"{path}: truncated before the recording header was written ({state['problem']})")
     if fmt.META_RECORDING not in meta or fmt.META_RUN not in meta:
@@ -282,10 +294,11 @@ def open_recording(path: str | Path) -> Recording:
         end_meta=meta.get(fmt.META_END),
         info=info,
         truncated=truncated,
-        problem=state["problem"] or ("no MCAP footer" if truncated else ""),
+        problem=state["problem"] or ("no MCAP footer" if not state["footer"] else "no data end" if truncated else ""),
         channels={c.topic: c for c in channels.values()},
         scalars=scalars,
         geometry_times_ns=geometry_times,
+        footer=state["footer"],
     )
 
 

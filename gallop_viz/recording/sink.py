@@ -22,10 +22,14 @@ frames before it are written, it and those after it are not.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import json
+import logging
 import math
+import os
+import re
 import sys
 from datetime import UTC, datetime
 from pathlib import Path
@@ -37,7 +41,7 @@ from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from gallop_viz.recording import format as fmt
 from gallop_viz.recording import scalars as mcap_scalars
 from gallop_viz.recording.scene import GeometryMessage, scene_schema, static_scene
-from gallop_viz.sinks.base import Sink
+from gallop_viz.sinks.base import OutputError, Sink, UnwritableOutput, os_reason
 from solver import Frame, RunInfo, RunStats, Scenario
 from solver.errors import InputError, SimulationError
 from solver.run.batch import FrameBatch
@@ -88,6 +92,41 @@ def _finite_rows(batch: FrameBatch) -> np.ndarray:
     return ok
 
 
+class _SdkLog(logging.Handler):
+    """Keeps the warnings and errors the Foxglove SDK logs (through Python's logging: a message it could not
+    write, e.g. 'McapError(Io(Os { code: 28, ..., message: "No space left on device" }))') instead of letting
+    them print, so that the sink raises one OutputError with the OS's reason. Removed by `close`."""
+
+    LOGGERS = ("foxglove", "foxglove_py")
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.errors: list[str] = []
+        self._saved = []
+        for name in self.LOGGERS:
+            logger = logging.getLogger(name)
+            self._saved.append((logger, logger.propagate))
+            logger.addHandler(self)
+            logger.propagate = False
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.errors.append(record.getMessage())
+
+    def os_reason(self) -> str | None:
+        for text in self.errors:
+            found = re.search(r'message: "([^"]+)"', text)
+            if found:
+                return found.group(1)
+        return None
+
+    def close(self) -> None:
+        for logger, propagate in self._saved:
+            logger.removeHandler(self)
+            logger.propagate = propagate
+        self._saved = []
+        super().close()
+
+
 class McapSink(Sink):
     """Writes one run to `path` (overwritten). `scenario`/`overrides`/`command` are stored so the run
     can be re-run. Geometry at most `geometry_hz` times per simulated second (0: every frame), or at
@@ -132,12 +171,71 @@ class McapSink(Sink):
         options = MCAPWriteOptions(
             profile=fmt.PROFILE, compression=COMPRESSIONS[self.compression], compression_threads=0
         )
+        self._flushed_t = -math.inf  # simulated time of the last frame surely on disk
+        self.frames_flushed = 0
+        try:  # the writer reports no OS reason ("I/O error from writing"): a probe of our own first
+            with open(self.path, "wb") as probe:
+                probe.write(b"\x89MCAP0\r\n")  # the MCAP magic, written again by the writer
+        except OSError as exc:
+            raise UnwritableOutput(f"--mcap {self.path}: cannot write the file: {os_reason(exc)}") from None
+        self._sdk_log = _SdkLog()  # the writer's errors while logging a message: kept, not printed
         try:
             self.writer = foxglove.open_mcap(
                 self.path, allow_overwrite=True, context=self._context, writer_options=options
             )
-        except OSError as exc:
-            raise InputError(f"--mcap {self.path}: cannot write the file ({exc})") from None
+        except (OSError, RuntimeError) as exc:
+            reason = self._reason(exc)
+            self._sdk_log.close()
+            raise UnwritableOutput(f"--mcap {self.path}: cannot write the file: {reason}") from None
+        with self._writing("cannot write the file", UnwritableOutput):
+            self._begin_records(info)
+
+    def _reason(self, exc: BaseException) -> str:
+        """The OS's reason for a failed write: the writer's own message names none, so a folder without
+        free space is named as such."""
+        if isinstance(exc, OSError):
+            return os_reason(exc)
+        said = self._sdk_log.os_reason() if getattr(self, "_sdk_log", None) else None
+        if said:
+            return said
+        try:
+            st = os.statvfs(self.path.parent)
+            if st.f_bavail * st.f_frsize < 1 << 20:
+                return os.strerror(28)  # ENOSPC: "No space left on device"
+        except OSError:
+            pass
+        return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+
+    @contextlib.contextmanager
+    def _writing(self, what: str, kind: type[OutputError] = OutputError):
+        """Turns a failed write into one OutputError (the writer dropped, no file left half-open) that
+        says what the file holds."""
+        try:
+            yield
+            if self._sdk_log.errors:  # a message the writer could not write: it said so, and goes on
+                raise RuntimeError(self._sdk_log.errors[0])
+        except (OSError, RuntimeError) as exc:
+            reason = self._reason(exc)
+            self._drop()
+            if self.frames_flushed:
+                held = f"frames up to t = {self._flushed_t:.4g} s ({self.frames_flushed}) were flushed to it before"
+            else:
+                held = "no frame was written to it"
+            raise kind(f"--mcap {self.path}: {what}: {reason}; {held}") from None
+
+    def _drop(self) -> None:
+        self._sdk_log.close()
+        writer, self.writer = self.writer, None
+        if writer is not None:
+            try:
+                writer.close()
+            except (OSError, RuntimeError):
+                pass  # the same failure again
+        for channel in (getattr(self, name, None) for name in ("_static", "_geometry", "_scalars")):
+            if channel is not None:
+                channel.close()
+
+    def _begin_records(self, info: RunInfo) -> None:
         self.writer.write_metadata(
             fmt.META_RECORDING,
             {
@@ -161,7 +259,6 @@ class McapSink(Sink):
         self._scene: GeometryMessage | None = None  # made at the first frame, which gives its shape
         self._static.log(static_scene(info).encode(), log_time=0)
         self.writer.flush()
-        self._flushed_t = 0.0
         self._geometry_t = -math.inf  # simulated time of the last frame with geometry
         self._last: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None  # ... without geometry
         self._last_t = math.nan
@@ -192,8 +289,12 @@ class McapSink(Sink):
     def write_batch(self, batch: FrameBatch) -> None:
         """The batch's frames in order (its numbers taken as rows at once). Stops at a non-finite
         frame: the frames before it are written."""
-        if not len(batch):
+        if not len(batch) or self.writer is None:
             return
+        with self._writing("writing failed"):
+            self._write_batch(batch)
+
+    def _write_batch(self, batch: FrameBatch) -> None:
         ok = _finite_rows(batch)
         good = len(batch) if ok.all() else int(np.argmin(ok))
         rows = batch.scalars[:good].tolist()
@@ -230,7 +331,7 @@ class McapSink(Sink):
         self._last_t = t_s
         if t_s - self._flushed_t >= self.flush_every_s:
             self.writer.flush()
-            self._flushed_t = t_s
+            self._flushed_t, self.frames_flushed = t_s, self.frames
 
     def _log_geometry(self, t_s: float, cable: np.ndarray, pivots: np.ndarray, ends: np.ndarray) -> None:
         if self._scene is None:
@@ -247,6 +348,15 @@ class McapSink(Sink):
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         if self.writer is None:
             return
+        with self._writing("closing failed"):
+            self._end(stats, error)
+        if self.announce:
+            size = self.path.stat().st_size / 1e6
+            print(
+                f"mcap         {self.path} ({self.frames} frames, {self.geometry_frames} with geometry, {size:.2f} MB)"
+            )
+
+    def _end(self, stats: RunStats | None, error: BaseException | None) -> None:
         try:
             if self._last is not None:  # the last frame always carries geometry
                 self._log_geometry(*self._last)
@@ -265,13 +375,12 @@ class McapSink(Sink):
                 "stats": stats_json(stats, self.info),
             }
             self.writer.write_metadata(fmt.META_END, end)
-        finally:
-            self.writer.close()
-            self.writer = None
-            for channel in (self._static, self._geometry, self._scalars):
-                channel.close()
-        if self.announce:
-            size = self.path.stat().st_size / 1e6
-            print(
-                f"mcap         {self.path} ({self.frames} frames, {self.geometry_frames} with geometry, {size:.2f} MB)"
-            )
+        except BaseException:
+            self._drop()
+            raise
+        writer, self.writer = self.writer, None
+        writer.close()  # a failure here: `_writing` drops what is left
+        self._flushed_t, self.frames_flushed = self._last_t, self.frames
+        for channel in (self._static, self._geometry, self._scalars):
+            channel.close()
+        self._sdk_log.close()

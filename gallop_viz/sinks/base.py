@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
+import os
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,9 +19,22 @@ from typing import IO
 import numpy as np
 
 from solver import Frame, RunInfo, RunStats
-from solver.errors import InputError
+from solver.errors import GallopError, InputError
 from solver.run.batch import FrameBatch
 from solver.run.frames import BLOCK_FIELDS, SCALARS
+
+
+class OutputError(GallopError):
+    """An output file could not be written (the OS's reason in the message, and what the file holds)."""
+
+
+class UnwritableOutput(OutputError, InputError):
+    """An output file cannot be written at all, found before the run starts (exit status 2, as bad input)."""
+
+
+def os_reason(exc: OSError) -> str:
+    """The OS's reason for a failed file operation, e.g. "No space left on device"."""
+    return exc.strerror or os.strerror(exc.errno) if exc.errno else str(exc)
 
 
 class Sink:
@@ -200,53 +214,83 @@ class FoldingSink(Sink):
 
 class CsvSink(Sink):
     """One row per frame; columns CSV_COLUMNS (energy in J, slack as 0/1), then one tension column per
-    tension section on a line of several. Rows are written and flushed once `flush_every` are held and
-    at the end, so an interrupted run keeps what it computed (a killed one all but the rows held)."""
+    tension section on a line of several; lines end in "\\n". Rows are written and flushed once
+    `flush_every` are held and at the end, so an interrupted run keeps what it computed (a killed one all
+    but the rows held). The header is flushed in `begin`: a target that cannot be written (a full disk,
+    /proc/version) fails before the run. A write that fails raises OutputError with the OS's reason and
+    the number of rows on disk before it (`rows_written`)."""
 
-    def __init__(self, path: str | Path, flush_every: int = 50) -> None:
+    def __init__(self, path: str | Path, flush_every: int = 50, option: str = "--csv") -> None:
         self.path = Path(path)
+        self.option = option
         if self.path.is_dir():
-            raise InputError(f"--csv {self.path} is a directory, give a file name")
+            raise InputError(f"{option} {self.path} is a directory, give a file name")
         if not self.path.parent.exists():
-            raise InputError(f"--csv {self.path}: folder {self.path.parent} does not exist")
+            raise InputError(f"{option} {self.path}: folder {self.path.parent} does not exist")
         self.flush_every = flush_every
         self._fh: IO[str] | None = None
         self._first: Frame | None = None
         self._lines: list[str] = []
+        self.rows_written = 0
 
     def begin(self, info: RunInfo) -> None:
-        self._fh = open(self.path, "w", newline="")
         self._first = None
         self._lines = []
+        self.rows_written = 0
         sections = len(getattr(info, "sections", ()))
         extra = [f"section_{k + 1}_tension_N" for k in range(sections)]
-        csv.writer(self._fh).writerow([*CSV_COLUMNS, *extra])
+        try:
+            self._fh = open(self.path, "w", newline="")
+            csv.writer(self._fh, lineterminator="\n").writerow([*CSV_COLUMNS, *extra])
+            self._fh.flush()
+        except OSError as exc:
+            self._fail(exc, "cannot write the file", UnwritableOutput)
+
+    def _fail(self, exc: OSError, what: str, kind: type[OutputError] = OutputError) -> None:
+        """Close what is open (its held text dropped) and raise the one-line OutputError."""
+        fh, self._fh, self._lines = self._fh, None, []
+        if fh is not None:
+            try:
+                fh.close()
+            except OSError:
+                pass  # the same error again, flushing what could not be written
+        raise kind(
+            f"{self.option} {self.path}: {what}: {os_reason(exc)} ({self.rows_written} rows were written before it)"
+        ) from None
 
     def write(self, frame: Frame) -> None:
         self.write_batch(FrameBatch.of_frames([frame]))
 
     def write_batch(self, batch: FrameBatch) -> None:
-        if not len(batch):
+        if not len(batch) or self._fh is None:
             return
         if self._first is None:
             self._first = batch.frame(0)
         self._lines += batch_lines(batch, self._first)
         if len(self._lines) >= self.flush_every:
             self._write_rows()
-            self._fh.flush()
 
     def _write_rows(self) -> None:
         lines, self._lines = self._lines, []
-        if lines:
-            self._fh.write("\r\n".join(lines) + "\r\n")  # the csv module's line ends, as the header's
+        if lines and self._fh is not None:
+            try:
+                self._fh.write("\n".join(lines) + "\n")
+                self._fh.flush()
+            except OSError as exc:
+                self._fail(exc, "writing failed")
+            self.rows_written += len(lines)
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         if self._fh is not None:
             try:
                 self._write_rows()
             finally:
-                self._fh.close()
-                self._fh = None
+                if self._fh is not None:
+                    fh, self._fh = self._fh, None
+                    try:
+                        fh.close()
+                    except OSError as exc:
+                        raise OutputError(f"{self.option} {self.path}: closing failed: {os_reason(exc)}") from None
 
 
 def run_batches_to_sinks(
@@ -256,16 +300,18 @@ def run_batches_to_sinks(
     sinks saw it (for progress). From the first sink that `paces` on, each frame goes through the
     sinks after it before the next.
 
-    `end` is called on every sink however the loop stops (exhausted, exception, Ctrl-C, or the
+    `end` is called on every sink that began, however the loop stops (exhausted, exception, Ctrl-C, or the
     caller closing the generator); the stopping exception is passed on and re-raised. A sink whose
     `end` fails does not keep the others from theirs; its error is raised after them (unless the
     run was already stopped by one).
     """
-    for s in sinks:
-        s.begin(info)
     paced = next((k for k, s in enumerate(sinks) if s.paces), len(sinks))
     error: BaseException | None = None
+    begun: list[Sink] = []
     try:
+        for s in sinks:  # a sink that cannot begin (its file unwritable) ends those begun before it
+            s.begin(info)
+            begun.append(s)
         for b in batches:
             for s in sinks[:paced]:
                 s.write_batch(b)
@@ -280,7 +326,7 @@ def run_batches_to_sinks(
         raise
     finally:
         failed: Exception | None = None
-        for s in sinks:
+        for s in begun:
             try:
                 s.end(stats, error)
             except Exception as exc:  # the other sinks still close their files

@@ -37,13 +37,17 @@ from solver.schemes import ader3_nb, ader3_source_nb, ader_lin_nb, ader_nb, ader
 #: Cell-steps of one compiled call at most (at least one frame a call): a live viewer gets frames in
 #: bursts of ~20-30 ms of compute.
 MAX_CELL_STEPS = 100_000
+#: Wall time of one compiled call at most, about [s] (budgeted from the previous call's steps per second):
+#: Ctrl-C and SIGTERM are handled between calls, so a run stops within about this (the issue asks 0.2 s).
+CALL_S = 0.1
 
 
 @njit
 def run(step, nodes, state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
     """Frames after ks[0], ks[0] + ks[1], ... steps from step n0 (T the tension there; ks[0] = 0 gives the
     frame of the current state). Frame f goes into row f of out = (cable, string ends, swing, pull,
-    scalars) (`FrameBatch` arrays); Ts gets T* after every step, first[k] the index in Ts of the first step
+    scalars) (`FrameBatch` arrays); an entry -k of ks does k steps and builds no frame (its row is left as it
+    was). Ts gets T* after every step, first[k] the index in Ts of the first step
     after which support k + 1 pulls upwards (left alone if already >= 0); acc = [work, loss] accumulated.
     Returns (frames built, status, steps done, T*): status UNSTABLE stops before a step whose
     c dt/ds > limit, NONFINITE after a step whose T* is not finite (the last entry of Ts)."""
@@ -57,7 +61,8 @@ def run(step, nodes, state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tai
     n = n0
     o = 0
     for f in range(ks.size):
-        for _ in range(ks[f]):
+        ghost = ks[f] < 0  # -k: k steps and no frame (a call cut short of the next frame: `batches`)
+        for _ in range(-ks[f] if ghost else ks[f]):
             if wave_speed(T) * dt / ds_min > limit * (1.0 + 1e-12):
                 return f, UNSTABLE, o, T
             T, work, loss = step(state, prm, T, n * dt, dt, w0, w1)
@@ -72,6 +77,8 @@ def run(step, nodes, state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tai
                 for k in range(n_pull - 1):
                     if first[k] < 0 and pull(T, w1[k], w0[k + 1]) < 0.0:
                         first[k] = o - 1
+        if ghost:
+            continue
         nodes(state, prm, n * dt, vn, wn)
         frame_arrays(vn, wn, T, n * dt, acc[0], acc[1], n, head, tail, units, cable[f], string_end[f], swing[f],
                      pull_N[f], scal[f])  # fmt: skip
@@ -203,23 +210,50 @@ def kernel(sim) -> tuple | None:
     return sim.scheme.compiled(sim.forcing, sim.dt_star, sim.statics.S0)
 
 
+def _within(ks: list[int], budget: int) -> list[int]:
+    """The first frames of ks whose steps add up to at most `budget` (at least one frame)."""
+    total = 0
+    for i, k in enumerate(ks):
+        total += k
+        if total > budget and i:
+            return ks[:i]
+    return ks
+
+
 def batches(sim, kernel, size: int) -> Iterator[FrameBatch]:
     """`Simulation.batches` for a run with compiled kernels: kernel = (step, nodes, state, prm)
     (`CableScheme.compiled`). Batches of at most `size` frames and `MAX_CELL_STEPS` cell-steps (at least
-    one frame); the generator runs one batch ahead of its consumer."""
+    one frame); the generator runs one batch ahead of its consumer.
+
+    Signals: Python handles Ctrl-C and SIGTERM only between compiled calls, so a call does at most the
+    steps that took about CALL_S of wall time in the call before (from MAX_CELL_STEPS cell-steps at the
+    first). Where the next frame is further than that, the call stops short of it (ks = [-budget]: steps
+    and no frame) and the next call goes on from there: the steps, and so every frame and statistic, are
+    those of an uncut run."""
     stats, scheme = sim.stats, sim.scheme
     dt, limit, every, n_steps = sim.dt_star, scheme.cfl_limit, sim.every_steps, sim.n_steps
     n_spans, n_points = sim.scenario.line.n_spans, sim.s.size
     head, tail, units = sim._frame_constants()
     pivots = sim.geometry.tower_top[1:-1]
     unloaded = np.zeros(max(n_spans - 1, 0), dtype=bool)
-    cap = max(1, MAX_CELL_STEPS // (scheme.v.size if hasattr(scheme, "v") else scheme.z.size) // every)
+    cells = scheme.v.size if hasattr(scheme, "v") else scheme.z.size
+    cap = max(1, MAX_CELL_STEPS // cells // every)
+    budget = max(1, MAX_CELL_STEPS // cells)  # steps a call: then from the last call's steps per second
+    ghost_rows: FrameBatch | None = None
     T, n, solver_wall = sim.T0, 0, 0.0
     slack_since = track(stats, np.array([T]), 0, dt, None)
     ks = schedule(0, every, n_steps, min(size, cap), start=True)
     while ks:
-        batch = FrameBatch.empty(len(ks), n_spans, n_points, n_spans - 1, pivots)
-        Ts = np.empty(sum(ks))
+        ghost = ks[0] > budget
+        if ghost:
+            ks = [-budget]
+            if ghost_rows is None:  # no frame is built into it
+                ghost_rows = FrameBatch.empty(0, n_spans, n_points, n_spans - 1, pivots)
+            batch = ghost_rows
+        else:
+            ks = _within(ks, budget)
+            batch = FrameBatch.empty(len(ks), n_spans, n_points, n_spans - 1, pivots)
+        Ts = np.empty(sum(map(abs, ks)))
         first = np.full(max(n_spans - 1, 0), -1, dtype=np.int64)
         acc = np.array([sim.work_star, sim.loss_star])
         out = (batch.cable_xyz, batch.string_end_xyz, batch.string_swing_deg, batch.support_pull_N, batch.scalars)
@@ -227,7 +261,10 @@ def batches(sim, kernel, size: int) -> Iterator[FrameBatch]:
         ks_arr = np.array(ks, dtype=np.int64)
         f_done, status, done, T_end = run_kernel(kernel, T, n, ks_arr, dt, scheme.ds_min, limit, n_spans, head, tail,
                                                  units, out, Ts, first, acc)  # fmt: skip
-        solver_wall += time.perf_counter() - start
+        elapsed = time.perf_counter() - start
+        solver_wall += elapsed
+        if done:  # the steps that take CALL_S at this call's rate (at most 4x more: a first call may compile)
+            budget = max(1, min(4 * budget, round(done * CALL_S / elapsed) if elapsed > 0 else 4 * budget))
         scheme.after_run((n + done) * dt)
         sim.work_star, sim.loss_star = float(acc[0]), float(acc[1])
         good = done - (status == NONFINITE)
@@ -238,7 +275,7 @@ def batches(sim, kernel, size: int) -> Iterator[FrameBatch]:
         stats.unloaded_events.sort()
         n += done
         stats.steps, stats.t_star = n, n * dt
-        if f_done:
+        if f_done and not ghost:
             stats.solver_wall_s = solver_wall
             if slack_since is not None:  # report the open interval up to now
                 stats.slack_intervals_star.append([slack_since, n * dt])

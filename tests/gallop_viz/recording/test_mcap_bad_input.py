@@ -118,7 +118,7 @@ def test_truncated_recording_is_read_with_a_warning(tmp_path, good, capsys):
     data = good.read_bytes()
     path = tmp_path / "cut.mcap"
     path.write_bytes(data[: int(len(data) * 0.5)])  # the last ~20% is the index: cut into the data
-    assert main(["info", str(path)]) == 0
+    assert main(["info", str(path)]) == 1  # truncated: a script is told
     assert "truncated: the writer never closed the file" in capsys.readouterr().out
     assert main(["replay", str(path)]) == 0
     captured = capsys.readouterr()

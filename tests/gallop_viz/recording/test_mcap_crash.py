@@ -70,7 +70,7 @@ def test_sigkill_of_gallop_run_from_outside(tmp_path, capsys):
         proc.wait(timeout=30)
     rec = open_recording(path)
     assert rec.truncated and len(rec.scalars) > 10
-    assert main(["info", str(path)]) == 0
+    assert main(["info", str(path)]) == 1  # truncated: a script is told
     assert "truncated: the writer never closed the file" in capsys.readouterr().out
 
 

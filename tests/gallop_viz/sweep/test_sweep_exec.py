@@ -66,8 +66,8 @@ def test_dask_local_cluster_gives_the_serial_rows(tmp_path, serial, capsys):
         # the command line, with the scheduler in the spec, on a fresh folder; then a resume
         p = spec_file(tmp_path, "dask-cli")
         p.write_text(f'scheduler = "{address}"\n' + p.read_text())
-        assert main(["sweep", str(p), "--no-progress", "--no-plot"]) == 0
-        assert main(["sweep", str(p), "--no-progress", "--no-plot"]) == 0
+        assert main(["sweep", str(p), "--no-progress", "--no-plot"]) == 1  # 3 of 6 cases fail (dt_star 0.5)
+        assert main(["sweep", str(p), "--no-progress", "--no-plot"]) == 1
         out = capsys.readouterr().out
         assert f"Dask cluster {address}" in out and "0 ran, 6 already done" in out
     assert results(run_sweep(load_spec(p), workers=1, plot=False)) == serial

@@ -108,7 +108,7 @@ def test_tables_round_trip_and_summary_png(tmp_path, capsys):
         '[grid]\n"wind.speed_m_s" = [4.0, 12.0, -3.0]\n"damping.ratio" = [0.0, 0.02]\n',
         base="gallop-thesis-10ms",
     )
-    assert main(["sweep", str(p), "--no-progress"]) == 0
+    assert main(["sweep", str(p), "--no-progress"]) == 1  # 2 of the 6 cases fail (a negative wind): a script is told
     out = capsys.readouterr().out
     assert "4 ok, 2 failed, 0 not run" in out and "wind.speed_m_s must be >= 0" in out
     folder = tmp_path / "out"
