@@ -461,7 +461,7 @@ class GallopingSink(FoldingSink):
         out = ["galloping    " + span_text(r) for r in shown]
         if len(shown) < len(results):
             rest = len(results) - len(shown)
-            where = "run with --csv PATH to get every span in PATH.spans.csv"
+            where = "gallop run --csv PATH writes every span to PATH.spans.csv (an existing one: --overwrite)"
             if table_path is not None:
                 write_span_table(results, table_path)
                 where = f"every span in {table_path}"

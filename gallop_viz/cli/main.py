@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import signal
 import sys
 import time
@@ -193,6 +194,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         sim = simulate(scenario)
         info = sim.info()
         summary = SummarySink()
+        spans_csv = f"{args.csv}.spans.csv" if args.csv else None  # a line of many spans: every span's numbers
+        summary.span_table_path = spans_csv if spans_csv and (args.overwrite or not os.path.exists(spans_csv)) else None
         sinks: list[Sink] = [summary]
         if args.csv:
             sinks.append(CsvSink(args.csv))

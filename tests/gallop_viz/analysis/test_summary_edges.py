@@ -108,6 +108,20 @@ def test_a_long_line_shows_its_worst_spans_and_writes_the_rest(tmp_path):
     assert min(shown) >= max(sorted(float(r["total_m"]) for r in rows)[:-5]) - 5e-4  # the largest five
 
 
+def test_gallop_run_writes_the_span_table_beside_the_csv(capsys, tmp_path):
+    edits = ("n_spans = 2", "n_spans = 14"), ("cells_per_span = 40", "cells_per_span = 10")
+    text = toml_of("gallop-thesis-10ms", *edits)
+    out = tmp_path / "run.csv"
+    code, lines = run_cli(capsys, tmp_path, text, "--t-end", "1", "--csv", str(out))
+    table = Path(f"{out}.spans.csv")
+    assert code == 0 and f"every span in {table}" in [line for line in lines if line.startswith("galloping")][-1]
+    assert len(list(csv.DictReader(table.open()))) == 14
+    # an existing table is not replaced without --overwrite: the note says how to get it instead
+    out.unlink()
+    code, lines = run_cli(capsys, tmp_path, text, "--t-end", "1", "--csv", str(out))
+    assert code == 0 and "--overwrite" in [line for line in lines if line.startswith("galloping")][-1]
+
+
 def test_replay_and_interrupt_say_what_is_known(capsys, tmp_path):
     mcap = tmp_path / "run.mcap"
     text = toml_of("thesis-8m")
