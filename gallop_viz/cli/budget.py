@@ -1,11 +1,11 @@
 """The size of a run before it starts: estimated steps, memory and compute time of `gallop run`.
 
-A run of more than LARGE_CELLS cells is estimated before its arrays are made: its steps from a small
-copy of the scenario (the same line at SMALL_CELLS cells a span: a CFL-chosen step shrinks as the
-cells grow, an explicit one does not), its memory from the bytes a cell costs (the scheme's arrays,
-one batch of frames and the summary's buffer of frames, BYTES_PER_CELL; the galloping measures' history
-of up to HISTORY_MAX frames of every point; the modal scheme's basis
-grows as the square of the cells), its time from a conservative rate of cell-steps a second. A run
+A run of more than LARGE_CELLS cells is estimated before its arrays are made: its steps from small
+copies of the scenario (the same line at SMALL_CELLS and twice as many cells a span: a CFL-chosen step
+shrinks as the cells grow, dt ~ 1/N to 0.02 %; an explicit one does not), its memory from the bytes a cell
+costs (the scheme's arrays, one batch of frames and the summary's buffer of frames, BYTES_PER_CELL; the
+galloping measures' history of up to HISTORY_MAX frames of every point; the modal scheme's basis grows
+as the square of the cells), its time from a conservative rate of cell-steps a second. A run
 estimated beyond NOTE_S seconds or NOTE_BYTES is announced on stderr; one needing more memory than
 the machine has (os.sysconf) is refused with one line (InputError, exit 2).
 """
@@ -55,8 +55,9 @@ def estimate(scenario) -> tuple[int, int, float, float]:
     small = min(n, SMALL_CELLS)
     a = simulate(scenario.with_overrides(cells_per_span=small))
     b = simulate(scenario.with_overrides(cells_per_span=small * 2)).dt_s if small * 2 <= n else a.dt_s
-    dt_s = a.dt_s if a.dt_s == b else a.dt_s * small / n  # an explicit step: the same at any grid
-    steps = max(1, math.ceil(a.info().t_end_s / dt_s - 1e-9))
+    dt_s = b if a.dt_s == b else b * 2 * small / n  # an explicit step: the same at any grid; else dt ~ ds
+    first = getattr(a, "sims", [a])[0]  # a line of several sections: its first section's end time
+    steps = max(1, math.ceil(first.statics.seconds(first.t_end_star) / dt_s - 1e-9))
     if scenario.output.every_steps is not None:
         frames = -(-steps // scenario.output.every_steps) + 1
     else:  # every so many seconds: as many frames at any grid

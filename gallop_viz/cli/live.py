@@ -339,7 +339,39 @@ class _RrdNote(Sink):
     def wait(self) -> None:
         if not self.said and self.path.exists():
             self.said = True
+            problem = rrd_problem(self.path)
+            if problem is not None:  # Rerun's writer failed (it logged why): say so, not that N frames are in it
+                from gallop_viz.sinks.base import OutputError
+
+                raise OutputError(f"--rrd {self.path}: the file is not complete ({problem})")
             print(f"rrd          {self.path} ({self.sink.logged} frames, {self.path.stat().st_size / 1e6:.2f} MB)")
+
+
+def rrd_problem(path: Path) -> str | None:
+    """Why a finished .rrd file is not complete (Rerun's reader fails on it, or it has no footer: its writer
+    never finished it, e.g. on a full disk), or None. The reader reads the footer only (~2 ms)."""
+    import warnings
+
+    from rerun.chunk import RrdReader
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            RrdReader(str(path)).recordings()
+        except (RuntimeError, OSError, ValueError) as exc:
+            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            return _full_disk(path) or reason
+    if any("no footer" in str(w.message) for w in caught):
+        return _full_disk(path) or "no footer: the Rerun writer did not finish it (its messages above say why)"
+    return None
+
+
+def _full_disk(path: Path) -> str | None:
+    try:
+        st = os.statvfs(path.parent)
+    except OSError:
+        return None
+    return os.strerror(28) if st.f_bavail * st.f_frsize < 1 << 20 else None
 
 
 def make_sinks(args: argparse.Namespace, info: RunInfo) -> list[Sink]:

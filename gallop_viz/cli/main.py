@@ -241,7 +241,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             if hasattr(mod, "after_run"):
                 mod.after_run(args)
     if isinstance(failure, OutputError):  # the file's own message says what it holds
-        sys.stderr.write(f"gallop: error: {failure} (the run stopped at t = {summary.last.t_s:.4g} s)\n")
+        sys.stderr.write(f"gallop: error: {failure} (the run reached t = {summary.last.t_s:.4g} s)\n")
         return 1
     if failure is not None:
         sys.stderr.write(f"gallop: error: {failure} (frames up to t = {summary.last.t_s:.4g} s were written)\n")

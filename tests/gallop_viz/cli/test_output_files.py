@@ -157,3 +157,15 @@ def test_the_csv_has_unix_line_endings(tmp_path):
     with path.open(newline="") as fh:
         rows = list(csv.reader(fh))
     assert len(rows) == data.count(b"\n") and all(len(r) == len(rows[0]) for r in rows)
+
+
+def test_an_rrd_that_cannot_grow_is_not_announced_as_written(tmp_path):
+    """Rerun's file writer fails in its own thread (it logs why): the run used to announce "rrd PATH (1001
+    frames, ...)" and exit 0. Now: no such line, a last line `gallop: error: --rrd PATH: the file is not
+    complete (...)`, exit 1."""
+    path = tmp_path / "out.rrd"
+    p = _gallop(["run", "thesis-8m", "--no-progress", "--rrd", str(path)], tmp_path, 150_000)
+    assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr
+    last = p.stderr.strip().splitlines()[-1]
+    assert last.startswith(f"gallop: error: --rrd {path}: the file is not complete (")
+    assert "rrd          " not in p.stdout
