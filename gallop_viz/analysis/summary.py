@@ -15,6 +15,10 @@ from solver import RunInfo, RunStats
 from solver.model.statics import static_Y
 from solver.run.batch import FrameBatch
 
+#: Relative difference of the reduced model's static tension from the elastic catenary's beyond which the
+#: summary says the line is outside the model's range (issue 19: 1 %).
+STATICS_TOLERANCE = 0.01
+
 
 class SummarySink(FoldingSink):
     """Collects geometric extremes from the frames; tension extremes and slack come from the
@@ -145,10 +149,28 @@ class SummarySink(FoldingSink):
             )
         if self.swing >= 90.0 - 1e-9:
             warn.append("string swing reached the string length (|delta| >= a)")
+        statics = self._statics_warning()
+        if statics:
+            warn.append(statics)
         for w in warn:
             out.append(f"outside model {w}")
         out.append(self._wall_line())
         return out
+
+    def _statics_warning(self) -> str:
+        """The reduced statics against the elastic catenary (RunInfo.statics_error), when off by more than
+        STATICS_TOLERANCE: by how much, and why (eps = D/L, the strain, D/S of the ruling span)."""
+        i = self.info
+        err = float(getattr(i, "statics_error", 0.0) or 0.0)
+        if abs(err) <= STATICS_TOLERANCE:
+            return ""
+        head = f"static tension {100 * err:+.1f} % from the elastic catenary ({i.catenary_tension_N:.6g} N"
+        if i.sections:  # the numbers of the section furthest from it
+            return f"{head} in the section furthest from it): the reduced model is first order in eps = D/L"
+        return (
+            f"{head}): the reduced model is first order in eps = D/L = {i.eps:.3g} (sag/span "
+            f"{i.sag_m / i.span_m:.3f}, strain at the supports {100 * i.catenary_strain:.3g} %)"
+        )
 
     def _wall_line(self) -> str:
         """Wall time and solver time as far as they are known: a replay measured no run; a run stopped by
