@@ -99,20 +99,15 @@ def _sweep(args: argparse.Namespace) -> int:
     spec = load_spec(args.spec, output=args.output)
     where = executor_address(spec, args.workers, args.scheduler)
     workers = args.workers or default_workers()
+    what = f"{spec.n_cases:,} cases of {spec.base_name} over {', '.join(spec.parameters)}"
+    rule = f"more than {CONFIRM_CASES:,} cases or {CONFIRM_S / 3600:g} h needs it"
+    if not args.yes and spec.n_cases > CONFIRM_CASES:  # at once: listing a million cases takes ~40 s
+        raise InputError(f"a large sweep ({what}): give --yes to start it ({rule})")
     seconds = estimate_s(spec, workers)
-    guess = (
-        f", about {duration_text(seconds)} of compute on {workers} worker(s) (an estimate)"
-        if seconds is not None
-        else ""
-    )
-    print(
-        f"sweep        {spec.n_cases:,} cases of {spec.base_name} over {', '.join(spec.parameters)}{guess}", flush=True
-    )
-    if not args.yes and (spec.n_cases > CONFIRM_CASES or (seconds or 0.0) > CONFIRM_S):
-        raise InputError(
-            f"a large sweep ({spec.n_cases:,} cases{guess}): give --yes to start it "
-            f"(more than {CONFIRM_CASES:,} cases or {CONFIRM_S / 3600:g} h needs it)"
-        )
+    guess = f", about {duration_text(seconds)} of compute on {workers} worker(s) (an estimate)" if seconds else ""
+    print(f"sweep        {what}{guess}", flush=True)
+    if not args.yes and (seconds or 0.0) > CONFIRM_S:
+        raise InputError(f"a large sweep ({spec.n_cases:,} cases{guess}): give --yes to start it ({rule})")
     print(
         f"executor     {'Dask cluster ' + where if where else f'{workers} local worker(s)'}; results in {spec.output}"
     )

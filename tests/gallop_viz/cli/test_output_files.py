@@ -169,3 +169,24 @@ def test_an_rrd_that_cannot_grow_is_not_announced_as_written(tmp_path):
     last = p.stderr.strip().splitlines()[-1]
     assert last.startswith(f"gallop: error: --rrd {path}: the file is not complete (")
     assert "rrd          " not in p.stdout
+
+
+def test_a_recording_beside_a_failed_output_is_marked_failed(tmp_path, capsys, monkeypatch):
+    """Another output fails mid-run (the CSV's disk full at its first 50 rows: the OS's ENOSPC raised where its
+    write would raise it): the MCAP recording of the same run is closed with status "failed" and the CSV's
+    one-line reason; the run's message is that one line, exit 1."""
+    from gallop_viz.sinks.base import CsvSink
+
+    def full(self) -> None:
+        if self._lines:
+            self._fail(OSError(28, os.strerror(28)), "writing failed")
+
+    monkeypatch.setattr(CsvSink, "_write_rows", full)
+    csv_path, mcap = tmp_path / "o.csv", tmp_path / "o.mcap"
+    argv = ["run", "thesis-8m", "--t-end", "5", "--no-progress"]  # ~200 rows: the first 50 go out mid-run
+    assert main([*argv, "--csv", str(csv_path), "--mcap", str(mcap)]) == 1
+    errors = _errors(capsys.readouterr().err)
+    assert len(errors) == 1 and errors[0].startswith(f"gallop: error: --csv {csv_path}: writing failed: ")
+    assert "(0 rows were written before it)" in errors[0]
+    rec = open_recording(mcap)
+    assert rec.status == "failed" and os.strerror(28) in rec.end_meta["error"] and not rec.truncated

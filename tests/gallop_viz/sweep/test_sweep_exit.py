@@ -62,7 +62,7 @@ def test_a_large_sweep_needs_yes(tmp_path, capsys, monkeypatch):
     p = write_spec(tmp_path, f'[grid]\n"initial.min_sag_m" = {axis}\n"wind.speed_m_s" = {axis}\n')
     assert main(["sweep", str(p), "--workers", "1", "--no-plot", "--no-progress"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("gallop: error: a large sweep (10,201 cases") and "--yes" in err
+    assert err.startswith("gallop: error: a large sweep (10,201 cases of thesis-8m") and "--yes" in err
     assert len(err.splitlines()) == 1 and not (tmp_path / "out").exists()
     monkeypatch.setattr(sweep_cli, "CONFIRM_CASES", 1)
     small = tmp_path / "s"
