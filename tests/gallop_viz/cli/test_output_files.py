@@ -137,11 +137,11 @@ def test_replay_outputs_are_not_overwritten_without_overwrite(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("extra", [["--csv", "x.csv"], ["--close-when-done"], ["--speed", "10"], ["--viewer", "viser"]])
-def test_replay_of_an_rrd_refuses_what_it_cannot_do(tmp_path, capsys, extra):
+def test_replay_of_an_rrd_refuses_what_it_cannot_do(tmp_path, capsys, monkeypatch, extra):
     """An .rrd opens in the Rerun viewer as it is: --csv and --close-when-done used to be ignored."""
     rrd = tmp_path / "x.rrd"
     rrd.write_bytes(b"not looked at")
-    os.chdir(tmp_path)
+    monkeypatch.chdir(tmp_path)  # a relative --csv would land here
     assert main(["replay", str(rrd), *extra]) == 2
     err = capsys.readouterr().err
     assert len(_errors(err)) == 1 and err.startswith(f"gallop: error: {rrd} is an .rrd file") and extra[0] in err
