@@ -323,35 +323,3 @@ def cmd_verify_cable(args: argparse.Namespace) -> int:
         write_png(study, args.png)
         print(f"png          {args.png}")
     return 0
-
-
-def _modes(text: str) -> int:
-    """--modes: an integer >= 4 (argparse's type; this module sits below the CLI and does not import it)."""
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if n < 4:
-        raise argparse.ArgumentTypeError(f"--modes must be an integer >= 4, got {text!r}")
-    return n
-
-
-def register(verify_subparsers) -> None:
-    """Add `cable` to the `gallop verify` sub-commands."""
-    p = verify_subparsers.add_parser(
-        "cable",
-        help="work-precision study of every scheme against the sine-Galerkin reference",
-        description="Run every registered scheme on a cable scenario at a few resolutions and compare its "
-        "tension history [N] with an independent sine-series Galerkin reference: max tension error, "
-        "energy drift and wall time, as a table (and a PNG with --png).",
-    )
-    p.add_argument("--fast", action="store_true", help="small resolution set to t* = 1 (for CI)")
-    p.add_argument("--png", metavar="PATH", help="write the error-against-wall-time plot here")
-    p.add_argument("--scenario", default="thesis-8m", help="shipped scenario name or .toml path (default thesis-8m)")
-    p.add_argument(
-        "--modes",
-        type=_modes,
-        metavar="K",
-        help=f"reference sine modes per span (default {FULL.ref_modes})",
-    )
-    p.set_defaults(func=cmd_verify_cable)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from gallop_viz.cli.argtypes import int_at_least
 from gallop_viz.sweep.run import default_workers, executor_address, run_sweep
 from gallop_viz.sweep.spec import load_spec
 
@@ -25,16 +26,6 @@ MAX_LISTED = 10
 #: A sweep of more cases than this to run, or estimated longer than CONFIRM_S [s], needs --yes.
 CONFIRM_CASES = 10_000
 CONFIRM_S = 3600.0
-
-
-def _workers(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--workers must be an integer >= 1, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"--workers must be an integer >= 1, got {n}")
-    return n
 
 
 def register(subparsers) -> None:
@@ -52,7 +43,7 @@ def register(subparsers) -> None:
     where = p.add_mutually_exclusive_group()
     where.add_argument(
         "--workers",
-        type=_workers,
+        type=int_at_least("--workers", 1),
         metavar="N",
         help=f"local worker processes (default: all cores, {default_workers()})",
     )

@@ -1,7 +1,7 @@
 """`gallop verify`: numerical verification commands.
 
     gallop verify ader [--fast]     the thesis's ADER accuracy study (section 5.1, Tables 5.1-5.8)
-    gallop verify cable ...         (registered by gallop_viz.analysis.verify_cable when it is installed)
+    gallop verify cable ...         the work-precision study of every scheme (gallop_viz.analysis.verify_cable)
 
 `verify ader` reruns u_t + A u_s = 0 with T* = 4, u0 = (sin pi s, cos pi s), t_max = 2 on the thesis's
 grids for every fixed-stencil shift r and ENO at m = 2, 3 (plus the registered m = 4, 5), prints each
@@ -13,8 +13,8 @@ of its one-step matrix), then the CFL-0.8 diagonal with observed orders beside t
 from __future__ import annotations
 
 import argparse
-import importlib
 
+from gallop_viz.cli.argtypes import int_at_least
 from solver.verification import linear_study as ls
 
 
@@ -34,11 +34,25 @@ def register(subparsers) -> None:
     )
     a.add_argument("--fast", action="store_true", help="coarser grids only (ds >= 0.05), for CI")
     a.set_defaults(func=cmd_ader)
-    try:
-        cable = importlib.import_module("gallop_viz.analysis.verify_cable")
-    except ImportError:
-        return
-    cable.register(checks)
+    from gallop_viz.analysis.verify_cable import FULL, cmd_verify_cable
+
+    c = checks.add_parser(
+        "cable",
+        help="work-precision study of every scheme against the sine-Galerkin reference",
+        description="Run every registered scheme on a cable scenario at a few resolutions and compare its "
+        "tension history [N] with an independent sine-series Galerkin reference: max tension error, "
+        "energy drift and wall time, as a table (and a PNG with --png).",
+    )
+    c.add_argument("--fast", action="store_true", help="small resolution set to t* = 1 (for CI)")
+    c.add_argument("--png", metavar="PATH", help="write the error-against-wall-time plot here")
+    c.add_argument("--scenario", default="thesis-8m", help="shipped scenario name or .toml path (default thesis-8m)")
+    c.add_argument(
+        "--modes",
+        type=int_at_least("--modes", 4),
+        metavar="K",
+        help=f"reference sine modes per span (default {FULL.ref_modes})",
+    )
+    c.set_defaults(func=cmd_verify_cable)
 
 
 def _cell(e: ls.Entry) -> str:

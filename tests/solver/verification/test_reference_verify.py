@@ -78,7 +78,9 @@ def test_verify_cable_bad_input_one_line(argv, words, capsys):
 
 
 def test_register_adds_cable_parser():
+    from gallop_viz.cli import verify
+
     parser = argparse.ArgumentParser()
-    verify_cable.register(parser.add_subparsers())
-    args = parser.parse_args(["cable", "--fast", "--scenario", "thesis-6m"])
+    verify.register(parser.add_subparsers())
+    args = parser.parse_args(["verify", "cable", "--fast", "--scenario", "thesis-6m"])
     assert args.fast and args.scenario == "thesis-6m" and args.func is verify_cable.cmd_verify_cable
