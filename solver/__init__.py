@@ -7,12 +7,14 @@ import importlib
 
 from solver import nb_cache  # noqa: F401  first: numba's cache folder, keyed on the kernels' sources
 from solver.errors import GallopError, InputError, SimulationError, StabilityError
-from solver.run.frames import Frame, LineGeometry, RunInfo
-from solver.run.stats import RunStats
 
-#: Loaded on first use (PEP 562): `import solver` and the frame types stay light (no scipy, no
-#: kernels) for processes that only read frames, such as the Rerun worker.
+#: Loaded on first use (PEP 562): `import solver` (which `solver.errors` implies, and so every command's
+#: error handling) imports neither numpy nor scipy nor the kernels.
 _LAZY = {
+    "Frame": "run.frames",
+    "LineGeometry": "run.frames",
+    "RunInfo": "run.frames",
+    "RunStats": "run.stats",
     "LineParams": "model.statics",
     "Statics": "model.statics",
     "solve_statics": "model.statics",
