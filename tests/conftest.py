@@ -7,6 +7,15 @@ import pytest
 
 from solver import Simulation, load_scenario
 
+try:  # property-based tests: a fixed, reproducible set in CI; --hypothesis-profile=deep searches at random
+    from hypothesis import settings
+
+    settings.register_profile("ci", max_examples=80, derandomize=True)
+    settings.register_profile("deep", max_examples=3000, derandomize=False)
+    settings.load_profile("ci")
+except ImportError:  # the fuzz tests skip themselves
+    pass
+
 
 def run_frames(name_or_scenario, **overrides):
     """Run a scenario (name or Scenario) with overrides; return (sim, list of frames)."""

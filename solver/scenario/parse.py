@@ -214,6 +214,12 @@ def _check_in_range(sections: tuple[LineParams, ...], shapes: tuple[InitialShape
                         f"{where}: {key} = {getattr(sh, key):g} m is beyond {MAX_SAG_RATIO:g} x span = {limit:g} m"
                     )
             n += 1
+        shortest = min(float(x) for x in p.span_lengths_m)
+        if p.string_length > MAX_SAG_RATIO * shortest:
+            raise InputError(
+                f"line.string_length_m = {p.string_length:g} m is beyond {MAX_SAG_RATIO:g} x the shortest span "
+                f"= {MAX_SAG_RATIO * shortest:g} m: a suspension string that long is outside the model"
+            )
         cat = elastic_catenary(p.span, p.sag, p.EA, p.m * p.g)
         name = f"section {k + 1}" if len(sections) > 1 else "line"
         if cat.strain_max > MAX_STATIC_STRAIN:

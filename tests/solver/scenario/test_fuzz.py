@@ -19,6 +19,9 @@ from hypothesis import strategies as st  # noqa: E402
 
 from gallop_viz.cli.main import main  # noqa: E402
 
+# the examples' count and seed come from the profile of tests/conftest.py: "ci" (fixed, 80) by default,
+# "deep" for a random search: pytest tests/solver/scenario/test_fuzz.py --hypothesis-profile=deep
+
 ODD = st.one_of(
     st.just(math.nan), st.just(math.inf), st.just(-math.inf), st.just(0.0), st.just(-1.0), st.just(1e300),
     st.just(-1e300), st.just("x"), st.just(True), st.just([1.0]), st.just({}),
@@ -96,7 +99,7 @@ def _check(code: int, out: str, err: str) -> None:
     assert len(lines) == 1 and lines[0].startswith("gallop: error: "), err
 
 
-@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(text=scenarios())
 def test_fuzzed_scenarios_run_or_are_refused_in_one_line(text, tmp_path_factory, capsys):
     path = tmp_path_factory.mktemp("fuzz") / "case.toml"
@@ -117,7 +120,7 @@ OPTIONS = st.lists(
 )  # fmt: skip
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(opts=OPTIONS)
 def test_fuzzed_options_run_or_are_refused_in_one_line(opts, capsys):
     argv = ["run", "thesis-8m", "--no-progress", "--t-end", "0.2", "--cells-per-span", "20"]

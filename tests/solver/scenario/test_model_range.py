@@ -1,6 +1,6 @@
 """Inputs the reduced model cannot mean get one line with the limit (issue 19, "the model's edges"): a
 release far from the supports, a perturbation beyond the span's reach, a static strain no conductor holds,
-a line that breaks at rest, a wind beyond any storm. Each failed to be refused before (the run started)."""
+a line that breaks at rest, a suspension string longer than a quarter span, a wind beyond any storm. Each failed to be refused before (the run started)."""
 
 import pytest
 
@@ -18,6 +18,7 @@ WIND = "\n[wind]\nspeed_m_s = 10.0\n[damping]\nratio = 0.01\nfrequency_hz = 0.3\
         ("factor = 0.9", "factor = 0.9\nperturb_z_m = 200.0", ["perturb_z_m = 200 m", "75 m"]),
         ("sag_m = 8.0", "sag_m = 8.0\nEA_N = 21560.0", ["static strain at the supports", "breaking strain"]),
         ("sag_m = 8.0", "sag_m = 8.0\nrated_strength_N = 5000.0", ["exceeds the conductor's rated strength"]),
+        ("sag_m = 8.0", "sag_m = 8.0\nstring_length_m = 1e300", ["string_length_m = 1e+300 m", "75 m"]),
         ("t_end_s = 0.5", "t_end_s = 0.5\n" + WIND.replace("10.0", "1e6"), ["wind.speed_m_s must be <= 100"]),
     ],
 )
