@@ -1,6 +1,7 @@
 """Inputs the reduced model cannot mean get one line with the limit (issue 19, "the model's edges"): a
 release far from the supports, a perturbation beyond the span's reach, a static strain no conductor holds,
-a line that breaks at rest, a suspension string longer than a quarter span, a wind beyond any storm. Each failed to be refused before (the run started)."""
+a line that breaks at rest, a suspension string longer than a quarter span, a wind beyond any storm. Each
+failed to be refused before (the run started)."""
 
 import pytest
 
