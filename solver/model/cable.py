@@ -63,6 +63,14 @@ def end_flux_right(vl, wl, b, T, c):
     return -T * wl - c * (b - vl)
 
 
+def end_value(b_old, b_new, c, c_reg):
+    """The value of v at a span end that a node step's w update sees (`physics_nb.end_value`): b^n while
+    taut (c >= c_reg), b^{n+1/2} when slack (c = 0: free fall exact in time), blended by 1 - (c / c_reg)^2."""
+    cm = np.maximum(c, c_reg)
+    theta = np.where(cm > 0.0, 1.0 - (c / np.where(cm > 0.0, cm, 1.0)) ** 2, 1.0)
+    return b_old + theta * 0.5 * (b_new - b_old)
+
+
 def upwind_end(w_end, w_in, v_end, v_in, nu, r, jump):
     """The span-end rule on nodes (eq 4.51): w at s = 0 after an upwind step of the outgoing
     characteristic, nu = c dt/ds, r = dt/ds, jump = (b^{n+1} - b^n) / c (regularised); at s = 1 with -v

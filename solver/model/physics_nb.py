@@ -12,7 +12,8 @@ are `inline="always"`: a kernel that calls them compiles to the same loop as one
   so |A| = c I and F(uL, uR) = A (uL + uR) / 2 - (c / 2) (uR - uL) (never divides by c).
 - Span ends (eqs 4.46-4.62, one rule at every end): v = b(t) prescribed, the outgoing characteristic
   (q+ = v + c w at s = 0, q- = -v + c w at s = 1) from the interior: F_v = -T w - c (v - b) at s = 0,
-  -T w - c (b - v) at s = 1, F_w = -b. The upwind scheme's node form of the same rule is `upwind_end`.
+  -T w - c (b - v) at s = 1, F_w = -b. The upwind scheme's node form of the same rule is `upwind_end`, with
+  the end value its w update sees from `end_value`.
 - Support pull (MODEL.md section 2a): T+ (w(1; k) - w(0; k + 1)).
 - Aerodynamic force (quasi-steady, `solver.model.aero`) and damping (`solver.model.forcing`): `forces` at
   many points at once (the loops vectorise; measured 8 ns a point against 17-30 ns for a scalar search
@@ -67,6 +68,16 @@ def end_flux_left(vr, wr, b, T, c):  # pragma: no cover - compiled
 def end_flux_right(vl, wl, b, T, c):  # pragma: no cover - compiled
     """F_v at s = 1 from the interior trace (vl, wl) and the end value v = b (F_w there is -b)."""
     return -T * wl - c * (b - vl)
+
+
+@njit(cache=True, inline="always")
+def end_value(b_old, b_new, c, c_reg):  # pragma: no cover - compiled
+    """The value of v at a span end that a node step's w update sees: b^n while taut (c >= c_reg, the
+    characteristic rule, eq 4.51, carries the change of b through its jump term), b^{n+1/2} when slack
+    (c = 0: free fall, w_t = v_s, exact in time for the linear b = 8 mu t), blended by 1 - (c / c_reg)^2
+    in between, as the jump term's regularised 1/c is."""
+    cm = max(c, c_reg)
+    return b_old + (1.0 - (c / cm) ** 2) * 0.5 * (b_new - b_old) if cm > 0.0 else 0.5 * (b_old + b_new)
 
 
 @njit(cache=True, inline="always")

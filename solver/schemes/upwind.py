@@ -18,14 +18,17 @@ It is exact for the steady state. As c -> 0 the continuous model has a boundary 
 than any grid; the scheme replaces 1/c by c / max(c, c_reg)^2 with c_reg^2 = 2 mu ds, which is the
 thesis's rule whenever the wall slope 8 mu / T* changes w by at most 4 across one cell (so
 for T* >= 2% of the static tension at ds = 0.01, and never as ds -> 0), vanishes at c = 0 (slack:
-free fall, w_t = v_s) and is continuous in between. Stable for c dt / ds <= 1 (eq 4.11).
+free fall, w_t = v_s) and is continuous in between. In the same blend the end value of v that the step's
+w update sees goes from b^n (taut) to b^{n+1/2} (slack: the free fall is then exact in time; with b^n the
+ends lagged by dt/2 and made energy, 2.1 % of the motion's energy on thesis-6m at CFL 0.9, 0.27 % now:
+bench/slack_energy.py). Stable for c dt / ds <= 1 (eq 4.11).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from solver.model.cable import upwind_end, w2_segments, wave_speed
+from solver.model.cable import end_value, upwind_end, w2_segments, wave_speed
 from solver.schemes import kernels
 from solver.schemes.base import CableScheme
 
@@ -114,14 +117,15 @@ class Upwind(CableScheme):
         nu = c * dt / ds
         r = dt / ds
         vn, wn = v.copy(), w.copy()
+        vb_old = self.vb_rate * t_star
+        vb_new = self.vb_rate * (t_star + dt)
+        vn[:, 0] = vn[:, -1] = end_value(vb_old, vb_new, c, self.c_reg)  # b^n taut, b^{n+1/2} slack
         # interior nodes (eq 4.10)
         dv2 = vn[:, 2:] - 2.0 * vn[:, 1:-1] + vn[:, :-2]
         dw2 = wn[:, 2:] - 2.0 * wn[:, 1:-1] + wn[:, :-2]
         v[:, 1:-1] += 0.5 * nu * dv2 + 0.5 * c * nu * (wn[:, 2:] - wn[:, :-2])
         w[:, 1:-1] += 0.5 * r * (vn[:, 2:] - vn[:, :-2]) + 0.5 * nu * dw2
         # span ends (eqs 4.46-4.51, regularised 1/c)
-        vb_old = self.vb_rate * t_star
-        vb_new = self.vb_rate * (t_star + dt)
         inv_c = c / np.maximum(c, self.c_reg) ** 2
         jump = (vb_new - vb_old) * inv_c
         nu, r = nu[:, 0], r[:, 0]

@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from solver.model.forcing_nb import kick
-from solver.model.physics_nb import tension, upwind_end, wave_speed
+from solver.model.physics_nb import end_value, tension, upwind_end, wave_speed
 
 
 @njit(cache=True)
@@ -63,12 +63,14 @@ def step_into(v, w, vo, wo, T, t_star, dt, ds, rate, c_reg):  # pragma: no cover
         cm = max(c, c_reg[i])
         inv_c = c / (cm * cm)
         vi, wi, voi, woi = v[i], w[i], vo[i], wo[i]
+        vb_old = rate[i] * t_star
+        vb_new = rate[i] * (t_star + dt)
+        # the old state's end values (= b^n) become the value the step sees (`end_value`); they are not read again
+        vi[0] = vi[n1 - 1] = end_value(vb_old, vb_new, c, c_reg[i])
         for j in range(1, n1 - 1):
             vn, wn, vc, wc, vp, wp = vi[j + 1], wi[j + 1], vi[j], wi[j], vi[j - 1], wi[j - 1]
             voi[j] = vc + (0.5 * nu * (vn - 2.0 * vc + vp) + 0.5 * c * nu * (wn - wp))
             woi[j] = wc + (0.5 * r * (vn - vp) + 0.5 * nu * (wn - 2.0 * wc + wp))
-        vb_old = rate[i] * t_star
-        vb_new = rate[i] * (t_star + dt)
         jump = (vb_new - vb_old) * inv_c
         woi[0] = upwind_end(wi[0], wi[1], vi[0], vi[1], nu, r, jump)
         woi[n1 - 1] = upwind_end(wi[n1 - 1], wi[n1 - 2], -vi[n1 - 1], -vi[n1 - 2], nu, r, -jump)
