@@ -6,7 +6,8 @@ motion's energy E0 - E_static, and whether the run blew up.
     python bench/slack_energy.py --cells 50 200  # other grids
     python bench/slack_energy.py --cfl 0.5 --schemes upwind ader3
 
-The goal: no scheme above 1 % at the default settings, and no blow-up.
+The goal: no scheme above 1 % at the default settings, and no blow-up; "refused": the scheme is not offered
+for a cable released slack (`CableScheme.slack_start`).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import time
 import numpy as np
 
 from solver import Simulation, load_scenario
-from solver.errors import GallopError
+from solver.errors import GallopError, InputError
 from solver.scenario.schema import InitialShape
 from solver.schemes import names
 
@@ -51,6 +52,8 @@ def measure(sc, scheme: str, cells: int, cfl: float) -> tuple[float, str, float]
     try:
         sim = Simulation(sc)
         e = np.concatenate([b.energy_J for b in sim.batches()])
+    except InputError:
+        return float("nan"), "refused", time.perf_counter() - t0
     except GallopError as exc:
         return float("nan"), str(exc).split(":")[0][:40], time.perf_counter() - t0
     motion = e[0] - sim.info().static_energy_J
@@ -73,7 +76,8 @@ def main() -> None:
             row = []
             for c in chosen:
                 rise, err, _ = measure(table[c], scheme, cells, a.cfl)
-                row.append(f"{'BLOW-UP' if err else f'{100 * rise:.2f}':>15}")
+                text = f"{100 * rise:.2f}" if not err else ("refused" if err == "refused" else "BLOW-UP")
+                row.append(f"{text:>15}")
             print(f"{scheme:<11}{cells:>6}  " + "".join(row), flush=True)
 
 

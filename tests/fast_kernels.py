@@ -81,6 +81,6 @@ def advance(sim, kernel, T: float, n0: int, n: int, limit: float | None = None):
     out = (batch.cable_xyz, batch.string_end_xyz, batch.string_swing_deg, batch.support_pull_N, batch.scalars)
     limit = sim.scheme.cfl_limit if limit is None else limit
     _, status, done, _ = compiled_loop.run_kernel(kernel, T, n0, np.array([n]), sim.dt_star, sim.scheme.ds_min,
-                                                  limit, N, *sim._frame_constants(), out, Ts, first, acc)  # fmt: skip
+                                                  limit, False, N, *sim._frame_constants(), out, Ts, first, acc)  # fmt: skip
     sim.scheme.after_run((n0 + done) * sim.dt_star)
     return Ts[:done], first, status, acc, batch

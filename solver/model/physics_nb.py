@@ -27,7 +27,7 @@ import math
 from numba import njit
 
 #: Status codes of the compiled run (`solver.run.compiled_loop.run`).
-OK, UNSTABLE, NONFINITE = 0, 1, 2
+OK, UNSTABLE, NONFINITE, SLACK = 0, 1, 2, 3
 #: Kinds of aerodynamic coefficient sets (`solver.model.forcing.Forcing.nb_args`).
 NONE, TABLE, POLYNOMIAL = 0, 1, 2
 

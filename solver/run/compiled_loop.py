@@ -7,10 +7,12 @@
     nodes(state, prm, t, vn, wn)          node values of v and w
 
 (`state`: the scheme's arrays, updated in place; `prm`: its constants; both tuples of the scheme's choice,
-built by `CableScheme.compiled`). Per step it checks stability (c dt/ds at most the scheme's limit),
-records T*, stops on a non-finite T*, and watches the support pulls (`physics_nb.pull`); after the steps
-of each frame it builds the frame (`frame_nb.frame_arrays`) into the arrays of a `FrameBatch`. Python
-(`batches`) then takes the run statistics of the whole batch from the tension history with numpy.
+built by `CableScheme.compiled`). Per step it checks stability (c dt/ds at most the scheme's limit; else
+it returns and Python cuts the step, `solver.run.step_choice`), records T*, stops on a non-finite T* (and,
+when asked, at the first slack step, where the step is cut too), and watches the support pulls
+(`physics_nb.pull`); after the steps of each frame it builds the frame (`frame_nb.frame_arrays`) into the
+arrays of a `FrameBatch`. Python (`batches`) then takes the run statistics of the whole batch from the
+tension history with numpy.
 
 Caching: numba cannot keep a function with dispatcher arguments in its disk cache across processes (the
 index it rewrites holds the dispatcher types of earlier processes, whose objects are gone: numba issue
@@ -28,8 +30,9 @@ from collections.abc import Iterator
 import numpy as np
 from numba import njit
 
-from solver.errors import SimulationError, StabilityError
-from solver.model.physics_nb import NONFINITE, OK, UNSTABLE, pull, wave_speed
+from solver.errors import SimulationError
+from solver.model.physics_nb import NONFINITE, OK, SLACK, UNSTABLE, pull, wave_speed
+from solver.run import step_choice
 from solver.run.batch import FrameBatch
 from solver.run.frame_nb import frame_arrays
 from solver.schemes import ader3_nb, ader3_source_nb, ader_lin_nb, ader_nb, ader_source_nb, modal_nb, upwind_nb
@@ -43,14 +46,17 @@ CALL_S = 0.1
 
 
 @njit
-def run(step, nodes, state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+def run(
+    step, nodes, state, prm, T, n0, ks, dt, ds_min, limit, stop_slack, n_pull, head, tail, units, out, Ts, first, acc
+):  # noqa: E501  # pragma: no cover
     """Frames after ks[0], ks[0] + ks[1], ... steps from step n0 (T the tension there; ks[0] = 0 gives the
     frame of the current state). Frame f goes into row f of out = (cable, string ends, swing, pull,
     scalars) (`FrameBatch` arrays); an entry -k of ks does k steps and builds no frame (its row is left as it
     was). Ts gets T* after every step, first[k] the index in Ts of the first step
     after which support k + 1 pulls upwards (left alone if already >= 0); acc = [work, loss] accumulated.
     Returns (frames built, status, steps done, T*): status UNSTABLE stops before a step whose
-    c dt/ds > limit, NONFINITE after a step whose T* is not finite (the last entry of Ts)."""
+    c dt/ds > limit, NONFINITE after a step whose T* is not finite (the last entry of Ts), SLACK (only with
+    stop_slack) after the first step whose T* <= 0."""
     cable, string_end, swing, pull_N, scal = out
     N, forced, s = head[0], head[1], head[5]
     rows = 2 * N if forced else N
@@ -73,6 +79,8 @@ def run(step, nodes, state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tai
             n += 1
             if not math.isfinite(T):
                 return f, NONFINITE, o, T
+            if stop_slack and T <= 0.0:
+                return f, SLACK, o, T
             if n_pull > 1:
                 for k in range(n_pull - 1):
                     if first[k] < 0 and pull(T, w1[k], w0[k + 1]) < 0.0:
@@ -87,50 +95,52 @@ def run(step, nodes, state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tai
 
 # -- the cached entries, one per kind of step: run(step, nodes, ...) with the scheme's functions -----------------
 @njit(cache=True)
-def _upwind(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
-    return run(upwind_nb.run_step, upwind_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit,
+def _upwind(state, prm, T, n0, ks, dt, ds_min, limit, stop_slack, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+    return run(upwind_nb.run_step, upwind_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit, stop_slack,
                n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
 
 
 @njit(cache=True)
-def _upwind_forced(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+def _upwind_forced(
+    state, prm, T, n0, ks, dt, ds_min, limit, stop_slack, n_pull, head, tail, units, out, Ts, first, acc
+):  # noqa: E501  # pragma: no cover
     return run(upwind_nb.run_step_forced, upwind_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min,
-               limit, n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
+               limit, stop_slack, n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
 
 
 @njit(cache=True)
-def _ader(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
-    return run(ader_nb.run_step, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit, n_pull,
+def _ader(state, prm, T, n0, ks, dt, ds_min, limit, stop_slack, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+    return run(ader_nb.run_step, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit, stop_slack, n_pull,
                head, tail, units, out, Ts, first, acc)  # fmt: skip
 
 
 @njit(cache=True)
-def _ader_forced(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
-    return run(ader_source_nb.run_step, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit,
+def _ader_forced(state, prm, T, n0, ks, dt, ds_min, limit, stop_slack, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+    return run(ader_source_nb.run_step, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit, stop_slack,
                n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
 
 
 @njit(cache=True)
-def _ader_lin(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+def _ader_lin(state, prm, T, n0, ks, dt, ds_min, limit, stop_slack, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
     return run(ader_lin_nb.run_step, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min,
-               limit, n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
+               limit, stop_slack, n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
 
 
 @njit(cache=True)
-def _ader3(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
-    return run(ader3_nb.run_step, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit,
+def _ader3(state, prm, T, n0, ks, dt, ds_min, limit, stop_slack, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+    return run(ader3_nb.run_step, ader_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit, stop_slack,
                n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
 
 
 @njit(cache=True)
-def _ader3_forced(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+def _ader3_forced(state, prm, T, n0, ks, dt, ds_min, limit, stop_slack, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
     return run(ader3_source_nb.run_step, ader_nb.run_nodes, state, prm, T, n0, ks,
-               dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
+               dt, ds_min, limit, stop_slack, n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
 
 
 @njit(cache=True)
-def _modal(state, prm, T, n0, ks, dt, ds_min, limit, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
-    return run(modal_nb.run_step, modal_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit,
+def _modal(state, prm, T, n0, ks, dt, ds_min, limit, stop_slack, n_pull, head, tail, units, out, Ts, first, acc):  # noqa: E501  # pragma: no cover
+    return run(modal_nb.run_step, modal_nb.run_nodes, state, prm, T, n0, ks, dt, ds_min, limit, stop_slack,
                n_pull, head, tail, units, out, Ts, first, acc)  # fmt: skip
 
 
@@ -188,20 +198,12 @@ def track(stats, Ts: np.ndarray, n_first: int, dt: float, slack_since: float | N
     return slack_since
 
 
-def stop(sim, status: int, n: int, T: float) -> None:
-    """Raise the error of a run that stopped at step n (status UNSTABLE: before the step, T the tension
-    there; NONFINITE: the step n made T* non-finite), with the run statistics at the stop."""
-    stats, dt, st = sim.stats, sim.dt_star, sim.statics
-    if status == UNSTABLE:
-        stats.steps, stats.t_star = n, n * dt
-        c = math.sqrt(max(T, 0.0))
-        limit, ds_min = sim.scheme.cfl_limit, sim.scheme.ds_min
-        raise StabilityError(
-            f"tension {T * st.T_ref:.5g} N at t = {st.seconds(n * dt):.4g} s makes c dt/ds = "
-            f"{c * dt / ds_min:.3g} > {limit:g}: reduce the time step"
-        )
-    stats.steps, stats.t_star = n - 1, (n - 1) * dt
-    raise SimulationError(f"non-finite tension at t = {st.seconds(n * dt):.4g} s (step {n})")
+def stop(sim, n: int) -> None:
+    """Raise the error of a run whose step n made T* non-finite, with the run statistics at the stop (the
+    step n not counted)."""
+    sim.stats.steps -= 1
+    sim.stats.t_star = (n - 1) * sim.dt_star
+    raise SimulationError(f"non-finite tension at t = {sim.statics.seconds(n * sim.dt_star):.4g} s (step {n})")
 
 
 def kernel(sim) -> tuple | None:
@@ -231,19 +233,21 @@ def batches(sim, kernel, size: int) -> Iterator[FrameBatch]:
     and no frame) and the next call goes on from there: the steps, and so every frame and statistic, are
     those of an uncut run."""
     stats, scheme = sim.stats, sim.scheme
-    dt, limit, every, n_steps = sim.dt_star, scheme.cfl_limit, sim.every_steps, sim.n_steps
+    limit = scheme.cfl_limit
     n_spans, n_points = sim.scenario.line.n_spans, sim.s.size
     head, tail, units = sim._frame_constants()
     pivots = sim.geometry.tower_top[1:-1]
     unloaded = np.zeros(max(n_spans - 1, 0), dtype=bool)
     cells = scheme.v.size if hasattr(scheme, "v") else scheme.z.size
-    cap = max(1, MAX_CELL_STEPS // cells // every)
     budget = max(1, MAX_CELL_STEPS // cells)  # steps a call: then from the last call's steps per second
     ghost_rows: FrameBatch | None = None
     T, n, solver_wall = sim.T0, 0, 0.0
-    slack_since = track(stats, np.array([T]), 0, dt, None)
-    ks = schedule(0, every, n_steps, min(size, cap), start=True)
+    slack_since = track(stats, np.array([T]), 0, sim.dt_star, None)
+    cap = max(1, MAX_CELL_STEPS // cells // sim.every_steps)
+    ks = schedule(0, sim.every_steps, sim.n_steps, min(size, cap), start=True)
     while ks:
+        dt = sim.dt_star  # `step_choice` may cut it between calls
+        stop_slack = step_choice.slack_factor(sim) > 1
         ghost = ks[0] > budget
         if ghost:
             ks = [-budget]
@@ -259,8 +263,8 @@ def batches(sim, kernel, size: int) -> Iterator[FrameBatch]:
         out = (batch.cable_xyz, batch.string_end_xyz, batch.string_swing_deg, batch.support_pull_N, batch.scalars)
         start = time.perf_counter()
         ks_arr = np.array(ks, dtype=np.int64)
-        f_done, status, done, T_end = run_kernel(kernel, T, n, ks_arr, dt, scheme.ds_min, limit, n_spans, head, tail,
-                                                 units, out, Ts, first, acc)  # fmt: skip
+        f_done, status, done, T_end = run_kernel(kernel, T, n, ks_arr, dt, scheme.ds_min, limit, stop_slack, n_spans,
+                                                 head, tail, units, out, Ts, first, acc)  # fmt: skip
         elapsed = time.perf_counter() - start
         solver_wall += elapsed
         if done:  # the steps that take CALL_S at this call's rate (at most 4x more: a first call may compile)
@@ -274,7 +278,7 @@ def batches(sim, kernel, size: int) -> Iterator[FrameBatch]:
         unloaded |= first >= 0
         stats.unloaded_events.sort()
         n += done
-        stats.steps, stats.t_star = n, n * dt
+        stats.steps, stats.t_star = stats.steps + done, n * dt
         if f_done and not ghost:
             stats.solver_wall_s = solver_wall
             if slack_since is not None:  # report the open interval up to now
@@ -282,10 +286,14 @@ def batches(sim, kernel, size: int) -> Iterator[FrameBatch]:
             yield batch if f_done == len(ks) else batch.slice(0, f_done)
             if slack_since is not None:
                 stats.slack_intervals_star.pop()
-        if status != OK:
-            stop(sim, status, n, T_end)
         T = T_end
-        ks = schedule(n, every, n_steps, min(size, cap))
+        if status in (UNSTABLE, SLACK):  # cut the step and go on (`step_choice`): the kernel is built for a step
+            n = step_choice.on_outran(sim, n, T) if status == UNSTABLE else step_choice.on_slack(sim, n)
+            kernel = sim.scheme.compiled(sim.forcing, sim.dt_star, sim.statics.S0)
+        elif status != OK:
+            stop(sim, n)
+        cap = max(1, MAX_CELL_STEPS // cells // sim.every_steps)
+        ks = schedule(n, sim.every_steps, sim.n_steps, min(size, cap))
     if slack_since is not None:
-        stats.slack_intervals_star.append([slack_since, n_steps * dt])
+        stats.slack_intervals_star.append([slack_since, sim.n_steps * sim.dt_star])
     stats.solver_wall_s = solver_wall

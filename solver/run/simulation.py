@@ -24,7 +24,7 @@ from solver.model import cable as model
 from solver.model.catenary import catenary_fields
 from solver.model.forcing import Forcing, energy_star_3d
 from solver.model.statics import Statics, solve_statics, static_Y
-from solver.run import compiled_loop, frame_nb
+from solver.run import compiled_loop, frame_nb, step_choice
 from solver.run.batch import FrameBatch, batched
 from solver.run.frames import Frame, LineGeometry, RunInfo
 from solver.run.stats import RunStats  # noqa: F401 - re-exported (it lived here)
@@ -134,6 +134,15 @@ class Simulation:
         self.n_steps = max(1, math.ceil(self.t_end_star / self.dt_star - 1e-9))
         self.every_steps = self._every()
         self.stats = RunStats()
+        self.dt_first_star = self.dt_star  # the step chosen at the start (`step_choice` may cut it)
+        if self.T0 <= 0.0:  # released slack: refused by a scheme that makes energy at the snap, else the slack step
+            if not cls.slack_start:
+                ok = ", ".join(n for n in schemes.names() if schemes.get(n).slack_start)
+                raise InputError(
+                    f"scheme {num.scheme} is not offered for a cable released slack (T* = {self.T0:.3g} at t = 0): "
+                    f"it makes energy when the cable snaps taut (bench/slack_energy.py); use one of {ok}"
+                )
+            step_choice.on_slack(self, 0)
 
     # -- set-up ---------------------------------------------------------------------------------
     def _initial_3d(self) -> tuple[np.ndarray, np.ndarray]:
@@ -388,9 +397,10 @@ class Simulation:
         slack_since: float | None = None
         unloaded = np.zeros(self.scenario.line.n_spans - 1, dtype=bool)
         T = self.T0
-        for n in range(self.n_steps + 1):
+        n = 0
+        while True:
             t = n * dt
-            stats.steps, stats.t_star = n, t
+            stats.t_star = t
             stats.tension_min_star = min(stats.tension_min_star, T)
             stats.tension_max_star = max(stats.tension_max_star, T)
             if T <= 0.0 and slack_since is None:
@@ -408,12 +418,8 @@ class Simulation:
                 start = time.perf_counter()
             if n == self.n_steps:
                 break
-            c = model.wave_speed(T)
-            if c * dt / scheme.ds_min > limit * (1.0 + 1e-12):
-                raise StabilityError(
-                    f"tension {T * st.T_ref:.5g} N at t = {st.seconds(t):.4g} s makes c dt/ds = "
-                    f"{c * dt / scheme.ds_min:.3g} > {limit:g}: reduce the time step"
-                )
+            while model.wave_speed(T) * dt / scheme.ds_min > limit * (1.0 + 1e-12):  # the tension outran the step
+                n, dt = step_choice.on_outran(self, n, T), self.dt_star
             if self.forcing is None:
                 scheme.step(T, t, dt)
                 T = model.tension_star(S0, scheme.w2_per_span(), self.Lambda)
@@ -429,6 +435,7 @@ class Simulation:
                 T = self._tension()
             if not math.isfinite(T):
                 raise SimulationError(f"non-finite tension at t = {st.seconds(t + dt):.4g} s (step {n + 1})")
+            stats.steps += 1
             if self.scenario.line.n_spans > 1:
                 w0, w1 = scheme.end_slopes()
                 pull = max(T, 0.0) * (w1[: self.scenario.line.n_spans - 1] - w0[1 : self.scenario.line.n_spans])
@@ -436,6 +443,9 @@ class Simulation:
                 for k in np.flatnonzero(new):
                     stats.unloaded_events.append((t + dt, int(k) + 1))
                 unloaded |= new
+            n += 1
+            if T <= 0.0 and step_choice.slack_factor(self) > 1:
+                n, dt = step_choice.on_slack(self, n), self.dt_star
         if slack_since is not None:
             stats.slack_intervals_star.append([slack_since, self.n_steps * dt])
         stats.solver_wall_s = solver_wall + (time.perf_counter() - start)

@@ -16,6 +16,8 @@ class RunStats:
     tension_max_star: float = -math.inf
     slack_intervals_star: list[list[float]] = field(default_factory=list)
     unloaded_events: list[tuple[float, int]] = field(default_factory=list)  # (t*, support k)
+    #: Time steps re-chosen during the run (`solver.run.step_choice`): (t*, new dt*, reason).
+    step_changes: list[tuple[float, float, str]] = field(default_factory=list)
     wall_s: float = 0.0
     solver_wall_s: float = 0.0
     #: Lines of several tension sections: each section's extreme tensions [N] (empty otherwise).

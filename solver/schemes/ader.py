@@ -293,7 +293,7 @@ def make(order: int, shift: int | None, name: str, summary: str) -> type[Ader]:
     return type(
         f"Ader{order}{'Eno' if shift is None else f'R{shift}'}",
         (Ader,),
-        {"order": order, "shift": shift, "name": name, "summary": summary},
+        {"order": order, "shift": shift, "name": name, "summary": summary, "slack_start": name in SLACK_STARTS},
     )
 
 
@@ -318,3 +318,10 @@ def registered() -> list[type[Ader]]:
         kind = "ENO" if r is None else f"fixed stencil r={r}"
         out.append(make(m, r, name, f"ADER order {m}, {kind} (thesis 4.3), T*-carrying CK predictor"))
     return out
+#: The ADER schemes offered for a cable released slack (`CableScheme.slack_start`). The fixed stencils of
+#: order 3 and more oscillate at the kink a snap sends in: the largest rise of E above E0 on the issue's
+#: slack starts at 100 cells, CFL 0.9 cut to 0.3 at the slack (bench/slack_energy.py) is ader3 3.6 %,
+#: ader4 and ader4-r2 22 %, ader5 67 % of the motion's energy; ader2, ader2-r0, ader2-eno, ader3-eno <= 0.4 %.
+SLACK_STARTS = ("ader2", "ader2-r0", "ader2-eno", "ader3-eno")
+
+

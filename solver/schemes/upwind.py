@@ -22,6 +22,11 @@ free fall, w_t = v_s) and is continuous in between. In the same blend the end va
 w update sees goes from b^n (taut) to b^{n+1/2} (slack: the free fall is then exact in time; with b^n the
 ends lagged by dt/2 and made energy, 2.1 % of the motion's energy on thesis-6m at CFL 0.9, 0.27 % now:
 bench/slack_energy.py). Stable for c dt / ds <= 1 (eq 4.11).
+
+The step takes the tension at mid-step, T*^n + dt/2 dT*/dt with dT*/dt = sum int w v_s / Lambda (MODEL.md
+section 5; `tension_rate`), where the thesis takes T*^n: a tension that lags by dt/2 does work on the cable
+that its elastic energy does not account for, and a tension collapsing towards slack made energy (thesis-15m
+at CFL 0.9, 100 cells: 1.31 % of the motion's energy; 0.00 % at mid-step). The spatial scheme is the thesis's.
 """
 
 from __future__ import annotations
@@ -31,6 +36,12 @@ import numpy as np
 from solver.model.cable import end_value, upwind_end, w2_segments, wave_speed
 from solver.schemes import kernels
 from solver.schemes.base import CableScheme
+
+
+def tension_rate(v: np.ndarray, w: np.ndarray, Lam: float) -> float:
+    """dT*/dt = sum_rows int w v_s / Lambda (MODEL.md section 5), exact for the nodes' piecewise-linear v and w
+    (`upwind_nb.tension_rate`)."""
+    return float(0.5 * np.sum(np.diff(v, axis=1) * (w[:, :-1] + w[:, 1:])) / Lam)
 
 
 class Upwind(CableScheme):
@@ -110,12 +121,14 @@ class Upwind(CableScheme):
 
     def step(self, T: float, t_star: float, dt_star: float) -> None:
         if self.kernels == "numba":
-            self._nb.step(self.v, self.w, T, t_star, dt_star, self.ds_rows, self._rates(), self.c_reg)
+            rates, lam = self._rates(), float(self.tension_spans)
+            self._nb.step(self.v, self.w, T, t_star, dt_star, self.ds_rows, rates, self.c_reg, lam)
             return
         v, w, ds, dt = self.v, self.w, self.ds_col, dt_star
         c = wave_speed(T)
         nu = c * dt / ds
         r = dt / ds
+        T = T + 0.5 * dt * tension_rate(v, w, self.tension_spans)  # the tension at mid-step
         vn, wn = v.copy(), w.copy()
         vb_old = self.vb_rate * t_star
         vb_new = self.vb_rate * (t_star + dt)

@@ -17,11 +17,11 @@ from solver.model.physics_nb import end_value, tension, upwind_end, wave_speed
 
 
 @njit(cache=True)
-def step(v, w, T, t_star, dt, ds, rate, c_reg):  # pragma: no cover - compiled
+def step(v, w, T, t_star, dt, ds, rate, c_reg, Lam):  # pragma: no cover - compiled
     """One step in place (`step_into` and a copy back); ds, rate, c_reg: cell size, boundary rate of v and
-    regularising speed per row."""
+    regularising speed per row; Lam: the tension law's Lambda."""
     vo, wo = np.empty_like(v), np.empty_like(w)
-    step_into(v, w, vo, wo, T, t_star, dt, ds, rate, c_reg)
+    step_into(v, w, vo, wo, T, t_star, dt, ds, rate, c_reg, Lam)
     v[:] = vo
     w[:] = wo
 
@@ -52,9 +52,24 @@ def w2_per_span(w, ds, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def step_into(v, w, vo, wo, T, t_star, dt, ds, rate, c_reg):  # pragma: no cover - compiled
-    """One step (eqs 4.10, 4.46-4.51) from (v, w) into (vo, wo); ds, rate, c_reg: cell size, boundary rate
-    of v and regularising speed per row. Reading only old values lets the node loop vectorise."""
+def tension_rate(v, w, Lam):  # pragma: no cover - compiled
+    """dT*/dt = sum_rows int w v_s / Lambda (MODEL.md section 5), exact for the piecewise-linear v and w of
+    the nodes: a segment gives (v_{j+1} - v_j) (w_j + w_{j+1}) / 2 (its ds cancels)."""
+    rows, n1 = v.shape
+    acc = 0.0
+    for i in range(rows):
+        vi, wi = v[i], w[i]
+        for j in range(n1 - 1):
+            acc += (vi[j + 1] - vi[j]) * (wi[j] + wi[j + 1])
+    return 0.5 * acc / Lam
+
+
+@njit(cache=True)
+def step_into(v, w, vo, wo, T, t_star, dt, ds, rate, c_reg, Lam):  # pragma: no cover - compiled
+    """One step (eqs 4.10, 4.46-4.51) from (v, w) into (vo, wo) with the tension at mid-step, T* + dt/2 dT*/dt
+    (`upwind.Upwind.step`); ds, rate, c_reg: cell size, boundary rate of v and regularising speed per row.
+    Reading only old values lets the node loop vectorise."""
+    T = T + 0.5 * dt * tension_rate(v, w, Lam)
     c = wave_speed(T)
     rows, n1 = v.shape
     for i in range(rows):
@@ -94,7 +109,7 @@ def run_step(state, prm, T, t, dt, w0, w1):  # pragma: no cover - compiled
     """One step, the new state's end slopes into w0, w1, and its tension: (T*, 0, 0)."""
     ds, rate, c_reg, S0, Lam = prm[:5]
     v, w, vo, wo = _pair(state)
-    step_into(v, w, vo, wo, T, t, dt, ds, rate, c_reg)
+    step_into(v, w, vo, wo, T, t, dt, ds, rate, c_reg, Lam)
     state[5][0] = 1 - state[5][0]
     run_ends(state, prm, w0, w1)
     return tension(S0, w2_per_span(wo, ds, state[4]).sum(), Lam), 0.0, 0.0

@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 
 from solver import Simulation, load_scenario
-from solver.errors import StabilityError
 from solver.run import compiled_loop
 from solver.schemes import ader, kernels
 from tests.fast_kernels import assert_forced_runs_agree
@@ -87,21 +86,24 @@ def test_unequal_spans(monkeypatch):
     assert np.ptp(sim.scheme.ds_rows) > 0.0 and sim.scheme.tension_spans != 3
 
 
-def test_unstable_step_raises_as_per_step_loop(monkeypatch):
-    """A time step above the stability limit: the same StabilityError, after the same frames."""
+def test_unstable_step_is_cut_as_in_per_step_loop(monkeypatch):
+    """A time step above the stability limit is cut (`solver.run.step_choice`), by the compiled loop and the
+    per-step loop alike: the same step changes, frames at the times of the uncut schedule, the same tensions."""
     out = []
     for compiled in (True, False):
         monkeypatch.setenv(kernels.ENV, "numba")
         sim = Simulation(_wind(cells_per_span=20, every_steps=3))
         sim.dt_star *= 2.5
-        frames = []
+        dt0 = sim.dt_star
         with monkeypatch.context() as m:
             if not compiled:
                 m.setattr(compiled_loop, "kernel", lambda s: None)
-            with pytest.raises(StabilityError) as err:
-                frames.extend(sim.frames())
-        out.append((str(err.value), len(frames), sim.stats.steps))
-    assert out[0] == out[1]
+            frames = list(sim.frames())
+        assert sim.stats.step_changes and sim.stats.t_star == pytest.approx(sim.n_steps * sim.dt_star)
+        assert np.allclose([f.t_star for f in frames[:-1]], 3 * dt0 * np.arange(len(frames) - 1), rtol=1e-12)
+        out.append(([(f.t_star, f.tension_star) for f in frames], sim.stats.step_changes, sim.stats.steps))
+    assert out[0][1:] == out[1][1:]
+    np.testing.assert_allclose(np.array(out[0][0]), np.array(out[1][0]), rtol=1e-9, atol=1e-12)
 
 
 class _OwnStep(ader.registered()[3]):

@@ -121,15 +121,16 @@ def test_slack_and_unloaded_strings(monkeypatch):
     assert any(f.slack for f in frames)
 
 
-def test_unstable_and_non_finite_stop_alike(monkeypatch):
-    """A time step beyond the limit and a state made non-finite: the same frames before, the same error."""
+def test_unstable_step_cut_and_non_finite_stop_alike(monkeypatch):
+    """A time step beyond the limit is cut at the same step whatever the batches (`step_choice`); a state made
+    non-finite: the same frames before, the same error."""
 
     def faster(sim):  # c dt/ds just under the limit at the start: over it once the tension swings up
         courant = np.sqrt(sim.T0) * sim.dt_star / sim.scheme.ds_min
         sim.dt_star *= 0.995 * sim.scheme.cfl_limit / courant
 
-    _, _, frames, error = _compare(monkeypatch, _wind(every_steps=2, t_end_s=30.0), tweak=faster)
-    assert error.startswith("StabilityError") and len(frames) > 3
+    a, _, frames, error = _compare(monkeypatch, _wind(every_steps=2, t_end_s=30.0), tweak=faster)
+    assert error is None and a.stats.step_changes and len(frames) > 3
 
     def poison(sim):
         sim.scheme.v[1, 5] = np.nan

@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 
 from solver import Simulation, load_scenario
-from solver.errors import StabilityError
 from solver.model import physics_nb
 from solver.schemes import ader3_source_nb, ader_source_nb, kernels
 from solver.schemes.reconstruct import stencil_matrices
@@ -101,17 +100,20 @@ def test_other_aerodynamics(monkeypatch, case):
     assert sim.forcing is not None
 
 
-def test_unstable_step_raises_as_general(monkeypatch):
-    """A time step above the stability limit: the same StabilityError after the same frames."""
+def test_unstable_step_is_cut_as_in_general(monkeypatch):
+    """A time step above the stability limit is cut (`solver.run.step_choice`) at the same step, to the same
+    step, by the fused and the general kernel: the same frames, at the times of the uncut schedule."""
     out = []
     for which in ("fast", "general"):
         sim = _sim(monkeypatch, _wind(cells_per_span=20, every_steps=3), which)
         sim.dt_star *= 2.5
-        frames = []
-        with pytest.raises(StabilityError) as err:
-            frames.extend(sim.frames())
-        out.append((str(err.value), len(frames), sim.stats.steps))
-    assert out[0] == out[1]
+        dt0 = sim.dt_star
+        frames = list(sim.frames())
+        assert sim.stats.step_changes and "outran the step" in sim.stats.step_changes[0][2]
+        assert np.allclose([f.t_star for f in frames[:-1]], 3 * dt0 * np.arange(len(frames) - 1), rtol=1e-12)
+        out.append(([(f.t_star, f.tension_star) for f in frames], sim.stats.step_changes))
+    assert out[0][1] == out[1][1]
+    np.testing.assert_allclose(np.array(out[0][0]), np.array(out[1][0]), rtol=1e-9, atol=1e-12)
 
 
 def test_switch_selects_the_kernel(monkeypatch):

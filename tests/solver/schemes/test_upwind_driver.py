@@ -29,7 +29,7 @@ def _sim(monkeypatch, seed=1) -> Simulation:
 def by_steps(sim, v, w, T, n):
     s, buf, Ts = sim.scheme, np.empty(v.shape[0]), []
     for i in range(n):
-        u.step(v, w, T, i * sim.dt_star, sim.dt_star, s.ds_rows, s._rates(), s.c_reg)
+        u.step(v, w, T, i * sim.dt_star, sim.dt_star, s.ds_rows, s._rates(), s.c_reg, float(s.tension_spans))
         T = sim.statics.S0 + u.w2_per_span(w, s.ds_rows, buf).sum() / (2.0 * s.tension_spans)
         Ts.append(T)
     return np.array(Ts)
