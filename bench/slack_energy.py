@@ -13,51 +13,23 @@ for a cable released slack (`CableScheme.slack_start`).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import time
 
-import numpy as np
-
-from solver import Simulation, load_scenario
 from solver.errors import GallopError, InputError
-from solver.scenario.schema import InitialShape
+from solver.run.slack_study import cases, energy_rise
 from solver.schemes import names
 
 
-def cases() -> dict[str, object]:
-    """The slack starts of the issue: name -> Scenario (t* = 10, no wind, no damping)."""
-    base = load_scenario("thesis-8m")
-
-    def release(sc, **shape):
-        return dataclasses.replace(sc, initial=tuple(InitialShape(**shape) for _ in sc.initial))
-
-    def line(sc, **kw):
-        return dataclasses.replace(sc, line=dataclasses.replace(sc.line, **kw))
-
-    return {
-        "straight chord": release(base, kind="factor", value=0.0),
-        "above supports": release(base, kind="factor", value=-0.5),
-        "thesis-6m": load_scenario("thesis-6m"),
-        "thesis-15m": load_scenario("thesis-15m"),
-        "EA x 10, 0.9": release(line(base, EA=10 * base.line.EA), kind="factor", value=0.9),
-        "sag 20 m, 0.9": release(line(base, sag=20.0), kind="factor", value=0.9),
-        "sag 40 m, 0.9": release(line(base, sag=40.0), kind="factor", value=0.9),
-    }
-
-
 def measure(sc, scheme: str, cells: int, cfl: float) -> tuple[float, str, float]:
-    """(max (E - E0) / (E0 - E_static), '' or the error, wall s)."""
-    sc = sc.with_overrides(scheme=scheme, cells_per_span=cells, cfl=cfl, t_end_star=10.0, every_steps=1)
+    """(max (E - E0) / (E0 - E_static), '' or the error ("refused": not offered for slack starts), wall s)."""
     t0 = time.perf_counter()
     try:
-        sim = Simulation(sc)
-        e = np.concatenate([b.energy_J for b in sim.batches()])
+        rise, _ = energy_rise(sc, scheme, cells, cfl)
     except InputError:
         return float("nan"), "refused", time.perf_counter() - t0
     except GallopError as exc:
         return float("nan"), str(exc).split(":")[0][:40], time.perf_counter() - t0
-    motion = e[0] - sim.info().static_energy_J
-    return float((e.max() - e[0]) / motion), "", time.perf_counter() - t0
+    return rise, "", time.perf_counter() - t0
 
 
 def main() -> None:

@@ -80,7 +80,7 @@ def advance(sim, kernel, T: float, n0: int, n: int, limit: float | None = None):
     Ts, first, acc = np.empty(n), np.full(max(N - 1, 0), -1, dtype=np.int64), np.zeros(2)
     out = (batch.cable_xyz, batch.string_end_xyz, batch.string_swing_deg, batch.support_pull_N, batch.scalars)
     limit = sim.scheme.cfl_limit if limit is None else limit
-    _, status, done, _ = compiled_loop.run_kernel(kernel, T, n0, np.array([n]), sim.dt_star, sim.scheme.ds_min,
-                                                  limit, False, N, *sim._frame_constants(), out, Ts, first, acc)  # fmt: skip
+    args = (np.array([n]), sim.dt_star, sim.scheme.ds_min, limit, False, N, *sim._frame_constants())
+    _, status, done, _ = compiled_loop.run_kernel(kernel, T, n0, *args, out, Ts, first, acc)
     sim.scheme.after_run((n0 + done) * sim.dt_star)
     return Ts[:done], first, status, acc, batch

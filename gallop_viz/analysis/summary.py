@@ -18,6 +18,12 @@ from solver.run.batch import FrameBatch
 #: Relative difference of the reduced model's static tension from the elastic catenary's beyond which the
 #: summary says the line is outside the model's range (issue 19: 1 %).
 STATICS_TOLERANCE = 0.01
+#: Largest rise of the energy balance E - W_in + D_loss above its start, as a share of the motion's energy
+#: E0 - E_static, beyond which the summary says the scheme made energy and its numbers are not to be trusted
+#: (issue 19: 1 %; the continuous model conserves the balance exactly).
+ENERGY_RISE_TOLERANCE = 0.01
+#: Step changes listed in full (`RunStats.step_changes`); more are counted.
+STEP_LINES = 3
 
 
 class SummarySink(FoldingSink):
@@ -46,6 +52,7 @@ class SummarySink(FoldingSink):
         self.start(FOLD_FRAMES)
         self.galloping = GallopingSink()
         self.galloping.begin(info)
+        self.rise_J, self.rise_t_s = 0.0, 0.0  # largest rise of E - W_in + D_loss above its start, and when
 
     def _take(self, batch: FrameBatch) -> None:
         z = batch.cable_xyz[..., 2]  # (B, N, P)
@@ -58,6 +65,12 @@ class SummarySink(FoldingSink):
         self.rise = max(self.rise, float((z - chord).max()))
         if batch.string_swing_deg.size:
             self.swing = max(self.swing, float(np.abs(batch.string_swing_deg).max()))
+        balance = batch.energy_J - batch.work_in_J + batch.damping_loss_J
+        f0 = self.first
+        i = int(np.argmax(balance))
+        rise = float(balance[i]) - (f0.energy_J - float(f0.work_in_J or 0.0) + float(f0.damping_loss_J or 0.0))
+        if rise > self.rise_J:
+            self.rise_J, self.rise_t_s = rise, float(batch.t_s[i])
         self.galloping.write_batch(batch)
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
@@ -70,7 +83,7 @@ class SummarySink(FoldingSink):
         D_loss: energy taken by damping; both 0 without them), the same relative to |E_0|, and as a
         fraction of the motion's energy E_0 - E_static - nan when the run starts at rest)."""
         d = self.last.energy_J - self.first.energy_J - self.work_in_J() + self.damping_loss_J()
-        motion = self.first.energy_J - self.info.static_energy_J
+        motion = self.motion_energy_J()
         rel_motion = d / motion if abs(motion) > 1e-9 * abs(self.info.static_energy_J) else math.nan
         e0 = abs(self.first.energy_J)
         return d, d / e0 if e0 > 0.0 else math.nan, rel_motion  # E0 = 0: released slack from the straight chord
@@ -136,6 +149,8 @@ class SummarySink(FoldingSink):
         e0 = abs(self.first.energy_J)
         rel_txt = f"E0 = {self.first.energy_J:.6g} J" if math.isnan(rel) else f"{rel:+.3e} of |E0| = {e0:.6g} J"
         out.append(f"energy       drift {d:+.4g} J ({rel_txt}{motion_txt}){balance}")
+        out += self._rise_lines()
+        out += self._step_lines()
         after_tension = 2 + len(self._tension_lines())  # the galloping lines follow every tension line
         out[after_tension:after_tension] = self.galloping.lines(st, self.span_table_path)
         warn = []
@@ -156,6 +171,44 @@ class SummarySink(FoldingSink):
             out.append(f"outside model {w}")
         out.append(self._wall_line())
         return out
+
+    def motion_energy_J(self) -> float:
+        """E0 - E_static: the energy the release put into the motion (0 for a run that starts at rest)."""
+        return self.first.energy_J - self.info.static_energy_J
+
+    def energy_rise(self) -> float:
+        """The largest rise of the energy balance above its start at any frame, as a share of the motion's energy
+        (nan for a run that starts at rest)."""
+        motion = self.motion_energy_J()
+        return self.rise_J / motion if abs(motion) > 1e-9 * abs(self.info.static_energy_J) else math.nan
+
+    def _rise_lines(self) -> list[str]:
+        """The energy balance's largest rise, when any, and a warning beyond ENERGY_RISE_TOLERANCE of the motion's
+        energy: the continuous model conserves the balance, so a scheme that raises it made energy."""
+        rel = self.energy_rise()
+        if math.isnan(rel) or rel < 1e-3:  # below 0.1 %: rounding and the forcing's quadrature, not worth a line
+            return []
+        out = [
+            f"energy rise  largest {self.rise_J:.4g} J above E0 ({100 * rel:.2f} % of the motion's energy) at "
+            f"t = {self.rise_t_s:.3f} s"
+        ]
+        if rel > ENERGY_RISE_TOLERANCE:
+            out.append(
+                f"check        the scheme made {100 * rel:.2f} % of the motion's energy by t = {self.rise_t_s:.3f} s "
+                f"(more than {100 * ENERGY_RISE_TOLERANCE:g} %): its tensions from then on are not to be trusted; "
+                "more cells, or --scheme modal (<= 0.4 % on the thesis's slack starts, bench/slack_energy.py)"
+            )
+        return out
+
+    def _step_lines(self) -> list[str]:
+        """The time steps re-chosen during the run (`solver.run.step_choice`)."""
+        changes = getattr(self.stats, "step_changes", None) or []
+        if not changes:
+            return []
+        to_s = 1.0 / self.info.omega_ref
+        shown = [f"at t = {t * to_s:.3f} s to dt = {seconds(dt * to_s)} ({why})" for t, dt, why in changes[:STEP_LINES]]
+        more = f"; {len(changes) - STEP_LINES} more" if len(changes) > STEP_LINES else ""
+        return [f"step         cut {'; '.join(shown)}{more}"]
 
     def _statics_warning(self) -> str:
         """The reduced statics against the elastic catenary (RunInfo.statics_error), when off by more than

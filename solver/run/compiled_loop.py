@@ -287,13 +287,15 @@ def batches(sim, kernel, size: int) -> Iterator[FrameBatch]:
             if slack_since is not None:
                 stats.slack_intervals_star.pop()
         T = T_end
+        due = False  # SLACK returns after a step, before its frame: build that frame first if one was due
         if status in (UNSTABLE, SLACK):  # cut the step and go on (`step_choice`): the kernel is built for a step
+            due = status == SLACK and (n % sim.every_steps == 0 or n == sim.n_steps)
             n = step_choice.on_outran(sim, n, T) if status == UNSTABLE else step_choice.on_slack(sim, n)
             kernel = sim.scheme.compiled(sim.forcing, sim.dt_star, sim.statics.S0)
         elif status != OK:
             stop(sim, n)
         cap = max(1, MAX_CELL_STEPS // cells // sim.every_steps)
-        ks = schedule(n, sim.every_steps, sim.n_steps, min(size, cap))
+        ks = schedule(n, sim.every_steps, sim.n_steps, min(size, cap), start=due)
     if slack_since is not None:
         stats.slack_intervals_star.append([slack_since, sim.n_steps * sim.dt_star])
     stats.solver_wall_s = solver_wall

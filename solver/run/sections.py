@@ -157,6 +157,7 @@ class LineSimulation:
                 lows.append(st.tension_min_star * T_ref)
             intervals += [[a * scale, b * scale] for a, b in st.slack_intervals_star]
             out.unloaded_events += [(t * scale, int(self.first_span[k]) + j) for t, j in st.unloaded_events]
+            out.step_changes += [(t * scale, dt * scale, f"section {k + 1}: {why}") for t, dt, why in st.step_changes]
             out.solver_wall_s += st.solver_wall_s
         if peaks:
             out.tension_max_star = max(peaks) / st0.T_ref
@@ -165,8 +166,10 @@ class LineSimulation:
         out.section_tension_min_N = lows
         out.slack_intervals_star = _union(intervals)
         out.unloaded_events.sort()
+        out.step_changes.sort()
         for name in ("steps", "t_star", "tension_min_star", "tension_max_star", "slack_intervals_star",
-                     "unloaded_events", "solver_wall_s", "section_tension_max_N", "section_tension_min_N"):  # fmt: skip
+                     "unloaded_events", "step_changes", "solver_wall_s", "section_tension_max_N",
+                     "section_tension_min_N"):  # fmt: skip
             setattr(self.stats, name, getattr(out, name))  # in place: sinks hold this object
 
 

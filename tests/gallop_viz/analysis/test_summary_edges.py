@@ -49,6 +49,9 @@ def summarise(text: str, name: str = "case", batches=None, **overrides) -> Summa
 def test_release_from_the_straight_chord_summarises_for_every_scheme(capsys, tmp_path, scheme):
     text = toml_of("thesis-steady", ("factor = 1.0", "factor = 0.0"))
     code, lines = run_cli(capsys, tmp_path, text, "--scheme", scheme, "--cells-per-span", "20", "--t-end", "1")
+    if not schemes.get(scheme).slack_start:  # released slack: refused (tests/solver/run/test_slack_energy.py)
+        assert code == 2 and not lines
+        return
     assert code == 0
     energy = next(line for line in lines if line.startswith("energy"))
     for line in lines:

@@ -1,8 +1,9 @@
 """Property-based fuzzing of scenario values and command-line options (issue 19, item 4).
 
-Every generated case either runs to a summary with finite numbers (exit 0) or is refused with exactly one
-line `gallop: error: ...` (exit 2; a run the scheme cannot take stably exits 2 as well) - never a
-traceback, never nan/inf in a summary. Values: finite, infinite, NaN, zero, negative, huge, wrong types,
+Every generated case either runs to a summary with finite numbers (exit 0) and energy within the goal of
+issue 19 (at most 1 % of the motion's energy made) or a summary line that says the scheme made more, or is
+refused with exactly one line `gallop: error: ...` (exit 2) - never a traceback, never nan/inf in a summary.
+Values: finite, infinite, NaN, zero, negative, huge, wrong types,
 missing keys, extra keys. Runs are kept short (t_end <= 0.2 s, <= 40 cells) so the fuzzing stays cheap.
 The corpus of hand-found cases lives in `tests/solver/scenario/test_bad_input.py` and `test_model_range.py`.
 """
@@ -92,6 +93,9 @@ def _check(code: int, out: str, err: str) -> None:
     if code == 0:
         summary = out.lower()
         assert " nan" not in summary and " inf " not in summary and "inf n" not in summary, out
+        if "energy rise  largest" in out:  # energy made by the scheme: within the goal, or said so (never silent)
+            rise = float(out.split("energy rise  largest ")[1].split("(")[1].split(" %")[0])
+            assert rise <= 1.0 or "check        the scheme made" in out, out
         return
     assert code == 2, (code, err)
     lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("gallop: compiling")]
