@@ -146,14 +146,70 @@ def energy_star(
     return float(integral + 0.5 * n * Tp * Tp)
 
 
+#: Width of the strip next to a support, as a fraction of the span, over which `end_slopes` measures the slope
+#: (mirror of `physics_nb.STRIP`).
+STRIP = 0.1
+
+
+def strip_nodes(M: int) -> int:
+    """K, the nodes (cells) of one strip on a span of M cells: STRIP M rounded, at most M // 2 (0: the end node)."""
+    return min(int(STRIP * M + 0.5), M // 2)
+
+
+def strip_weights(K: int) -> np.ndarray:
+    """The weights of nodes 0..2K from a support in w~ = (3 m1 - m2) / 2 (`end_slopes`): 3/4, 3/2, ..., 3/2,
+    1/2, -1/2, ..., -1/2, -1/4, all / K (compiled: `physics_nb.strip_weight`); K = 0: [1]."""
+    if K == 0:
+        return np.ones(1)
+    out = np.empty(2 * K + 1)
+    out[0], out[1:K], out[K], out[K + 1 : 2 * K], out[2 * K] = 0.75, 1.5, 0.5, -0.5, -0.25
+    return out / K
+
+
+def end_slopes(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The end slopes w~(0), w~(1) of every row of node values w (rows, M + 1) that the support pull takes.
+
+    The slope w(0) itself sits where the kinks from the supports arrive: a scheme smears a kink over a few
+    cells and overshoots there, so the pull T+ (w(1; k) - w(0; k + 1)) does not converge with the grid, and
+    the unloaded-string flag it gave moved by 0.25 s between schemes (issue 19). w~ measures the slope over
+    the strip of width 2 delta (delta = STRIP = 0.1 of the span, K = delta M cells) next to the support, from
+    the means m1, m2 of the piecewise-linear w of the nodes over [0, delta] and [delta, 2 delta]:
+
+        w~(0) = (3 m1 - m2) / 2 = (4 Y*(delta) - Y*(2 delta)) / (2 delta),
+
+    the one-sided second-order difference of the cable's height Y* = integral w (trapezoid rule on the nodes,
+    as the frames draw it) at the support, mirrored at s = 1. It is exact for linear w, so the static state
+    of any span (w = 8 s - 4, or the parabola of a span of another length) gives the exact pull, m g L per inner
+    support of the thesis line. What it means physically: integrating Y*_tt = T* w_s - 8 mu from the support,
+
+        T* w~(0) = T* w(0) + integral_0^{2 delta} kappa(s) Y*_tt ds,
+        kappa = 1 - 3 s / (2 delta) on [0, delta],  -1 + s / (2 delta) on [delta, 2 delta]  (integral 0),
+
+    so T+ (w~(1; k) - w~(0; k + 1)) is the net vertical force of the cable on the clamp less a weighted
+    inertia force of the 2 delta L of cable on each side, with weights of zero sum: no weight of the pieces
+    enters (the weight term 8 mu s is linear and drops out), it is exact wherever the acceleration is
+    uniform over the strips (at rest, in free fall) and otherwise the clamp force smoothed over the time a
+    wave takes to cross the strips (2 delta / c). It is an integral of w, so it converges as the grid
+    refines, in every scheme (the node values are the scheme's own: upwind's state, ADER's reconstruction
+    at the nodes, modal's series); delta = 0.1 was chosen by measurement (docs/numerics.md, "Support pull").
+    The frames (`support_pull_star`, `solver.run.frame_nb`), the CSV and the flag all take this one quantity.
+    Spans of fewer than 5 cells fall back to w at the end node (K = 0).
+    """
+    n1 = w.shape[-1]
+    q = strip_weights(strip_nodes(n1 - 1))
+    return w[..., : q.size] @ q, w[..., ::-1][..., : q.size] @ q
+
+
 def support_pull_star(w: np.ndarray, T: float) -> np.ndarray:
-    """Net downward pull of the two spans on each inner support, T* (w(1; k) - w(0; k + 1)).
+    """Net downward pull of the two spans on each inner support, T+ (w~(1; k) - w~(0; k + 1)), from node values w
+    and the end slopes w~ of `end_slopes` (compiled: `physics_nb.pull` with `physics_nb.end_slope`).
 
     Positive (8 mu in the static state) keeps the suspension string loaded; negative means the
     string goes slack and the clamp is pushed up - outside the model (MODEL.md section 2a). Scaled: in
     newtons it is T_ref eps times this (the physical slope is dz/dx = eps w), m g L per inner support at rest.
     """
-    return max(T, 0.0) * (w[:-1, -1] - w[1:, 0])
+    w0, w1 = end_slopes(w)
+    return max(T, 0.0) * (w1[:-1] - w0[1:])
 
 
 def tension_bound_star(

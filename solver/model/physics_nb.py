@@ -14,7 +14,8 @@ are `inline="always"`: a kernel that calls them compiles to the same loop as one
   (q+ = v + c w at s = 0, q- = -v + c w at s = 1) from the interior: F_v = -T w - c (v - b) at s = 0,
   -T w - c (b - v) at s = 1, F_w = -b. The upwind scheme's node form of the same rule is `upwind_end`, with
   the end value its w update sees from `end_value`.
-- Support pull (MODEL.md section 2a): T+ (w(1; k) - w(0; k + 1)).
+- Support pull (MODEL.md section 2a): T+ (w~(1; k) - w~(0; k + 1)), w~ the span's end slope measured over the
+  strip of 2 STRIP of its length next to the support (`end_slope`; why: `solver.model.cable.end_slopes`).
 - Aerodynamic force (quasi-steady, `solver.model.aero`) and damping (`solver.model.forcing`): `forces` at
   many points at once (the loops vectorise; measured 8 ns a point against 17-30 ns for a scalar search
   and libm's atan2 a point, bench/forces_bench.py), `atan2` branch-free (Cephes).
@@ -47,8 +48,51 @@ def wave_speed(T):  # pragma: no cover - compiled
 
 @njit(cache=True, inline="always")
 def pull(T, w_right_end, w_left_next):  # pragma: no cover - compiled
-    """Net downward pull on an inner support, T+ (w(1; k) - w(0; k + 1)) (negative: string unloaded)."""
+    """Net downward pull on an inner support, T+ (w~(1; k) - w~(0; k + 1)) (negative: string unloaded), from the
+    end slopes w~ of the two spans (`end_slope`)."""
     return max(T, 0.0) * (w_right_end - w_left_next)
+
+
+#: Width of the strip next to a support, as a fraction of the span, over which the end slope of the support pull is
+#: measured (`end_slope`; the numpy mirror `solver.model.cable.STRIP` must equal it).
+STRIP = 0.1
+
+
+@njit(cache=True, inline="always")
+def strip_nodes(M):  # pragma: no cover - compiled
+    """K, the nodes (cells) of one strip on a span of M cells: STRIP M rounded, at most M // 2 (0: the end node)."""
+    return min(int(STRIP * M + 0.5), M // 2)
+
+
+@njit(cache=True, inline="always")
+def strip_weight(j, K):  # pragma: no cover - compiled
+    """Weight of node j (counted from the support) in the end slope w~ = (3 m1 - m2) / 2, m1 and m2 the means of
+    the piecewise-linear w over nodes 0..K and K..2K (trapezoid rule): 3/4, 3/2, ..., 3/2, 1/2, -1/2, ..., -1/2,
+    -1/4, all / K; K = 0: the end node alone."""
+    if K == 0:
+        return 1.0 if j == 0 else 0.0
+    if j == 0:
+        return 0.75 / K
+    if j < K:
+        return 1.5 / K
+    if j == K:
+        return 0.5 / K
+    if j < 2 * K:
+        return -0.5 / K
+    if j == 2 * K:
+        return -0.25 / K
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def end_slope(w, i, right):  # pragma: no cover - compiled
+    """w~ of row i of node values w (rows, M + 1) at s = 0 (right False) or s = 1 (`cable.end_slopes`)."""
+    n1 = w.shape[1]
+    K = strip_nodes(n1 - 1)
+    acc = 0.0
+    for j in range(2 * K + 1):
+        acc += strip_weight(j, K) * w[i, n1 - 1 - j if right else j]
+    return acc
 
 
 # -- fluxes and span ends -------------------------------------------------------------------------

@@ -13,6 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
+from solver.model.physics_nb import end_slope
 from solver.model.physics_nb import pull as support_pull
 
 
@@ -34,7 +35,8 @@ def frame_arrays(v, w, T, t_star, work0, loss, step, head, tail, units, cable, e
     frame's step. head = (N, forced, ds per row (N,), sigma, lengths, s, L, x scale, y scale, string
     length a, tower x, rate per row (v = rate t*), mu), tail = (Y0, Z0, fz0, fy0) of a forced run,
     units = (T_ref [N], omega_ref [1/s], Lambda, energy scale [J], pull scale T_ref eps [N]: the physical
-    slope is dz/dx = eps w, MODEL.md section 2a) (`Simulation._frame_constants`).
+    slope is dz/dx = eps w, MODEL.md section 2a) (`Simulation._frame_constants`). The support pull takes the end
+    slopes over the strips next to the supports (`physics_nb.end_slope`, `cable.end_slopes`), as the flag does.
     Returns (energy integral, largest |drift|, static work of the mean wind since t = 0 (forced), all
     scaled)."""
     N, forced, ds, sigma, lengths, s, L, xs, ys, a, tower_x, rate, mu = head
@@ -82,7 +84,7 @@ def frame_arrays(v, w, T, t_star, work0, loss, step, head, tail, units, cable, e
         ends[k, 1] = 0.0
         ends[k, 2] = lift
         swing[k] = math.degrees(math.asin(min(max(delta / a, -1.0), 1.0)))
-        pull[k] = support_pull(T, w[k, n1 - 1], w[k + 1, 0]) * pull_scale
+        pull[k] = support_pull(T, end_slope(w, k, True), end_slope(w, k + 1, False)) * pull_scale  # cable.end_slopes
     for n in range(N):
         for j in range(n1):
             cable[n, j, 0] = tower_x[n] + L * lengths[n] * s[j] + xs * Xe[n, j]

@@ -20,6 +20,8 @@ from math import comb, factorial
 import numpy as np
 
 from solver.errors import InputError
+from solver.model.cable import end_slopes as model_end_slopes
+from solver.model.cable import strip_nodes, strip_weights
 from solver.schemes import ader_core, ader_source, kernels
 from solver.schemes.base import CableScheme
 from solver.schemes.reconstruct import coefficients, eno_starts, evaluate, fixed_starts, stencil_matrices
@@ -229,8 +231,37 @@ class Ader(CableScheme):
         return tabs
 
     def end_slopes(self) -> tuple[np.ndarray, np.ndarray]:
-        cw = self._coefficients()[1]
-        return evaluate(cw[:, 0], -0.5), evaluate(cw[:, -1], 0.5)
+        """The support pull's end slopes over the strips next to the supports (`cable.end_slopes`) of the node
+        values `nodes` gives (the reconstruction's traces), as the frames take them."""
+        return model_end_slopes(self.nodes()[1])
+
+    def strip_weights(self) -> tuple[np.ndarray, np.ndarray]:
+        """(eR, eL) of a fixed stencil: `end_slopes` at s = 1 and s = 0 as weights on the last and the first P
+        averages of a row (the compiled `ader_nb.run_ends`): the nodes 0..2K next to a support are means of the
+        cells' one-sided traces, each a fixed combination of the m averages of its stencil."""
+        m, n = self.order, self.cells
+        starts = self._starts
+        C = stencil_matrices(m)
+        pR, pL = 0.5 ** np.arange(m), (-0.5) ** np.arange(m)
+
+        def trace(c: int, p: np.ndarray, out: np.ndarray, f: float) -> None:
+            s = int(starts[c])
+            out[s : s + m] += f * (C[c - s].T @ p)
+
+        q = strip_weights(strip_nodes(n))
+        left, right = np.zeros(n), np.zeros(n)
+        for j, f in enumerate(q):  # node j from s = 0 and node n - j from s = 1
+            for out, a, b in ((left, j - 1, j), (right, n - j - 1, n - j)):
+                if a < 0:  # an end node: the one-sided trace of its cell
+                    trace(b, pL, out, f)
+                elif b > n - 1:
+                    trace(a, pR, out, f)
+                else:
+                    trace(a, pR, out, 0.5 * f)
+                    trace(b, pL, out, 0.5 * f)
+        used = np.flatnonzero(left)[-1] + 1 if left.any() else 1
+        used = max(used, n - np.flatnonzero(right)[0] if right.any() else 1)
+        return right[n - used :].copy(), left[:used].copy()
 
     def after_run(self, t_star: float) -> None:
         self.t_star = t_star
@@ -251,7 +282,7 @@ class Ader(CableScheme):
         C = stencil_matrices(m)
         v, w = self.v, self.w
         cv, cw = (np.ascontiguousarray(c).copy() for c in self._coefficients())
-        eR, eL = ader_lin_nb.tables(m, 0 if r is None else r)[4:6]
+        eR, eL = self.strip_weights() if r is not None else ader_lin_nb.tables(m, 0)[4:6]  # `ader_nb.run_ends`
         prm = (C, tabs, rates, starts, eno, eR, eL, ds, S0, lam)  # the common ADER prm (`ader_nb.run_step`)
         if forcing is None:
             if not self._own(Ader, "step"):

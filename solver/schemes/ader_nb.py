@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from solver.model.physics_nb import end_flux_left, end_flux_right, flux, tension
+from solver.model.physics_nb import end_flux_left, end_flux_right, flux, strip_nodes, strip_weight, tension
 
 #: Placeholders of `flux_update`'s source arguments for a step without sources.
 _NO_S = np.zeros((1, 1, 1, 1))
@@ -279,8 +279,9 @@ def run_step(state, prm, T, t, dt, w0, w1):  # pragma: no cover - compiled
 
 @njit(cache=True, inline="always")
 def run_ends(state, prm, w0, w1):  # pragma: no cover - compiled
-    """w at s = 0 and s = 1 of every row: from the averages with the end stencils' weights (eL, eR) for a
-    fixed stencil, from the coefficients cw (kept current by the ENO kernels' steps) for ENO."""
+    """The end slopes w~ at s = 0 and s = 1 of every row that the support pull takes (`cable.end_slopes` of the
+    node values `run_nodes` gives): from the averages with the strips' weights (eL, eR, `Ader.strip_weights`) for
+    a fixed stencil, from the coefficients cw (kept current by the ENO kernels' steps) for ENO."""
     if prm[4]:
         tabs = prm[1]
         ends_of(state[3], tabs[8], tabs[9], w0, w1)
@@ -299,15 +300,34 @@ def run_nodes(state, prm, t, vn, wn):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
+def _trace(cw, i, c, p):  # pragma: no cover - compiled
+    """The reconstruction of cell c of row i at the face of powers p (pL: left, pR: right)."""
+    acc = 0.0
+    for d in range(cw.shape[2]):
+        acc += cw[i, c, d] * p[d]
+    return acc
+
+
+@njit(cache=True, inline="always")
 def ends_of(cw, pR, pL, w0, w1):  # pragma: no cover - compiled
-    """w at s = 0 and s = 1 of every row from the coefficients cw (rows, n, m)."""
+    """The end slopes w~ (`physics_nb.end_slope`) at s = 0 and s = 1 of every row from the coefficients cw
+    (rows, n, m), of the node values `nodes` gives: node j the mean of the two one-sided traces, the end nodes
+    the one-sided trace."""
     rows, n, m = cw.shape
+    K = strip_nodes(n)
     for i in range(rows):
         a = 0.0
         b = 0.0
-        for d in range(m):
-            a += cw[i, 0, d] * pL[d]
-            b += cw[i, n - 1, d] * pR[d]
+        for j in range(2 * K + 1):
+            q = strip_weight(j, K)
+            if j == 0:
+                x0 = _trace(cw, i, 0, pL)
+                x1 = _trace(cw, i, n - 1, pR)
+            else:
+                x0 = 0.5 * (_trace(cw, i, j - 1, pR) + _trace(cw, i, j, pL)) if j < n else _trace(cw, i, n - 1, pR)
+                x1 = 0.5 * (_trace(cw, i, n - j, pL) + _trace(cw, i, n - 1 - j, pR)) if j < n else _trace(cw, i, 0, pL)
+            a += q * x0
+            b += q * x1
         w0[i] = a
         w1[i] = b
 
@@ -325,8 +345,8 @@ def nodes_of(cv, cw, rate, t, pR, pL, vn, wn):  # pragma: no cover - compiled
 
 @njit(cache=True, inline="always")
 def ends_fixed(w, eR, eL, w0, w1):  # pragma: no cover - compiled
-    """w at s = 0 and s = 1 of every row from the averages w (rows, n) of a fixed stencil: eL, eR the end
-    cells' traces as weights on the m averages of their one-sided stencils."""
+    """The end slopes w~ at s = 0 and s = 1 of every row from the averages w (rows, n) of a fixed stencil: eL, eR
+    the weights of the first and the last P averages (`Ader.strip_weights`)."""
     rows, n = w.shape
     m = eR.shape[0]
     for i in range(rows):

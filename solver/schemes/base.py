@@ -12,6 +12,8 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from solver.model.cable import end_slopes as model_end_slopes
+
 
 class CableScheme(ABC):
     name: str = ""
@@ -116,9 +118,10 @@ class CableScheme(ABC):
     kernels: str = "numpy"
 
     def end_slopes(self) -> tuple[np.ndarray, np.ndarray]:
-        """w at s = 0 and s = 1 of every row (shape (rows,) each), as `nodes()` gives them."""
-        w = self.nodes()[1]
-        return w[:, 0], w[:, -1]
+        """The end slopes w~ at s = 0 and s = 1 of every row (shape (rows,) each) that the support pull and the
+        unloaded-string flag take: measured over the strips next to the supports on the node values `nodes()`
+        gives (`solver.model.cable.end_slopes`), so the flag and the frames' pull are one quantity."""
+        return model_end_slopes(self.nodes()[1])
 
     def compiled(self, forcing, dt_star: float, S0: float) -> tuple | None:
         """(step, nodes, state, prm) for the compiled run driver (`solver.run.compiled_loop.run`): the

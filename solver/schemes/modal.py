@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from solver.errors import InputError
-from solver.model.cable import tension_law
+from solver.model.cable import strip_nodes, strip_weights, tension_law
 from solver.model.modes import ModalCable
 from solver.schemes import kernels
 from solver.schemes.base import CableScheme
@@ -150,13 +150,20 @@ class Modal(CableScheme):
 
     # -- compiled kernels (`modal_nb.py`) -----------------------------------------------------------
     def _end_weights(self) -> tuple[np.ndarray, np.ndarray]:
-        """w(0) = -4 + z . kc0 and w(1) = 4 + z . kc1 per span."""
-        if self.cells <= _DIRECT_MAX:
-            return self._kcos[:, 0].copy(), self._kcos[:, -1].copy()
-        kp = self.system.k_pi
-        return kp.copy(), kp * np.cos(kp)
+        """The end slopes w~(0) = -4 + z . kc0 and w~(1) = 4 + z . kc1 per span (`cable.end_slopes` of the node
+        values `nodes` gives: exact for the linear 8 s - 4, so the constants stay -4 and 4): kc0, kc1 the strips'
+        weights applied to the nodes' k pi cos(k pi s_j)."""
+        out = self.__dict__.get("_ends")
+        if out is None:
+            q = strip_weights(strip_nodes(self.cells))
+            kp, s = self.system.k_pi, self._s
+            near0, near1 = s[: q.size], s[::-1][: q.size]
+            kc0 = (kp[:, None] * np.cos(np.outer(kp, near0))) @ q
+            out = self._ends = (kc0, (kp[:, None] * np.cos(np.outer(kp, near1))) @ q)
+        return out[0].copy(), out[1].copy()
 
     def end_slopes(self) -> tuple[np.ndarray, np.ndarray]:
+        """The support pull's end slopes over the strips next to the supports (`cable.end_slopes`) of the nodes."""
         kc0, kc1 = self._end_weights()
         return -4.0 + self.z @ kc0, 4.0 + self.z @ kc1
 

@@ -82,7 +82,8 @@ def run_step(state, prm, T, t, dt, w0, w1):  # pragma: no cover - compiled
 
 @njit(cache=True, inline="always")
 def run_ends(state, prm, w0, w1):  # pragma: no cover - compiled
-    """w(0) = -4 + z . kc0 and w(1) = 4 + z . kc1 per span."""
+    """The end slopes w~(0) = -4 + z . kc0 and w~(1) = 4 + z . kc1 per span (`Modal._end_weights`: the strips'
+    weights of `cable.end_slopes` on the node values)."""
     z = state[0]
     kc0, kc1 = prm[9], prm[10]
     K = kc0.size

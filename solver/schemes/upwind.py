@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from solver.model.cable import end_value, upwind_end, w2_segments, wave_speed
+from solver.model.cable import end_slopes, end_value, upwind_end, w2_segments, wave_speed
 from solver.schemes import kernels
 from solver.schemes.base import CableScheme
 
@@ -80,7 +80,9 @@ class Upwind(CableScheme):
         return w2_segments(self.w, self.ds_col).sum(axis=1)
 
     def end_slopes(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.w[:, 0], self.w[:, -1]
+        """The support pull's end slopes over the strips next to the supports (`cable.end_slopes`) of the
+        nodes, the scheme's own piecewise-linear w."""
+        return end_slopes(self.w)
 
     def compiled(self, forcing, dt_star: float, S0: float) -> tuple | None:
         """`upwind_nb.run_step` (free) or `run_step_forced` (Strang splitting; see `base.CableScheme.compiled`)."""

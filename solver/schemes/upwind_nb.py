@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from solver.model.forcing_nb import kick
-from solver.model.physics_nb import end_value, tension, upwind_end, wave_speed
+from solver.model.physics_nb import end_slope, end_value, tension, upwind_end, wave_speed
 
 
 @njit(cache=True)
@@ -143,11 +143,12 @@ def run_step_forced(state, prm, T, t, dt, w0, w1):  # pragma: no cover - compile
 
 @njit(cache=True, inline="always")
 def run_ends(state, prm, w0, w1):  # pragma: no cover - compiled
-    """w at s = 0 and s = 1 of every row."""
+    """The end slopes w~ at s = 0 and s = 1 of every row that the support pull takes (`physics_nb.end_slope`:
+    the strips' means of the piecewise-linear w of the nodes, `cable.end_slopes`)."""
     w = _pair(state)[1]
     for i in range(w.shape[0]):
-        w0[i] = w[i, 0]
-        w1[i] = w[i, w.shape[1] - 1]
+        w0[i] = end_slope(w, i, False)
+        w1[i] = end_slope(w, i, True)
 
 
 @njit(cache=True)

@@ -116,7 +116,7 @@ def test_calls_split_the_frames(monkeypatch):
 
 def test_slack_and_unloaded_strings(monkeypatch):
     """Slack intervals (one open at a frame is reported with it), unloaded supports: the same records."""
-    a, _, frames, _ = _compare(monkeypatch, _slack_case())
+    a, _, frames, _ = _compare(monkeypatch, _slack_case().with_overrides(cells_per_span=100))  # unloads at 1.71 s
     assert a.stats.slack_intervals_star and a.stats.unloaded_events
     assert any(f.slack for f in frames)
 
