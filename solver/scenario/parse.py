@@ -39,6 +39,9 @@ from solver.scenario.schema import (
 MAX_WIND_M_S = 100.0
 #: Static strain at the supports beyond which no conductor holds (aluminium and steel strands break at 1-5 %).
 MAX_STATIC_STRAIN = 0.05
+#: Below this static strain at the supports no conductor is meant (real ones: 1e-5 to 1e-3): EA or the mass
+#: is off by orders of magnitude, and a release snaps with a tension of ~EA x the release's strain.
+MIN_STATIC_STRAIN = 1e-7
 
 
 def _table(data: dict, key: str, where: str) -> dict:
@@ -227,6 +230,12 @@ def _check_in_range(sections: tuple[LineParams, ...], shapes: tuple[InitialShape
                 f"{name}: the static strain at the supports would be {100 * cat.strain_max:.3g} % (tension "
                 f"{cat.support_tension_N:.6g} N on EA = {p.EA:g} N), beyond any conductor's breaking strain "
                 f"({100 * MAX_STATIC_STRAIN:g} %): check EA_N, mass_kg_per_m and sag_m"
+            )
+        if cat.strain_max < MIN_STATIC_STRAIN:
+            raise InputError(
+                f"{name}: the static strain at the supports would be {cat.strain_max:.3g} (tension "
+                f"{cat.support_tension_N:.6g} N on EA = {p.EA:g} N), below {MIN_STATIC_STRAIN:g}: no conductor is "
+                f"that stiff for its weight (check EA_N, mass_kg_per_m and sag_m)"
             )
         if section.rated_strength_N > 0.0 and cat.support_tension_N > section.rated_strength_N:
             raise InputError(
