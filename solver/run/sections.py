@@ -45,7 +45,9 @@ class LineSimulation:
             dt_star = p.statics.t_star(self.dt_s)
             ov = {"dt_star": dt_star, "t_end_star": self.n_steps * dt_star, "every_steps": self.every_steps}
             self.sims.append(Simulation(s.with_overrides(**ov)))
-        assert all(s.n_steps == self.n_steps for s in self.sims)
+        # a section released slack cuts its step at once (`step_choice`): its frames keep the line's times
+        t_end = self.dt_s * self.n_steps
+        assert all(abs(s.dt_s * s.n_steps - t_end) <= 1e-9 * t_end for s in self.sims)
         self.statics = self.sims[0].statics
         self.dt_star = self.sims[0].dt_star
         spans = np.concatenate([s.scenario.line.span_lengths_m for s in self.sims])
