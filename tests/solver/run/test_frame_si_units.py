@@ -4,7 +4,9 @@ T_ref T* dw without the factor eps, 35.6x too large on the thesis line). Both th
 
 Hand calculations (thesis line: m = 1 kg/m, g = 9.8, EA = 2.156e7 N, D = 9 m, L the unstretched span):
 static shape z = 4 D s (s - 1), horizontal tension H = m g L^2 / (8 D), slope at the ends dz/dx = +-4 D / L,
-so each inner support carries m g L (half of each neighbouring span) = 2 H (4 D / L); the static energy
+so each inner support carries m g L (half of each neighbouring span) = 2 H (4 D / L) (the pull's end slopes are
+measured over strips next to the supports, `solver.model.cable.end_slopes`: exact for this linear slope, so
+the value stays m g L); the static energy
 of a span is m g integral z dx + H^2 L / (2 EA) = -2/3 m g D L + H^2 L / (2 EA).
 """
 

@@ -3,7 +3,7 @@
 
 The pull was T+ (w(1; k) - w(0; k + 1)) with w the end value of each span's slope: where the kinks from the
 supports arrive a scheme smears and overshoots, so the flag of thesis-15m came at 0.80-1.15 s depending on
-scheme and grid (ader5 0.904 / 0.843 / 0.796 s at 100 / 200 / 400 cells, upwind 1.148 / 1.099 / 1.070 s) and
+scheme and grid (ader5 0.904 / 0.843 / 0.796 s at 100 / 200 / 400 cells, upwind 1.153 / 1.102 / 1.074 s) and
 at 3.2 s or 14.4 s or never on thesis-6m. Now the end slope is measured over the strips of 0.2 of the span
 next to the support (`solver.model.cable.end_slopes`): w~(0) = (4 Y*(delta) - Y*(2 delta)) / (2 delta).
 """
@@ -34,7 +34,7 @@ def flag_times(scheme: str, cells: int, t_end_s: float = 1.5, **more) -> list[tu
 
 def test_registered_schemes_agree_on_the_flag_at_200_cells():
     """Every registered scheme flags support 1 of thesis-15m once, all within AGREE_S of each other (before:
-    0.843 s for ader5 to 1.099 s for upwind, 0.256 s apart)."""
+    0.843 s for ader5 to 1.102 s for upwind, 0.259 s apart; now 1.164-1.182 s)."""
     times = {}
     for name in names():
         events = flag_times(name, 200)
@@ -46,8 +46,8 @@ def test_registered_schemes_agree_on_the_flag_at_200_cells():
 
 def test_the_flag_converges_with_the_grid():
     """The first-order upwind scheme (the slowest to converge) moves less from 200 to 400 cells than from 100 to
-    200, and at 400 cells lies within 0.01 s of ader4 and modal there (before: upwind 1.148 / 1.099 / 1.070 s,
-    ader4 at 400 cells 0.995 s, 0.075 s away)."""
+    200, and at 400 cells lies within 0.01 s of ader4 and modal there (before, at cfl 0.8: upwind at 400 cells
+    1.076 s, ader4 0.996 s, 0.080 s away)."""
     up = [flag_times("upwind", m, cfl=0.8)[0][0] for m in (100, 200, 400)]
     assert abs(up[2] - up[1]) < abs(up[1] - up[0])
     for other in ("ader4", "modal"):
@@ -134,3 +134,13 @@ def test_compiled_run_ends_are_the_end_slopes(scheme, monkeypatch):
     np.testing.assert_allclose(w0, e0, rtol=1e-11, atol=1e-11)
     np.testing.assert_allclose(w1, e1, rtol=1e-11, atol=1e-11)
     assert np.ptp(np.concatenate([w0, w1])) > 0.1  # a state in motion, not the static one
+
+
+@pytest.mark.parametrize("scheme", names())
+def test_support_pull_at_rest_is_m_g_L_in_every_scheme(scheme):
+    """The strips' slope is exact for the static w = 8 s - 4 in every scheme's nodes: each inner support of the
+    steady thesis line carries m g L (tests/solver/run/test_frame_si_units.py derives it by hand)."""
+    sc = load_scenario("thesis-steady").with_overrides(scheme=scheme, cells_per_span=50, t_end_star=1e-3, dt_star=1e-3)
+    sim = Simulation(sc)
+    f = next(iter(sim.frames()))
+    np.testing.assert_allclose(f.support_pull_N, 1.0 * 9.8 * sim.statics.L, rtol=1e-9)
