@@ -50,6 +50,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "gallop_viz.cli.sweep",
         "run a grid or random sample of scenario parameters; one row per case (Parquet, CSV, PNG)",
     ),
+    "ellipse": (
+        "gallop_viz.cli.ellipse",
+        "the empirical galloping ellipse of a span (REA/Davison, Toye, CIGRE TB 322), in metres",
+    ),
 }
 COMMAND_MODULES: list[str] = [module for module, _ in COMMANDS.values()]
 RUN_HELP = "simulate a scenario and print a summary"
