@@ -85,14 +85,42 @@ def strip_weight(j, K):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
+def range_sum(x, lo, hi):  # pragma: no cover - compiled
+    """x[lo] + ... + x[hi - 1] of a 1-D array, in four running sums (the additions do not wait on each other)."""
+    a0 = a1 = a2 = a3 = 0.0
+    j = lo
+    while j + 4 <= hi:
+        a0 += x[j]
+        a1 += x[j + 1]
+        a2 += x[j + 2]
+        a3 += x[j + 3]
+        j += 4
+    while j < hi:
+        a0 += x[j]
+        j += 1
+    return (a0 + a1) + (a2 + a3)
+
+
+@njit(cache=True, inline="always")
+def strip_slope(x, K, right):  # pragma: no cover - compiled
+    """w~ of the node values x (1-D) at its first node (right False) or its last, strips of K nodes: the weights of
+    `strip_weight`, the runs of equal weight summed as `range_sum`."""
+    n1 = x.shape[0]
+    if K == 0:
+        return x[n1 - 1] if right else x[0]
+    if right:  # node j from the support is x[n1 - 1 - j]: nodes a..b-1 are x[n1 - b : n1 - a]
+        e0, eK, e2K = x[n1 - 1], x[n1 - 1 - K], x[n1 - 1 - 2 * K]
+        s1, s2 = range_sum(x, n1 - K, n1 - 1), range_sum(x, n1 - 2 * K, n1 - 1 - K)
+    else:
+        e0, eK, e2K = x[0], x[K], x[2 * K]
+        s1, s2 = range_sum(x, 1, K), range_sum(x, K + 1, 2 * K)
+    return (0.75 * e0 + 1.5 * s1 + 0.5 * eK - 0.5 * s2 - 0.25 * e2K) / K
+
+
+@njit(cache=True, inline="always")
 def end_slope(w, i, right):  # pragma: no cover - compiled
     """w~ of row i of node values w (rows, M + 1) at s = 0 (right False) or s = 1 (`cable.end_slopes`)."""
-    n1 = w.shape[1]
-    K = strip_nodes(n1 - 1)
-    acc = 0.0
-    for j in range(2 * K + 1):
-        acc += strip_weight(j, K) * w[i, n1 - 1 - j if right else j]
-    return acc
+    return strip_slope(w[i], strip_nodes(w.shape[1] - 1), right)
 
 
 # -- fluxes and span ends -------------------------------------------------------------------------

@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from solver.model.physics_nb import end_flux_left, end_flux_right, flux, strip_nodes, strip_weight, tension
+from solver.model.physics_nb import end_flux_left, end_flux_right, flux, strip_nodes, strip_slope, tension
 
 #: Placeholders of `flux_update`'s source arguments for a step without sources.
 _NO_S = np.zeros((1, 1, 1, 1))
@@ -300,36 +300,30 @@ def run_nodes(state, prm, t, vn, wn):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
-def _trace(cw, i, c, p):  # pragma: no cover - compiled
-    """The reconstruction of cell c of row i at the face of powers p (pL: left, pR: right)."""
-    acc = 0.0
-    for d in range(cw.shape[2]):
-        acc += cw[i, c, d] * p[d]
-    return acc
-
-
-@njit(cache=True, inline="always")
 def ends_of(cw, pR, pL, w0, w1):  # pragma: no cover - compiled
     """The end slopes w~ (`physics_nb.end_slope`) at s = 0 and s = 1 of every row from the coefficients cw
-    (rows, n, m), of the node values `nodes` gives: node j the mean of the two one-sided traces, the end nodes
-    the one-sided trace."""
+    (rows, n, m), of the node values `nodes` gives (node j the mean of the two one-sided traces, the end nodes
+    the one-sided trace): those of the 2K + 1 nodes next to each end into a scratch row, then `strip_slope`."""
     rows, n, m = cw.shape
     K = strip_nodes(n)
+    q = 2 * K + 1
+    x = np.empty((2, q))
     for i in range(rows):
-        a = 0.0
-        b = 0.0
-        for j in range(2 * K + 1):
-            q = strip_weight(j, K)
-            if j == 0:
-                x0 = _trace(cw, i, 0, pL)
-                x1 = _trace(cw, i, n - 1, pR)
-            else:
-                x0 = 0.5 * (_trace(cw, i, j - 1, pR) + _trace(cw, i, j, pL)) if j < n else _trace(cw, i, n - 1, pR)
-                x1 = 0.5 * (_trace(cw, i, n - j, pL) + _trace(cw, i, n - 1 - j, pR)) if j < n else _trace(cw, i, 0, pL)
-            a += q * x0
-            b += q * x1
-        w0[i] = a
-        w1[i] = b
+        for side in range(2):  # 0: nodes 0..2K from s = 0; 1: nodes n - 2K..n, stored in their own order
+            first = 0 if side == 0 else n + 1 - q
+            for j in range(q):
+                node = first + j
+                left = 0.0
+                right = 0.0
+                if node < n:  # the left trace of cell `node`
+                    for d in range(m):
+                        left += cw[i, node, d] * pL[d]
+                if node > 0:  # the right trace of cell `node` - 1
+                    for d in range(m):
+                        right += cw[i, node - 1, d] * pR[d]
+                x[side, j] = left if node == 0 else (right if node == n else 0.5 * (right + left))
+        w0[i] = strip_slope(x[0], K, False)
+        w1[i] = strip_slope(x[1], K, True)
 
 
 @njit(cache=True)
@@ -350,13 +344,19 @@ def ends_fixed(w, eR, eL, w0, w1):  # pragma: no cover - compiled
     rows, n = w.shape
     m = eR.shape[0]
     for i in range(rows):
-        a = 0.0
-        b = 0.0
-        for o in range(m):
-            a += eL[o] * w[i, o]
-            b += eR[o] * w[i, n - m + o]
-        w0[i] = a
-        w1[i] = b
+        a0 = a1 = b0 = b1 = 0.0  # two running sums each: the additions do not wait on each other
+        o = 0
+        while o + 2 <= m:
+            a0 += eL[o] * w[i, o]
+            a1 += eL[o + 1] * w[i, o + 1]
+            b0 += eR[o] * w[i, n - m + o]
+            b1 += eR[o + 1] * w[i, n - m + o + 1]
+            o += 2
+        if o < m:
+            a0 += eL[o] * w[i, o]
+            b0 += eR[o] * w[i, n - m + o]
+        w0[i] = a0 + a1
+        w1[i] = b0 + b1
 
 
 @njit(cache=True)
