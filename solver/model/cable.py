@@ -158,7 +158,7 @@ def strip_nodes(M: int) -> int:
 
 def strip_weights(K: int) -> np.ndarray:
     """The weights of nodes 0..2K from a support in w~ = (3 m1 - m2) / 2 (`end_slopes`): 3/4, 3/2, ..., 3/2,
-    1/2, -1/2, ..., -1/2, -1/4, all / K (compiled: `physics_nb.strip_weight`); K = 0: [1]."""
+    1/2, -1/2, ..., -1/2, -1/4, all / K (compiled: `physics_nb.strip_slope`); K = 0: [1]."""
     if K == 0:
         return np.ones(1)
     out = np.empty(2 * K + 1)

@@ -65,26 +65,6 @@ def strip_nodes(M):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
-def strip_weight(j, K):  # pragma: no cover - compiled
-    """Weight of node j (counted from the support) in the end slope w~ = (3 m1 - m2) / 2, m1 and m2 the means of
-    the piecewise-linear w over nodes 0..K and K..2K (trapezoid rule): 3/4, 3/2, ..., 3/2, 1/2, -1/2, ..., -1/2,
-    -1/4, all / K; K = 0: the end node alone."""
-    if K == 0:
-        return 1.0 if j == 0 else 0.0
-    if j == 0:
-        return 0.75 / K
-    if j < K:
-        return 1.5 / K
-    if j == K:
-        return 0.5 / K
-    if j < 2 * K:
-        return -0.5 / K
-    if j == 2 * K:
-        return -0.25 / K
-    return 0.0
-
-
-@njit(cache=True, inline="always")
 def range_sum(x, lo, hi):  # pragma: no cover - compiled
     """x[lo] + ... + x[hi - 1] of a 1-D array, in four running sums (the additions do not wait on each other)."""
     a0 = a1 = a2 = a3 = 0.0
@@ -103,8 +83,10 @@ def range_sum(x, lo, hi):  # pragma: no cover - compiled
 
 @njit(cache=True, inline="always")
 def strip_slope(x, K, right):  # pragma: no cover - compiled
-    """w~ of the node values x (1-D) at its first node (right False) or its last, strips of K nodes: the weights of
-    `strip_weight`, the runs of equal weight summed as `range_sum`."""
+    """w~ = (3 m1 - m2) / 2 of the node values x (1-D) at its first node (right False) or its last, m1 and m2 the
+    means of the piecewise-linear x over nodes 0..K and K..2K from that end (trapezoid rule; K = 0: the end node):
+    the weights 3/4, 3/2, ..., 3/2, 1/2, -1/2, ..., -1/2, -1/4, all / K, of `cable.strip_weights`, the runs of
+    equal weight summed as `range_sum`."""
     n1 = x.shape[0]
     if K == 0:
         return x[n1 - 1] if right else x[0]
