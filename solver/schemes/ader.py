@@ -343,12 +343,6 @@ SCHEMES: list[tuple[str, int, int | None]] = [
 ]
 
 
-def registered() -> list[type[Ader]]:
-    out = []
-    for name, m, r in SCHEMES:
-        kind = "ENO" if r is None else f"fixed stencil r={r}"
-        out.append(make(m, r, name, f"ADER order {m}, {kind} (thesis 4.3), T*-carrying CK predictor"))
-    return out
 #: The ADER schemes offered for a cable released slack (`CableScheme.slack_start`). The fixed stencils of
 #: order 3 and more oscillate at the kink a snap sends in: the largest rise of E above E0 on the issue's
 #: slack starts at 100 cells, CFL 0.9 cut to 0.3 at the slack (bench/slack_energy.py) is ader3 3.6 %,
@@ -356,3 +350,9 @@ def registered() -> list[type[Ader]]:
 SLACK_STARTS = ("ader2", "ader2-r0", "ader2-eno", "ader3-eno")
 
 
+def registered() -> list[type[Ader]]:
+    out = []
+    for name, m, r in SCHEMES:
+        kind = "ENO" if r is None else f"fixed stencil r={r}"
+        out.append(make(m, r, name, f"ADER order {m}, {kind} (thesis 4.3), T*-carrying CK predictor"))
+    return out

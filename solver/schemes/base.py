@@ -21,14 +21,14 @@ class CableScheme(ABC):
     cfl_limit: float = 1.0
     #: One-line description for help texts.
     summary: str = ""
-
-    #: True: the scheme can carry the wind's and damping's sources (`source_points`/`add_at_points`)
     #: Largest c dt / ds through slack phases and snaps (`solver.run.step_choice`): a run cuts its step to
     #: it at the first slack step.
     slack_cfl: float = 0.3
     #: False: the scheme makes energy beyond 1 % of the motion's energy when a cable released slack snaps
     #: taut, at any step (bench/slack_energy.py); a run that starts slack refuses it and names the others.
     slack_start: bool = True
+
+    #: True: the scheme can carry the wind's and damping's sources (`source_points`/`add_at_points`)
     #: and rows with their own boundary data (`vb_rate`, `tension_spans`).
     supports_forcing: bool = False
     #: How a forced run applies the sources: "strang" (operator splitting, `solver.model.forcing.kick`;

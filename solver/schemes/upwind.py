@@ -127,10 +127,10 @@ class Upwind(CableScheme):
             self._nb.step(self.v, self.w, T, t_star, dt_star, self.ds_rows, rates, self.c_reg, lam)
             return
         v, w, ds, dt = self.v, self.w, self.ds_col, dt_star
+        T = T + 0.5 * dt * tension_rate(v, w, self.tension_spans)  # the tension at mid-step
         c = wave_speed(T)
         nu = c * dt / ds
         r = dt / ds
-        T = T + 0.5 * dt * tension_rate(v, w, self.tension_spans)  # the tension at mid-step
         vn, wn = v.copy(), w.copy()
         vb_old = self.vb_rate * t_star
         vb_new = self.vb_rate * (t_star + dt)
