@@ -78,7 +78,8 @@ def advance(sim, kernel, T: float, n0: int, n: int, limit: float | None = None):
     N = sim.scenario.line.n_spans
     batch = FrameBatch.empty(1, N, sim.s.size, N - 1, sim.geometry.tower_top[1:-1])
     Ts, first, acc = np.empty(n), np.full(max(N - 1, 0), -1, dtype=np.int64), np.zeros(2)
-    out = (batch.cable_xyz, batch.string_end_xyz, batch.string_swing_deg, batch.support_pull_N, batch.scalars)
+    out = (batch.cable_xyz, batch.string_end_xyz, batch.string_swing_deg, batch.support_pull_N, batch.tower_load_N,
+           batch.scalars)  # fmt: skip
     limit = sim.scheme.cfl_limit if limit is None else limit
     args = (np.array([n]), sim.dt_star, sim.scheme.ds_min, limit, False, N, *sim._frame_constants())
     _, status, done, _ = compiled_loop.run_kernel(kernel, T, n0, *args, out, Ts, first, acc)

@@ -282,7 +282,7 @@ class McapSink(Sink):
     def write(self, frame: Frame) -> None:
         """One frame, as a batch of one (of views of its arrays)."""
         arrays = [np.asarray(getattr(frame, name))[None] for name in BLOCK_FIELDS]
-        sections = (frame.section_tension_N, frame.section_tension_star)
+        sections = (frame.section_tension_N, frame.section_tension_star, frame.tower_load_N)
         sections = [None if x is None else np.asarray(x, dtype=float)[None] for x in sections]
         self.write_batch(FrameBatch(*arrays, frame.scalars[None], *sections))
 

@@ -368,4 +368,4 @@ class _OneFrame(FrameBatch):
         return self.source
 
 
-_SECTIONS = ("section_tension_N", "section_tension_star")
+_SECTIONS = ("section_tension_N", "section_tension_star", "tower_load_N")  # the batch's optional arrays

@@ -212,6 +212,33 @@ def support_pull_star(w: np.ndarray, T: float) -> np.ndarray:
     return max(T, 0.0) * (w1[:-1] - w0[1:])
 
 
+def tower_loads_N(
+    w: np.ndarray, w_across: np.ndarray | None, T: float, swing_deg: np.ndarray, T_ref: float, pull_scale: float
+) -> np.ndarray:
+    """(N + 1, 3) loads of the cable on each tower of a section of N spans [N] (compiled: `frame_nb`): vertical
+    (down +), longitudinal (+x, along the line), transverse (+y, downwind). w (N, M + 1): node slopes of the
+    vertical rows, w_across those across the line (3-D runs; None: no transverse load); swing_deg (N - 1,) the
+    strings' swing; pull_scale = T_ref eps (the physical slope is dz/dx = eps w, MODEL.md section 2a).
+
+    Tower k takes the end slopes w~ (`end_slopes`) of span k - 1 at s = 1 and span k at s = 0 (a dead-end tower
+    only one): vertical T+ (w~(1; k - 1) - w~(0; k)) - the support pull (`support_pull_star`) at an inner tower,
+    half a span's weight at an end tower at rest; transverse the same with the across slopes, negated (a cable
+    blown to +y pulls its towers to +y). Longitudinal: the horizontal tension T+ T_ref into the line at the
+    dead ends (+ at tower 0, - at tower N), V tan(swing) at a suspension tower (the string is in equilibrium:
+    it carries the vertical load V and turns it by its swing)."""
+    N = w.shape[0]
+    Tp = max(T, 0.0)
+    w0, w1 = end_slopes(w)
+    out = np.zeros((N + 1, 3))
+    out[:, 0] = Tp * (np.concatenate([[0.0], w1]) - np.concatenate([w0, [0.0]])) * pull_scale
+    if w_across is not None:
+        y0, y1 = end_slopes(w_across)
+        out[:, 2] = -Tp * (np.concatenate([[0.0], y1]) - np.concatenate([y0, [0.0]])) * pull_scale
+    out[0, 1], out[N, 1] = Tp * T_ref, -Tp * T_ref
+    out[1:N, 1] = out[1:N, 0] * np.tan(np.radians(swing_deg))
+    return out
+
+
 def tension_bound_star(
     E: float, T0: float, n_spans: int, mu: float, S0: float, lengths: np.ndarray | None = None
 ) -> float:

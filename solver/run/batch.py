@@ -22,7 +22,8 @@ _COL = {name: i for i, name in enumerate(SCALARS)}
 class FrameBatch:
     """cable_xyz (K, N, P, 3); string_pivot_xyz, string_end_xyz (K, S, 3); string_swing_deg,
     support_pull_N (K, S); scalars (K, len(SCALARS)); on a line of several tension sections
-    section_tension_N and section_tension_star (K, sections), else None."""
+    section_tension_N and section_tension_star (K, sections), else None; tower_load_N (K, towers, 3) the loads
+    on the towers (`Frame.tower_load_N`; None from a source that has none, such as an older recording)."""
 
     cable_xyz: np.ndarray
     string_pivot_xyz: np.ndarray
@@ -32,6 +33,7 @@ class FrameBatch:
     scalars: np.ndarray
     section_tension_N: np.ndarray | None = None
     section_tension_star: np.ndarray | None = None
+    tower_load_N: np.ndarray | None = None
 
     @staticmethod
     def empty(frames: int, n_spans: int, n_points: int, n_strings: int, pivots: np.ndarray) -> FrameBatch:
@@ -43,6 +45,7 @@ class FrameBatch:
             np.empty((frames, n_strings)),
             np.empty((frames, n_strings)),
             np.empty((frames, len(SCALARS))),
+            tower_load_N=np.empty((frames, n_spans + 1, 3)),
         )
 
     def __len__(self) -> int:
@@ -75,10 +78,11 @@ class FrameBatch:
         step, slack, t_s, t_star, T_N, T, E_J, E, drift, work_J, loss_J = self.scalars[i].tolist()
         sec_N = None if self.section_tension_N is None else self.section_tension_N[i]
         sec_T = None if self.section_tension_star is None else self.section_tension_star[i]
+        towers = None if self.tower_load_N is None else self.tower_load_N[i]
         return Frame(
             int(step), t_s, t_star, T_N, T, E_J, E, slack != 0.0,
             self.cable_xyz[i], self.string_pivot_xyz[i], self.string_end_xyz[i],
-            self.string_swing_deg[i], self.support_pull_N[i], drift, work_J, loss_J, sec_N, sec_T,
+            self.string_swing_deg[i], self.support_pull_N[i], drift, work_J, loss_J, sec_N, sec_T, towers,
         )  # fmt: skip
 
     def frames(self) -> Iterator[Frame]:
@@ -87,8 +91,11 @@ class FrameBatch:
 
     def slice(self, start: int, stop: int) -> FrameBatch:
         """Rows start..stop-1 as a batch of views."""
-        sec = (None if a is None else a[start:stop] for a in (self.section_tension_N, self.section_tension_star))
-        return FrameBatch(*(getattr(self, n)[start:stop] for n in (*BLOCK_FIELDS, "scalars")), *sec)
+        opt = (self.section_tension_N, self.section_tension_star, self.tower_load_N)
+        return FrameBatch(
+            *(getattr(self, n)[start:stop] for n in (*BLOCK_FIELDS, "scalars")),
+            *(None if a is None else a[start:stop] for a in opt),
+        )
 
     @staticmethod
     def of_frames(frames: Sequence[Frame]) -> FrameBatch:
@@ -97,11 +104,11 @@ class FrameBatch:
             raise ValueError("a batch holds at least one frame")
         arrays = [np.stack([getattr(f, n) for f in frames]) for n in BLOCK_FIELDS]
         scalars = np.array([[float(getattr(f, n)) for n in SCALARS] for f in frames], dtype=float)
-        sec = [
+        opt = [
             None if getattr(frames[0], n) is None else np.stack([getattr(f, n) for f in frames])
-            for n in ("section_tension_N", "section_tension_star")
+            for n in ("section_tension_N", "section_tension_star", "tower_load_N")
         ]
-        return FrameBatch(*arrays, scalars, *sec)
+        return FrameBatch(*arrays, scalars, *opt)
 
 
 def batched(frames: Iterator[Frame], size: int = 256) -> Iterator[FrameBatch]:

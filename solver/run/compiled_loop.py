@@ -57,7 +57,7 @@ def run(
     Returns (frames built, status, steps done, T*): status UNSTABLE stops before a step whose
     c dt/ds > limit, NONFINITE after a step whose T* is not finite (the last entry of Ts), SLACK (only with
     stop_slack) after the first step whose T* <= 0."""
-    cable, string_end, swing, pull_N, scal = out
+    cable, string_end, swing, pull_N, towers, scal = out
     N, forced, s = head[0], head[1], head[5]
     rows = 2 * N if forced else N
     vn = np.empty((rows, s.size))
@@ -89,7 +89,7 @@ def run(
             continue
         nodes(state, prm, n * dt, vn, wn)
         frame_arrays(vn, wn, T, n * dt, acc[0], acc[1], n, head, tail, units, cable[f], string_end[f], swing[f],
-                     pull_N[f], scal[f])  # fmt: skip
+                     pull_N[f], towers[f], scal[f])  # fmt: skip
     return ks.size, OK, o, T
 
 
@@ -260,7 +260,8 @@ def batches(sim, kernel, size: int) -> Iterator[FrameBatch]:
         Ts = np.empty(sum(map(abs, ks)))
         first = np.full(max(n_spans - 1, 0), -1, dtype=np.int64)
         acc = np.array([sim.work_star, sim.loss_star])
-        out = (batch.cable_xyz, batch.string_end_xyz, batch.string_swing_deg, batch.support_pull_N, batch.scalars)
+        out = (batch.cable_xyz, batch.string_end_xyz, batch.string_swing_deg, batch.support_pull_N, batch.tower_load_N,
+               batch.scalars)  # fmt: skip
         start = time.perf_counter()
         ks_arr = np.array(ks, dtype=np.int64)
         f_done, status, done, T_end = run_kernel(kernel, T, n, ks_arr, dt, scheme.ds_min, limit, stop_slack, n_spans,

@@ -117,6 +117,9 @@ class Frame:
     #: and T* (its own scales); tension_N above is then the largest of them. None for one section.
     section_tension_N: np.ndarray | None = None
     section_tension_star: np.ndarray | None = None
+    #: (towers, 3) the cable's load on each tower [N]: vertical (down +), longitudinal (+x), transverse (+y,
+    #: downwind) (`solver.model.cable.tower_loads_N`); on a line of several sections a strain tower carries both.
+    tower_load_N: np.ndarray | None = None
 
     @property
     def scalars(self) -> np.ndarray:
@@ -222,3 +225,8 @@ class RunInfo:
     catenary_tension_N: float = 0.0
     catenary_strain: float = 0.0
     statics_error: float = 0.0
+    #: Loads on each tower in the static state [N], ((vertical, longitudinal, transverse), ...) as
+    #: `Frame.tower_load_N`: at rest in still air, and under the mean wind (empty: no wind, or a recording
+    #: made before tower loads existed).
+    static_tower_load_N: tuple[tuple[float, float, float], ...] = ()
+    static_tower_load_wind_N: tuple[tuple[float, float, float], ...] = ()

@@ -126,7 +126,18 @@ class LineSimulation:
             damping_loss_J=sum(f.damping_loss_J for f in parts),
             section_tension_N=T_N,
             section_tension_star=T_star,
+            tower_load_N=self._towers([f.tower_load_N for f in parts]),
         )
+
+    @staticmethod
+    def _towers(parts: list[np.ndarray]) -> np.ndarray:
+        """The sections' tower loads joined along the line: a strain tower between two sections carries the end
+        of each (its longitudinal load is the difference of their tensions)."""
+        out = parts[0].copy()
+        for p in parts[1:]:
+            out[-1] += p[0]
+            out = np.concatenate([out, p[1:]])
+        return out
 
     def batches(self, size: int = 256) -> Iterator[FrameBatch]:
         """The joined frames in batches of at most `size` (`solver.run.batch`)."""

@@ -251,7 +251,30 @@ class Simulation:
             geometry=self.geometry,
             **self._wind_info(),
             **catenary_fields(p.span, p.sag, p.EA, p.m * p.g, st.static_tension_N),
+            **self._static_tower_loads(),
         )
+
+    def static_tower_loads(self, wind: bool = False) -> np.ndarray:
+        """(towers, 3) the tower loads of the static state [N] (`model.tower_loads_N`): at rest in still air (T* = mu,
+        w = lambda (8 s - 4) per span), or under the mean wind (`Forcing.equilibrium`); the strings hang plumb."""
+        st, lam = self.statics, self.lengths[:, None]
+        scale = st.T_ref * st.eps
+        zeros = np.zeros(self.scenario.line.n_spans - 1)
+        if not wind:
+            return model.tower_loads_N(lam * (8.0 * self.s - 4.0), None, st.mu, zeros, st.T_ref, scale)
+        f = self.forcing
+        slopes = [
+            [np.gradient(Y, h, edge_order=2) for Y in f.equilibrium(self.s, float(x))]  # exact: parabolas
+            for x, h in zip(self.lengths, self.lengths * self.ds, strict=True)
+        ]
+        w, wy = (np.stack([sl[i] for sl in slopes]) for i in (0, 1))
+        return model.tower_loads_N(w, wy, f.equilibrium_tension(), zeros, st.T_ref, scale)
+
+    def _static_tower_loads(self) -> dict:
+        out = {"static_tower_load_N": tuple(map(tuple, self.static_tower_loads().tolist()))}
+        if self.forcing is not None and self.forcing.U > 0.0:
+            out["static_tower_load_wind_N"] = tuple(map(tuple, self.static_tower_loads(wind=True).tolist()))
+        return out
 
     def _wind_info(self) -> dict:
         sc, f = self.scenario, self.forcing
@@ -301,6 +324,8 @@ class Simulation:
         ends = np.stack([pivots[:, 0] + delta, np.zeros(N - 1), lift], axis=1)
         swing = np.degrees(np.arcsin(np.clip(delta / a, -1.0, 1.0)))
         pull = model.support_pull_star(w, T) * (st.T_ref * st.eps)  # N: dz/dx = eps w (MODEL.md 2a)
+        across = w_across if self.forcing is not None else None
+        towers = model.tower_loads_N(w, across, T, swing, st.T_ref, st.T_ref * st.eps)
         extra = {}
         if self.forcing is None:
             E = model.energy_star(v, Y, T, st.mu, t_star, self.dsr, self.Lambda)
@@ -322,6 +347,7 @@ class Simulation:
             string_end_xyz=ends,
             string_swing_deg=swing,
             support_pull_N=pull,
+            tower_load_N=towers,
             y_drift_star=float(np.max(np.abs(drift))),
             **extra,
         )
@@ -334,7 +360,8 @@ class Simulation:
         b = FrameBatch.empty(1, N, self.s.size, N - 1, self.geometry.tower_top[1:-1])
         frame_nb.frame_arrays(
             np.ascontiguousarray(v), np.ascontiguousarray(w), T, t_star, self.work_star, self.loss_star, step, head,
-            tail, units, b.cable_xyz[0], b.string_end_xyz[0], b.string_swing_deg[0], b.support_pull_N[0], b.scalars[0],
+            tail, units, b.cable_xyz[0], b.string_end_xyz[0], b.string_swing_deg[0], b.support_pull_N[0],
+            b.tower_load_N[0], b.scalars[0],
         )  # fmt: skip
         return b.frame(0)
 
