@@ -31,5 +31,15 @@ def series(frames, attr: str) -> np.ndarray:
 
 
 @pytest.fixture
+def allow_slack_starts(monkeypatch):
+    """Every scheme takes a cable released slack (kernel tests run ader3/ader4/ader5 on thesis-6m and -asym to
+    compare kernels; `gallop run` refuses them there: tests/solver/run/test_slack_energy.py)."""
+    from solver import schemes
+
+    for name in schemes.names():
+        monkeypatch.setattr(schemes.get(name), "slack_start", True)
+
+
+@pytest.fixture
 def thesis_names() -> list[str]:
     return ["thesis-steady", "thesis-8m", "thesis-6m", "thesis-15m", "thesis-asym"]

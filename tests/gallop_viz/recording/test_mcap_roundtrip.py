@@ -164,8 +164,9 @@ def test_gallop_run_mcap_default_path_and_info(tmp_path, monkeypatch, capsys):
 
 
 def test_format_1_recordings_with_json_scalars_are_still_read():
-    """The goldens were written in format 1 (JSON scalars): the reader takes both formats."""
-    path = Path(__file__).resolve().parents[3] / "recordings" / "golden" / "thesis-8m.mcap"
+    """data/ref-format1.mcap: the thesis-steady golden as written in format 1 (JSON scalars) until session 11
+    regenerated the goldens: the reader takes both formats."""
+    path = Path(__file__).resolve().parent / "data" / "ref-format1.mcap"
     rec = open_recording(path)
     assert rec.recording_meta["format_version"] == "1" and rec.channels[fmt.TOPIC_SCALARS].encoding == "json"
     assert rec.channels[fmt.TOPIC_SCALARS].schema == "gallop.Scalars.v1" and rec.complete
@@ -176,7 +177,8 @@ def test_format_1_recordings_with_json_scalars_are_still_read():
 def test_format_2_recordings_of_the_former_writer_are_still_read(capsys):
     """data/ref-format2.mcap: written by gallop's former hand-written MCAP writer (main at ae98ed6) for
     thesis-asym, 1 s, 16 cells a span, geometry every 3rd frame. Read as it was, its frames are those of a
-    run of the scenario it holds (the goldens' tolerance: 1e-8 of the peak tension, 1e-6 m)."""
+    run of the scenario it holds with the numerics of then (upwind before session 11 changed its slack ends and
+    its tension to mid-step: the first 0.4 s, before the strings swing far, agree to 1e-3 of the peak)."""
     path = Path(__file__).resolve().parent / "data" / "ref-format2.mcap"
     rec = open_recording(path)
     assert rec.format_version == 2 and rec.complete and rec.channels[fmt.TOPIC_SCALARS].schema == "gallop.v2.Scalars"
@@ -186,8 +188,10 @@ def test_format_2_recordings_of_the_former_writer_are_still_read(capsys):
     sc = parse_scenario(tomllib.loads(rec.scenario_toml), "thesis-asym", "recording")
     again = list(Simulation(sc).frames())
     T = np.array([f.tension_N for f in again])
-    assert len(again) == len(frames) and np.abs(rec.tension_N - T).max() <= 1e-8 * T.max()
+    early = np.array([f.t_s for f in again]) <= 0.4
+    assert len(again) == len(frames) and np.abs(rec.tension_N - T)[early].max() <= 1e-3 * T.max()
+    assert np.array_equal(np.array([f.tension_N for f in frames]), rec.tension_N)
     for k, f in enumerate(frames):  # the held shape is that of the last geometry frame
-        assert np.abs(f.cable_xyz - again[k - k % 3 if k < len(frames) - 1 else k].cable_xyz).max() <= 1e-6
+        assert np.abs(f.cable_xyz - again[k - k % 3 if k < len(frames) - 1 else k].cable_xyz).max() <= 0.05
     assert main(["info", str(path)]) == 0
     assert "gallop-mcap format 2" in capsys.readouterr().out

@@ -81,10 +81,14 @@ def test_a_sweep_case_reports_each_sections_peak():
     from gallop_viz.sweep.spec import case_document
 
     base = tomllib.loads(TWO_SECTIONS)
-    rows = [run_case(case_document(base, {"line.section[2].tension_N": h}), "two") for h in (10000.0, 14000.0)]
+    # at 10 kN section 2 is released slack: ader3 is refused there (tests/solver/run/test_slack_energy.py)
+    cases = [{"line.section[2].tension_N": h, "numerics.scheme": "ader3-eno"} for h in (10000.0, 14000.0)]
+    rows = [run_case(case_document(base, case), "two") for case in cases]
     assert all(r["status"] == "ok" for r in rows), rows
     for r, h in zip(rows, (10000.0, 14000.0), strict=True):
         assert r["section_2_peak_tension_N"] > h  # released at 0.9 x its static shape: it tightens
         assert r["peak_tension_N"] == pytest.approx(max(r["section_1_peak_tension_N"], r["section_2_peak_tension_N"]))
-    assert rows[0]["section_1_peak_tension_N"] == rows[1]["section_1_peak_tension_N"]  # sections are independent
+    # sections are independent; the line's step is the smallest of its sections' (section 2 released slack at
+    # 10 kN cuts it), so section 1 runs at another step in the two cases: the same to the scheme's step error
+    assert rows[0]["section_1_peak_tension_N"] == pytest.approx(rows[1]["section_1_peak_tension_N"], rel=5e-3)
     assert rows[1]["section_2_peak_tension_N"] > rows[0]["section_2_peak_tension_N"]

@@ -10,6 +10,9 @@ import pytest
 from solver import Simulation, load_scenario, schemes, solve_statics
 from solver.schemes.ader import Ader
 
+#: kernel comparisons on slack starts, for every scheme (`gallop run` refuses some there)
+pytestmark = pytest.mark.usefixtures("allow_slack_starts")
+
 ADER = [n for n in schemes.names() if issubclass(schemes.get(n), Ader)]
 
 

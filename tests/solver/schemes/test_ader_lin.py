@@ -21,6 +21,9 @@ from solver.schemes import ader, kernels
 from solver.schemes.reconstruct import stencil_matrices
 from tests.fast_kernels import advance, compare_runs, make_sim
 
+#: kernel comparisons on slack starts, for every scheme (`gallop run` refuses some there)
+pytestmark = pytest.mark.usefixtures("allow_slack_starts")
+
 pytest.importorskip("numba")
 
 #: Relative agreement of tension histories and states (only the order of sums differs).

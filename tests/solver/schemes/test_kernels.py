@@ -18,6 +18,9 @@ from solver import Simulation, load_scenario, schemes
 from solver.errors import InputError
 from solver.schemes import kernels
 
+#: kernel comparisons on slack starts, for every scheme (`gallop run` refuses some there)
+pytestmark = pytest.mark.usefixtures("allow_slack_starts")
+
 pytest.importorskip("numba")
 
 #: Relative agreement of the tension histories (numpy's pairwise sums against sequential ones).
