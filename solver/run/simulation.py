@@ -13,13 +13,12 @@ tension from the current w (eq 3.18 generalised to N spans), the scheme's update
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Iterator
 
 import numpy as np
 
 from solver import schemes
-from solver.errors import InputError, SimulationError, StabilityError
+from solver.errors import InputError, StabilityError
 from solver.model import cable as model
 from solver.model.catenary import catenary_fields
 from solver.model.forcing import Forcing, energy_star_3d
@@ -416,63 +415,8 @@ class Simulation:
             yield from batch.frames()
 
     def _frames(self) -> Iterator[Frame]:
-        """The per-step loop in Python: numpy kernels (the reference), or a scheme without a compiled step."""
-        st, stats, scheme = self.statics, self.stats, self.scheme
-        S0, dt, limit = st.S0, self.dt_star, scheme.cfl_limit
-        start = time.perf_counter()
-        solver_wall = 0.0
-        slack_since: float | None = None
-        unloaded = np.zeros(self.scenario.line.n_spans - 1, dtype=bool)
-        T = self.T0
-        n = 0
-        while True:
-            t = n * dt
-            stats.t_star = t
-            stats.tension_min_star = min(stats.tension_min_star, T)
-            stats.tension_max_star = max(stats.tension_max_star, T)
-            if T <= 0.0 and slack_since is None:
-                slack_since = t
-            elif T > 0.0 and slack_since is not None:
-                stats.slack_intervals_star.append([slack_since, t])
-                slack_since = None
-            if n % self.every_steps == 0 or n == self.n_steps:
-                solver_wall += time.perf_counter() - start
-                if slack_since is not None:  # report the open interval up to now
-                    stats.slack_intervals_star.append([slack_since, t])
-                yield self.frame(n, t, T)
-                if slack_since is not None:
-                    stats.slack_intervals_star.pop()
-                start = time.perf_counter()
-            if n == self.n_steps:
-                break
-            while model.wave_speed(T) * dt / scheme.ds_min > limit * (1.0 + 1e-12):  # the tension outran the step
-                n, dt = step_choice.on_outran(self, n, T), self.dt_star
-            if self.forcing is None:
-                scheme.step(T, t, dt)
-                T = model.tension_star(S0, scheme.w2_per_span(), self.Lambda)
-            elif scheme.source_method == "predictor":  # sources inside the step (schemes/ader_source.py)
-                work, loss = scheme.step_forced(T, t, dt, self.forcing)
-                self.work_star += work
-                self.loss_star += loss
-                T = self._tension()
-            else:  # Strang splitting (solver.model.forcing): half source, transport, half source
-                self._kick(t, 0.5 * dt)
-                scheme.step(T, t, dt)
-                self._kick(t + dt, 0.5 * dt)
-                T = self._tension()
-            if not math.isfinite(T):
-                raise SimulationError(f"non-finite tension at t = {st.seconds(t + dt):.4g} s (step {n + 1})")
-            stats.steps += 1
-            if self.scenario.line.n_spans > 1:
-                w0, w1 = scheme.end_slopes()
-                pull = max(T, 0.0) * (w1[: self.scenario.line.n_spans - 1] - w0[1 : self.scenario.line.n_spans])
-                new = (pull < 0.0) & ~unloaded
-                for k in np.flatnonzero(new):
-                    stats.unloaded_events.append((t + dt, int(k) + 1))
-                unloaded |= new
-            n += 1
-            if T <= 0.0 and step_choice.slack_factor(self) > 1:
-                n, dt = step_choice.on_slack(self, n), self.dt_star
-        if slack_since is not None:
-            stats.slack_intervals_star.append([slack_since, self.n_steps * dt])
-        stats.solver_wall_s = solver_wall + (time.perf_counter() - start)
+        """The per-step loop in Python: numpy kernels (the reference), or a scheme without a compiled step
+        (`solver.run.step_loop`)."""
+        from solver.run.step_loop import frames
+
+        return frames(self)
