@@ -37,13 +37,13 @@ viewers' trails are `gallop_viz.analysis.trails`, the PNG figure `gallop_viz.ana
 
 from __future__ import annotations
 
-import csv
 import math
-from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
+from gallop_viz.analysis.history import History
+from gallop_viz.analysis.span_table import GROWTH_RATIO, TINY_M, SpanGalloping, span_text, write_span_table
 from gallop_viz.sinks.base import FoldingSink
 from solver import RunInfo, RunStats
 from solver.run.batch import FrameBatch
@@ -52,13 +52,10 @@ N_DIRECTIONS = 36
 HISTORY_MAX = 2000
 FINAL_FRACTION = 0.25
 EARLY_FRACTION = 0.1
-GROWTH_RATIO = 2.0
 ONSET_FRACTION = 0.5
 MAX_LOOPS = 12
 #: Frames of small batches held and folded at once (the numpy calls of a fold cost ~0.5 ms whatever its size).
 FOLD_FRAMES = 64
-#: Motion below this peak-to-peak amplitude [m] counts as none (no loops, no onset).
-TINY_M = 1e-6
 #: A line of more spans than this gets the WORST_SPANS largest span lines in the summary, not one a span.
 MAX_SPAN_LINES = 10
 WORST_SPANS = 5
@@ -112,93 +109,6 @@ def dominant_loops(d: np.ndarray, max_loops: int = MAX_LOOPS) -> tuple[int, floa
     power = 0.5 * np.sum(a * a, axis=1)
     k = int(np.argmax(power))
     return k + 1, float(power[k]) / total
-
-
-@dataclass(frozen=True)
-class SpanGalloping:
-    """One span's results (amplitudes peak-to-peak [m], positions [m] from the span's first tower)."""
-
-    span: int
-    vertical_m: float
-    vertical_at_m: float
-    horizontal_m: float
-    horizontal_at_m: float
-    total_m: float
-    total_at_m: float
-    worst_index: int
-    early_m: float
-    final_m: float
-    loops: int
-    loops_share: float
-    onset_s: float | None
-
-    @property
-    def trend(self) -> str:
-        if self.final_m < TINY_M:
-            return "none"
-        if self.final_m > GROWTH_RATIO * self.early_m:
-            return "grows"
-        if self.final_m * GROWTH_RATIO < self.early_m:
-            return "decays"
-        return "steady"
-
-
-class History:
-    """Thinned (t, yz) history of every output point: at most `cap` frames. Frame n (counted from 0) is
-    kept while n is a multiple of the stride; when `cap` are held and one more comes, every other one
-    is dropped and the stride doubles. Arrays grow by doubling (a short run holds little)."""
-
-    def __init__(self, cap: int) -> None:
-        self.cap, self.stride, self.size, self._n = cap, 1, 0, 0
-        self._t = np.empty(0)
-        self._yz: np.ndarray | None = None  # (room, N, P, 2) float32
-
-    def extend(self, t: np.ndarray, yz: np.ndarray) -> None:
-        """The frames of a batch: times t (B,) [s], yz (B, N, P, 2) [m]."""
-        n, j = len(t), 0
-        while j < n:
-            first = j + (-self._n) % self.stride  # the batch's next frame whose counter the stride divides
-            room = self.cap + 1 - self.size  # the append that makes cap + 1 thins
-            count = min(room, max(0, -(-(n - first) // self.stride)))
-            kept = slice(first, first + self.stride * (count - 1) + 1, self.stride)
-            self._put(t[kept], yz[kept])
-            done = first + self.stride * (count - 1) + 1 if count == room else n
-            if self.size > self.cap:
-                half = (self.size + 1) // 2
-                self._t[:half] = self._t[: self.size : 2]  # numpy copies overlapping ranges safely
-                self._yz[:half] = self._yz[: self.size : 2]
-                self.size = half
-                self.stride *= 2
-            self._n += done - j
-            j = done
-
-    def reserve(self, frames: int) -> None:
-        """Room for `frames` more (at most cap + 1 in all) at once: a run knows how many frames it gives."""
-        self._room = min(self.cap + 1, self.size + max(frames, 0))
-
-    def _put(self, t: np.ndarray, yz: np.ndarray) -> None:
-        k = len(t)
-        if not k:
-            return
-        if self._yz is None:
-            self._yz = np.empty((0, *yz.shape[1:]), dtype=np.float32)
-        if self.size + k > len(self._t):
-            room = min(self.cap + 1, max(2 * len(self._t), self.size + k, getattr(self, "_room", 0), 16))
-            t_new, yz_new = np.empty(room), np.empty((room, *yz.shape[1:]), dtype=np.float32)
-            t_new[: self.size], yz_new[: self.size] = self._t[: self.size], self._yz[: self.size]
-            self._t, self._yz = t_new, yz_new
-        self._t[self.size : self.size + k] = t
-        self._yz[self.size : self.size + k] = yz
-        self.size += k
-
-    @property
-    def t(self) -> np.ndarray:
-        return self._t[: self.size]
-
-    @property
-    def yz(self) -> np.ndarray:
-        """(T, N, P, 2) float32."""
-        return self._yz[: self.size] if self._yz is not None else np.zeros((0, 0, 0, 2), dtype=np.float32)
 
 
 def projection_extremes(dirs: np.ndarray, y: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -484,31 +394,3 @@ class GallopingSink(FoldingSink):
         if stats is not None and stats.tension_max_star * info.T_ref_N > peak:
             peak = stats.tension_max_star * info.T_ref_N
         return peak, f" = {peak / info.static_tension_N:.3f} x static"
-
-
-def span_text(r: SpanGalloping) -> str:
-    """One span's galloping summary line (without its label)."""
-    txt = f"span {r.span}: {r.total_m:.3f} m peak-to-peak at {r.total_at_m:.1f} m"
-    if r.horizontal_m > TINY_M:
-        txt += (
-            f" (vertical {r.vertical_m:.3f} m at {r.vertical_at_m:.1f} m, "
-            f"horizontal {r.horizontal_m:.3f} m at {r.horizontal_at_m:.1f} m)"
-        )
-    if r.loops:
-        txt += f", {r.loops} loop{'s' if r.loops > 1 else ''} ({100 * r.loops_share:.0f} %)"
-    trend = r.trend
-    if trend == "grows":
-        txt += f", grows: onset t = {r.onset_s:.2f} s" if r.onset_s is not None else ", grows"
-    elif trend == "decays":
-        txt += f", decays ({r.early_m:.3g} -> {r.final_m:.3g} m)"
-    return txt
-
-
-def write_span_table(results: list[SpanGalloping], path: str | Path) -> None:
-    """Every span's galloping numbers as CSV, one row a span (amplitudes [m], positions [m], onset [s])."""
-    names = [f.name for f in fields(SpanGalloping)] + ["trend"]
-    with open(path, "w", newline="") as fh:
-        out = csv.writer(fh)
-        out.writerow(names)
-        for r in results:
-            out.writerow([getattr(r, n) if getattr(r, n) is not None else "" for n in names])

@@ -10,7 +10,8 @@ import math
 import numpy as np
 import pytest
 
-from gallop_viz.analysis.galloping import GallopingSink, History, dominant_loops, extent
+from gallop_viz.analysis.galloping import GallopingSink, dominant_loops, extent
+from gallop_viz.analysis.history import History
 from gallop_viz.analysis.summary import SummarySink
 from gallop_viz.recording.reader import open_recording
 from gallop_viz.recording.sink import McapSink
