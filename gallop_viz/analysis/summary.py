@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from gallop_viz.analysis.galloping import FOLD_FRAMES, GallopingSink
+from gallop_viz.analysis.towers import TowerPeaks, tower_lines
 from gallop_viz.sinks.base import FoldingSink
 from solver import RunInfo, RunStats
 from solver.model.statics import static_Y
@@ -29,9 +30,11 @@ STEP_LINES = 3
 class SummarySink(FoldingSink):
     """Collects geometric extremes from the frames; tension extremes and slack come from the
     solver's per-step statistics. span_table_path: where a line of many spans writes every span's
-    galloping numbers (the summary shows the largest few; `galloping.MAX_SPAN_LINES`)."""
+    galloping numbers (the summary shows the largest few; `galloping.MAX_SPAN_LINES`); tower_table_path the
+    same for every tower's static and peak loads (`towers.tower_lines`)."""
 
     span_table_path: str | Path | None = None
+    tower_table_path: str | Path | None = None
 
     def begin(self, info: RunInfo) -> None:
         self.info = info
@@ -52,6 +55,7 @@ class SummarySink(FoldingSink):
         self.start(FOLD_FRAMES)
         self.galloping = GallopingSink()
         self.galloping.begin(info)
+        self.towers = TowerPeaks()
         self.rise_J, self.rise_t_s = 0.0, 0.0  # largest rise of E - W_in + D_loss above its start, and when
 
     def _take(self, batch: FrameBatch) -> None:
@@ -72,6 +76,7 @@ class SummarySink(FoldingSink):
         if rise > self.rise_J:
             self.rise_J, self.rise_t_s = rise, float(batch.t_s[i])
         self.galloping.write_batch(batch)
+        self.towers.add(batch)
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         self._fold()
@@ -153,6 +158,7 @@ class SummarySink(FoldingSink):
         out += self._step_lines()
         after_tension = 2 + len(self._tension_lines())  # the galloping lines follow every tension line
         out[after_tension:after_tension] = self.galloping.lines(st, self.span_table_path)
+        out += tower_lines(info, self.towers, self.tower_table_path)
         warn = []
         if st.unloaded_events:
             ev = ", ".join(f"support {k} at t = {t * to_s:.3f} s" for t, k in st.unloaded_events)

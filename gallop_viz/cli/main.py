@@ -200,6 +200,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         summary = SummarySink()
         spans_csv = f"{args.csv}.spans.csv" if args.csv else None  # a line of many spans: every span's numbers
         summary.span_table_path = spans_csv if spans_csv and (args.overwrite or not os.path.exists(spans_csv)) else None
+        towers_csv = f"{args.csv}.towers.csv" if args.csv else None  # ... and every tower's static and peak loads
+        summary.tower_table_path = (
+            towers_csv if towers_csv and (args.overwrite or not os.path.exists(towers_csv)) else None
+        )  # noqa: E501
         sinks: list[Sink] = [summary]
         if args.csv:
             sinks.append(CsvSink(args.csv))

@@ -11,7 +11,8 @@ Topics
                       entity per span `cable/span_K`, and `strings` (a LineList of pivot -> lower end
                       pairs) when the line has inner supports
     /gallop/scalars   every frame: protobuf `gallop.v2.Scalars` (`recording.scalars`) in version 2;
-                      JSON texts with the same keys, schema `gallop.Scalars.v1`, in version 1
+                      JSON texts with the same keys, schema `gallop.Scalars.v1`, in version 1; the
+                      tower loads (fields 16-18) came later in version 2 (older files: None)
 Metadata records (all values are strings; JSON where noted)
     gallop.recording  format, format_version, created_utc, versions (JSON), command (JSON)
     gallop.run        run_info (JSON RunInfo without geometry), geometry (JSON LineGeometry),
@@ -133,6 +134,9 @@ def run_info_from_json(info_text: str, geometry_text: str) -> RunInfo:
     raw = json.loads(info_text)
     if "span_sags_m" in raw:
         raw["span_sags_m"] = tuple(raw["span_sags_m"])
+    for k in ("static_tower_load_N", "static_tower_load_wind_N"):  # ((V, L, T), ...): JSON gave lists
+        if k in raw:
+            raw[k] = tuple(tuple(x) for x in raw[k])
     raw["sections"] = tuple(SectionInfo(**{**sec, "spans_m": tuple(sec["spans_m"])}) for sec in raw.get("sections", ()))
     fields = [f for f in dataclasses.fields(RunInfo) if f.name != "geometry"]
     missing = [f.name for f in fields if f.name not in raw and f.default is dataclasses.MISSING]

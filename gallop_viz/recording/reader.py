@@ -83,6 +83,14 @@ class Recording:
         return np.array([m[key] for m in self.scalars], dtype=float)
 
     @property
+    def tower_load_N(self) -> np.ndarray | None:
+        """(frames, towers, 3) the loads on the towers [N] (`Frame.tower_load_N`); None for a recording made before
+        tower loads existed."""
+        if not self.scalars or mcap_scalars.TOWERS[0] not in self.scalars[0]:
+            return None
+        return np.stack([np.array([m[k] for k in mcap_scalars.TOWERS], dtype=float).T for m in self.scalars])
+
+    @property
     def t_s(self) -> np.ndarray:
         return self.series("t_s")
 
@@ -155,12 +163,14 @@ class Recording:
 # -- reading ------------------------------------------------------------------------------------
 def _frame(m: dict[str, Any], geo: tuple[np.ndarray, np.ndarray, np.ndarray]) -> Frame:
     """A Frame of a scalars message (as a dict) and the geometry it carries. Older recordings may lack
-    y_drift_star (read as NaN), work_in_J and damping_loss_J (read as 0)."""
+    y_drift_star (read as NaN), work_in_J and damping_loss_J (read as 0), the tower loads (None)."""
     kw = {k: float(m[k]) for k in mcap_scalars.DOUBLES[:6]}
     kw["y_drift_star"] = float(m.get("y_drift_star", math.nan))
     kw |= {k: float(m.get(k, 0.0)) for k in mcap_scalars.DOUBLES_LATE}
     kw |= {k: np.asarray(m.get(k, []), dtype=float) for k in mcap_scalars.REPEATED}
     kw |= {k: np.asarray(m[k], dtype=float) for k in mcap_scalars.SECTIONS if k in m}  # lines of sections
+    if mcap_scalars.TOWERS[0] in m:  # absent in recordings made before tower loads existed: None
+        kw["tower_load_N"] = np.array([m[k] for k in mcap_scalars.TOWERS], dtype=float).T
     cable, pivots, ends = geo
     return Frame(
         step=int(m["step"]), slack=bool(m["slack"]), cable_xyz=cable, string_pivot_xyz=pivots, string_end_xyz=ends, **kw

@@ -11,7 +11,13 @@ class the protobuf runtime builds from it, which encodes and decodes the message
       repeated double string_swing_deg = 10; repeated double support_pull_N = 11;
       double work_in_J = 12; double damping_loss_J = 13;
       repeated double section_tension_N = 14; repeated double section_tension_star = 15;  // sections
+      repeated double tower_vertical_N = 16; repeated double tower_longitudinal_N = 17;   // one a tower
+      repeated double tower_transverse_N = 18;
     }
+
+Fields 16-18 (the loads on the towers [N]: vertical down +, longitudinal +x, transverse +y downwind) came
+later in version 2: a reader before them ignores them (protobuf skips unknown fields; the file's schema
+names them), and files before them have a schema without them (their frames read tower_load_N None).
 
 Version 1 files carry the same keys as JSON texts (schema `gallop.Scalars.v1`); `to_dict` gives a
 decoded message as the dict a version-1 message gave.
@@ -28,6 +34,8 @@ DOUBLES = ("t_s", "t_star", "tension_N", "tension_star", "energy_J", "energy_sta
 DOUBLES_LATE = ("work_in_J", "damping_loss_J")
 REPEATED = ("string_swing_deg", "support_pull_N")
 SECTIONS = ("section_tension_N", "section_tension_star")
+#: Frame.tower_load_N's three columns, one repeated field each (a value a tower).
+TOWERS = ("tower_vertical_N", "tower_longitudinal_N", "tower_transverse_N")
 
 _FIELDS = (
     [("step", "TYPE_INT64", False)]
@@ -36,6 +44,7 @@ _FIELDS = (
     + [(name, "TYPE_DOUBLE", True) for name in REPEATED]
     + [(name, "TYPE_DOUBLE", False) for name in DOUBLES_LATE]
     + [(name, "TYPE_DOUBLE", True) for name in SECTIONS]
+    + [(name, "TYPE_DOUBLE", True) for name in TOWERS]
 )  # field numbers 1, 2, ... in this order
 
 
@@ -73,8 +82,8 @@ def scalars_class(name: str) -> Any:
 
 
 def to_dict(msg: Any) -> dict[str, Any]:
-    """A decoded Scalars message as the dict a version-1 JSON message gave (the section fields only
-    when the message has them)."""
+    """A decoded Scalars message as the dict a version-1 JSON message gave (the section and tower fields only
+    when the message has them: a file written before the tower fields has a schema without them)."""
     out: dict[str, Any] = {"step": int(msg.step), "slack": bool(msg.slack)}
     for name in DOUBLES + DOUBLES_LATE:
         out[name] = getattr(msg, name)
@@ -82,5 +91,8 @@ def to_dict(msg: Any) -> dict[str, Any]:
         out[name] = list(getattr(msg, name))
     if len(msg.section_tension_N):
         for name in SECTIONS:
+            out[name] = list(getattr(msg, name))
+    if TOWERS[0] in msg.DESCRIPTOR.fields_by_name and len(msg.tower_vertical_N):
+        for name in TOWERS:
             out[name] = list(getattr(msg, name))
     return out

@@ -302,6 +302,10 @@ class McapSink(Sink):
         sec_n = sec_star = None
         if batch.section_tension_N is not None:
             sec_n, sec_star = batch.section_tension_N[:good].tolist(), batch.section_tension_star[:good].tolist()
+        towers = None
+        if batch.tower_load_N is not None:  # one list a component (mcap_scalars.TOWERS)
+            loads = batch.tower_load_N[:good]
+            towers = [loads[..., j].tolist() for j in range(3)]
         cable, pivots, ends = batch.cable_xyz, batch.string_pivot_xyz, batch.string_end_xyz
         for i, row in enumerate(rows):
             kw = dict(zip(SCALARS, row, strict=True))
@@ -309,6 +313,8 @@ class McapSink(Sink):
             kw["string_swing_deg"], kw["support_pull_N"] = swing[i], pull[i]
             if sec_n is not None:
                 kw["section_tension_N"], kw["section_tension_star"] = sec_n[i], sec_star[i]
+            if towers is not None:
+                kw["tower_vertical_N"], kw["tower_longitudinal_N"], kw["tower_transverse_N"] = (c[i] for c in towers)
             self._put(kw, cable[i], pivots[i], ends[i])
         if self._last is not None:  # its arrays may be the solver's, filled again later: `end` writes them
             t_s, *arrays = self._last

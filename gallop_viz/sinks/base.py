@@ -97,6 +97,39 @@ _ROW = "%.9g,%.9g,%d,%.9g,%.12g,%.12g,%.12g,%d,%.6g,%.6g,%.6g,%.6g,%.3g,%.6g,%.6
 _CSV_NUMBERS = [SCALARS.index(name) for name in (*CSV_COLUMNS[:5], "energy_J", "energy_star", "slack")]
 _CSV_LATE = [SCALARS.index(name) for name in ("y_drift_star", "work_in_J", "damping_loss_J")]
 
+#: A line of more towers than this gets the tower columns of CSV_TOWERS_MAX towers only (`csv_towers`): each
+#: tower adds three columns, ~0.2 us a number to format (bench/sinks_bench.py; README.md, Outputs).
+CSV_TOWERS_MAX = 100
+TOWER_COMPONENTS = ("vertical", "longitudinal", "transverse")
+
+
+def static_tower_loads(info: RunInfo) -> np.ndarray | None:
+    """(towers, 3) the static tower loads [N] of a RunInfo: under the mean wind when there is wind, else at rest;
+    None when it has none for every tower of the line (a recording made before tower loads existed)."""
+    static = getattr(info, "static_tower_load_wind_N", ()) or getattr(info, "static_tower_load_N", ())
+    if len(static) != info.n_spans + 1:
+        return None
+    return np.array(static, dtype=float).reshape(-1, 3)
+
+
+def csv_towers(info: RunInfo) -> np.ndarray:
+    """The towers (0-based, ascending) whose loads the CSV carries: none for a run from before tower loads
+    existed (a RunInfo without static tower loads); every tower of a line of up to CSV_TOWERS_MAX; beyond that
+    the CSV_TOWERS_MAX of the largest static load (any component; under the mean wind when there is wind; ties
+    to the lower number: the dead ends and strain towers come first)."""
+    if not getattr(info, "static_tower_load_N", ()):
+        return np.zeros(0, dtype=np.int64)
+    towers = info.n_spans + 1
+    static = static_tower_loads(info)
+    if towers <= CSV_TOWERS_MAX or static is None:
+        return np.arange(min(towers, CSV_TOWERS_MAX))
+    return np.sort(np.argsort(-np.abs(static).max(axis=1), kind="stable")[:CSV_TOWERS_MAX])
+
+
+def tower_columns(towers: np.ndarray) -> list[str]:
+    """The CSV's tower columns of `csv_towers`: tower_<k>_vertical_N, _longitudinal_N, _transverse_N (k from 1)."""
+    return [f"tower_{k + 1}_{c}_N" for k in towers.tolist() for c in TOWER_COMPONENTS]
+
 
 class BatchBuffer:
     """Gathers small batches into batches of `rows` frames, for a sink whose cost is per batch more than
@@ -139,11 +172,12 @@ def _row_fields(batch: FrameBatch) -> list[np.ndarray | None]:
     return [getattr(batch, f.name) for f in dataclasses.fields(FrameBatch)]
 
 
-def batch_lines(batch: FrameBatch, first: Frame | None = None) -> list[str]:
-    """The CSV rows (CSV_COLUMNS, then each section's tension) of the frames of a batch: the numbers of
-    all its frames taken at once from its arrays, one formatting per row. energy_balance_J = E - E0 -
-    W_in + D_loss (the work of the wind and the damping loss since the run's `first` frame, default the
-    batch's first: the balance's residual, i.e. the scheme's error)."""
+def batch_lines(batch: FrameBatch, first: Frame | None = None, towers: np.ndarray | None = None) -> list[str]:
+    """The CSV rows (CSV_COLUMNS, then each section's tension, then the loads of `towers` (`csv_towers`), three a
+    tower) of the frames of a batch: the numbers of all its frames taken at once from its arrays, one
+    formatting per row. energy_balance_J = E - E0 - W_in + D_loss (the work of the wind and the damping loss
+    since the run's `first` frame, default the batch's first: the balance's residual, i.e. the scheme's error).
+    A batch without tower loads (None) writes nan in their columns."""
     b = len(batch)
     if not b:
         return []
@@ -170,12 +204,15 @@ def batch_lines(batch: FrameBatch, first: Frame | None = None) -> list[str]:
         loss,
         balance,
     ]
-    rows = np.stack(cols, axis=1).tolist()
-    lines = [_ROW % tuple(r) for r in rows]
+    parts = [np.stack(cols, axis=1)]
     if batch.section_tension_N is not None:
-        tail = np.asarray(batch.section_tension_N, dtype=float).tolist()
-        lines = [line + "".join(f",{x:.9g}" for x in row) for line, row in zip(lines, tail, strict=True)]
-    return lines
+        parts.append(np.asarray(batch.section_tension_N, dtype=float))
+    if towers is not None and len(towers):
+        loads = batch.tower_load_N
+        parts.append(np.full((b, 3 * len(towers)), math.nan) if loads is None else loads[:, towers].reshape(b, -1))
+    extra = sum(p.shape[1] for p in parts[1:])
+    row = _ROW + ",%.9g" * extra
+    return [row % tuple(r) for r in (np.concatenate(parts, axis=1) if extra else parts[0]).tolist()]
 
 
 class FoldingSink(Sink):
@@ -214,11 +251,11 @@ class FoldingSink(Sink):
 
 class CsvSink(Sink):
     """One row per frame; columns CSV_COLUMNS (energy in J, slack as 0/1), then one tension column per
-    tension section on a line of several; lines end in "\\n". Rows are written and flushed once
-    `flush_every` are held and at the end, so an interrupted run keeps what it computed (a killed one all
-    but the rows held). The header is flushed in `begin`: a target that cannot be written (a full disk,
-    /proc/version) fails before the run. A write that fails raises OutputError with the OS's reason and
-    the number of rows on disk before it (`rows_written`)."""
+    tension section on a line of several, then three load columns per tower (`csv_towers`); lines end in
+    "\\n". Rows are written and flushed once `flush_every` are held and at the end, so an interrupted run
+    keeps what it computed (a killed one all but the rows held). The header is flushed in `begin`: a target
+    that cannot be written (a full disk, /proc/version) fails before the run. A write that fails raises
+    OutputError with the OS's reason and the number of rows on disk before it (`rows_written`)."""
 
     def __init__(self, path: str | Path, flush_every: int = 50, option: str = "--csv") -> None:
         self.path = Path(path)
@@ -231,6 +268,7 @@ class CsvSink(Sink):
         self._fh: IO[str] | None = None
         self._first: Frame | None = None
         self._lines: list[str] = []
+        self._towers = np.zeros(0, dtype=np.int64)
         self.rows_written = 0
 
     def begin(self, info: RunInfo) -> None:
@@ -238,7 +276,8 @@ class CsvSink(Sink):
         self._lines = []
         self.rows_written = 0
         sections = len(getattr(info, "sections", ()))
-        extra = [f"section_{k + 1}_tension_N" for k in range(sections)]
+        self._towers = csv_towers(info)
+        extra = [f"section_{k + 1}_tension_N" for k in range(sections)] + tower_columns(self._towers)
         try:
             self._fh = open(self.path, "w", newline="")
             csv.writer(self._fh, lineterminator="\n").writerow([*CSV_COLUMNS, *extra])
@@ -266,7 +305,7 @@ class CsvSink(Sink):
             return
         if self._first is None:
             self._first = batch.frame(0)
-        self._lines += batch_lines(batch, self._first)
+        self._lines += batch_lines(batch, self._first, self._towers)
         if len(self._lines) >= self.flush_every:
             self._write_rows()
 

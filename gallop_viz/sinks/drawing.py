@@ -164,3 +164,99 @@ def wind_arrow(info) -> tuple[np.ndarray, np.ndarray, str] | None:
     length = 5.0 * u
     origin = np.array([-20.0, -length - 10.0, 5.0])
     return origin, np.array([0.0, length, 0.0]), f"wind {u:g} m/s"
+
+
+# -- Rerun's exaggeration and its camera on one span ---------------------------------------------------
+#: `auto` exaggeration: the run's largest displacement from rest is drawn as this fraction of the span.
+AUTO_FRACTION = 0.1
+#: ... but never more than this, nor so much that the drawn sag passes AUTO_SAG_FRACTION of the span.
+AUTO_MAX = 50.0
+AUTO_SAG_FRACTION = 0.5
+#: Displacements below this fraction of the sag count as "at rest": then `auto` draws true size.
+AT_REST_FRACTION = 0.01
+#: The 3-D view's vertical field of view assumed to frame a span [deg], and the margin around it.
+VIEW_FOV_DEG = 45.0
+FRAME_MARGIN = 1.15
+#: Elevation of the camera that looks across the line (above the horizontal) [deg].
+ACROSS_ELEVATION_DEG = 8.0
+
+
+def exaggerate_scene(xyz: np.ndarray, vertical: float, out_of_plane: float) -> np.ndarray:
+    """Points as Viser draws them with its sliders "Vertical x" (the whole scene's z scaled about
+    z = 0, the attachment level) and "Out-of-plane x" (`exaggerate_y`): the scale (1, out_of_plane,
+    vertical) about the origin, which Rerun applies as a `Transform3D` (`scene_scale`)."""
+    out = exaggerate_y(xyz, out_of_plane)
+    if vertical != 1.0:
+        out = np.array(out, dtype=float, copy=True)
+        out[..., 2] *= vertical
+    return out
+
+
+def scene_scale(vertical: float, out_of_plane: float) -> tuple[float, float, float]:
+    """The (x, y, z) scale that is `exaggerate_scene` (x, along the line, stays true)."""
+    return (1.0, float(out_of_plane), float(vertical))
+
+
+def span_sags_m(info) -> np.ndarray:
+    """Static mid-span sag of every span [m] (recordings without them: every span sags sag_m)."""
+    return np.asarray(info.span_sags_m or (info.sag_m,) * info.n_spans, dtype=float)
+
+
+def displacement_from_rest_m(info, cable_xyz: np.ndarray) -> np.ndarray:
+    """Each span's largest distance from its rest position in still air [m], (..., N), of cables
+    (..., N, P, 3): sqrt(y^2 + (z - z0)^2) with z0 = D_k Y0*(s) the static shape (as the summary's
+    largest displacement; the wind's blow-out counts, as `exaggerate_y` scales it too)."""
+    from solver.model.statics import static_Y
+
+    xyz = np.asarray(cable_xyz, dtype=float)
+    z0 = span_sags_m(info)[:, None] * static_Y(np.linspace(0.0, 1.0, xyz.shape[-2]))[None, :]
+    return np.hypot(xyz[..., 1], xyz[..., 2] - z0).max(axis=-1)
+
+
+def nice_floor(x: float) -> float:
+    """The largest of 1, 2, 5, 10, 20, 50, ... that is <= x (at least 1): a factor easy to read."""
+    if not x > 1.0:
+        return 1.0
+    decade = 10.0 ** np.floor(np.log10(x))
+    return float(max(m * decade for m in (1.0, 2.0, 5.0) if m * decade <= x * (1 + 1e-12)))
+
+
+def expected_amplitude_m(info, initial_m: float) -> tuple[float, str]:
+    """(largest displacement from rest to expect [m], where it comes from) before a run's motion is
+    known: the initial displacement from rest, and with wind at least half the REA/Davison single-loop
+    ellipse's major axis (1.25 D + 0.3048 m: the design envelope of a galloping sag-D span)."""
+    amplitude, source = float(initial_m), f"initial displacement {initial_m:.3g} m"
+    if float(getattr(info, "wind_speed_m_s", 0.0)) > 0:
+        from solver.model.ellipses import rea_single_loop
+
+        half_rea = 0.5 * rea_single_loop(float(max(span_sags_m(info)))).major_m
+        if half_rea > amplitude:
+            amplitude, source = half_rea, f"wind: half the REA single-loop major axis, {half_rea:.3g} m"
+    return amplitude, source
+
+
+def auto_exaggeration(span_m: float, sag_m: float, amplitude_m: float) -> float:
+    """The `auto` factor: AUTO_FRACTION x span / amplitude, at most AUTO_MAX and at most what draws
+    the sag as AUTO_SAG_FRACTION of the span, rounded down to 1, 2 or 5 x 10^n; 1 for a line at rest
+    (amplitude below AT_REST_FRACTION of the sag)."""
+    if not amplitude_m > AT_REST_FRACTION * sag_m:
+        return 1.0
+    k = min(AUTO_FRACTION * span_m / amplitude_m, AUTO_MAX, AUTO_SAG_FRACTION * span_m / sag_m)
+    return nice_floor(k)
+
+
+def span_camera(
+    g: LineGeometry, k: int, sag_m: float, amplitude_m: float, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+) -> tuple[np.ndarray, np.ndarray]:
+    """(eye, look-at) [m, drawn frame] framing span k (from 0) whole, looking across the line (from
+    -y, upwind, a little above): the span's chord and the drawn band from `amplitude_m` above the
+    attachments to `amplitude_m` below its sag fill a VIEW_FOV_DEG view (square, FRAME_MARGIN around)."""
+    sx, _, sz = scale
+    a, b = g.tower_top[k], g.tower_top[k + 1]
+    top = sz * (max(a[2], b[2]) + amplitude_m)
+    bottom = sz * (min(a[2], b[2]) - sag_m - amplitude_m)
+    target = np.array([0.5 * sx * (a[0] + b[0]), 0.0, 0.5 * (top + bottom)])
+    half = 0.5 * max(sx * abs(b[0] - a[0]), top - bottom)
+    distance = FRAME_MARGIN * half / np.tan(np.radians(0.5 * VIEW_FOV_DEG))
+    e = np.radians(ACROSS_ELEVATION_DEG)
+    return target + distance * np.array([0.0, -np.cos(e), np.sin(e)]), target

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from gallop_viz.analysis.galloping import GallopingSink
+from gallop_viz.analysis.towers import TowerLoadSink
 from gallop_viz.sinks.base import run_batches_to_sinks
 from gallop_viz.sweep.result import SweepResult
 from gallop_viz.sweep.spec import Case, SweepSpec
@@ -36,6 +37,8 @@ if TYPE_CHECKING:
     from solver import Simulation
 
 CASES_DIR = "cases"
+#: The sweep's tower-load columns (`run_case`), in `result.METRICS`.
+TOWER_METRICS = ("peak_tower_vertical_N", "peak_tower_longitudinal_N", "peak_tower_transverse_N")
 #: How long to try to reach a Dask scheduler before giving up [s].
 CONNECT_TIMEOUT_S = 10.0
 
@@ -46,6 +49,8 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
 
     peak/min_tension_N: extremes of the horizontal tension over every step (min clamped at 0 = slack);
     peak_clamp_tension_N: the largest conductor tension at the clamps H |dr/dx| (from frames);
+    peak_tower_vertical_N, _longitudinal_N, _transverse_N: the largest magnitude of each component of the load
+    on any tower over the frames (`gallop_viz.analysis.towers`; the longitudinal one is a dead end's tension);
     max/vertical/horizontal_amplitude_m: the largest peak-to-peak extent of any cable point over the run
     (total = the galloping ellipse's major axis), final_amplitude_m the same over the last quarter;
     loops: the dominant number of half-waves; onset_s: when a growing motion reaches half its final
@@ -66,13 +71,14 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
         scenario = parse_scenario(data, name, source)
         sim = simulate(scenario)
         info = sim.info()
-        sink = GallopingSink()
+        sink, towers = GallopingSink(), TowerLoadSink()
         row |= {"cells_per_span": scenario.numerics.cells_per_span, "n_steps": sim.n_steps, "dt_s": sim.dt_s}
         static = [sec.static_tension_N for sec in info.sections] or [info.static_tension_N]
         row |= {"t_end_s": info.t_end_s, "static_tension_N": max(static)}
-        for _ in run_batches_to_sinks(info, sim.batches(), [sink], sim.stats):
+        for _ in run_batches_to_sinks(info, sim.batches(), [sink, towers], sim.stats):
             pass
         row |= measures(sim, sink)
+        row |= dict(zip(TOWER_METRICS, towers.peaks.largest(), strict=True))
         row["status"] = "ok"
     except KeyboardInterrupt:
         raise

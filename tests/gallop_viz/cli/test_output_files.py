@@ -78,7 +78,7 @@ def test_a_csv_that_cannot_grow_says_how_many_rows_are_in_it(tmp_path):
     """The disk fills during the run (here: the file-size limit, EFBIG): one line with the OS's reason and
     the rows written before it - and the file holds that many whole rows after its header."""
     path = tmp_path / "out.csv"
-    p = _gallop(["run", "thesis-8m", "--no-progress", "--csv", str(path)], tmp_path, 20_000)
+    p = _gallop(["run", "thesis-8m", "--no-progress", "--csv", str(path)], tmp_path, 60_000)
     errors = _errors(p.stderr)
     assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr
     assert len(errors) == 1 and errors[0].startswith(f"gallop: error: --csv {path}: writing failed: ")
@@ -87,7 +87,7 @@ def test_a_csv_that_cannot_grow_says_how_many_rows_are_in_it(tmp_path):
     assert 0 < k
     rows = list(csv.reader(path.read_text().splitlines()))
     assert len(rows) >= k + 1 and all(len(r) == len(rows[0]) for r in rows[: k + 1])
-    assert path.stat().st_size <= 20_000
+    assert path.stat().st_size <= 60_000
 
 
 def test_an_mcap_that_cannot_grow_says_what_was_flushed(tmp_path):

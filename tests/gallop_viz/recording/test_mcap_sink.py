@@ -44,6 +44,8 @@ def scalars_message(f) -> dict:
     out |= {k: np.asarray(getattr(f, k), dtype=float).tolist() for k in mcap_scalars.REPEATED}
     if f.section_tension_N is not None:
         out |= {k: np.asarray(getattr(f, k), dtype=float).tolist() for k in mcap_scalars.SECTIONS}
+    if f.tower_load_N is not None:  # one repeated field a component
+        out |= {k: np.asarray(f.tower_load_N, dtype=float)[:, j].tolist() for j, k in enumerate(mcap_scalars.TOWERS)}
     return out
 
 
