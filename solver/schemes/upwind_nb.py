@@ -56,11 +56,22 @@ def tension_rate(v, w, Lam):  # pragma: no cover - compiled
     """dT*/dt = sum_rows int w v_s / Lambda (MODEL.md section 5), exact for the piecewise-linear v and w of
     the nodes: a segment gives (v_{j+1} - v_j) (w_j + w_{j+1}) / 2 (its ds cancels)."""
     rows, n1 = v.shape
+    m = n1 - 1
     acc = 0.0
     for i in range(rows):
         vi, wi = v[i], w[i]
-        for j in range(n1 - 1):
-            acc += (vi[j + 1] - vi[j]) * (wi[j] + wi[j + 1])
+        a0 = a1 = a2 = a3 = 0.0  # four running sums (j mod 4), so the additions do not wait on each other
+        j = 0
+        while j + 4 <= m:
+            a0 += (vi[j + 1] - vi[j]) * (wi[j] + wi[j + 1])
+            a1 += (vi[j + 2] - vi[j + 1]) * (wi[j + 1] + wi[j + 2])
+            a2 += (vi[j + 3] - vi[j + 2]) * (wi[j + 2] + wi[j + 3])
+            a3 += (vi[j + 4] - vi[j + 3]) * (wi[j + 3] + wi[j + 4])
+            j += 4
+        while j < m:
+            a0 += (vi[j + 1] - vi[j]) * (wi[j] + wi[j + 1])
+            j += 1
+        acc += (a0 + a1) + (a2 + a3)
     return 0.5 * acc / Lam
 
 
