@@ -98,7 +98,7 @@ _CSV_NUMBERS = [SCALARS.index(name) for name in (*CSV_COLUMNS[:5], "energy_J", "
 _CSV_LATE = [SCALARS.index(name) for name in ("y_drift_star", "work_in_J", "damping_loss_J")]
 
 #: A line of more towers than this gets the tower columns of CSV_TOWERS_MAX towers only (`csv_towers`): each
-#: tower adds three columns, ~0.2 us a number to format (bench/sinks_bench.py; README.md, Outputs).
+#: tower adds three columns, ~0.25 us a number to format (3 towers +2 us a frame, 100 towers +73 us; README.md).
 CSV_TOWERS_MAX = 100
 TOWER_COMPONENTS = ("vertical", "longitudinal", "transverse")
 
