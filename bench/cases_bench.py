@@ -24,6 +24,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from solver import Simulation, load_scenario  # noqa: E402
+from solver.errors import InputError  # noqa: E402
 
 CASES = ("thesis-steady", "thesis-8m", "thesis-6m", "thesis-15m", "thesis-asym")
 THESIS = dict(scheme="upwind", cells_per_span=100, dt_star=1e-3, t_end_star=10.0)
@@ -71,7 +72,12 @@ def main() -> None:
             for label, ov in RUNS.items():
                 if k == "numpy" and ov["scheme"] == "ader3" and case != "thesis-8m":
                     continue  # minutes each in numpy; one case shows the ratio
-                compute, wall, sim_s, steps = measure(load_scenario(case).with_overrides(**ov))
+                sc = load_scenario(case).with_overrides(**ov)
+                try:
+                    Simulation(sc)
+                except InputError:  # ader3 refuses a cable released slack: its ENO sibling runs it
+                    sc, label = sc.with_overrides(scheme="ader3-eno"), f"{label} (ader3-eno: released slack)"
+                compute, wall, sim_s, steps = measure(sc)
                 print(f"| {case} | {label} | {steps} | {sim_s:.2f} s | {compute * 1e3:.1f} ms | {sim_s / compute:.0f}x "
                       f"| {wall * 1e3:.0f} ms |", flush=True)  # fmt: skip
         if not a.skip_line:
