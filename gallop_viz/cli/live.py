@@ -49,6 +49,26 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
         default=1,
         help="send every K-th frame to Rerun (default 1: all)",
     )
+    g.add_argument(
+        "--exaggerate",
+        type=exaggeration,
+        metavar="auto|K",
+        help="Rerun: draw heights and the motion across the line K times (K >= 1; the data and plots stay "
+        "true); default auto: the largest displacement from rest drawn as 1/10 of the span",
+    )
+
+
+def exaggeration(text: str) -> float | str:
+    """`--exaggerate`: "auto" or a finite factor >= 1."""
+    if text == "auto":
+        return text
+    try:
+        k = float(text)
+    except ValueError:
+        k = float("nan")
+    if not (k >= 1.0 and k < float("inf")):
+        raise argparse.ArgumentTypeError(f"--exaggerate must be auto or a number >= 1, got {text!r}")
+    return k
 
 
 def add_viewer_arguments(parser: argparse.ArgumentParser) -> None:
@@ -260,6 +280,8 @@ def open_session(args: argparse.Namespace, info: RunInfo, record: bool = True) -
         speed = 1.0 if viewer else None
     if args.port is not None and viewer is None:
         raise InputError("--port needs --viewer rerun or --viewer viser")
+    if getattr(args, "exaggerate", None) is not None and viewer != "rerun" and rrd_path is None:
+        raise InputError("--exaggerate is for the Rerun drawing: give it with --viewer rerun or --rrd")
     pacer = Pacer(speed)
     if speed is not None or viewer == "viser":  # the Viser GUI may change the speed or pause later
         session.sinks.append(PacingSink(pacer))
@@ -324,7 +346,8 @@ def _open_rerun(session: LiveSession, args, rrd_path: Path | None, every: int, l
     except RuntimeError as exc:  # the file could not be created (Rerun says why)
         what = f"--rrd {rrd_path}" if rrd_path is not None else "--viewer rerun"
         raise InputError(f"{what}: {str(exc).splitlines()[0]}") from None
-    sink = RerunSink(rec, every=every, close_on_end=close_on_end)
+    exaggerate = getattr(args, "exaggerate", None) or "auto"
+    sink = RerunSink(rec, every=every, close_on_end=close_on_end, exaggerate=exaggerate)
     session.sinks.append(sink)
     if rrd_path is not None:
         session.sinks.append(_RrdNote(rrd_path, sink))

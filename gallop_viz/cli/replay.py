@@ -94,6 +94,7 @@ RRD_REFUSED = (
     ("--close-when-done", "close_when_done", False),
     ("--speed", "speed", None),
     ("--rerun-every", "rerun_every", 1),
+    ("--exaggerate", "exaggerate", None),
     ("--port", "port", None),
 )
 

@@ -21,7 +21,21 @@ solver step on `step`):
     world/span_01/ellipse ...  LineStrips3D, the last TRAIL_S seconds of the path of the span's
                                worst point (trails.Trails; with wind or out-of-plane motion)
     galloping/span_01 ...      Scalars [m], the span's largest peak-to-peak amplitude so far
+    world/exaggeration         Points3D labelled with the drawing's exaggeration (static)
     scenario                   TextDocument with the scenario's key numbers (static)
+
+Exaggeration (`exaggerate`, `gallop run --exaggerate auto|K`): the drawn line is scaled by K in
+height and across the line - Viser's "Vertical x" and "Out-of-plane x" at K, `drawing.exaggerate_scene`
+- by a static `Transform3D(scale=(1, K, K))` on world/ground, world/towers, world/cross_arms,
+world/strings and every world/span_k (cable and trail): the logged points stay true, only the
+drawing is scaled (the wind arrow is not). Tension, energy, swing and amplitude series are never
+scaled. `auto` (`drawing.auto_exaggeration`): at the first frame, from the initial displacement
+from rest (and with wind the REA design envelope, `drawing.expected_amplitude_m`); at the end of
+the run again from the run's largest displacement from rest, which the static transform, label
+and blueprint then replace (a saved .rrd opens with the whole run's factor). The blueprint's camera
+(`drawing.span_camera`) frames one span looking across the line: at the first frame the span of
+the largest initial displacement from rest (the middle span of a line at rest), at the end the
+span with the run's largest displacement from rest.
 
 Everything goes through Rerun's public API: style (colours, radii, names) once with `static=True`,
 the data of a batch of frames (`solver.run.batch.FrameBatch`) with one `send_columns` per entity,
@@ -78,10 +92,10 @@ def span_path(k: int) -> str:
     return f"world/span_{k:02d}/cable"
 
 
-def make_blueprint(info: RunInfo, camera: tuple | None = None) -> rrb.Blueprint:
+def make_blueprint(info: RunInfo, camera: tuple | None = None, drawn: str = "") -> rrb.Blueprint:
     """3-D view of the line beside the tension plot; energy, string swing and the scenario's
     numbers below; the time panel pinned to `sim_time`. `camera`: (eye, target) [m], default a
-    view of the whole line."""
+    view of the whole line; `drawn`: the drawing's exaggeration, named in the view's title."""
     eye, target = camera if camera is not None else drawing.home_camera(info.geometry)
     below = [rrb.TimeSeriesView(origin="/energy", name="energy [J]")]
     if info.n_spans > 1:
@@ -93,7 +107,7 @@ def make_blueprint(info: RunInfo, camera: tuple | None = None) -> rrb.Blueprint:
         rrb.Horizontal(
             rrb.Spatial3DView(
                 origin="/world",
-                name="line (m, z up)",
+                name="line (m, z up)" + (f" - {drawn}" if drawn else ""),
                 eye_controls=rrb.EyeControls3D(position=eye, look_target=target, eye_up=(0.0, 0.0, 1.0)),
                 line_grid=rrb.LineGrid3D(visible=False),
             ),
@@ -110,6 +124,59 @@ def make_blueprint(info: RunInfo, camera: tuple | None = None) -> rrb.Blueprint:
     )
 
 
+@dataclasses.dataclass(frozen=True)
+class View:
+    """The 3-D view's drawing: `factor` (heights and across the line), the `span` framed (from 0),
+    the `camera` (eye, target) [m, drawn frame], and what they were chosen from."""
+
+    factor: float
+    span: int
+    camera: tuple[np.ndarray, np.ndarray]
+    amplitude_m: float
+    source: str
+    auto: bool
+
+    @property
+    def scale(self) -> tuple[float, float, float]:
+        return drawing.scene_scale(self.factor, self.factor)
+
+    @property
+    def label(self) -> str:
+        if self.factor == 1.0:
+            return "drawn true size"
+        return f"drawn x{self.factor:g} in height and across the line (not true amplitudes)"
+
+    @property
+    def camera_note(self) -> str:
+        return f"span {self.span + 1} ({self.source})"
+
+    def note(self) -> str:
+        """The line the run prints about the Rerun drawing."""
+        how = f"auto: {self.amplitude_m:.3g} m from rest" if self.auto else "--exaggerate"
+        return f"{self.label} ({how}); camera on {self.camera_note}; tension and plots true"
+
+
+def choose_view(info: RunInfo, displacement_m: np.ndarray, exaggerate: float | str, start: bool) -> View:
+    """The drawing for each span's largest displacement from rest so far `displacement_m` (N,) [m]:
+    at the `start` the initial one (with wind at least the REA envelope), at the end the run's. The span
+    framed has the largest (the middle one of a line at rest); `auto` as `drawing.auto_exaggeration`."""
+    sags, g = drawing.span_sags_m(info), info.geometry
+    d = np.asarray(displacement_m, dtype=float)
+    moving = d.max() > drawing.AT_REST_FRACTION * sags.min()
+    k = int(np.argmax(d)) if moving else (info.n_spans - 1) // 2
+    if start:
+        amplitude, source = drawing.expected_amplitude_m(info, float(d[k]))
+        source = ("largest initial displacement from rest" if moving else "at rest: the middle span") + (
+            ", wind: the REA envelope" if "REA" in source else "")  # fmt: skip
+    else:
+        amplitude, source = float(d[k]), "the run's largest displacement from rest"
+    span = float(g.span_lengths_m[k]) if g.span_lengths_m is not None else info.span_m
+    auto = exaggerate == "auto"
+    factor = drawing.auto_exaggeration(span, float(sags[k]), amplitude) if auto else float(exaggerate)
+    camera = drawing.span_camera(g, k, float(sags[k]), amplitude, drawing.scene_scale(factor, factor))
+    return View(factor, k, camera, amplitude, source, auto)
+
+
 class RerunSink(Sink):
     """Logs a run into a `rr.RecordingStream` whose sinks (file, gRPC, memory) the caller has set.
     `close_on_end`: disconnect the stream at the end; otherwise the file sinks are finalised (as at
@@ -122,9 +189,15 @@ class RerunSink(Sink):
         batch: int = 1024,
         max_latency_s: float = 0.1,
         close_on_end: bool = True,
+        exaggerate: float | str = "auto",
     ) -> None:
         if every < 1:
             raise ValueError("every must be >= 1")
+        if exaggerate != "auto" and not float(exaggerate) >= 1.0:
+            raise ValueError("exaggerate must be 'auto' or a number >= 1")
+        self.exaggerate = exaggerate
+        self.view: View | None = None  # the drawing's factor and camera, chosen at the first frame
+        self._said = False
         self.rec = rec
         self.every = every
         self.batch = batch
@@ -144,7 +217,6 @@ class RerunSink(Sink):
         rec, g, style = self.rec, info.geometry, _styles()
         if not self.close_on_end:
             self._scope.enter_context(rec)  # its exit finalises the file sinks and leaves live ones serving
-        rec.send_blueprint(make_blueprint(info), make_active=True, make_default=True)
         rec.log("world", style["world"], static=True)
         verts, tris = drawing.ground_rect(g)
         ground = rr.Mesh3D(vertex_positions=verts, triangle_indices=tris, albedo_factor=_rgb(drawing.GROUND_RGB))
@@ -174,9 +246,57 @@ class RerunSink(Sink):
             )
             rec.log("world/wind", wind, static=True)
             self._start_trails()
-        text = "\n".join(f"- **{k}**: {v}" for k, v in drawing.scenario_lines(info))
+        self._peak_m = np.zeros(info.n_spans)  # each span's largest displacement from rest so far [m]
+
+    # -- the drawing's exaggeration and camera ------------------------------------------------------
+    def _track(self, xyz: np.ndarray, first: bool) -> None:
+        """Each span's largest displacement from rest over the frames' cables (B, N, P, 3) so far."""
+        d = drawing.displacement_from_rest_m(self.info, xyz)
+        if first:  # the run's first frame: the view starts from its displacement from rest
+            self._initial_m = d[0].copy()
+        np.maximum(self._peak_m, d.max(axis=0), out=self._peak_m)
+
+    def _start_view(self) -> None:
+        """At the first logged frame: the drawing chosen from the initial displacement."""
+        if self.view is None:
+            self._show(choose_view(self.info, self._initial_m, self.exaggerate, start=True))
+
+    def _end_view(self) -> None:
+        """At the end: the drawing chosen from the run's largest displacement, logged again if it differs
+        (without frames: the blueprint of the whole line)."""
+        if self.view is None:
+            self.rec.send_blueprint(make_blueprint(self.info), make_active=True, make_default=True)
+            return
+        final = choose_view(self.info, self._peak_m, self.exaggerate, start=False)
+        if (final.factor, final.span) != (self.view.factor, self.view.span):
+            self._show(final)
+        else:
+            self.view = final  # the same drawing; its note names the run's whole motion
+
+    def _show(self, view: View) -> None:
+        """Log the drawing's scale, its label, the scenario's text and the blueprint of `view`
+        (static: a later call replaces them)."""
+        self.view, rec, info = view, self.rec, self.info
+        scale = rr.Transform3D(scale=view.scale)
+        paths = ["world/ground", "world/towers", "world/cross_arms"] + [f"world/span_{k:02d}" for k in
+                 range(1, info.n_spans + 1)] + (["world/strings"] if info.n_spans > 1 else [])  # fmt: skip
+        for path in paths:
+            rec.log(path, scale, static=True)
+        eye, target = view.camera
+        label = rr.Points3D([target + [0.0, 0.0, 0.3 * abs(eye[1] - target[1])]], labels=[view.label],
+                            colors=[[235, 235, 235, 255]], radii=-1.0, show_labels=True)  # fmt: skip
+        rec.log("world/exaggeration", label, static=True)
+        rows = [*drawing.scenario_lines(info), ("drawing", view.label), ("camera", view.camera_note)]
+        text = "\n".join(f"- **{k}**: {v}" for k, v in rows)
         text = f"### {info.scenario_name}\n\n{info.description}\n\n{text}\n"
         rec.log("scenario", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True)
+        rec.send_blueprint(make_blueprint(info, view.camera, view.label), make_active=True, make_default=True)
+
+    def wait(self) -> None:
+        """Say once how the Rerun view is drawn (after the run: the factor and span it ended with)."""
+        if self.view is not None and not self._said:
+            self._said = True
+            print(f"rerun        {self.view.note()}", flush=True)
 
     def _start_trails(self) -> None:
         self._trails_on = True
@@ -241,6 +361,7 @@ class RerunSink(Sink):
         self._seen = seen + n
         rows = np.flatnonzero(np.arange(seen, seen + n) % self.every == 0)
         xyz = batch.cable_xyz if owned else batch.cable_xyz.copy()  # the trails read it until their next update
+        self._track(xyz, first=seen == 0)
         trails = self.trails.update_many(None, xyz=xyz.astype(float, copy=False))
         self._tail = None
         if not len(rows) or rows[-1] != n - 1:  # logged at the end if it is the run's last frame
@@ -255,6 +376,7 @@ class RerunSink(Sink):
         rec, n = self.rec, len(b)
         if self.logged == 0:  # the static tension's first point, at the first logged frame
             self._log_static_tension(float(b.t_s[0]))
+            self._start_view()
         on = trails.moving[rows] | self._trails_on
         if on.any() and not self._trails_on:
             self._start_trails()
@@ -300,6 +422,7 @@ class RerunSink(Sink):
                 self._tail = None
             if self.logged:
                 self._log_static_tension(self._last_t)
+            self._end_view()
         finally:
             self._scope.close()  # the file sinks finalised (a live stream's caller disconnects it)
             if self.close_on_end:

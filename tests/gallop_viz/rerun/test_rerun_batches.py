@@ -28,6 +28,7 @@ class RowByRow(RerunSink):
 
     def write(self, frame):
         self.trails.update(frame)
+        self._track(frame.cable_xyz[None], first=self._seen == 0)
         keep = self._seen % self.every == 0
         self._seen += 1
         self._last = frame
@@ -43,12 +44,14 @@ class RowByRow(RerunSink):
             self._send(self._last)  # the last frame is always logged
         if self.logged:
             self._log_static_tension(self._last_t)
+        self._end_view()
         self.rec.disconnect()
 
     def _send(self, f):
         rec, info = self.rec, self.info
         if self.logged == 0:
             self._log_static_tension(f.t_s)
+            self._start_view()
         if self.trails.moving and not self._trails_on:
             self._start_trails()
         idx = [rr.TimeColumn("sim_time", duration=np.array([f.t_s])), rr.TimeColumn("step", sequence=[f.step])]
