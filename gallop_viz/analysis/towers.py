@@ -67,7 +67,10 @@ class TowerLoadSink(FoldingSink):
 
 
 def _load(x: float) -> str:
-    return "?" if np.isnan(x) else f"{x:.1f}"
+    if np.isnan(x):
+        return "?"
+    text = f"{x:.1f}"
+    return "0.0" if text == "-0.0" else text  # a suspension tower's longitudinal load at rest: rounding noise
 
 
 def tower_lines(info: RunInfo, peaks: TowerPeaks, table_path: str | Path | None = None) -> list[str]:

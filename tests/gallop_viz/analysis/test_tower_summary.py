@@ -48,6 +48,14 @@ def test_thesis_steady_table_shows_the_static_loads(capsys):
     assert "longitudinal -13978.4 -> -13978.4" in t3
 
 
+def test_a_released_line_shows_when_each_peak_came(capsys):
+    """thesis-8m: the release loads the towers beyond their static loads; the inner tower's longitudinal load
+    stays 0 to the display's resolution (the strings hang plumb: a symmetric release), so it has no time."""
+    assert main(["run", "thesis-8m", "--no-progress"]) == 0
+    t2 = _tower_lines(capsys.readouterr().out.splitlines())[2]
+    assert re.match(r"tower 2      vertical 3140.6 -> 4\d{3}\.\d \(t = \d\.\d\d s\), longitudinal 0.0 -> 0.0, ", t2), t2
+
+
 def test_peaks_and_times_are_the_frames_own():
     """gallop-thesis-10ms (galloping in wind) in batches: the folded peaks equal a frame-by-frame search, the
     static loads are the RunInfo's under the mean wind, and the table prints both."""
