@@ -94,6 +94,11 @@ class LineSimulation:
             span_sags_m=tuple(x for i in infos for x in i.span_sags_m),
             geometry=self.geometry,
             sections=sections,
+            **{
+                key: tuple(map(tuple, self._towers([np.array(getattr(i, key)) for i in infos]).tolist()))
+                for key in ("static_tower_load_N", "static_tower_load_wind_N")
+                if all(getattr(i, key) for i in infos)
+            },
         )
 
     # -- frames ---------------------------------------------------------------------------------

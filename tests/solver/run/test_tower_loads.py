@@ -85,3 +85,7 @@ def test_sections_share_their_strain_towers():
     T1, T2 = f.section_tension_N[:2]
     assert f.tower_load_N[k, 1] == pytest.approx(T2 - T1, rel=1e-9, abs=1e-6)
     assert f.tower_load_N[0, 1] == pytest.approx(T1, rel=1e-12)
+    static = np.array(sim.info().static_tower_load_N)  # the line's towers, the strain towers joined
+    assert static.shape == (n + 1, 3)
+    s1, s2 = (sim.sims[j].info().static_tower_load_N for j in (0, 1))
+    assert static[k, 0] == pytest.approx(s1[-1][0] + s2[0][0], rel=1e-12)
