@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from gallop_viz.rerun.sink import RerunSink, choose_view
+from gallop_viz.rerun.sink import RerunSink
+from gallop_viz.rerun.view import choose_view
 from gallop_viz.sinks import drawing
 from gallop_viz.sinks.base import run_to_sinks
 from solver import LineGeometry, load_scenario, simulate

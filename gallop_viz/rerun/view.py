@@ -1,0 +1,97 @@
+"""What the Rerun view shows: the blueprint (`make_blueprint`) and the drawing's exaggeration and camera
+(`View`, `choose_view`; the rule is in `gallop_viz.rerun.sink`'s docstring and `gallop_viz.sinks.drawing`)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import rerun.blueprint as rrb
+
+from gallop_viz.sinks import drawing
+from solver import RunInfo
+
+
+def make_blueprint(info: RunInfo, camera: tuple | None = None, drawn: str = "") -> rrb.Blueprint:
+    """3-D view of the line beside the tension plot; energy, string swing and the scenario's
+    numbers below; the time panel pinned to `sim_time`. `camera`: (eye, target) [m], default a
+    view of the whole line; `drawn`: the drawing's exaggeration, named in the view's title."""
+    eye, target = camera if camera is not None else drawing.home_camera(info.geometry)
+    below = [rrb.TimeSeriesView(origin="/energy", name="energy [J]")]
+    if info.n_spans > 1:
+        below.append(rrb.TimeSeriesView(origin="/strings", name="string swing [deg]"))
+    if drawing.wind_arrow(info) is not None:
+        below.insert(0, rrb.TimeSeriesView(origin="/galloping", name="galloping amplitude [m p-p]"))
+    below.append(rrb.TextDocumentView(origin="/scenario", name="scenario"))
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(
+                origin="/world",
+                name="line (m, z up)" + (f" - {drawn}" if drawn else ""),
+                eye_controls=rrb.EyeControls3D(position=eye, look_target=target, eye_up=(0.0, 0.0, 1.0)),
+                line_grid=rrb.LineGrid3D(visible=False),
+            ),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="/tension", name="horizontal tension [N]"),
+                rrb.Tabs(*below),
+                row_shares=[3, 2],
+            ),
+            column_shares=[3, 2],
+        ),
+        rrb.TimePanel(timeline="sim_time", state="expanded"),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class View:
+    """The 3-D view's drawing: `factor` (heights and across the line), the `span` framed (from 0),
+    the `camera` (eye, target) [m, drawn frame], and what they were chosen from."""
+
+    factor: float
+    span: int
+    camera: tuple[np.ndarray, np.ndarray]
+    amplitude_m: float
+    source: str
+    auto: bool
+
+    @property
+    def scale(self) -> tuple[float, float, float]:
+        return drawing.scene_scale(self.factor, self.factor)
+
+    @property
+    def label(self) -> str:
+        if self.factor == 1.0:
+            return "drawn true size"
+        return f"drawn x{self.factor:g} in height and across the line (not true amplitudes)"
+
+    @property
+    def camera_note(self) -> str:
+        return f"span {self.span + 1} ({self.source})"
+
+    def note(self) -> str:
+        """The line the run prints about the Rerun drawing."""
+        how = f"auto: {self.amplitude_m:.3g} m from rest" if self.auto else "--exaggerate"
+        return f"{self.label} ({how}); camera on {self.camera_note}; tension and plots true"
+
+
+def choose_view(info: RunInfo, displacement_m: np.ndarray, exaggerate: float | str, start: bool) -> View:
+    """The drawing for each span's largest displacement from rest so far `displacement_m` (N,) [m]:
+    at the `start` the initial one (with wind at least the REA envelope), at the end the run's. The span
+    framed has the largest (the middle one of a line at rest); `auto` as `drawing.auto_exaggeration`."""
+    sags, g = drawing.span_sags_m(info), info.geometry
+    d = np.asarray(displacement_m, dtype=float)
+    moving = d.max() > drawing.AT_REST_FRACTION * sags.min()
+    k = int(np.argmax(d)) if moving else (info.n_spans - 1) // 2
+    if start:
+        amplitude, source = drawing.expected_amplitude_m(info, float(d[k]))
+        source = ("largest initial displacement from rest" if moving else "at rest: the middle span") + (
+            ", wind: the REA envelope" if "REA" in source else "")  # fmt: skip
+    else:
+        amplitude, source = float(d[k]), "the run's largest displacement from rest"
+    span = float(g.span_lengths_m[k]) if g.span_lengths_m is not None else info.span_m
+    auto = exaggerate == "auto"
+    factor = drawing.auto_exaggeration(span, float(sags[k]), amplitude) if auto else float(exaggerate)
+    camera = drawing.span_camera(g, k, float(sags[k]), amplitude, drawing.scene_scale(factor, factor))
+    return View(factor, k, camera, amplitude, source, auto)
