@@ -57,6 +57,8 @@ class SummarySink(FoldingSink):
         self.galloping.begin(info)
         self.towers = TowerPeaks()
         self.rise_J, self.rise_t_s = 0.0, 0.0  # largest rise of E - W_in + D_loss above its start, and when
+        #: the lowest point's height above the ground [m] (`ground_clearance`), when, which span, where along it
+        self.ground = (math.inf, 0.0, 0, 0.0)
 
     def _take(self, batch: FrameBatch) -> None:
         z = batch.cable_xyz[..., 2]  # (B, N, P)
@@ -69,6 +71,13 @@ class SummarySink(FoldingSink):
         self.rise = max(self.rise, float((z - chord).max()))
         if batch.string_swing_deg.size:
             self.swing = max(self.swing, float(np.abs(batch.string_swing_deg).max()))
+        low = z.reshape(len(batch), -1).argmin(axis=1)
+        f = int(np.argmin(z.reshape(len(batch), -1)[np.arange(len(batch)), low]))
+        k, j = divmod(int(low[f]), z.shape[-1])
+        clear = float(z[f, k, j]) - self.info.geometry.ground_z
+        if clear < self.ground[0]:
+            x = float(batch.cable_xyz[f, k, j, 0] - self.info.geometry.tower_top[k, 0])
+            self.ground = (clear, float(batch.t_s[f]), k, x)
         balance = batch.energy_J - batch.work_in_J + batch.damping_loss_J
         f0 = self.first
         i = int(np.argmax(balance))
@@ -154,6 +163,7 @@ class SummarySink(FoldingSink):
         e0 = abs(self.first.energy_J)
         rel_txt = f"E0 = {self.first.energy_J:.6g} J" if math.isnan(rel) else f"{rel:+.3e} of |E0| = {e0:.6g} J"
         out.append(f"energy       drift {d:+.4g} J ({rel_txt}{motion_txt}){balance}")
+        out += self._ground_lines()
         out += self._rise_lines()
         out += self._step_lines()
         after_tension = 2 + len(self._tension_lines())  # the galloping lines follow every tension line
@@ -177,6 +187,18 @@ class SummarySink(FoldingSink):
             out.append(f"outside model {w}")
         out.append(self._wall_line())
         return out
+
+    def _ground_lines(self) -> list[str]:
+        """The cable's lowest point above the ground over the run, against the line at rest."""
+        clear, t, k, x = self.ground
+        if not math.isfinite(clear):
+            return []
+        g = self.info.geometry
+        rest = float(self.z_static.min()) - g.ground_z  # the deepest static sag above the ground
+        return [
+            f"ground       lowest point {clear:.3f} m above the ground at t = {t:.3f} s, span {k + 1} at {x:.1f} m "
+            f"(at rest {rest:.3f} m; attachments {-g.ground_z:g} m up)"
+        ]
 
     def motion_energy_J(self) -> float:
         """E0 - E_static: the energy the release put into the motion (0 for a run that starts at rest)."""

@@ -85,11 +85,13 @@ CSV_COLUMNS = (
     "work_in_J",
     "damping_loss_J",
     "energy_balance_J",
+    # added with the ground clearance ([line] attachment_height_m, default 30 m):
+    "ground_clearance_min_m",
 )
 
 
 #: A CSV row's formats, in CSV_COLUMNS order (filled by `batch_lines`).
-_ROW = "%.9g,%.9g,%d,%.9g,%.12g,%.12g,%.12g,%d,%.6g,%.6g,%.6g,%.6g,%.3g,%.6g,%.6g,%.12g,%.12g,%.6g"
+_ROW = "%.9g,%.9g,%d,%.9g,%.12g,%.12g,%.12g,%d,%.6g,%.6g,%.6g,%.6g,%.3g,%.6g,%.6g,%.12g,%.12g,%.6g,%.6g"
 
 
 #: Columns of a frame's `scalars` (solver.run.frames.SCALARS) in CSV_COLUMNS order: the first eight, then
@@ -172,12 +174,15 @@ def _row_fields(batch: FrameBatch) -> list[np.ndarray | None]:
     return [getattr(batch, f.name) for f in dataclasses.fields(FrameBatch)]
 
 
-def batch_lines(batch: FrameBatch, first: Frame | None = None, towers: np.ndarray | None = None) -> list[str]:
+def batch_lines(
+    batch: FrameBatch, first: Frame | None = None, towers: np.ndarray | None = None, ground_z: float = math.nan
+) -> list[str]:
     """The CSV rows (CSV_COLUMNS, then each section's tension, then the loads of `towers` (`csv_towers`), three a
     tower) of the frames of a batch: the numbers of all its frames taken at once from its arrays, one
     formatting per row. energy_balance_J = E - E0 - W_in + D_loss (the work of the wind and the damping loss
     since the run's `first` frame, default the batch's first: the balance's residual, i.e. the scheme's error).
-    A batch without tower loads (None) writes nan in their columns."""
+    A batch without tower loads (None) writes nan in their columns; ground_clearance_min_m is the lowest point's
+    height above the ground at `ground_z` (nan when not given)."""
     b = len(batch)
     if not b:
         return []
@@ -203,6 +208,7 @@ def batch_lines(batch: FrameBatch, first: Frame | None = None, towers: np.ndarra
         work,
         loss,
         balance,
+        z.min(axis=1) - ground_z,
     ]
     parts = [np.stack(cols, axis=1)]
     if batch.section_tension_N is not None:
@@ -269,6 +275,7 @@ class CsvSink(Sink):
         self._first: Frame | None = None
         self._lines: list[str] = []
         self._towers = np.zeros(0, dtype=np.int64)
+        self._ground_z = math.nan
         self.rows_written = 0
 
     def begin(self, info: RunInfo) -> None:
@@ -277,6 +284,7 @@ class CsvSink(Sink):
         self.rows_written = 0
         sections = len(getattr(info, "sections", ()))
         self._towers = csv_towers(info)
+        self._ground_z = float(info.geometry.ground_z) if info.geometry is not None else math.nan
         extra = [f"section_{k + 1}_tension_N" for k in range(sections)] + tower_columns(self._towers)
         try:
             self._fh = open(self.path, "w", newline="")
@@ -305,7 +313,7 @@ class CsvSink(Sink):
             return
         if self._first is None:
             self._first = batch.frame(0)
-        self._lines += batch_lines(batch, self._first, self._towers)
+        self._lines += batch_lines(batch, self._first, self._towers, self._ground_z)
         if len(self._lines) >= self.flush_every:
             self._write_rows()
 

@@ -62,9 +62,14 @@ class LineGeometry:
         return LineGeometry.from_spans(np.full(n_spans, float(span_m)), string_length_m)
 
     @staticmethod
-    def from_spans(spans_m: np.ndarray, string_length_m: float, strain: np.ndarray | None = None) -> LineGeometry:
+    def from_spans(
+        spans_m: np.ndarray,
+        string_length_m: float,
+        strain: np.ndarray | None = None,
+        ground_depth_m: float = GROUND_DEPTH_M,
+    ) -> LineGeometry:
         """Towers at the cumulative span lengths; `strain` (N + 1,) marks dead-end towers (default: the
-        two ends only, a single tension section)."""
+        two ends only, a single tension section); the ground `ground_depth_m` below the attachment level."""
         spans = np.asarray(spans_m, dtype=float)
         n_spans = spans.size
         x = np.concatenate([[0.0], np.cumsum(spans)])
@@ -74,10 +79,10 @@ class LineGeometry:
             strain = (np.arange(n_spans + 1) == 0) | (np.arange(n_spans + 1) == n_spans)
         strain = np.asarray(strain, dtype=bool)
         top_z = np.where(strain, 0.0, string_length_m)
-        base = np.stack([x, np.zeros_like(x), np.full_like(x, -GROUND_DEPTH_M)], axis=1)
+        base = np.stack([x, np.zeros_like(x), np.full_like(x, -ground_depth_m)], axis=1)
         top = np.stack([x, np.zeros_like(x), top_z], axis=1)
         arms = np.stack([top + [0.0, -CROSS_ARM_HALF_M, 0.0], top + [0.0, CROSS_ARM_HALF_M, 0.0]], axis=1)
-        return LineGeometry(n_spans, float(spans[0]), string_length_m, base, top, arms, -GROUND_DEPTH_M, spans, strain)
+        return LineGeometry(n_spans, float(spans[0]), string_length_m, base, top, arms, -ground_depth_m, spans, strain)
 
 
 @dataclass(frozen=True)

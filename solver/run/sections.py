@@ -54,7 +54,9 @@ class LineSimulation:
         strain = np.zeros(spans.size + 1, dtype=bool)
         self.first_span = np.cumsum([0] + [s.scenario.line.n_spans for s in self.sims])
         strain[self.first_span] = True
-        self.geometry = LineGeometry.from_spans(spans, scenario.line.string_length, strain)
+        self.geometry = LineGeometry.from_spans(
+            spans, scenario.line.string_length, strain, scenario.attachment_height_m
+        )
         self.x0 = self.geometry.tower_top[self.first_span[:-1], 0]
         self.stats = RunStats()
 

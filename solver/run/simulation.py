@@ -77,7 +77,9 @@ class Simulation:
         self.scenario = scenario
         p = scenario.line
         self.statics = st = solve_statics(p)
-        self.geometry = LineGeometry.from_spans(p.span_lengths_m, p.string_length)
+        self.geometry = LineGeometry.from_spans(
+            p.span_lengths_m, p.string_length, ground_depth_m=scenario.attachment_height_m
+        )
         num = scenario.numerics
         cls = schemes.get(num.scheme)
         self.forcing: Forcing | None = None

@@ -17,6 +17,7 @@ from typing import Any
 from solver.errors import InputError
 from solver.model.statics import MAX_SAG_RATIO, LineParams, sag_for_tension
 from solver.scenario.schema import (
+    ATTACHMENT_HEIGHT_M,
     DAMPING_KEYS,
     LINE_KEYS,
     PERTURB_KEYS,
@@ -126,7 +127,7 @@ def parse_scenario(data: dict, name: str, source: str = "") -> Scenario:
     where = source or name
     _unknown(data, ("name", "description", "line", "initial", "numerics", "run", "wind", "damping"), "top level")
     line_t = _table(data, "line", where)
-    _unknown(line_t, (*LINE_KEYS, *SECTION_KEYS, *SPAN_KEYS, "section"), "line")
+    _unknown(line_t, (*LINE_KEYS, *SECTION_KEYS, *SPAN_KEYS, "section", "attachment_height_m"), "line")
     kwargs: dict[str, Any] = {}
     for key, attr in LINE_KEYS.items():
         if key in line_t:
@@ -184,9 +185,28 @@ def parse_scenario(data: dict, name: str, source: str = "") -> Scenario:
     )
     _validate_output(output)
     _check_in_range(sections, shapes, section)
+    height = _attachment_height(line_t, sections)
     desc = data.get("description", "")
     sc = Scenario(str(data.get("name", name)), str(desc), line, shapes, numerics, output, source)
-    return replace(sc, section=section, wind=wind, damping=damping, more_sections=sections[1:])
+    return replace(
+        sc, section=section, wind=wind, damping=damping, more_sections=sections[1:], attachment_height_m=height
+    )
+
+
+def _attachment_height(line_t: dict, sections: tuple[LineParams, ...]) -> float:
+    """[line] attachment_height_m: a finite height above the ground [m] that the cable at rest stays above."""
+    h = _number(line_t, "attachment_height_m", "line")
+    if h is None:
+        return ATTACHMENT_HEIGHT_M
+    if not h > 0.0:
+        raise InputError(f"line.attachment_height_m must be a height > 0 in m, got {h:g}")
+    sag = max(p.sag * (float(x) / p.span) ** 2 for p in sections for x in p.span_lengths_m)
+    if sag >= h:
+        raise InputError(
+            f"line.attachment_height_m = {h:g} m: the cable at rest would reach the ground (its deepest sag is "
+            f"{sag:.4g} m)"
+        )
+    return float(h)
 
 
 def _check_in_range(sections: tuple[LineParams, ...], shapes: tuple[InitialShape, ...], section: Section) -> None:

@@ -29,6 +29,9 @@ SPAN_KEYS = ("spans_m", "tension_N")
 SECTION_KEYS = ("conductor", "diameter_m", "ice_thickness_m", "ice_density_kg_m3", "rated_strength_N")
 WIND_KEYS = ("speed_m_s", "air_density_kg_m3", "aero", "alpha0_deg")
 DAMPING_KEYS = ("ratio", "frequency_hz", "coefficient_N_s_per_m2")
+#: Height of the conductor's attachment points above the ground [m] ([line] attachment_height_m): where the
+#: ground is, for the ground clearance (and the drawing).
+ATTACHMENT_HEIGHT_M = 30.0
 
 
 @dataclass(frozen=True)
@@ -149,6 +152,8 @@ class Scenario:
     damping: Damping | None = None
     #: Tension sections after the first (`line`), each between two strain towers (docs/sections.md).
     more_sections: tuple[LineParams, ...] = ()
+    #: Height of the attachment points above the ground [m] (`ATTACHMENT_HEIGHT_M` unless given).
+    attachment_height_m: float = ATTACHMENT_HEIGHT_M
 
     @property
     def sections(self) -> tuple[LineParams, ...]:

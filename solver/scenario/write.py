@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from solver.model.statics import LineParams
-from solver.scenario.schema import LINE_KEYS, PERTURB_KEYS, InitialShape, Scenario
+from solver.scenario.schema import ATTACHMENT_HEIGHT_M, LINE_KEYS, PERTURB_KEYS, InitialShape, Scenario
 
 
 def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
@@ -24,6 +24,8 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
     elif sc.line.spans_m:
         line = {k: v for k, v in line.items() if k not in own} | section_keys(sc.line)
 
+    if sc.attachment_height_m != ATTACHMENT_HEIGHT_M:
+        line["attachment_height_m"] = sc.attachment_height_m
     sec = sc.section
     if sec.conductor:
         line["conductor"] = sec.conductor

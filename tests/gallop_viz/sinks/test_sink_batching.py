@@ -39,10 +39,11 @@ def wind_run():
 
 
 # -- CSV ----------------------------------------------------------------------------------------
-def frame_row(f, first=None, towers: bool = False) -> list[str]:
+def frame_row(f, first=None, towers: bool = False, ground_z: float = math.nan) -> list[str]:
     """One CSV row, frame by frame in Python floats (the reference of `batch_lines`): energy_balance_J =
-    E - E0 - W_in + D_loss since the `first` frame (default f); with `towers` every tower's three loads after
-    (as a CsvSink writes them: `csv_towers`, every tower of a short line)."""
+    E - E0 - W_in + D_loss since the `first` frame (default f); ground_clearance_min_m the lowest point above
+    `ground_z`; with `towers` every tower's three loads after (as a CsvSink writes them: `csv_towers`, every
+    tower of a short line)."""
     first = f if first is None else first
     work = float(getattr(f, "work_in_J", 0.0))
     loss = float(getattr(f, "damping_loss_J", 0.0))
@@ -71,6 +72,7 @@ def frame_row(f, first=None, towers: bool = False) -> list[str]:
         f"{work:.12g}",
         f"{loss:.12g}",
         f"{balance:.6g}",
+        f"{float(z.min()) - ground_z:.6g}",
     ] + ([f"{x:.9g}" for x in np.asarray(f.tower_load_N).ravel().tolist()] if towers else [])
 
 
@@ -88,7 +90,7 @@ def test_csv_rows_in_batches_equal_row_by_row(which, request, tmp_path):
         pass
     lines = path.read_text().splitlines()
     assert len(lines) == len(frames) + 1
-    assert lines[-1] == ",".join(frame_row(frames[-1], frames[0], towers=True))
+    assert lines[-1] == ",".join(frame_row(frames[-1], frames[0], towers=True, ground_z=sim.geometry.ground_z))
 
 
 @pytest.mark.parametrize("size", [1, 5, 64, 10_000])
@@ -101,7 +103,8 @@ def test_csv_of_batches_is_the_csv_of_frames(wind_run, tmp_path, size):
     for _ in run_batches_to_sinks(sim.info(), batches, [CsvSink(path, flush_every=7)], sim.stats):
         pass
     lines = path.read_text().splitlines()
-    assert lines[1:] == [",".join(frame_row(f, frames[0], towers=True)) for f in frames]
+    ground = sim.geometry.ground_z
+    assert lines[1:] == [",".join(frame_row(f, frames[0], towers=True, ground_z=ground)) for f in frames]
 
 
 def test_csv_interrupted_run_keeps_the_rows_held_back(plane_run, tmp_path):
