@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from gallop_viz.analysis.galloping import FOLD_FRAMES, GallopingSink
+from gallop_viz.analysis.ground import GroundLow
 from gallop_viz.analysis.towers import TowerPeaks, tower_lines
 from gallop_viz.sinks.base import FoldingSink
 from solver import RunInfo, RunStats
@@ -57,8 +58,7 @@ class SummarySink(FoldingSink):
         self.galloping.begin(info)
         self.towers = TowerPeaks()
         self.rise_J, self.rise_t_s = 0.0, 0.0  # largest rise of E - W_in + D_loss above its start, and when
-        #: the lowest point's height above the ground [m] (`ground_clearance`), when, which span, where along it
-        self.ground = (math.inf, 0.0, 0, 0.0)
+        self.ground = GroundLow(info.geometry)  # the lowest point above the ground
 
     def _take(self, batch: FrameBatch) -> None:
         z = batch.cable_xyz[..., 2]  # (B, N, P)
@@ -71,13 +71,7 @@ class SummarySink(FoldingSink):
         self.rise = max(self.rise, float((z - chord).max()))
         if batch.string_swing_deg.size:
             self.swing = max(self.swing, float(np.abs(batch.string_swing_deg).max()))
-        low = z.reshape(len(batch), -1).argmin(axis=1)
-        f = int(np.argmin(z.reshape(len(batch), -1)[np.arange(len(batch)), low]))
-        k, j = divmod(int(low[f]), z.shape[-1])
-        clear = float(z[f, k, j]) - self.info.geometry.ground_z
-        if clear < self.ground[0]:
-            x = float(batch.cable_xyz[f, k, j, 0] - self.info.geometry.tower_top[k, 0])
-            self.ground = (clear, float(batch.t_s[f]), k, x)
+        self.ground.add(batch)
         balance = batch.energy_J - batch.work_in_J + batch.damping_loss_J
         f0 = self.first
         i = int(np.argmax(balance))
@@ -190,7 +184,8 @@ class SummarySink(FoldingSink):
 
     def _ground_lines(self) -> list[str]:
         """The cable's lowest point above the ground over the run, against the line at rest."""
-        clear, t, k, x = self.ground
+        g = self.ground
+        clear, t, k, x = g.clearance_m, g.t_s, g.span, g.x_m
         if not math.isfinite(clear):
             return []
         g = self.info.geometry

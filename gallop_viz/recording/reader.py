@@ -83,6 +83,13 @@ class Recording:
         return np.array([m[key] for m in self.scalars], dtype=float)
 
     @property
+    def ground_clearance_min_m(self) -> np.ndarray | None:
+        """(frames,) each frame's lowest cable point above the ground [m]; None for a recording made before it."""
+        if not self.scalars or mcap_scalars.GROUND not in self.scalars[0]:
+            return None
+        return np.array([m[mcap_scalars.GROUND] for m in self.scalars], dtype=float)
+
+    @property
     def tower_load_N(self) -> np.ndarray | None:
         """(frames, towers, 3) the loads on the towers [N] (`Frame.tower_load_N`); None for a recording made before
         tower loads existed."""

@@ -13,11 +13,13 @@ class the protobuf runtime builds from it, which encodes and decodes the message
       repeated double section_tension_N = 14; repeated double section_tension_star = 15;  // sections
       repeated double tower_vertical_N = 16; repeated double tower_longitudinal_N = 17;   // one a tower
       repeated double tower_transverse_N = 18;
+      double ground_clearance_min_m = 19;   // the cable's lowest point above the ground [m]
     }
 
 Fields 16-18 (the loads on the towers [N]: vertical down +, longitudinal +x, transverse +y downwind) came
 later in version 2: a reader before them ignores them (protobuf skips unknown fields; the file's schema
 names them), and files before them have a schema without them (their frames read tower_load_N None).
+Field 19 (the ground clearance) likewise: a file whose schema lacks it reads no `ground_clearance_min_m`.
 
 Version 1 files carry the same keys as JSON texts (schema `gallop.Scalars.v1`); `to_dict` gives a
 decoded message as the dict a version-1 message gave.
@@ -36,6 +38,8 @@ REPEATED = ("string_swing_deg", "support_pull_N")
 SECTIONS = ("section_tension_N", "section_tension_star")
 #: Frame.tower_load_N's three columns, one repeated field each (a value a tower).
 TOWERS = ("tower_vertical_N", "tower_longitudinal_N", "tower_transverse_N")
+#: The frame's lowest cable point above the ground [m] (`gallop_viz.analysis.ground`).
+GROUND = "ground_clearance_min_m"
 
 _FIELDS = (
     [("step", "TYPE_INT64", False)]
@@ -45,6 +49,7 @@ _FIELDS = (
     + [(name, "TYPE_DOUBLE", False) for name in DOUBLES_LATE]
     + [(name, "TYPE_DOUBLE", True) for name in SECTIONS]
     + [(name, "TYPE_DOUBLE", True) for name in TOWERS]
+    + [(GROUND, "TYPE_DOUBLE", False)]
 )  # field numbers 1, 2, ... in this order
 
 
@@ -95,4 +100,6 @@ def to_dict(msg: Any) -> dict[str, Any]:
     if TOWERS[0] in msg.DESCRIPTOR.fields_by_name and len(msg.tower_vertical_N):
         for name in TOWERS:
             out[name] = list(getattr(msg, name))
+    if GROUND in msg.DESCRIPTOR.fields_by_name:
+        out[GROUND] = getattr(msg, GROUND)
     return out

@@ -38,6 +38,7 @@ import foxglove
 import numpy as np
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
+from gallop_viz.analysis.ground import frame_clearance_m
 from gallop_viz.recording import format as fmt
 from gallop_viz.recording import scalars as mcap_scalars
 from gallop_viz.recording.scene import GeometryMessage, scene_schema, static_scene
@@ -306,6 +307,7 @@ class McapSink(Sink):
         if batch.tower_load_N is not None:  # one list a component (mcap_scalars.TOWERS)
             loads = batch.tower_load_N[:good]
             towers = [loads[..., j].tolist() for j in range(3)]
+        ground = frame_clearance_m(batch.slice(0, good), self.info.geometry.ground_z).tolist() if good else []
         cable, pivots, ends = batch.cable_xyz, batch.string_pivot_xyz, batch.string_end_xyz
         for i, row in enumerate(rows):
             kw = dict(zip(SCALARS, row, strict=True))
@@ -315,6 +317,7 @@ class McapSink(Sink):
                 kw["section_tension_N"], kw["section_tension_star"] = sec_n[i], sec_star[i]
             if towers is not None:
                 kw["tower_vertical_N"], kw["tower_longitudinal_N"], kw["tower_transverse_N"] = (c[i] for c in towers)
+            kw["ground_clearance_min_m"] = ground[i]
             self._put(kw, cable[i], pivots[i], ends[i])
         if self._last is not None:  # its arrays may be the solver's, filled again later: `end` writes them
             t_s, *arrays = self._last

@@ -21,6 +21,7 @@ METRICS = (
     "peak_tower_vertical_N",
     "peak_tower_longitudinal_N",
     "peak_tower_transverse_N",
+    "min_ground_clearance_m",
     "max_amplitude_m",
     "vertical_amplitude_m",
     "horizontal_amplitude_m",

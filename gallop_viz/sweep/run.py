@@ -49,6 +49,7 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
 
     peak/min_tension_N: extremes of the horizontal tension over every step (min clamped at 0 = slack);
     peak_clamp_tension_N: the largest conductor tension at the clamps H |dr/dx| (from frames);
+    min_ground_clearance_m: the cable's lowest point above the ground over the run [m];
     peak_tower_vertical_N, _longitudinal_N, _transverse_N: the largest magnitude of each component of the load
     on any tower over the frames (`gallop_viz.analysis.towers`; the longitudinal one is a dead end's tension);
     max/vertical/horizontal_amplitude_m: the largest peak-to-peak extent of any cable point over the run
@@ -79,6 +80,7 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
             pass
         row |= measures(sim, sink)
         row |= dict(zip(TOWER_METRICS, towers.peaks.largest(), strict=True))
+        row["min_ground_clearance_m"] = towers.ground.clearance_m
         row["status"] = "ok"
     except KeyboardInterrupt:
         raise

@@ -58,3 +58,24 @@ def test_bad_heights_are_refused(tmp_path, capsys, value, words):
     _, err = capsys.readouterr()
     assert code == 2
     assert_one_line_error(code, err, *words)
+
+
+def test_mcap_scalars_and_sweeps_carry_it(tmp_path, capsys):
+    """The recording's scalars hold each frame's clearance (field 19; the goldens, older, have none); a sweep
+    case reports the run's lowest."""
+    from pathlib import Path
+
+    from gallop_viz.recording.reader import open_recording
+    from gallop_viz.sweep.run import run_case
+
+    rec_path, csv_path = tmp_path / "a.mcap", tmp_path / "a.csv"
+    argv = ["run", "thesis-15m", "--t-end", "3", "--no-progress", "--mcap", str(rec_path), "--csv", str(csv_path)]
+    assert main(argv) == 0
+    capsys.readouterr()
+    rec = open_recording(rec_path)
+    assert rec.ground_clearance_min_m == pytest.approx(_csv(csv_path), rel=1e-5)  # the CSV has 6 digits
+    golden = Path(__file__).resolve().parents[3] / "recordings" / "golden" / "thesis-steady.mcap"
+    assert open_recording(golden).ground_clearance_min_m is None
+    d = scenario_to_dict(load_scenario("thesis-15m").with_overrides(t_end_s=3.0))
+    row = run_case(d, "case")
+    assert row["status"] == "ok" and row["min_ground_clearance_m"] == pytest.approx(min(_csv(csv_path)), rel=1e-5)

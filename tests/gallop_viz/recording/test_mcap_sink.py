@@ -37,8 +37,9 @@ def plane_run():
     return sim, list(sim.frames())  # 2-D, starts slack
 
 
-def scalars_message(f) -> dict:
-    """A frame's /gallop/scalars message as `mcap_scalars.to_dict` gives it back."""
+def scalars_message(f, ground_z: float = -30.0) -> dict:
+    """A frame's /gallop/scalars message as `mcap_scalars.to_dict` gives it back (the ground `ground_z` below the
+    attachments: the default attachment height, 30 m)."""
     out = {"step": int(f.step), "slack": bool(f.slack)}
     out |= {k: float(getattr(f, k)) for k in mcap_scalars.DOUBLES + mcap_scalars.DOUBLES_LATE}
     out |= {k: np.asarray(getattr(f, k), dtype=float).tolist() for k in mcap_scalars.REPEATED}
@@ -46,6 +47,7 @@ def scalars_message(f) -> dict:
         out |= {k: np.asarray(getattr(f, k), dtype=float).tolist() for k in mcap_scalars.SECTIONS}
     if f.tower_load_N is not None:  # one repeated field a component
         out |= {k: np.asarray(f.tower_load_N, dtype=float)[:, j].tolist() for j, k in enumerate(mcap_scalars.TOWERS)}
+    out[mcap_scalars.GROUND] = float(np.asarray(f.cable_xyz)[..., 2].min()) - ground_z
     return out
 
 
