@@ -196,9 +196,10 @@ def batch_lines(
     work, loss = wl[:, 1], wl[:, 2]
     balance = v[:, 5] - e0 - (work - w0)
     balance += loss - d0
+    z_min = z.min(axis=1)
     cols = [
         *v.T,
-        z.min(axis=1),
+        z_min,
         z.max(axis=1),
         np.abs(swing).max(axis=1) if swing.shape[1] else np.zeros(b),
         pull.min(axis=1) if pull.shape[1] else np.full(b, math.nan),
@@ -208,7 +209,7 @@ def batch_lines(
         work,
         loss,
         balance,
-        z.min(axis=1) - ground_z,
+        z_min - ground_z,
     ]
     parts = [np.stack(cols, axis=1)]
     if batch.section_tension_N is not None:

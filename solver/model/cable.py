@@ -192,24 +192,12 @@ def end_slopes(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     wave takes to cross the strips (2 delta / c). It is an integral of w, so it converges as the grid
     refines, in every scheme (the node values are the scheme's own: upwind's state, ADER's reconstruction
     at the nodes, modal's series); delta = 0.1 was chosen by measurement (docs/numerics.md, "Support pull").
-    The frames (`support_pull_star`, `solver.run.frame_nb`), the CSV and the flag all take this one quantity.
+    The frames (`tower_loads_N`, `solver.run.frame_nb`), the CSV and the flag all take this one quantity.
     Spans of fewer than 5 cells fall back to w at the end node (K = 0).
     """
     n1 = w.shape[-1]
     q = strip_weights(strip_nodes(n1 - 1))
     return w[..., : q.size] @ q, w[..., ::-1][..., : q.size] @ q
-
-
-def support_pull_star(w: np.ndarray, T: float) -> np.ndarray:
-    """Net downward pull of the two spans on each inner support, T+ (w~(1; k) - w~(0; k + 1)), from node values w
-    and the end slopes w~ of `end_slopes` (compiled: `physics_nb.pull` with `physics_nb.end_slope`).
-
-    Positive (8 mu in the static state) keeps the suspension string loaded; negative means the
-    string goes slack and the clamp is pushed up - outside the model (MODEL.md section 2a). Scaled: in
-    newtons it is T_ref eps times this (the physical slope is dz/dx = eps w), m g L per inner support at rest.
-    """
-    w0, w1 = end_slopes(w)
-    return max(T, 0.0) * (w1[:-1] - w0[1:])
 
 
 def tower_loads_N(
@@ -221,7 +209,7 @@ def tower_loads_N(
     strings' swing; pull_scale = T_ref eps (the physical slope is dz/dx = eps w, MODEL.md section 2a).
 
     Tower k takes the end slopes w~ (`end_slopes`) of span k - 1 at s = 1 and span k at s = 0 (a dead-end tower
-    only one): vertical T+ (w~(1; k - 1) - w~(0; k)) - the support pull (`support_pull_star`) at an inner tower,
+    only one): vertical T+ (w~(1; k - 1) - w~(0; k)) - the support pull (MODEL.md 2a) at an inner tower,
     half a span's weight at an end tower at rest; transverse the same with the across slopes, negated (a cable
     blown to +y pulls its towers to +y). Longitudinal: the horizontal tension T+ T_ref into the line at the
     dead ends (+ at tower 0, - at tower N), V tan(swing) at a suspension tower (the string is in equilibrium:

@@ -85,20 +85,21 @@ def frame_arrays(v, w, T, t_star, work0, loss, step, head, tail, units, cable, e
         ends[k, 1] = 0.0
         ends[k, 2] = lift
         swing[k] = math.degrees(math.asin(min(max(delta / a, -1.0), 1.0)))
-        pull[k] = support_pull(T, end_slope(w, k, True), end_slope(w, k + 1, False)) * pull_scale  # cable.end_slopes
     for k in range(N + 1):  # tower loads (`cable.tower_loads_N`, the same order of operations)
         left = end_slope(w, k - 1, True) if k > 0 else 0.0
         right = end_slope(w, k, False) if k < N else 0.0
-        towers[k, 0] = Tp * (left - right) * pull_scale
+        towers[k, 0] = support_pull(T, left, right) * pull_scale
         towers[k, 2] = 0.0
         if forced:
             left = end_slope(w, N + k - 1, True) if k > 0 else 0.0
             right = end_slope(w, N + k, False) if k < N else 0.0
-            towers[k, 2] = -(Tp * (left - right)) * pull_scale
+            towers[k, 2] = -support_pull(T, left, right) * pull_scale
         if k == 0 or k == N:
             towers[k, 1] = Tp * T_ref if k == 0 else -Tp * T_ref
         else:
             towers[k, 1] = towers[k, 0] * math.tan(math.radians(swing[k - 1]))
+    for k in range(N - 1):  # the support pull is an inner tower's vertical load
+        pull[k] = towers[k + 1, 0]
     for n in range(N):
         for j in range(n1):
             cable[n, j, 0] = tower_x[n] + L * lengths[n] * s[j] + xs * Xe[n, j]

@@ -324,9 +324,9 @@ class Simulation:
         pivots = g.tower_top[1:-1]
         ends = np.stack([pivots[:, 0] + delta, np.zeros(N - 1), lift], axis=1)
         swing = np.degrees(np.arcsin(np.clip(delta / a, -1.0, 1.0)))
-        pull = model.support_pull_star(w, T) * (st.T_ref * st.eps)  # N: dz/dx = eps w (MODEL.md 2a)
         across = w_across if self.forcing is not None else None
-        towers = model.tower_loads_N(w, across, T, swing, st.T_ref, st.T_ref * st.eps)
+        towers = model.tower_loads_N(w, across, T, swing, st.T_ref, st.T_ref * st.eps)  # N: dz/dx = eps w (MODEL.md 2a)
+        pull = towers[1:-1, 0].copy()  # the support pull is an inner tower's vertical load
         extra = {}
         if self.forcing is None:
             E = model.energy_star(v, Y, T, st.mu, t_star, self.dsr, self.Lambda)
