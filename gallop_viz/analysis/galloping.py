@@ -47,6 +47,7 @@ from gallop_viz.analysis.span_table import GROWTH_RATIO, TINY_M, SpanGalloping, 
 from gallop_viz.sinks.base import FoldingSink
 from solver import RunInfo, RunStats
 from solver.run.batch import FrameBatch
+from solver.run.frames import section_label
 
 N_DIRECTIONS = 36
 HISTORY_MAX = 2000
@@ -267,11 +268,8 @@ class GallopingSink(FoldingSink):
 
     def span_points(self) -> np.ndarray:
         """Distance of each output point from its span's first tower along the chord [m], (N, P)."""
-        n_spans, n_pts = self._extents().shape[1:]
-        lengths = getattr(self.info.geometry, "span_lengths_m", None)
-        if lengths is None:
-            lengths = np.full(n_spans, self.info.span_m)
-        return np.asarray(lengths, dtype=float)[:, None] * np.linspace(0.0, 1.0, n_pts)[None, :]
+        n_pts = self._extents().shape[2]
+        return self.info.geometry.row_lengths_m[:, None] * np.linspace(0.0, 1.0, n_pts)[None, :]
 
     def trajectories(self) -> tuple[np.ndarray, np.ndarray]:
         """(times (T,) [s], kept (y, z) of every point (T, N, P, 2) [m])."""
@@ -313,7 +311,8 @@ class GallopingSink(FoldingSink):
                 onset = float(t[int(np.argmax(far))]) if far.any() else None
             out.append(
                 SpanGalloping(
-                    span=k + 1,
+                    span=k % self.info.geometry.n_spans + 1,
+                    conductor=self.info.conductors[k // self.info.n_spans].name if self.info.conductors else "",
                     vertical_m=float(vert[k, iv]),
                     vertical_at_m=float(x[k, iv]),
                     horizontal_m=float(horiz[k, ih]),
@@ -390,7 +389,7 @@ class GallopingSink(FoldingSink):
                 return peak, ""  # which section the frames' peak is in is not known here
             k = int(np.argmax(his))
             peak = max(peak, his[k])
-            return peak, f" (section {k + 1}) = {peak / secs[k].static_tension_N:.3f} x its static"
+            return peak, f" ({section_label(secs[k], k)}) = {peak / secs[k].static_tension_N:.3f} x its static"
         if stats is not None and stats.tension_max_star * info.T_ref_N > peak:
             peak = stats.tension_max_star * info.T_ref_N
         return peak, f" = {peak / info.static_tension_N:.3f} x static"

@@ -18,8 +18,9 @@ def frame_clearance_m(batch: FrameBatch, ground_z: float) -> np.ndarray:
 
 
 class GroundLow:
-    """The run's lowest point above the ground: `clearance_m`, when (`t_s`), on which span (`span`, from 0) and
-    where along it (`x_m` from its first tower); inf until a frame is added."""
+    """The run's lowest point above the ground: `clearance_m`, when (`t_s`), on which row of the frames' cable
+    (`span`, from 0: the span on a line of one conductor; `LineGeometry.row_label` names it) and where along it
+    (`x_m` from its first tower); inf until a frame is added."""
 
     def __init__(self, geometry: LineGeometry) -> None:
         self.geometry = geometry
@@ -33,5 +34,5 @@ class GroundLow:
         k, j = divmod(int(low[f]), z.shape[-1])
         clearance = float(z[f, k, j]) - self.geometry.ground_z
         if clearance < self.clearance_m:
-            x = float(batch.cable_xyz[f, k, j, 0] - self.geometry.tower_top[k, 0])
+            x = float(batch.cable_xyz[f, k, j, 0] - self.geometry.tower_top[k % self.geometry.n_spans, 0])
             self.clearance_m, self.t_s, self.span, self.x_m = clearance, float(batch.t_s[f]), k, x

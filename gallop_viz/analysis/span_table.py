@@ -29,6 +29,8 @@ class SpanGalloping:
     loops: int
     loops_share: float
     onset_s: float | None
+    #: The conductor's name on a line of several ("" for one).
+    conductor: str = ""
 
     @property
     def trend(self) -> str:
@@ -43,7 +45,8 @@ class SpanGalloping:
 
 def span_text(r: SpanGalloping) -> str:
     """One span's galloping summary line (without its label)."""
-    txt = f"span {r.span}: {r.total_m:.3f} m peak-to-peak at {r.total_at_m:.1f} m"
+    name = f"{r.conductor} span {r.span}" if r.conductor else f"span {r.span}"
+    txt = f"{name}: {r.total_m:.3f} m peak-to-peak at {r.total_at_m:.1f} m"
     if r.horizontal_m > TINY_M:
         txt += (
             f" (vertical {r.vertical_m:.3f} m at {r.vertical_at_m:.1f} m, "

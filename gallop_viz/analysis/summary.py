@@ -9,13 +9,15 @@ from pathlib import Path
 
 import numpy as np
 
+from gallop_viz.analysis.clearance import ClearanceLow
 from gallop_viz.analysis.galloping import FOLD_FRAMES, GallopingSink
 from gallop_viz.analysis.ground import GroundLow
 from gallop_viz.analysis.towers import TowerPeaks, tower_lines
 from gallop_viz.sinks.base import FoldingSink
+from gallop_viz.sinks.drawing import rest_shape_m
 from solver import RunInfo, RunStats
-from solver.model.statics import static_Y
 from solver.run.batch import FrameBatch
+from solver.run.frames import section_label
 
 #: Relative difference of the reduced model's static tension from the elastic catenary's beyond which the
 #: summary says the line is outside the model's range (issue 19: 1 %).
@@ -39,10 +41,7 @@ class SummarySink(FoldingSink):
 
     def begin(self, info: RunInfo) -> None:
         self.info = info
-        n = info.cells_per_span
-        s = np.linspace(0.0, 1.0, n + 1)
-        sags = np.asarray(info.span_sags_m or (info.sag_m,) * info.n_spans, dtype=float)
-        self.z_static = sags[:, None] * static_Y(s)[None, :]  # static shape of every span [m] (Y0* eps L = D)
+        self.z_static = rest_shape_m(info, info.cells_per_span + 1)[1]  # static shape of every row [m]
         self.z_min = math.inf
         self.z_max = -math.inf
         self.up = 0.0  # largest displacement above the static shape [m]
@@ -59,6 +58,7 @@ class SummarySink(FoldingSink):
         self.towers = TowerPeaks()
         self.rise_J, self.rise_t_s = 0.0, 0.0  # largest rise of E - W_in + D_loss above its start, and when
         self.ground = GroundLow(info.geometry)  # the lowest point above the ground
+        self.clearance = ClearanceLow(info)  # each pair of conductors' closest approach
 
     def _take(self, batch: FrameBatch) -> None:
         z = batch.cable_xyz[..., 2]  # (B, N, P)
@@ -72,6 +72,7 @@ class SummarySink(FoldingSink):
         if batch.string_swing_deg.size:
             self.swing = max(self.swing, float(np.abs(batch.string_swing_deg).max()))
         self.ground.add(batch)
+        self.clearance.add(batch)
         balance = batch.energy_J - batch.work_in_J + batch.damping_loss_J
         f0 = self.first
         i = int(np.argmax(balance))
@@ -116,8 +117,10 @@ class SummarySink(FoldingSink):
             lo, hi = st.section_tension_min_N[k], st.section_tension_max_N[k]
             wind = f" (under the mean wind {sec.static_tension_wind_N:.1f} N)" if sec.static_tension_wind_N else ""
             spans = ", ".join(f"{x:g}" for x in sec.spans_m)
+            label = section_label(sec, k)
+            label = f"{label:<12s}" if len(label) < 13 else label + " "
             out.append(
-                f"section {k + 1:<4d} spans {sec.first_span + 1}-{sec.first_span + sec.n_spans} ({spans} m, ruling "
+                f"{label} spans {sec.first_span + 1}-{sec.first_span + sec.n_spans} ({spans} m, ruling "
                 f"{sec.ruling_span_m:.1f} m): static {sec.static_tension_N:.1f} N{wind}, min {max(lo, 0.0):.1f} N, "
                 f"peak {hi:.1f} N ({hi / sec.static_tension_N:.3f} x static)"
             )
@@ -158,6 +161,7 @@ class SummarySink(FoldingSink):
         rel_txt = f"E0 = {self.first.energy_J:.6g} J" if math.isnan(rel) else f"{rel:+.3e} of |E0| = {e0:.6g} J"
         out.append(f"energy       drift {d:+.4g} J ({rel_txt}{motion_txt}){balance}")
         out += self._ground_lines()
+        out += self.clearance.lines()
         out += self._rise_lines()
         out += self._step_lines()
         after_tension = 2 + len(self._tension_lines())  # the galloping lines follow every tension line
@@ -191,7 +195,7 @@ class SummarySink(FoldingSink):
         g = self.info.geometry
         rest = float(self.z_static.min()) - g.ground_z  # the deepest static sag above the ground
         return [
-            f"ground       lowest point {clear:.3f} m above the ground at t = {t:.3f} s, span {k + 1} at {x:.1f} m "
+            f"ground       lowest point {clear:.3f} m above the ground at t = {t:.3f} s, {g.row_label(k)} at {x:.1f} m "
             f"(at rest {rest:.3f} m; attachments {-g.ground_z:g} m up)"
         ]
 

@@ -87,17 +87,26 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 
 def _line_lines(info) -> list[str]:
+    from solver.run.frames import section_label
+
     if not info.sections:
         return [
             f"line         {info.n_spans} span(s) of {info.span_m:g} m, sag {info.sag_m:g} m, "
             f"strings {info.string_length_m:g} m, static tension {info.static_tension_N:.1f} N"
         ]
     n = len(info.sections)
-    out = [f"line         {info.n_spans} spans in {n} tension sections, strings {info.string_length_m:g} m"]
+    if info.conductors:
+        n_sec = len(info.sections) // len(info.conductors)
+        names = ", ".join(c.name + (" (earth wire)" if c.earth_wire else "") for c in info.conductors)
+        n_c = len(info.conductors)
+        out = [f"line         {info.n_spans} spans in {n_sec} tension section(s), {n_c} conductors: {names}"]
+    else:
+        out = [f"line         {info.n_spans} spans in {n} tension sections, strings {info.string_length_m:g} m"]
     for k, sec in enumerate(info.sections):
         spans = ", ".join(f"{x:g}" for x in sec.spans_m)
+        label = section_label(sec, k)
         out.append(
-            f"section {k + 1:<4d} spans {sec.first_span + 1}-{sec.first_span + sec.n_spans} ({spans} m), ruling "
+            f"{label:<12s} spans {sec.first_span + 1}-{sec.first_span + sec.n_spans} ({spans} m), ruling "
             f"{sec.ruling_span_m:.1f} m, sag {sec.sag_m:.3g} m, static tension {sec.static_tension_N:.1f} N"
         )
     return out

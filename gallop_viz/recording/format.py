@@ -40,7 +40,7 @@ import sys
 import numpy as np
 
 from solver import LineGeometry, RunInfo
-from solver.run.frames import SectionInfo
+from solver.run.frames import ConductorInfo, ConductorPlace, SectionInfo
 
 FORMAT = "gallop-mcap"
 #: Bump when a reader of the previous version would misread a file; readers refuse newer files.
@@ -112,6 +112,8 @@ def run_info_to_json(info: RunInfo) -> tuple[str, str]:
     for k in GEOMETRY_ARRAYS + OPTIONAL_GEOMETRY_ARRAYS:
         geo[k] = None if geo[k] is None else np.asarray(geo[k]).tolist()
     fields["sections"] = [dataclasses.asdict(sec) for sec in info.sections]
+    fields["conductors"] = [dataclasses.asdict(c) for c in info.conductors]
+    geo["conductors"] = [dataclasses.asdict(c) for c in g.conductors]
     return json.dumps(fields), json.dumps(geo)
 
 
@@ -130,6 +132,7 @@ def run_info_from_json(info_text: str, geometry_text: str) -> RunInfo:
         kw["span_lengths_m"] = np.asarray(kw["span_lengths_m"], dtype=float)
     if kw.get("strain") is not None:
         kw["strain"] = np.asarray(kw["strain"], dtype=bool)
+    kw["conductors"] = tuple(ConductorPlace(**c) for c in kw.get("conductors", ()))
     geometry = LineGeometry(**kw)
     raw = json.loads(info_text)
     if "span_sags_m" in raw:
@@ -138,6 +141,7 @@ def run_info_from_json(info_text: str, geometry_text: str) -> RunInfo:
         if k in raw:
             raw[k] = tuple(tuple(x) for x in raw[k])
     raw["sections"] = tuple(SectionInfo(**{**sec, "spans_m": tuple(sec["spans_m"])}) for sec in raw.get("sections", ()))
+    raw["conductors"] = tuple(ConductorInfo(**c) for c in raw.get("conductors", ()))
     fields = [f for f in dataclasses.fields(RunInfo) if f.name != "geometry"]
     missing = [f.name for f in fields if f.name not in raw and f.default is dataclasses.MISSING]
     if missing:

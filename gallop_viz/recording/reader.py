@@ -90,6 +90,15 @@ class Recording:
         return np.array([m[mcap_scalars.GROUND] for m in self.scalars], dtype=float)
 
     @property
+    def clearance_m(self) -> np.ndarray | None:
+        """(frames, pairs) each pair of conductors' distance [m], pairs in `sinks.clearance.pairs` order of the
+        recording's geometry; None for a recording of one conductor (or made before clearances existed)."""
+        key = mcap_scalars.CLEARANCE[0]
+        if not self.scalars or key not in self.scalars[0]:
+            return None
+        return np.array([m[key] for m in self.scalars], dtype=float)
+
+    @property
     def tower_load_N(self) -> np.ndarray | None:
         """(frames, towers, 3) the loads on the towers [N] (`Frame.tower_load_N`); None for a recording made before
         tower loads existed."""
@@ -123,7 +132,7 @@ class Recording:
         """Every recorded frame in order. A frame whose geometry was decimated away carries the
         geometry of the latest frame before it that has one (replay holds the shape)."""
         geo: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        n_spans = self.info.n_spans
+        n_spans = self.info.geometry.n_rows  # every conductor's spans
         empty = np.zeros((0, 3))
         pending: Frame | None = None  # held back one message: the last frame's geometry comes after it
         for topic, log_time, payload in _messages(self.path, {fmt.TOPIC_GEOMETRY, fmt.TOPIC_SCALARS}):
@@ -147,7 +156,7 @@ class Recording:
         """(times [s] (k,), cable positions (k, N, M + 1, 3) [m]) of the frames that carry geometry."""
         times, cables = [], []
         for _, log_time, payload in _messages(self.path, {fmt.TOPIC_GEOMETRY}):
-            cable, _, _ = _geometry(payload, self.info.n_spans, np.zeros((0, 3)))
+            cable, _, _ = _geometry(payload, self.info.geometry.n_rows, np.zeros((0, 3)))
             times.append(log_time * 1e-9)
             cables.append(cable)
         return np.array(times), np.array(cables)

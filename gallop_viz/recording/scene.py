@@ -77,7 +77,8 @@ def static_scene(info: RunInfo) -> SceneUpdate:
 
 
 def geometry_scene(t_s: float, cable_xyz: np.ndarray, pivot_xyz: np.ndarray, end_xyz: np.ndarray) -> SceneUpdate:
-    """One LineStrip entity per span (`cable/span_K`, K from 1) of cable_xyz (N, P, 3) and, on a line
+    """One LineStrip entity per span (`cable/span_K`, K from 1: the rows of cable_xyz (N, P, 3), conductor by
+    conductor on a line of several: `LineGeometry.row_label` names them) and, on a line
     with inner supports, the strings as a LineList of (pivot, lower end) pairs (K, 3) [m]."""
     stamp = _stamp(t_s)
     entities = [

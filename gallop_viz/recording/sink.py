@@ -43,6 +43,7 @@ from gallop_viz.recording import format as fmt
 from gallop_viz.recording import scalars as mcap_scalars
 from gallop_viz.recording.scene import GeometryMessage, scene_schema, static_scene
 from gallop_viz.sinks.base import OutputError, Sink, UnwritableOutput, os_reason
+from gallop_viz.sinks.clearance import pair_clearance
 from solver import Frame, RunInfo, RunStats, Scenario
 from solver.errors import InputError, SimulationError
 from solver.run.batch import FrameBatch
@@ -308,6 +309,10 @@ class McapSink(Sink):
             loads = batch.tower_load_N[:good]
             towers = [loads[..., j].tolist() for j in range(3)]
         ground = frame_clearance_m(batch.slice(0, good), self.info.geometry.ground_z).tolist() if good else []
+        pairs = None
+        if good and self.info.geometry.conductors:
+            dist = pair_clearance(batch.cable_xyz[:good], self.info.geometry)[0]
+            pairs, lows = dist.tolist(), dist.min(axis=1).tolist()
         cable, pivots, ends = batch.cable_xyz, batch.string_pivot_xyz, batch.string_end_xyz
         for i, row in enumerate(rows):
             kw = dict(zip(SCALARS, row, strict=True))
@@ -318,6 +323,8 @@ class McapSink(Sink):
             if towers is not None:
                 kw["tower_vertical_N"], kw["tower_longitudinal_N"], kw["tower_transverse_N"] = (c[i] for c in towers)
             kw["ground_clearance_min_m"] = ground[i]
+            if pairs is not None:
+                kw["clearance_m"], kw["clearance_min_m"] = pairs[i], lows[i]
             self._put(kw, cable[i], pivots[i], ends[i])
         if self._last is not None:  # its arrays may be the solver's, filled again later: `end` writes them
             t_s, *arrays = self._last

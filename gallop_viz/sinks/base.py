@@ -18,10 +18,11 @@ from typing import IO
 
 import numpy as np
 
+from gallop_viz.sinks.clearance import pair_clearance, pair_names
 from solver import Frame, RunInfo, RunStats
 from solver.errors import GallopError, InputError
 from solver.run.batch import FrameBatch
-from solver.run.frames import BLOCK_FIELDS, SCALARS
+from solver.run.frames import BLOCK_FIELDS, SCALARS, LineGeometry, section_key
 
 
 class OutputError(GallopError):
@@ -175,11 +176,16 @@ def _row_fields(batch: FrameBatch) -> list[np.ndarray | None]:
 
 
 def batch_lines(
-    batch: FrameBatch, first: Frame | None = None, towers: np.ndarray | None = None, ground_z: float = math.nan
+    batch: FrameBatch,
+    first: Frame | None = None,
+    towers: np.ndarray | None = None,
+    ground_z: float = math.nan,
+    geometry: LineGeometry | None = None,
 ) -> list[str]:
-    """The CSV rows (CSV_COLUMNS, then each section's tension, then the loads of `towers` (`csv_towers`), three a
-    tower) of the frames of a batch: the numbers of all its frames taken at once from its arrays, one
-    formatting per row. energy_balance_J = E - E0 - W_in + D_loss (the work of the wind and the damping loss
+    """The CSV rows (CSV_COLUMNS, then each section's tension, then on a line of several conductors (`geometry`)
+    the smallest distance of any pair and of each pair (`clearance.pair_clearance`), then the loads of `towers`
+    (`csv_towers`), three a tower) of the frames of a batch: the numbers of all its frames taken at once from its
+    arrays, one formatting per row. energy_balance_J = E - E0 - W_in + D_loss (the work of the wind and the damping loss
     since the run's `first` frame, default the batch's first: the balance's residual, i.e. the scheme's error).
     A batch without tower loads (None) writes nan in their columns; ground_clearance_min_m is the lowest point's
     height above the ground at `ground_z` (nan when not given)."""
@@ -214,6 +220,9 @@ def batch_lines(
     parts = [np.stack(cols, axis=1)]
     if batch.section_tension_N is not None:
         parts.append(np.asarray(batch.section_tension_N, dtype=float))
+    if geometry is not None and geometry.conductors:
+        dist = pair_clearance(batch.cable_xyz, geometry)[0]
+        parts.append(np.concatenate([dist.min(axis=1, keepdims=True), dist], axis=1))
     if towers is not None and len(towers):
         loads = batch.tower_load_N
         parts.append(np.full((b, 3 * len(towers)), math.nan) if loads is None else loads[:, towers].reshape(b, -1))
@@ -277,16 +286,20 @@ class CsvSink(Sink):
         self._lines: list[str] = []
         self._towers = np.zeros(0, dtype=np.int64)
         self._ground_z = math.nan
+        self._geometry: LineGeometry | None = None
         self.rows_written = 0
 
     def begin(self, info: RunInfo) -> None:
         self._first = None
         self._lines = []
         self.rows_written = 0
-        sections = len(getattr(info, "sections", ()))
         self._towers = csv_towers(info)
         self._ground_z = float(info.geometry.ground_z) if info.geometry is not None else math.nan
-        extra = [f"section_{k + 1}_tension_N" for k in range(sections)] + tower_columns(self._towers)
+        self._geometry = info.geometry
+        extra = [f"{section_key(sec, k)}_tension_N" for k, sec in enumerate(getattr(info, "sections", ()))]
+        if info.geometry is not None and info.geometry.conductors:
+            extra += ["clearance_min_m"] + [f"clearance_{p}_m" for p in pair_names(info.geometry)]
+        extra += tower_columns(self._towers)
         try:
             self._fh = open(self.path, "w", newline="")
             csv.writer(self._fh, lineterminator="\n").writerow([*CSV_COLUMNS, *extra])
@@ -314,7 +327,7 @@ class CsvSink(Sink):
             return
         if self._first is None:
             self._first = batch.frame(0)
-        self._lines += batch_lines(batch, self._first, self._towers, self._ground_z)
+        self._lines += batch_lines(batch, self._first, self._towers, self._ground_z, self._geometry)
         if len(self._lines) >= self.flush_every:
             self._write_rows()
 

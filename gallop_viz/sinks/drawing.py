@@ -202,15 +202,24 @@ def span_sags_m(info) -> np.ndarray:
     return np.asarray(info.span_sags_m or (info.sag_m,) * info.n_spans, dtype=float)
 
 
-def displacement_from_rest_m(info, cable_xyz: np.ndarray) -> np.ndarray:
-    """Each span's largest distance from its rest position in still air [m], (..., N), of cables
-    (..., N, P, 3): sqrt(y^2 + (z - z0)^2) with z0 = D_k Y0*(s) the static shape (as the summary's
-    largest displacement; the wind's blow-out counts, as `exaggerate_y` scales it too)."""
+def rest_shape_m(info, n_points: int) -> tuple[np.ndarray, np.ndarray]:
+    """The line at rest in still air, (y0 (R, 1), z0 (R, P)) [m] for the R rows of a frame's cable_xyz and P
+    points a span: each conductor's attachment offset plus D_k Y0*(s), the static shape of its span."""
     from solver.model.statics import static_Y
 
+    g = info.geometry
+    off = g.row_offset_m if g is not None else np.zeros((info.n_spans, 3))
+    z0 = off[:, 2:3] + span_sags_m(info)[:, None] * static_Y(np.linspace(0.0, 1.0, n_points))[None, :]
+    return off[:, 1:2], z0
+
+
+def displacement_from_rest_m(info, cable_xyz: np.ndarray) -> np.ndarray:
+    """Each row's (span's) largest distance from its rest position in still air [m], (..., R), of cables
+    (..., R, P, 3): sqrt((y - y0)^2 + (z - z0)^2) with `rest_shape_m` (as the summary's largest displacement;
+    the wind's blow-out counts, as `exaggerate_y` scales it too)."""
     xyz = np.asarray(cable_xyz, dtype=float)
-    z0 = span_sags_m(info)[:, None] * static_Y(np.linspace(0.0, 1.0, xyz.shape[-2]))[None, :]
-    return np.hypot(xyz[..., 1], xyz[..., 2] - z0).max(axis=-1)
+    y0, z0 = rest_shape_m(info, xyz.shape[-2])
+    return np.hypot(xyz[..., 1] - y0, xyz[..., 2] - z0).max(axis=-1)
 
 
 def nice_floor(x: float) -> float:

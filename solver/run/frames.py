@@ -20,13 +20,30 @@ CROSS_ARM_HALF_M = 4.0
 
 
 @dataclass(frozen=True)
+class ConductorPlace:
+    """Where one conductor of a line of several hangs on the towers: attach_y_m across the line from the tower
+    axis (downwind +), attach_z_m above the reference attachment level [m]; its string length [m] and
+    (iced) diameter [m]; earth_wire: drawn thinner."""
+
+    name: str
+    attach_y_m: float
+    attach_z_m: float
+    string_length_m: float
+    diameter_m: float = 0.0
+    earth_wire: bool = False
+
+
+@dataclass(frozen=True)
 class LineGeometry:
     """What never moves. tower_base/tower_top: (N + 1, 3); the tops of the end and strain (dead-end)
     towers are the cable's attachment points, the suspension towers' tops the string pivots.
     cross_arms: (N + 1, 2, 3) segment end points. ground_z: height of the ground [m].
     span_m: the (first) span; span_lengths_m: every span's length (N,) [m]; strain: (N + 1,) True at
     the towers that hold the cable directly (the two ends and the strain towers between tension
-    sections), False at suspension towers (None in recordings made before sections: ends only)."""
+    sections), False at suspension towers (None in recordings made before sections: ends only).
+    conductors: several conductors on the same towers (empty: one, at the reference point); a frame's rows
+    (`cable_xyz`'s first axis) are then conductor by conductor, n_spans rows each (`n_rows`), its strings
+    likewise; cross_arms then holds every arm segment (any number of them, (A, 2, 3))."""
 
     n_spans: int
     span_m: float
@@ -37,6 +54,44 @@ class LineGeometry:
     ground_z: float
     span_lengths_m: np.ndarray | None = None
     strain: np.ndarray | None = None
+    conductors: tuple[ConductorPlace, ...] = ()
+
+    @property
+    def n_conductors(self) -> int:
+        return max(1, len(self.conductors))
+
+    @property
+    def n_rows(self) -> int:
+        """Rows of a frame's cable_xyz: n_spans for each conductor."""
+        return self.n_conductors * self.n_spans
+
+    @property
+    def row_span(self) -> np.ndarray:
+        """(n_rows,) the span (0-based along the line) of each row of a frame's cable_xyz."""
+        return np.tile(np.arange(self.n_spans), self.n_conductors)
+
+    @property
+    def row_conductor(self) -> np.ndarray:
+        """(n_rows,) the conductor (0-based) of each row of a frame's cable_xyz."""
+        return np.repeat(np.arange(self.n_conductors), self.n_spans)
+
+    @property
+    def row_offset_m(self) -> np.ndarray:
+        """(n_rows, 3) each row's attachment point relative to the reference one (0, y, z) [m]."""
+        places = self.conductors or (ConductorPlace("", 0.0, 0.0, self.string_length_m),)
+        off = np.array([[0.0, c.attach_y_m, c.attach_z_m] for c in places], dtype=float)
+        return np.repeat(off, self.n_spans, axis=0)
+
+    @property
+    def row_lengths_m(self) -> np.ndarray:
+        """(n_rows,) the span length of each row [m]."""
+        spans = self.span_lengths_m if self.span_lengths_m is not None else np.full(self.n_spans, self.span_m)
+        return np.tile(np.asarray(spans, dtype=float), self.n_conductors)
+
+    def row_label(self, row: int) -> str:
+        """How a row of cable_xyz is named to a user: "span 2", or "A span 2" on a line of several conductors."""
+        span = f"span {row % self.n_spans + 1}"
+        return f"{self.conductors[row // self.n_spans].name} {span}" if self.conductors else span
 
     @property
     def length_m(self) -> float:
@@ -67,9 +122,12 @@ class LineGeometry:
         string_length_m: float,
         strain: np.ndarray | None = None,
         ground_depth_m: float = GROUND_DEPTH_M,
+        conductors: tuple[ConductorPlace, ...] = (),
     ) -> LineGeometry:
         """Towers at the cumulative span lengths; `strain` (N + 1,) marks dead-end towers (default: the
-        two ends only, a single tension section); the ground `ground_depth_m` below the attachment level."""
+        two ends only, a single tension section); the ground `ground_depth_m` below the attachment level.
+        With `conductors`, each tower reaches its highest arm and carries an arm at every conductor's level
+        (the pivot of its string at a suspension tower, its attachment at a strain tower)."""
         spans = np.asarray(spans_m, dtype=float)
         n_spans = spans.size
         x = np.concatenate([[0.0], np.cumsum(spans)])
@@ -82,7 +140,26 @@ class LineGeometry:
         base = np.stack([x, np.zeros_like(x), np.full_like(x, -ground_depth_m)], axis=1)
         top = np.stack([x, np.zeros_like(x), top_z], axis=1)
         arms = np.stack([top + [0.0, -CROSS_ARM_HALF_M, 0.0], top + [0.0, CROSS_ARM_HALF_M, 0.0]], axis=1)
-        return LineGeometry(n_spans, float(spans[0]), string_length_m, base, top, arms, -ground_depth_m, spans, strain)
+        if conductors:
+            top, arms = _arms(x, strain, conductors)
+        ground, places = -ground_depth_m, tuple(conductors)
+        return LineGeometry(n_spans, float(spans[0]), string_length_m, base, top, arms, ground, spans, strain, places)
+
+
+def _arms(x: np.ndarray, strain: np.ndarray, conductors: tuple[ConductorPlace, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Tower tops (N + 1, 3) and arm segments (A, 2, 3) of a line of several conductors: at every tower one arm
+    per level at which conductors hang, reaching 1 m past the furthest of them on each side of the axis."""
+    tops, arms = [], []
+    for xk, dead in zip(x.tolist(), strain.tolist(), strict=True):
+        levels: dict[float, list[float]] = {}
+        for c in conductors:
+            z = c.attach_z_m + (0.0 if dead else c.string_length_m)
+            levels.setdefault(round(z, 6), []).append(c.attach_y_m)
+        for z, ys in levels.items():
+            lo, hi = min(min(ys), 0.0) - 1.0, max(max(ys), 0.0) + 1.0
+            arms.append([[xk, lo, z], [xk, hi, z]])
+        tops.append([xk, 0.0, max(levels)])
+    return np.array(tops, dtype=float), np.array(arms, dtype=float)
 
 
 @dataclass(frozen=True)
@@ -170,6 +247,51 @@ class SectionInfo:
     omega_ref: float
     dt_star: float
     static_tension_wind_N: float = 0.0
+    #: On a line of several conductors: the conductor's name and the section's number along the line (from 1).
+    conductor: str = ""
+    number: int = 0
+
+    @property
+    def label(self) -> str:
+        """How the section is named to a user: "section 2", "A" (a conductor of one section), "A section 2"."""
+        if not self.conductor:
+            return f"section {self.number}" if self.number else "section"
+        return self.conductor if self.number == 0 else f"{self.conductor} section {self.number}"
+
+
+def section_label(sec: SectionInfo, k: int) -> str:
+    """The name of entry k of `RunInfo.sections` ("section 2", "A", "A section 2"; from recordings made before
+    sections had labels, "section k + 1")."""
+    return sec.label if sec.conductor or sec.number else f"section {k + 1}"
+
+
+def section_key(sec: SectionInfo, k: int) -> str:
+    """The name of entry k of `RunInfo.sections` in column names: "section_2", "A", "A_section_2"."""
+    if sec.conductor:
+        return sec.conductor + (f"_section_{sec.number}" if sec.number else "")
+    return f"section_{k + 1}"
+
+
+@dataclass(frozen=True)
+class ConductorInfo:
+    """One conductor of a line of several: its place (`ConductorPlace` fields), its data and static state -
+    mass per length (iced) [kg/m], EA [N], static horizontal tension at rest and under the mean wind [N]
+    (largest of its sections), the static sag of its (ruling) span [m], and its sections' entries in
+    `RunInfo.sections` (first_section .. first_section + n_sections - 1)."""
+
+    name: str
+    attach_y_m: float
+    attach_z_m: float
+    earth_wire: bool
+    mass_kg_per_m: float
+    EA_N: float
+    diameter_m: float
+    sag_m: float
+    static_tension_N: float
+    static_tension_wind_N: float
+    first_section: int
+    n_sections: int
+    conductor: str = ""
 
 
 @dataclass(frozen=True)
@@ -235,3 +357,7 @@ class RunInfo:
     #: made before tower loads existed).
     static_tower_load_N: tuple[tuple[float, float, float], ...] = ()
     static_tower_load_wind_N: tuple[tuple[float, float, float], ...] = ()
+    #: Several conductors on the same towers: one entry each (then `sections` has an entry per conductor and
+    #: section, conductor by conductor, span_sags_m one per row of a frame, static tower loads are summed over
+    #: the conductors and the scalar fields above describe the first conductor); empty for one conductor.
+    conductors: tuple[ConductorInfo, ...] = ()

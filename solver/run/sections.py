@@ -17,7 +17,7 @@ from dataclasses import replace
 import numpy as np
 
 from solver.run.batch import FrameBatch, batched
-from solver.run.frames import Frame, LineGeometry, RunInfo, SectionInfo
+from solver.run.frames import ConductorInfo, ConductorPlace, Frame, LineGeometry, RunInfo, SectionInfo
 from solver.run.simulation import DEFAULT_EVERY_S, RunStats, Simulation
 from solver.scenario import Scenario
 
@@ -28,7 +28,9 @@ class LineSimulation:
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
-        subs = [scenario.section_scenario(k) for k in range(len(scenario.sections))]
+        alone = scenario.conductor_scenarios  # each conductor alone: the same spans and sections
+        self.n_sections = len(alone[0].sections)
+        subs = [a.section_scenario(k) for a in alone for k in range(self.n_sections)]  # conductor by conductor
         probes = [Simulation(s) for s in subs]
         self.dt_s = min(p.dt_s for p in probes)
         first = probes[0]
@@ -50,22 +52,39 @@ class LineSimulation:
         assert all(abs(s.dt_s * s.n_steps - t_end) <= 1e-9 * t_end for s in self.sims)
         self.statics = self.sims[0].statics
         self.dt_star = self.sims[0].dt_star
-        spans = np.concatenate([s.scenario.line.span_lengths_m for s in self.sims])
+        own = self.sims[: self.n_sections]  # the first conductor's sections
+        spans = np.concatenate([s.scenario.line.span_lengths_m for s in own])
         strain = np.zeros(spans.size + 1, dtype=bool)
-        self.first_span = np.cumsum([0] + [s.scenario.line.n_spans for s in self.sims])
+        self.first_span = np.cumsum([0] + [s.scenario.line.n_spans for s in own])
         strain[self.first_span] = True
+        places = tuple(
+            ConductorPlace(c.name, c.attach_y_m, c.attach_z_m, c.scenario.line.string_length,
+                           c.scenario.section.iced_diameter_m, c.earth_wire)
+            for c in scenario.conductors
+        )  # fmt: skip
         self.geometry = LineGeometry.from_spans(
-            spans, scenario.line.string_length, strain, scenario.attachment_height_m
+            spans, scenario.line.string_length, strain, scenario.attachment_height_m, places
         )
-        self.x0 = self.geometry.tower_top[self.first_span[:-1], 0]
+        x0 = self.geometry.tower_top[self.first_span[:-1], 0]
+        offsets = [(0.0, 0.0)] if not places else [(c.attach_y_m, c.attach_z_m) for c in places]
+        #: each simulation's shift from its own frame (x from its first tower, z from its attachments) to the line's
+        self.shift = [np.array([x, y, z]) for y, z in offsets for x in x0]
         self.stats = RunStats()
+
+    def _conductor_name(self, i: int) -> str:
+        return self.scenario.conductors[i // self.n_sections].name if self.scenario.conductors else ""
+
+    def _section_label(self, i: int) -> str:
+        sec = SectionInfo(0, 0, (), 0, 0, 0, 0, 0, 0, conductor=self._conductor_name(i))
+        return replace(sec, number=(i % self.n_sections) + 1 if self.n_sections > 1 else 0).label
 
     # -- header ---------------------------------------------------------------------------------
     def info(self) -> RunInfo:
         infos = [s.info() for s in self.sims]
+        S = self.n_sections
         sections = tuple(
             SectionInfo(
-                first_span=int(self.first_span[k]),
+                first_span=int(self.first_span[k % S]),
                 n_spans=i.n_spans,
                 spans_m=tuple(float(x) for x in s.scenario.line.span_lengths_m),
                 ruling_span_m=i.span_m,
@@ -75,9 +94,22 @@ class LineSimulation:
                 omega_ref=i.omega_ref,
                 dt_star=i.dt_star,
                 static_tension_wind_N=i.static_tension_wind_N,
+                conductor=self._conductor_name(k),
+                number=(k % S) + 1 if S > 1 else 0,
             )
             for k, (i, s) in enumerate(zip(infos, self.sims, strict=True))
         )
+        conductors = tuple(
+            ConductorInfo(
+                name=c.name, attach_y_m=c.attach_y_m, attach_z_m=c.attach_z_m, earth_wire=c.earth_wire,
+                mass_kg_per_m=c.scenario.line.m, EA_N=c.scenario.line.EA, diameter_m=c.scenario.section.iced_diameter_m,
+                sag_m=infos[j * S].sag_m,
+                static_tension_N=max(i.static_tension_N for i in infos[j * S : (j + 1) * S]),
+                static_tension_wind_N=max(i.static_tension_wind_N for i in infos[j * S : (j + 1) * S]),
+                first_section=j * S, n_sections=S, conductor=c.scenario.section.conductor,
+            )
+            for j, c in enumerate(self.scenario.conductors)
+        )  # fmt: skip
         head = infos[0]
         return replace(
             head,
@@ -96,6 +128,7 @@ class LineSimulation:
             span_sags_m=tuple(x for i in infos for x in i.span_sags_m),
             geometry=self.geometry,
             sections=sections,
+            conductors=conductors,
             **{
                 key: tuple(map(tuple, self._towers([np.array(getattr(i, key)) for i in infos]).tolist()))
                 for key in ("static_tower_load_N", "static_tower_load_wind_N")
@@ -109,7 +142,7 @@ class LineSimulation:
         T_N = np.array([f.tension_N for f in parts])
         T_star = np.array([f.tension_star for f in parts])
         k = int(np.argmax(T_N))
-        shift = [np.array([x, 0.0, 0.0]) for x in self.x0]
+        shift = self.shift
         cable = np.concatenate([f.cable_xyz + d for f, d in zip(parts, shift, strict=True)])
         pivots = np.concatenate([f.string_pivot_xyz + d for f, d in zip(parts, shift, strict=True)])
         ends = np.concatenate([f.string_end_xyz + d for f, d in zip(parts, shift, strict=True)])
@@ -136,15 +169,17 @@ class LineSimulation:
             tower_load_N=self._towers([f.tower_load_N for f in parts]),
         )
 
-    @staticmethod
-    def _towers(parts: list[np.ndarray]) -> np.ndarray:
-        """The sections' tower loads joined along the line: a strain tower between two sections carries the end
-        of each (its longitudinal load is the difference of their tensions)."""
-        out = parts[0].copy()
-        for p in parts[1:]:
-            out[-1] += p[0]
-            out = np.concatenate([out, p[1:]])
-        return out
+    def _towers(self, parts: list[np.ndarray]) -> np.ndarray:
+        """The sections' tower loads joined along the line (a strain tower between two sections carries the end
+        of each: its longitudinal load is the difference of their tensions), summed over the conductors."""
+        S, total = self.n_sections, None
+        for c in range(len(parts) // S):
+            out = parts[c * S].copy()
+            for p in parts[c * S + 1 : (c + 1) * S]:
+                out[-1] += p[0]
+                out = np.concatenate([out, p[1:]])
+            total = out if total is None else total + out
+        return total
 
     def batches(self, size: int = 256) -> Iterator[FrameBatch]:
         """The joined frames in batches of at most `size` (`solver.run.batch`)."""
@@ -176,8 +211,10 @@ class LineSimulation:
                 peaks.append(st.tension_max_star * T_ref)
                 lows.append(st.tension_min_star * T_ref)
             intervals += [[a * scale, b * scale] for a, b in st.slack_intervals_star]
-            out.unloaded_events += [(t * scale, int(self.first_span[k]) + j) for t, j in st.unloaded_events]
-            out.step_changes += [(t * scale, dt * scale, f"section {k + 1}: {why}") for t, dt, why in st.step_changes]
+            first = int(self.first_span[k % self.n_sections])
+            out.unloaded_events += [(t * scale, first + j) for t, j in st.unloaded_events]
+            label = self._section_label(k)
+            out.step_changes += [(t * scale, dt * scale, f"{label}: {why}") for t, dt, why in st.step_changes]
             out.solver_wall_s += st.solver_wall_s
         if peaks:
             out.tension_max_star = max(peaks) / st0.T_ref
@@ -207,4 +244,4 @@ def _union(intervals: list[list[float]]) -> list[list[float]]:
 def simulate(scenario: Scenario) -> Simulation | LineSimulation:
     """The run of a scenario: a `Simulation` for one tension section, a `LineSimulation` (one Simulation
     per section, in lockstep) for several. Iterate its `batches()` or `frames()` once."""
-    return LineSimulation(scenario) if scenario.more_sections else Simulation(scenario)
+    return LineSimulation(scenario) if scenario.more_sections or scenario.conductors else Simulation(scenario)

@@ -29,6 +29,16 @@ SPAN_KEYS = ("spans_m", "tension_N")
 SECTION_KEYS = ("conductor", "diameter_m", "ice_thickness_m", "ice_density_kg_m3", "rated_strength_N")
 WIND_KEYS = ("speed_m_s", "air_density_kg_m3", "aero", "alpha0_deg")
 DAMPING_KEYS = ("ratio", "frequency_hz", "coefficient_N_s_per_m2")
+#: [[conductor]] keys: where the conductor hangs on the towers, whether it is an earth wire, and the keys of
+#: [line], [initial] and [wind] it may give for itself (the others are the line's: spans, sections, towers).
+CONDUCTOR_KEYS = ("name", "attach_y_m", "attach_z_m", "earth_wire")
+CONDUCTOR_LINE_KEYS = (
+    "conductor", "mass_kg_per_m", "EA_N", "diameter_m", "sag_m", "tension_N", "ice_thickness_m", "ice_density_kg_m3",
+    "rated_strength_N", "string_length_m",
+)  # fmt: skip
+CONDUCTOR_WIND_KEYS = ("aero", "alpha0_deg")
+#: At most this many conductors on one line (pairs grow as n^2: 12 give 66 clearance columns).
+MAX_CONDUCTORS = 12
 #: Height of the conductor's attachment points above the ground [m] ([line] attachment_height_m): where the
 #: ground is, for the ground clearance (and the drawing).
 ATTACHMENT_HEIGHT_M = 30.0
@@ -139,6 +149,22 @@ class Damping:
 
 
 @dataclass(frozen=True)
+class Conductor:
+    """One conductor (a phase or an earth wire) of a line of several on the same towers ([[conductor]]):
+    its name, where it hangs - attach_y_m across the line from the tower axis (downwind +), attach_z_m above
+    the line's reference attachment level [m] -, the keys it gives for itself (`keys`, as written, for
+    writing the scenario back) and `scenario`: the conductor alone, a one-conductor Scenario with those keys
+    applied to the line's (its own statics, tension, ice, aerodynamics; the same spans, wind and numerics)."""
+
+    name: str
+    attach_y_m: float
+    attach_z_m: float
+    earth_wire: bool
+    keys: tuple[tuple[str, Any], ...]
+    scenario: Scenario
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     description: str
@@ -154,6 +180,13 @@ class Scenario:
     more_sections: tuple[LineParams, ...] = ()
     #: Height of the attachment points above the ground [m] (`ATTACHMENT_HEIGHT_M` unless given).
     attachment_height_m: float = ATTACHMENT_HEIGHT_M
+    #: Several conductors on the same towers ([[conductor]]); empty: the line's one conductor is the scenario.
+    conductors: tuple[Conductor, ...] = ()
+
+    @property
+    def conductor_scenarios(self) -> tuple[Scenario, ...]:
+        """Each conductor alone (a one-conductor scenario each); (self,) for a line of one conductor."""
+        return tuple(c.scenario for c in self.conductors) or (self,)
 
     @property
     def sections(self) -> tuple[LineParams, ...]:
@@ -195,6 +228,9 @@ class Scenario:
                     target.update({k: None for k in group})
             target[key] = value
         sc = replace(self, numerics=replace(self.numerics, **num), output=replace(self.output, **out))
+        if sc.conductors:
+            alone = tuple(replace(c, scenario=c.scenario.with_overrides(**kw)) for c in sc.conductors)
+            sc = replace(sc, conductors=alone)
         _validate_numerics(sc.numerics)
         _validate_output(sc.output)
         return sc

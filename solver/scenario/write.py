@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from solver.model.statics import LineParams
+from solver.scenario.conductor_list import conductor_tables
 from solver.scenario.schema import ATTACHMENT_HEIGHT_M, LINE_KEYS, PERTURB_KEYS, InitialShape, Scenario
 
 
@@ -64,6 +65,8 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
         doc["wind"] = dict(vars(sc.wind))
     if sc.damping is not None:
         doc["damping"] = {k: v for k, v in vars(sc.damping).items() if v is not None}
+    if sc.conductors:
+        doc["conductor"] = conductor_tables(sc)
     return doc
 
 
@@ -106,4 +109,6 @@ def scenario_to_toml(sc: Scenario) -> str:
     for key in ("wind", "damping"):
         if key in d:
             table(f"[{key}]", d[key])
+    for t in d.get("conductor", ()):
+        table("[[conductor]]", t)
     return "\n".join(out)

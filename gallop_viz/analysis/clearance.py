@@ -1,0 +1,63 @@
+"""Each pair of conductors' smallest distance over a run (issue 20, part 2): `ClearanceLow` folds batches; the
+summary's `clearance` lines and the sweep's columns take it (per frame: `gallop_viz.sinks.clearance`)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from gallop_viz.sinks.clearance import pair_clearance, pair_names, pairs, static_spacing_m
+from solver.run.batch import FrameBatch
+from solver.run.frames import RunInfo
+
+
+@dataclass
+class PairLow:
+    """One pair's smallest distance over a run [m], when [s], in which span (from 0) and where along it [m]."""
+
+    name: str
+    clearance_m: float = math.inf
+    t_s: float = 0.0
+    span: int = 0
+    x_m: float = 0.0
+
+
+class ClearanceLow:
+    """Folds batches into each pair's minimum over the run (`lows`, in `pairs` order)."""
+
+    def __init__(self, info: RunInfo) -> None:
+        self.geometry = info.geometry
+        self.names = pair_names(info.geometry)
+        self.lows = [PairLow(name.replace("_", "-")) for name in self.names]
+        self.static_m = static_spacing_m(info) if self.names else np.zeros(0)
+
+    def add(self, batch: FrameBatch) -> np.ndarray:
+        """Fold a batch in; returns its pair distances (B, pairs)."""
+        if not self.names or not len(batch):
+            return np.zeros((len(batch), 0))
+        dist, where, _ = pair_clearance(batch.cable_xyz, self.geometry)
+        pp = pairs(self.geometry)
+        for k, low in enumerate(self.lows):
+            f = int(np.argmin(dist[:, k]))
+            if dist[f, k] < low.clearance_m:
+                span, point = (int(x) for x in where[f, k])
+                row = pp[k][0] * self.geometry.n_spans + span
+                x = float(batch.cable_xyz[f, row, point, 0] - self.geometry.tower_top[span, 0])
+                low.clearance_m, low.t_s, low.span, low.x_m = float(dist[f, k]), float(batch.t_s[f]), span, x
+        return dist
+
+    def lines(self) -> list[str]:
+        """The summary's clearance lines: each pair that came within twice the smallest minimum of any pair."""
+        if not self.lows or not math.isfinite(self.lows[0].clearance_m):
+            return []
+        worst = min(low.clearance_m for low in self.lows)
+        out = []
+        for low, rest in sorted(zip(self.lows, self.static_m, strict=True), key=lambda p: p[0].clearance_m):
+            if low.clearance_m <= 2.0 * worst:
+                out.append(
+                    f"clearance    {low.name}: {low.clearance_m:.3f} m at t = {low.t_s:.3f} s, span {low.span + 1} at "
+                    f"{low.x_m:.1f} m (at rest {rest:.3f} m, {100 * (1 - low.clearance_m / rest):.0f} % closer)"
+                )
+        return out
