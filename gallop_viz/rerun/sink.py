@@ -24,6 +24,12 @@ solver step on `step`):
     world/exaggeration         Points3D labelled with the drawing's exaggeration (static)
     scenario                   TextDocument with the scenario's key numbers (static)
 
+A line of several conductors (issue 20, part 7; `gallop_viz.rerun.layout`): each conductor under its own
+entity, world/A/span_01/cable ..., world/A/strings, world/A/span_01/ellipse, galloping/A/span_01 (earth wires
+thinner and dark grey), the tension of each conductor's sections as tension/<section_key> ("tension/A",
+"tension/A_section_2"), the closest pair joined by world/clearance (labelled with its distance) and every
+pair's distance as clearance/A_B; the scale transform then goes on world/A ... and world/clearance.
+
 Exaggeration (`exaggerate`, `gallop run --exaggerate auto|K`): the drawn line is scaled by K in
 height and across the line - Viser's "Vertical x" and "Out-of-plane x" at K, `drawing.exaggerate_scene`
 - by a static `Transform3D(scale=(1, K, K))` on world/ground, world/towers, world/cross_arms,
@@ -60,31 +66,26 @@ import pyarrow as pa
 import rerun as rr
 
 from gallop_viz.analysis.trails import Trails
+from gallop_viz.rerun.layout import CABLE_RADIUS, Layout
 from gallop_viz.rerun.view import View, choose_view, make_blueprint
 from gallop_viz.sinks import drawing
 from gallop_viz.sinks.base import Sink
+from gallop_viz.sinks.clearance import pair_clearance
 from solver import Frame, RunInfo, RunStats
 from solver.run.batch import FrameBatch
+from solver.run.frames import section_key, section_label
 
 #: At most this much cable geometry in a batch [bytes]: a long line's batches stay small.
 BATCH_BYTES = 8 << 20
 #: Frames in the first batches of a run (then as many as the run has had, up to `batch`).
 FIRST_BATCH = 256
-# Negative radii are UI points in Rerun: a line 600 m away stays visible at any zoom.
-CABLE_RADIUS = -2.0
-STRING_RADIUS = -2.5
+# Negative radii are UI points in Rerun: a line 600 m away stays visible at any zoom (cables: `layout`).
 TOWER_RADIUS = -1.0
 ARM_RADIUS = -1.5
 
 
 def _rgb(c: tuple[int, int, int]) -> list[int]:
     return [*c, 255]
-
-
-def _packed(rgb: tuple[int, int, int]) -> int:
-    """An opaque colour as Rerun's packed 0xRRGGBBAA."""
-    r, g, b = rgb
-    return (r << 24) | (g << 16) | (b << 8) | 0xFF
 
 
 def span_path(k: int) -> str:
@@ -140,17 +141,19 @@ class RerunSink(Sink):
         rec.log("world/towers", towers, static=True)
         arms = rr.LineStrips3D(drawing.arm_segments(g), radii=ARM_RADIUS, colors=_rgb(drawing.ARM_RGB))
         rec.log("world/cross_arms", arms, static=True)
-        for k in range(1, info.n_spans + 1):
-            rec.log(span_path(k), style["cable"], static=True)
+        self.layout = Layout.of(g)
+        self.layout.log_static(rec)
         if info.n_spans > 1:
-            rec.log("world/strings", style["strings"], static=True)
-            names = [f"string {k}" for k in info.geometry.string_towers]  # numbered by tower
+            who = [f"{c.name} " for c in g.conductors] or [""]
+            names = [f"{c}string {k}" for c in who for k in g.string_towers]  # numbered by tower
             rec.log("strings/swing_deg", rr.SeriesLines(names=names), static=True)
         for name in ("tension/horizontal", "tension/static", "tension/slack", "energy/total"):
             rec.log(name, style[name], static=True)
-        for k, sec in enumerate(info.sections):  # a line of several tension sections: one series each
-            name = f"section {k + 1} (spans {sec.first_span + 1}-{sec.first_span + sec.n_spans}) [N]"
-            rec.log(f"tension/section_{k + 1}", rr.SeriesLines(names=name, widths=1.5), static=True)
+        self._section_paths = [f"tension/{rr.escape_entity_path_part(section_key(sec, k))}"
+                               for k, sec in enumerate(info.sections)]  # fmt: skip
+        for k, sec in enumerate(info.sections):  # several tension sections or conductors: one series each
+            name = f"{section_label(sec, k)} (spans {sec.first_span + 1}-{sec.first_span + sec.n_spans}) [N]"
+            rec.log(self._section_paths[k], rr.SeriesLines(names=name, widths=1.5), static=True)
         self.trails = Trails(info)
         self._trails_on = False
         arrow = drawing.wind_arrow(info)
@@ -161,11 +164,11 @@ class RerunSink(Sink):
             )
             rec.log("world/wind", wind, static=True)
             self._start_trails()
-        self._peak_m = np.zeros(info.n_spans)  # each span's largest displacement from rest so far [m]
+        self._peak_m = np.zeros(g.n_rows)  # each row's (span's) largest displacement from rest so far [m]
 
     # -- the drawing's exaggeration and camera ------------------------------------------------------
     def _track(self, xyz: np.ndarray, first: bool) -> None:
-        """Each span's largest displacement from rest over the frames' cables (B, N, P, 3) so far."""
+        """Each row's largest displacement from rest over the frames' cables (B, R, P, 3) so far."""
         d = drawing.displacement_from_rest_m(self.info, xyz)
         if first:  # the run's first frame: the view starts from its displacement from rest
             self._initial_m = d[0].copy()
@@ -193,9 +196,7 @@ class RerunSink(Sink):
         (static: a later call replaces them)."""
         self.view, rec, info = view, self.rec, self.info
         scale = rr.Transform3D(scale=view.scale)
-        paths = ["world/ground", "world/towers", "world/cross_arms"] + [f"world/span_{k:02d}" for k in
-                 range(1, info.n_spans + 1)] + (["world/strings"] if info.n_spans > 1 else [])  # fmt: skip
-        for path in paths:
+        for path in ["world/ground", "world/towers", "world/cross_arms", *self.layout.scaled]:
             rec.log(path, scale, static=True)
         eye, target = view.camera
         label = rr.Points3D([target + [0.0, 0.0, 0.3 * abs(eye[1] - target[1])]], labels=[view.label],
@@ -215,9 +216,11 @@ class RerunSink(Sink):
 
     def _start_trails(self) -> None:
         self._trails_on = True
-        for k in range(1, self.info.n_spans + 1):
-            self.rec.log(f"world/span_{k:02d}/ellipse", _styles()["trail"], static=True)
-            self.rec.log(f"galloping/span_{k:02d}", rr.SeriesLines(names=f"span {k} [m p-p]"), static=True)
+        g = self.info.geometry
+        for k in range(g.n_rows):
+            self.rec.log(self.layout.trail(k), _styles()["trail"], static=True)
+            name = f"{g.row_label(k)} [m p-p]"
+            self.rec.log(self.layout.galloping[k], rr.SeriesLines(names=name), static=True)
 
     def _log_static_tension(self, t_s: float) -> None:
         static = [sec.static_tension_N for sec in self.info.sections] or [self.info.static_tension_N]
@@ -297,20 +300,25 @@ class RerunSink(Sink):
             self._start_trails()
         t, slack = b.t_s, b.slack
         idx = [rr.TimeColumn("sim_time", duration=t), rr.TimeColumn("step", sequence=b.step)]
-        colors = np.where(slack, _packed(drawing.SLACK_RGB), _packed(drawing.CABLE_RGB)).astype(np.uint32)
+        layout = self.layout
         for k in range(b.cable_xyz.shape[1]):
-            cols = rr.LineStrips3D.columns(strips=_strips(b.cable_xyz[:, k]), colors=colors)
-            rec.send_columns(span_path(k + 1), indexes=idx, columns=cols)
-        n_str = b.string_pivot_xyz.shape[1]
-        if n_str:
-            segs = _strips(np.stack([b.string_pivot_xyz, b.string_end_xyz], axis=2).reshape(n * n_str, 2, 3))
-            cols = rr.LineStrips3D.columns(strips=segs).partition(np.full(n, n_str))
-            rec.send_columns("world/strings", indexes=idx, columns=cols)
+            cols = rr.LineStrips3D.columns(strips=_strips(b.cable_xyz[:, k]), colors=layout.row_colors(slack, k))
+            rec.send_columns(layout.cable(k), indexes=idx, columns=cols)
+        if b.string_pivot_xyz.shape[1]:
+            n_str = b.string_pivot_xyz.shape[1] // len(layout.strings)  # each conductor's strings
+            for c, path in enumerate(layout.strings):
+                own = slice(c * n_str, (c + 1) * n_str)
+                segs = np.stack([b.string_pivot_xyz[:, own], b.string_end_xyz[:, own]], axis=2)
+                cols = rr.LineStrips3D.columns(strips=_strips(segs.reshape(n * n_str, 2, 3)))
+                cols = cols.partition(np.full(n, n_str))
+                rec.send_columns(path, indexes=idx, columns=cols)
             rec.send_columns("strings/swing_deg", indexes=idx, columns=rr.Scalars.columns(scalars=b.string_swing_deg))
+        if layout.several:
+            self._log_clearance(b, idx)
         rec.send_columns("tension/horizontal", indexes=idx, columns=rr.Scalars.columns(scalars=b.tension_N))
         if self.info.sections:
-            for k, series in enumerate(b.section_tension_N.T):
-                rec.send_columns(f"tension/section_{k + 1}", indexes=idx, columns=rr.Scalars.columns(scalars=series))
+            for path, series in zip(self._section_paths, b.section_tension_N.T, strict=True):
+                rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=series))
         t_idx = [idx[0]]
         rec.send_columns("energy/total", indexes=t_idx, columns=rr.Scalars.columns(scalars=b.energy_J))
         if slack.any():
@@ -322,11 +330,26 @@ class RerunSink(Sink):
             strips, amplitude = trails.strips(have, np.float32), trails.amplitude(have).T  # amplitude (N, S)
             for k in range(len(strips)):
                 cols = rr.LineStrips3D.columns(strips=_strips(strips[k]))
-                rec.send_columns(f"world/span_{k + 1:02d}/ellipse", indexes=marks, columns=cols)
+                rec.send_columns(layout.trail(k), indexes=marks, columns=cols)
                 cols = rr.Scalars.columns(scalars=amplitude[k])
-                rec.send_columns(f"galloping/span_{k + 1:02d}", indexes=marks, columns=cols)
+                rec.send_columns(layout.galloping[k], indexes=marks, columns=cols)
         self.logged += n
         self._last_t = float(t[-1])
+
+    def _log_clearance(self, b: FrameBatch, idx: list) -> None:
+        """The closest pair of conductors joined by a segment labelled with its distance, and every pair's
+        distance as a series, for the frames of `b` (`sinks.clearance.pair_clearance`)."""
+        rec, layout = self.rec, self.layout
+        dist, _, ends = pair_clearance(b.cable_xyz, self.info.geometry)
+        best, seg = drawing.closest_pair(dist, ends)
+        names = layout.pair_labels()
+        closest = dist[np.arange(len(best)), best]
+        labels = [f"{names[p]} {d:.2f} m" for p, d in zip(best.tolist(), closest.tolist(), strict=True)]
+        cols = rr.LineStrips3D.columns(strips=_strips(seg), labels=labels)
+        rec.send_columns("world/clearance", indexes=idx, columns=cols)
+        rec.send_columns("clearance/min", indexes=idx, columns=rr.Scalars.columns(scalars=dist.min(axis=1)))
+        for path, series in zip(layout.pair_paths(), dist.T, strict=True):
+            rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=series))
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         try:
@@ -394,8 +417,6 @@ def _styles() -> dict[str, rr.AsComponents]:
     """The static styles that do not depend on the run (built once, on first use)."""
     return {
         "world": rr.ViewCoordinates.RIGHT_HAND_Z_UP,
-        "cable": rr.LineStrips3D.from_fields(radii=[CABLE_RADIUS]),
-        "strings": rr.LineStrips3D.from_fields(radii=[STRING_RADIUS], colors=_rgb(drawing.STRING_RGB)),
         "trail": rr.LineStrips3D.from_fields(radii=[CABLE_RADIUS], colors=_rgb(drawing.TRAIL_RGB)),
         "tension/horizontal": rr.SeriesLines(
             colors=_rgb(drawing.CABLE_RGB), names="horizontal tension [N]", widths=2.0

@@ -23,6 +23,9 @@ def make_blueprint(info: RunInfo, camera: tuple | None = None, drawn: str = "") 
     if drawing.wind_arrow(info) is not None:
         below.insert(0, rrb.TimeSeriesView(origin="/galloping", name="galloping amplitude [m p-p]"))
     below.append(rrb.TextDocumentView(origin="/scenario", name="scenario"))
+    right = [rrb.TimeSeriesView(origin="/tension", name="horizontal tension [N]"), rrb.Tabs(*below)]
+    if info.geometry is not None and info.geometry.conductors:  # several conductors: their clearance
+        right.insert(1, rrb.TimeSeriesView(origin="/clearance", name="clearance between conductors [m]"))
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial3DView(
@@ -31,11 +34,7 @@ def make_blueprint(info: RunInfo, camera: tuple | None = None, drawn: str = "") 
                 eye_controls=rrb.EyeControls3D(position=eye, look_target=target, eye_up=(0.0, 0.0, 1.0)),
                 line_grid=rrb.LineGrid3D(visible=False),
             ),
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin="/tension", name="horizontal tension [N]"),
-                rrb.Tabs(*below),
-                row_shares=[3, 2],
-            ),
+            rrb.Vertical(*right, row_shares=[3, 2, 2][: len(right) - 1] + [2]),
             column_shares=[3, 2],
         ),
         rrb.TimePanel(timeline="sim_time", state="expanded"),
@@ -55,6 +54,7 @@ class View:
     amplitude_m: float
     source: str
     auto: bool
+    where: str = ""  # the row framed, as a user names it ("span 2", "A span 2"; empty: "span <span + 1>")
 
     @property
     def scale(self) -> tuple[float, float, float]:
@@ -68,7 +68,7 @@ class View:
 
     @property
     def camera_note(self) -> str:
-        return f"span {self.span + 1} ({self.source})"
+        return f"{self.where or f'span {self.span + 1}'} ({self.source})"
 
     def note(self) -> str:
         """The line the run prints about the Rerun drawing."""
@@ -77,21 +77,37 @@ class View:
 
 
 def choose_view(info: RunInfo, displacement_m: np.ndarray, exaggerate: float | str, start: bool) -> View:
-    """The drawing for each span's largest displacement from rest so far `displacement_m` (N,) [m]:
+    """The drawing for each row's (span's) largest displacement from rest so far `displacement_m` (R,) [m]:
     at the `start` the initial one (with wind at least the REA envelope), at the end the run's. The span
-    framed has the largest (the middle one of a line at rest); `auto` as `drawing.auto_exaggeration`."""
+    framed has the row of the largest (the middle one of a line at rest); `auto` as `drawing.auto_exaggeration`
+    (on a line of several conductors with the depth of all of them in that span for the sag, and the drawn
+    spread across the line kept within AUTO_SAG_FRACTION of the span as well)."""
     sags, g = drawing.span_sags_m(info), info.geometry
     d = np.asarray(displacement_m, dtype=float)
     moving = d.max() > drawing.AT_REST_FRACTION * sags.min()
-    k = int(np.argmax(d)) if moving else (info.n_spans - 1) // 2
+    row = int(np.argmax(d)) if moving else (info.n_spans - 1) // 2
+    k = int(g.row_span[row]) if g is not None else row
+    depth = _depth_m(info, k) if g is not None and g.conductors else float(sags[k])
     if start:
-        amplitude, source = drawing.expected_amplitude_m(info, float(d[k]))
+        amplitude, source = drawing.expected_amplitude_m(info, float(d[row]))
         source = ("largest initial displacement from rest" if moving else "at rest: the middle span") + (
             ", wind: the REA envelope" if "REA" in source else "")  # fmt: skip
     else:
-        amplitude, source = float(d[k]), "the run's largest displacement from rest"
+        amplitude, source = float(d[row]), "the run's largest displacement from rest"
     span = float(g.span_lengths_m[k]) if g.span_lengths_m is not None else info.span_m
     auto = exaggerate == "auto"
-    factor = drawing.auto_exaggeration(span, float(sags[k]), amplitude) if auto else float(exaggerate)
-    camera = drawing.span_camera(g, k, float(sags[k]), amplitude, drawing.scene_scale(factor, factor))
-    return View(factor, k, camera, amplitude, source, auto)
+    factor = drawing.auto_exaggeration(span, depth, amplitude) if auto else float(exaggerate)
+    if auto and g is not None and g.conductors:
+        ys = [0.0] + [c.attach_y_m for c in g.conductors]
+        across = max(ys) - min(ys) + 2.0 * amplitude
+        factor = min(factor, drawing.nice_floor(drawing.AUTO_SAG_FRACTION * span / across))
+    camera = drawing.span_camera(g, k, depth, amplitude, drawing.scene_scale(factor, factor))
+    return View(factor, k, camera, amplitude, source, auto, g.row_label(row) if g is not None else "")
+
+
+def _depth_m(info: RunInfo, k: int) -> float:
+    """How far below span k's lower tower top the lowest conductor hangs at rest [m] (a line of several)."""
+    g = info.geometry
+    _, z0 = drawing.rest_shape_m(info, info.cells_per_span + 1)
+    top = min(g.tower_top[k, 2], g.tower_top[k + 1, 2])
+    return float(top - z0[g.row_span == k].min())

@@ -109,6 +109,45 @@ def exaggerate_strings(frame: Frame, horizontal: float) -> np.ndarray:
     return segs
 
 
+# -- a line of several conductors --------------------------------------------------------------------
+#: The phases' colours, in the order of the scenario's [[conductor]] entries (then again); earth wires dark grey.
+PHASE_RGB = ((25, 70, 170), (140, 50, 160), (0, 130, 120), (120, 90, 30), (60, 110, 200), (170, 60, 110))
+EARTH_WIRE_RGB = (55, 55, 60)
+CLEARANCE_RGB = (230, 0, 130)  # the segment joining the closest pair of conductors
+#: An earth wire is drawn this much thinner than a phase.
+EARTH_WIRE_WIDTH = 0.5
+
+
+def conductor_rgb(g: LineGeometry, c: int) -> tuple[int, int, int]:
+    """The colour of conductor c (from 0) of the line: CABLE_RGB on a line of one, else the phases' colours in
+    turn (earth wires skipped) and EARTH_WIRE_RGB for the earth wires."""
+    if not g.conductors:
+        return CABLE_RGB
+    if g.conductors[c].earth_wire:
+        return EARTH_WIRE_RGB
+    phase = sum(not p.earth_wire for p in g.conductors[:c])
+    return PHASE_RGB[phase % len(PHASE_RGB)]
+
+
+def conductor_width(g: LineGeometry, c: int) -> float:
+    """The width of conductor c's line relative to a phase's: EARTH_WIRE_WIDTH for an earth wire, else 1."""
+    return EARTH_WIRE_WIDTH if g.conductors and g.conductors[c].earth_wire else 1.0
+
+
+def row_names(g: LineGeometry) -> list[tuple[str, str]]:
+    """(conductor, span) path parts of each row of a frame's cable_xyz: ("", "span_01") on a line of one
+    conductor, ("A", "span_01") ... on a line of several."""
+    names = [c.name for c in g.conductors] or [""]
+    return [(names[c], f"span_{k + 1:02d}") for c, k in zip(g.row_conductor, g.row_span, strict=True)]
+
+
+def closest_pair(distance_m: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Of `clearance.pair_clearance`'s distances (B, pairs) and closest points (B, pairs, 2, 3): per frame the
+    closest pair's index (B,) and its two points (B, 2, 3) [m]."""
+    best = np.argmin(distance_m, axis=1)
+    return best, ends[np.arange(len(best)), best]
+
+
 TRAIL_RGB = (235, 120, 20)  # the galloping-ellipse trail of each span's worst point
 WIND_RGB = (40, 150, 210)
 

@@ -10,6 +10,7 @@ import rerun as rr
 from rerun.chunk import RrdReader
 
 from gallop_viz.rerun import sink as rerun_sink
+from gallop_viz.rerun.layout import packed
 from gallop_viz.rerun.sink import RerunSink
 from gallop_viz.sinks.base import run_batches_to_sinks, run_to_sinks
 from solver import load_scenario, simulate
@@ -55,7 +56,7 @@ class RowByRow(RerunSink):
         if self.trails.moving and not self._trails_on:
             self._start_trails()
         idx = [rr.TimeColumn("sim_time", duration=np.array([f.t_s])), rr.TimeColumn("step", sequence=[f.step])]
-        colour = rerun_sink._packed(rerun_sink.drawing.SLACK_RGB if f.slack else rerun_sink.drawing.CABLE_RGB)
+        colour = packed(rerun_sink.drawing.SLACK_RGB if f.slack else rerun_sink.drawing.CABLE_RGB)
         for k, cable in enumerate(f.cable_xyz):
             cols = rr.LineStrips3D.columns(strips=[cable], colors=[colour])
             rec.send_columns(rerun_sink.span_path(k + 1), indexes=idx, columns=cols)

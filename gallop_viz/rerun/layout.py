@@ -1,0 +1,112 @@
+"""Where the Rerun sink logs each part of a line (`Layout`): entity paths, colours and radii of every row of a
+frame's cable, of every conductor's strings, and the closest pair of conductors (issue 20, part 7).
+
+One conductor (as before several existed): world/span_01/cable ..., world/strings, galloping/span_01 ...
+Several conductors, each under its own entity (its name escaped as an entity path part):
+
+    world/A/span_01/cable ...    LineStrips3D of conductor A's span 1 (earth wires thinner, in their own colour)
+    world/A/span_01/ellipse ...  the trail of that span's worst point
+    world/A/strings              conductor A's suspension strings
+    world/A/name                 Points3D labelled with the conductor's name, at its first attachment (static)
+    world/clearance              LineStrips3D: the segment joining the closest pair of conductors at each frame,
+                                 labelled "A-B 1.92 m" (its true length, the drawing's scale aside)
+    clearance/A_B ...            Scalars [m], each pair's smallest distance (`sinks.clearance.pair_clearance`)
+    clearance/min                Scalars [m], the smallest of them
+    galloping/A/span_01 ...      Scalars [m], the span's largest peak-to-peak amplitude so far
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import rerun as rr
+
+from gallop_viz.sinks import drawing
+from gallop_viz.sinks.clearance import pair_names, pairs
+from solver import LineGeometry
+
+# Negative radii are UI points in Rerun: a line 600 m away stays visible at any zoom.
+CABLE_RADIUS = -2.0
+STRING_RADIUS = -2.5
+CLEARANCE_RADIUS = -1.5
+
+
+def packed(rgb: tuple[int, int, int]) -> int:
+    """An opaque colour as Rerun's packed 0xRRGGBBAA."""
+    r, g, b = rgb
+    return (r << 24) | (g << 16) | (b << 8) | 0xFF
+
+
+@dataclasses.dataclass(frozen=True)
+class Layout:
+    """The entity paths and styles of a line's rows (R = conductors x spans) and conductors."""
+
+    geometry: LineGeometry
+    rows: tuple[str, ...]  # each row's entity (its cable at <row>/cable, its trail at <row>/ellipse)
+    galloping: tuple[str, ...]  # each row's amplitude series
+    strings: tuple[str, ...]  # each conductor's strings' entity
+    scaled: tuple[str, ...]  # the entities the drawing's scale transform goes on (besides ground, towers, arms)
+    row_rgb: np.ndarray  # (R, 3) each row's colour
+    row_radius: np.ndarray  # (R,) each row's radius [UI points, negative]
+
+    @staticmethod
+    def of(g: LineGeometry) -> Layout:
+        names = [rr.escape_entity_path_part(c.name) for c in g.conductors]
+        spans = [span for _, span in drawing.row_names(g)]
+        parts = [f"{names[c]}/{s}" if names else s for c, s in zip(g.row_conductor.tolist(), spans, strict=True)]
+        rows = tuple(f"world/{p}" for p in parts)
+        galloping = tuple(f"galloping/{p}" for p in parts)
+        strings = tuple(f"world/{n}/strings" for n in names) or ("world/strings",)
+        if names:
+            scaled = tuple(f"world/{n}" for n in names) + ("world/clearance",)
+        else:
+            scaled = rows + (("world/strings",) if g.n_spans > 1 else ())
+        rgb = np.array([drawing.conductor_rgb(g, c) for c in g.row_conductor], dtype=np.int64)
+        radius = np.array([CABLE_RADIUS * drawing.conductor_width(g, c) for c in g.row_conductor])
+        return Layout(g, rows, galloping, strings, scaled, rgb, radius)
+
+    @property
+    def several(self) -> bool:
+        return bool(self.geometry.conductors)
+
+    def cable(self, row: int) -> str:
+        return f"{self.rows[row]}/cable"
+
+    def trail(self, row: int) -> str:
+        return f"{self.rows[row]}/ellipse"
+
+    def row_colors(self, slack: np.ndarray, row: int) -> np.ndarray:
+        """Packed colours (B,) of row `row` in frames whose `slack` flags (B,) are given: red while slack."""
+        return np.where(slack, packed(drawing.SLACK_RGB), packed(tuple(self.row_rgb[row]))).astype(np.uint32)
+
+    def log_static(self, rec: rr.RecordingStream) -> None:
+        """Each row's radius, each conductor's strings' style and name label, the clearance series (static)."""
+        g = self.geometry
+        for k, path in enumerate(self.rows):
+            rec.log(f"{path}/cable", rr.LineStrips3D.from_fields(radii=[self.row_radius[k]]), static=True)
+        strings = rr.LineStrips3D.from_fields(radii=[STRING_RADIUS], colors=[*drawing.STRING_RGB, 255])
+        if g.n_spans > 1:
+            for path in self.strings:
+                rec.log(path, strings, static=True)
+        if not self.several:
+            return
+        top = g.tower_top[0]
+        for c, (place, path) in enumerate(zip(g.conductors, self.strings, strict=True)):
+            at = [top[0] - 6.0, place.attach_y_m, place.attach_z_m]  # beside the first tower's attachment
+            label = rr.Points3D([at], labels=[place.name], colors=[[*drawing.conductor_rgb(g, c), 255]],
+                                radii=-3.0, show_labels=True)  # fmt: skip
+            rec.log(path.rsplit("/", 1)[0] + "/name", label, static=True)
+        color = [*drawing.CLEARANCE_RGB, 255]
+        rec.log("world/clearance", rr.LineStrips3D.from_fields(radii=[CLEARANCE_RADIUS], colors=color), static=True)
+        rec.log("clearance/min", rr.SeriesLines(names="closest pair [m]", colors=color, widths=2.0), static=True)
+        for label, path in zip(self.pair_labels(), self.pair_paths(), strict=True):
+            rec.log(path, rr.SeriesLines(names=f"{label} [m]", widths=1.0), static=True)
+
+    def pair_paths(self) -> list[str]:
+        """Each pair's clearance series."""
+        return [f"clearance/{rr.escape_entity_path_part(name)}" for name in pair_names(self.geometry)]
+
+    def pair_labels(self) -> list[str]:
+        g = self.geometry
+        return [f"{g.conductors[i].name}-{g.conductors[j].name}" for i, j in pairs(g)]
