@@ -1,0 +1,146 @@
+"""The Rerun sink on a line of several conductors (issue 20, part 7), read back from the .rrd: an entity per
+conductor and span holding that row of every frame, each conductor's strings and sections' tensions, the closest
+pair's segment as long as `pair_clearance`'s distance and labelled with it, earth wires thinner; the view frames
+the worst span with every conductor in it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import rerun as rr
+
+from gallop_viz.rerun.layout import CABLE_RADIUS
+from gallop_viz.rerun.sink import RerunSink
+from gallop_viz.rerun.view import choose_view
+from gallop_viz.sinks import drawing
+from gallop_viz.sinks.base import run_batches_to_sinks
+from gallop_viz.sinks.clearance import pair_clearance, pair_names, pairs
+from solver import load_scenario, simulate
+from solver.run.batch import FrameBatch
+from solver.run.frames import section_key
+from tests.gallop_viz.rerun.test_rerun_sink import Keep, read_columns
+
+
+@pytest.fixture(scope="module")
+def vertical(tmp_path_factory):
+    """phase-vertical (3 phases + 1 earth wire, 2 spans) for 3 s, logged in batches of 7 frames."""
+    sim = simulate(load_scenario("phase-vertical").with_overrides(t_end_s=3.0))
+    info = sim.info()
+    path = tmp_path_factory.mktemp("rrd") / "pv.rrd"
+    rec = rr.RecordingStream("gallop-test", recording_id="pv")
+    rec.set_sinks(rr.FileSink(str(path)))
+    keep, sink = Keep(), RerunSink(rec, batch=7)
+    for _ in run_batches_to_sinks(info, sim.batches(size=7), [keep, sink], sim.stats):
+        pass
+    return keep, sink, read_columns(path)
+
+
+def test_every_conductor_and_span_has_its_entity_with_that_row_of_every_frame(vertical):
+    keep, _, cols = vertical
+    g, frames = keep.info.geometry, keep.frames
+    names = [c.name for c in g.conductors]
+    assert names == ["A", "B", "C", "EW"] and g.n_rows == 8
+    for row in range(g.n_rows):
+        c, k = int(g.row_conductor[row]), int(g.row_span[row])
+        strips = cols[f"/world/{names[c]}/span_{k + 1:02d}/cable"]["LineStrips3D:strips"]
+        assert len(strips) == len(frames) > 20
+        for f, got in zip(frames, strips, strict=True):
+            assert np.array_equal(np.array(got[0], dtype=np.float32), f.cable_xyz[row].astype(np.float32))
+    # the rows hang from their own conductor's arm: at the towers, the attachment heights of the scenario
+    first = np.array(cols["/world/B/span_01/cable"]["LineStrips3D:strips"][0][0])
+    assert first[0, 1:] == pytest.approx([4.5, 4.5], abs=1e-4)  # B: 4.5 m across, 4.5 m up
+    assert "/world/span_01/cable" not in cols  # no one-conductor entities beside them
+
+
+def test_each_conductor_s_strings_and_tension(vertical):
+    keep, _, cols = vertical
+    g, frames, info = keep.info.geometry, keep.frames, keep.info
+    n_str = len(g.string_towers)
+    for c, place in enumerate(g.conductors):
+        strips = cols[f"/world/{place.name}/strings"]["LineStrips3D:strips"]
+        for f, got in zip(frames, strips, strict=True):
+            own = slice(c * n_str, (c + 1) * n_str)
+            want = np.stack([f.string_pivot_xyz[own], f.string_end_xyz[own]], axis=1).astype(np.float32)
+            assert np.array_equal(np.array(got, dtype=np.float32), want)
+    assert len(info.sections) == 4  # one section per conductor
+    for k, sec in enumerate(info.sections):
+        series = cols[f"/tension/{section_key(sec, k)}"]
+        assert [v[0] for v in series["Scalars:scalars"]] == [f.section_tension_N[k] for f in frames]
+        assert sec.conductor in series["static:SeriesLines:names"][0][0]
+    assert {"/tension/A", "/tension/B", "/tension/C", "/tension/EW"} <= set(cols)
+
+
+def test_closest_pair_segment_is_pair_clearance_s_distance_and_is_labelled_with_it(vertical):
+    keep, _, cols = vertical
+    g, frames = keep.info.geometry, keep.frames
+    dist, _, ends = pair_clearance(np.stack([f.cable_xyz for f in frames]), g)
+    seg = np.array([row[0] for row in cols["/world/clearance"]["LineStrips3D:strips"]])  # (frames, 2, 3)
+    assert seg.shape == (len(frames), 2, 3)
+    length = np.linalg.norm(seg[:, 1] - seg[:, 0], axis=1)
+    assert np.allclose(length, dist.min(axis=1), atol=1e-4)  # float32 points ~600 m from the origin
+    labels = [row[0] for row in cols["/world/clearance"]["LineStrips3D:labels"]]
+    names = pair_names(g)
+    for label, d in zip(labels, dist, strict=True):
+        i, j = pairs(g)[int(np.argmin(d))]
+        assert label == f"{g.conductors[i].name}-{g.conductors[j].name} {d.min():.2f} m"
+    assert [v[0] for v in cols["/clearance/min"]["Scalars:scalars"]] == list(dist.min(axis=1))
+    for p, name in enumerate(names):
+        assert [v[0] for v in cols[f"/clearance/{name}"]["Scalars:scalars"]] == list(dist[:, p])
+    # at rest the closest pair of phase-vertical is two phases 4.5 m apart vertically, 0.5 m across
+    assert labels[0].split()[0] in ("A-B", "B-C") and dist[0].min() == pytest.approx(np.hypot(4.5, 0.5), rel=0.01)
+
+
+def test_earth_wires_are_thinner_and_grey(vertical):
+    _, _, cols = vertical
+    phase = cols["/world/A/span_01/cable"]["static:LineStrips3D:radii"][0][0]
+    earth = cols["/world/EW/span_02/cable"]["static:LineStrips3D:radii"][0][0]
+    assert phase == CABLE_RADIUS and earth == pytest.approx(drawing.EARTH_WIRE_WIDTH * CABLE_RADIUS)
+    assert abs(earth) < abs(phase)
+    grey = (drawing.EARTH_WIRE_RGB[0] << 24) | (drawing.EARTH_WIRE_RGB[1] << 16) | (drawing.EARTH_WIRE_RGB[2] << 8)
+    assert {c[0] for c in cols["/world/EW/span_01/cable"]["LineStrips3D:colors"]} == {grey | 0xFF}
+    colours = {cols[f"/world/{n}/span_01/cable"]["LineStrips3D:colors"][0][0] for n in "ABC"}
+    assert len(colours) == 3 and grey | 0xFF not in colours  # each phase its own colour
+
+
+def test_scale_goes_on_each_conductor_and_the_clearance(vertical):
+    _, sink, cols = vertical
+    k = sink.view.factor
+    for path in ("/world/A", "/world/EW", "/world/clearance", "/world/towers"):
+        assert cols[path]["static:Transform3D:scale"][-1][0] == pytest.approx([1.0, k, k])
+
+
+def test_view_frames_the_worst_row_s_span_with_every_conductor_in_it():
+    info = simulate(load_scenario("phase-vertical").with_overrides(t_end_s=0.2)).info()
+    g = info.geometry
+    d = np.zeros(g.n_rows)
+    d[5] = 2.0  # C span 2 moves most
+    view = choose_view(info, d, "auto", start=False)
+    assert view.span == 1 and view.where == "C span 2"
+    # the drawn depth (the top arm down to C's sag, 9.5 m below its attachment at 0 m) and the spread across
+    # (0 .. 4.5 m, plus the motion) stay within half the span, as the sag alone does on a line of one
+    depth = g.tower_top[1, 2] - (0.0 - 9.5)
+    assert depth == pytest.approx(23.0)
+    # 0.1 x 320 / 2 = 16 from the motion; the depth caps it at 0.5 x 320 / 23 = 6.96, the spread at
+    # 0.5 x 320 / (4.5 + 2 x 2) = 18.8: 5, the largest 1-2-5 step below 6.96 (a line of one would take 10)
+    assert view.factor == 5.0
+    assert drawing.auto_exaggeration(320.0, 9.5, 2.0) == 10.0
+    eye, target = view.camera
+    assert target[0] == pytest.approx(480.0)  # the middle of span 2
+    # the band framed reaches from above the highest arm to below the lowest conductor, drawn
+    half = np.tan(np.radians(0.5 * drawing.VIEW_FOV_DEG)) * np.linalg.norm(eye - target)
+    top, bottom = view.factor * (g.tower_top[1, 2] + 2.0), view.factor * (-9.5 - 2.0)
+    assert target[2] + half >= top and target[2] - half <= bottom
+
+
+def test_one_conductor_batches_keep_their_entities(tmp_path):
+    sim = simulate(load_scenario("thesis-asym").with_overrides(t_end_s=0.5))
+    info, frames = sim.info(), list(sim.frames())
+    path = tmp_path / "one.rrd"
+    rec = rr.RecordingStream("gallop-test", recording_id="one")
+    rec.set_sinks(rr.FileSink(str(path)))
+    for _ in run_batches_to_sinks(info, iter([FrameBatch.of_frames(frames)]), [RerunSink(rec)]):
+        pass
+    world = {e for e in read_columns(path) if e.startswith("/world")}
+    assert world == {"/world", "/world/ground", "/world/towers", "/world/cross_arms", "/world/span_01",
+                     "/world/span_02", "/world/span_01/cable", "/world/span_02/cable", "/world/strings",
+                     "/world/exaggeration"}  # fmt: skip
