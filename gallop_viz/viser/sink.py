@@ -6,6 +6,9 @@ vertical exaggeration:
     /line/ground                     the ground, 30 m below the attachment level
     /line/towers, /line/cross_arms   static line segments
     /line/cable/span_01 ...          one polyline per span; red while the cable is slack
+    /line/A/span_01 ...              on a line of several conductors: one polyline per conductor and span,
+                                     their names, and the closest pair joined and labelled with its
+                                     distance (`gallop_viz.viser.conductors`)
     /line/strings                    the N - 1 suspension strings (they swing)
     /line/wind, /line/wind/label     an arrow at the line's start pointing +y, with the wind speed
                                      (only when the run has wind)
@@ -37,6 +40,7 @@ from gallop_viz.analysis.trails import Trails
 from gallop_viz.sinks import drawing
 from gallop_viz.sinks.base import Sink
 from gallop_viz.sinks.pacing import Pacer, speed_label
+from gallop_viz.viser.conductors import Rows, exaggerate_y_about, polyline_segments
 from solver import Frame, RunInfo, RunStats
 
 #: Speeds offered in the GUI (None = as fast as possible).
@@ -47,9 +51,7 @@ HISTORY_MAX = 2000
 PLOT_MAX = 4000
 
 
-def polyline_segments(points: np.ndarray) -> np.ndarray:
-    """(K, 3) polyline -> (K - 1, 2, 3) segments for `add_line_segments`."""
-    return np.stack([points[:-1], points[1:]], axis=1)
+__all__ = ["ViserSink", "polyline_segments"]
 
 
 class _Thinned:
@@ -88,7 +90,6 @@ class ViserSink(Sink):
         self._lock = threading.RLock()
         self._latest: Frame | None = None
         self._shown: Frame | None = None
-        self._slack_drawn = False
         self._last_draw = -1e9
         self._last_plot = -1e9
         self._serializer = None
@@ -102,7 +103,6 @@ class ViserSink(Sink):
         self.info = info
         g, scene, server = info.geometry, self.server.scene, self.server
         n_pts = info.cells_per_span + 1
-        self._x_ref = drawing.chord_x(g, n_pts)
         server.gui.configure_theme(control_width="medium", show_share_button=False)
         scene.set_up_direction("+z")
         eye, target = drawing.home_camera(g, distance=0.6)
@@ -134,23 +134,11 @@ class ViserSink(Sink):
         scene.add_line_segments(
             "/line/cross_arms", drawing.arm_segments(g), drawing.ARM_RGB, thickness=3.0, thickness_units="screen"
         )
-        flat = np.zeros((n_pts, 3))
-        self._cables = []
-        for k in range(g.n_spans):
-            flat[:, 0] = self._x_ref[k]
-            self._cables.append(
-                scene.add_line_segments(
-                    f"/line/cable/span_{k + 1:02d}",
-                    polyline_segments(flat),
-                    drawing.CABLE_RGB,
-                    thickness=3.0,
-                    thickness_units="screen",
-                )
-            )
+        self._rows = Rows(scene, g, n_pts)
+        self._cables = self._rows.handles
         self._strings = None
-        if g.n_spans > 1:
-            pivots = g.tower_top[1:-1]
-            segs = np.stack([pivots, pivots - [0.0, 0.0, g.string_length_m]], axis=1)
+        segs = self._rows.strings_initial()
+        if segs is not None:
             self._strings = scene.add_line_segments(
                 "/line/strings", segs, drawing.STRING_RGB, thickness=4.0, thickness_units="screen"
             )
@@ -169,18 +157,24 @@ class ViserSink(Sink):
         self.trails = Trails(info)
         self._trail_lines = [
             scene.add_line_segments(
-                f"/line/ellipse/span_{k + 1:02d}",
+                "/line/ellipse/" + self._rows_path(k),
                 np.zeros((1, 2, 3)),
                 drawing.TRAIL_RGB,
                 thickness=2.0,
                 thickness_units="screen",
                 visible=False,
             )
-            for k in range(g.n_spans)
+            for k in range(g.n_rows)
         ]
         self._build_gui(info)
         if self.record_path is not None:
             self._serializer = server.get_scene_serializer()
+
+    def _rows_path(self, row: int) -> str:
+        """The trail's node of a row: span_01 on a line of one conductor, A/span_01 on a line of several."""
+        g = self.info.geometry
+        span = f"span_{int(g.row_span[row]) + 1:02d}"
+        return f"{g.conductors[int(g.row_conductor[row])].name}/{span}" if g.conductors else span
 
     def _build_gui(self, info: RunInfo) -> None:
         gui = self.server.gui
@@ -208,6 +202,9 @@ class ViserSink(Sink):
             self._static_kN = max([sec.static_tension_N for sec in sections] or [info.static_tension_N]) / 1e3
             self._tension = gui.add_number(label, 0.0, disabled=True, step=0.1)
             self._state = gui.add_text("Cable", "-", disabled=True)
+            self._closest = None
+            if self._rows.clearance is not None:
+                self._closest = gui.add_text("Closest pair", "-", disabled=True, hint="true distance [m]")
             self._uplot = gui.add_uplot(
                 (np.zeros(1), np.zeros(1), np.full(1, self._static_kN)),
                 (
@@ -272,28 +269,23 @@ class ViserSink(Sink):
     def _draw(self, f: Frame) -> None:
         h = float(self._hscale.value)
         y = float(self._yscale.value)
-        cable = drawing.exaggerate_y(drawing.exaggerate_cable(f.cable_xyz, self._x_ref, h), y)
-        recolor = f.slack != self._slack_drawn
-        if recolor:  # one RGB for the whole polyline (viser takes (3,) or (N, 2, 3))
-            colors = np.array(drawing.SLACK_RGB if f.slack else drawing.CABLE_RGB, dtype=np.uint8)
+        rows = self._rows
         with self.server.atomic():
-            for k, handle in enumerate(self._cables):
-                handle.points = polyline_segments(cable[k])
-                if recolor:
-                    handle.colors = colors
+            rows.draw(f, h, y)
             if self._strings is not None:
-                self._strings.points = drawing.exaggerate_y(drawing.exaggerate_strings(f, h), y)
+                self._strings.points = rows.strings_drawn(f, h, y)
+            if self._closest is not None:
+                self._closest.value = rows.clearance.text
             if self.trails.moving:
-                for handle, pts in zip(self._trail_lines, self.trails.points(), strict=True):
+                for k, (handle, pts) in enumerate(zip(self._trail_lines, self.trails.points(), strict=True)):
                     if len(pts) > 1:
-                        handle.points = polyline_segments(drawing.exaggerate_y(pts, y))
+                        handle.points = polyline_segments(exaggerate_y_about(pts, y, rows.y0[k]))
                         if not handle.visible:
                             handle.visible = True
             self._time.value = f"{f.t_s:.3f} s of {self.info.t_end_s:.2f} s"
             self._tension.value = round(f.tension_N, 1)
             self._state.value = "SLACK (T = 0)" if f.slack else "taut"
         self._shown = f
-        self._slack_drawn = f.slack
         self.frames_drawn += 1
 
     def _update_plot(self) -> None:

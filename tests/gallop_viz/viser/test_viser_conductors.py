@@ -1,0 +1,71 @@
+"""The Viser sink on a line of several conductors (issue 20, part 7): a client receives a polyline per conductor
+and span at the frame's coordinates, every conductor's strings; earth wires are thinner; the closest pair is
+joined by a segment as long as `pair_clearance`'s distance and labelled with it; the out-of-plane exaggeration
+keeps each conductor on its arm."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gallop_viz.sinks import drawing
+from gallop_viz.sinks.clearance import pair_clearance, pairs
+from gallop_viz.viser.conductors import CABLE_PX, exaggerate_y_about, polyline_segments
+from tests.gallop_viz.viser.test_viser_sink import Client, run_into, server  # noqa: F401
+
+
+def test_every_conductor_and_span_is_drawn_at_the_frame_s_coordinates(server):  # noqa: F811
+    client = Client(server.get_port())
+    try:
+        client.pump(0.5)
+        sim, frames, sink = run_into(server, scenario="phase-vertical", t_end_s=1.0)
+        client.pump(2.0)
+    finally:
+        client.close()
+    g, last = sim.geometry, frames[-1]
+    names = [c.name for c in g.conductors]
+    for row in range(g.n_rows):
+        node = f"/line/{names[g.row_conductor[row]]}/span_{g.row_span[row] + 1:02d}"
+        got = client.points[node].reshape(-1, 2, 3)
+        assert np.array_equal(got, polyline_segments(last.cable_xyz[row]).astype(np.float32))
+    assert "/line/cable/span_01" not in client.nodes  # no one-conductor nodes beside them
+    strings = client.points["/line/strings"].reshape(-1, 2, 3)
+    assert strings.shape[0] == len(names) * len(g.string_towers)
+    assert np.array_equal(strings, drawing.strings_segments(last).astype(np.float32))
+    assert {f"/line/{n}/name" for n in names} <= client.nodes
+    # earth wires thinner, each phase its own colour, the earth wire grey
+    width = {n: sink._cables[names.index(n) * g.n_spans].thickness for n in names}
+    assert width["EW"] == pytest.approx(drawing.EARTH_WIRE_WIDTH * CABLE_PX) and width["A"] == CABLE_PX
+    rgb = {n: tuple(np.asarray(sink._cables[names.index(n) * g.n_spans].colors).reshape(-1, 3)[0]) for n in names}
+    assert rgb["EW"] == drawing.EARTH_WIRE_RGB and len({rgb["A"], rgb["B"], rgb["C"]}) == 3
+
+
+def test_closest_pair_is_joined_and_labelled_with_its_distance(server):  # noqa: F811
+    sim, frames, sink = run_into(server, scenario="phase-vertical", t_end_s=1.0)
+    g, last = sim.geometry, frames[-1]
+    dist, _, _ = pair_clearance(last.cable_xyz[None], g)
+    seg = np.asarray(sink._rows.clearance.segment.points).reshape(2, 3)
+    assert np.linalg.norm(seg[1] - seg[0]) == pytest.approx(dist.min(), abs=1e-4)  # viser keeps float32
+    i, j = pairs(g)[int(np.argmin(dist[0]))]
+    text = f"{g.conductors[i].name}-{g.conductors[j].name} {dist.min():.2f} m"
+    assert sink._rows.clearance.label.text == text == sink._closest.value
+    assert np.allclose(sink._rows.clearance.label.position, seg.mean(axis=0), atol=1e-4)
+
+
+def test_out_of_plane_exaggeration_keeps_each_conductor_on_its_arm(server):  # noqa: F811
+    sim, frames, sink = run_into(server, scenario="phase-vertical", t_end_s=0.5)
+    g, last = sim.geometry, frames[-1]
+    sink._yscale.value = 10.0
+    sink._redraw()
+    for row in (0, 3, 7):  # A span 1, B span 2, EW span 2
+        y0 = g.row_offset_m[row, 1]
+        want = last.cable_xyz[row].copy()
+        want[:, 1] = y0 + 10.0 * (want[:, 1] - y0)
+        assert np.allclose(sink._cables[row].points, polyline_segments(want), atol=1e-3)
+        assert np.allclose(np.asarray(sink._cables[row].points)[0, 0, 1], y0, atol=1e-6)  # still at its clamp
+    # the segment's ends are exaggerated the same way as their conductors, the label's distance stays true
+    dist = pair_clearance(last.cable_xyz[None], g)[0]
+    assert sink._rows.clearance.label.text.endswith(f"{dist.min():.2f} m")
+    # on a line of one conductor, about y = 0: what exaggerate_y did
+    xyz = np.array([[[1.0, 0.2, -3.0]]])
+    assert np.array_equal(exaggerate_y_about(xyz, 7.0, 0.0), drawing.exaggerate_y(xyz, 7.0))
