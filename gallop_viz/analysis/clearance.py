@@ -37,12 +37,15 @@ class ClearanceLow:
         """Fold a batch in; returns its pair distances (B, pairs)."""
         if not self.names or not len(batch):
             return np.zeros((len(batch), 0))
-        dist, where, _ = pair_clearance(batch.cable_xyz, self.geometry)
+        dist = batch.clearance_m
+        if dist is None:
+            dist = pair_clearance(batch.cable_xyz, self.geometry)[0]
         pp = pairs(self.geometry)
         for k, low in enumerate(self.lows):
             f = int(np.argmin(dist[:, k]))
             if dist[f, k] < low.clearance_m:
-                span, point = (int(x) for x in where[f, k])
+                where = pair_clearance(batch.cable_xyz[f : f + 1], self.geometry)[1]  # where in that frame
+                span, point = (int(x) for x in where[0, k])
                 row = pp[k][0] * self.geometry.n_spans + span
                 x = float(batch.cable_xyz[f, row, point, 0] - self.geometry.tower_top[span, 0])
                 low.clearance_m, low.t_s, low.span, low.x_m = float(dist[f, k]), float(batch.t_s[f]), span, x

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gallop_viz.analysis.clearance import ClearanceLow
 from gallop_viz.analysis.galloping import FOLD_FRAMES, MAX_SPAN_LINES, WORST_SPANS
 from gallop_viz.analysis.ground import GroundLow
 from gallop_viz.sinks.base import FoldingSink, static_tower_loads
@@ -53,17 +54,20 @@ class TowerPeaks:
 
 
 class TowerLoadSink(FoldingSink):
-    """A sink of the tower loads' peaks (`peaks`: TowerPeaks) and the lowest point above the ground (`ground`)."""
+    """A sink of the tower loads' peaks (`peaks`: TowerPeaks), the lowest point above the ground (`ground`) and each
+    pair of conductors' closest approach (`clearance`: ClearanceLow)."""
 
     def begin(self, info: RunInfo) -> None:
         self.info = info
         self.peaks = TowerPeaks()
-        self.ground = GroundLow(info.geometry)  # the lowest point above the ground (sweeps take both)
+        self.ground = GroundLow(info.geometry)  # the lowest point above the ground (sweeps take all three)
+        self.clearance = ClearanceLow(info)
         self.start(FOLD_FRAMES)
 
     def _take(self, batch: FrameBatch) -> None:
         self.peaks.add(batch)
         self.ground.add(batch)
+        self.clearance.add(batch)
 
     def end(self, stats, error=None) -> None:
         self._fold()

@@ -187,6 +187,8 @@ def _frame(m: dict[str, Any], geo: tuple[np.ndarray, np.ndarray, np.ndarray]) ->
     kw |= {k: np.asarray(m[k], dtype=float) for k in mcap_scalars.SECTIONS if k in m}  # lines of sections
     if mcap_scalars.TOWERS[0] in m:  # absent in recordings made before tower loads existed: None
         kw["tower_load_N"] = np.array([m[k] for k in mcap_scalars.TOWERS], dtype=float).T
+    if mcap_scalars.CLEARANCE[0] in m:  # a line of several conductors
+        kw["clearance_m"] = np.asarray(m[mcap_scalars.CLEARANCE[0]], dtype=float)
     cable, pivots, ends = geo
     return Frame(
         step=int(m["step"]), slack=bool(m["slack"]), cable_xyz=cable, string_pivot_xyz=pivots, string_end_xyz=ends, **kw

@@ -43,10 +43,9 @@ from gallop_viz.recording import format as fmt
 from gallop_viz.recording import scalars as mcap_scalars
 from gallop_viz.recording.scene import GeometryMessage, scene_schema, static_scene
 from gallop_viz.sinks.base import OutputError, Sink, UnwritableOutput, os_reason
-from gallop_viz.sinks.clearance import pair_clearance
 from solver import Frame, RunInfo, RunStats, Scenario
 from solver.errors import InputError, SimulationError
-from solver.run.batch import FrameBatch
+from solver.run.batch import OPTIONAL_FIELDS, FrameBatch
 from solver.run.frames import BLOCK_FIELDS, SCALARS
 
 #: Simulated time between two flushes of the file [s]: a kill loses at most about this much.
@@ -284,7 +283,7 @@ class McapSink(Sink):
     def write(self, frame: Frame) -> None:
         """One frame, as a batch of one (of views of its arrays)."""
         arrays = [np.asarray(getattr(frame, name))[None] for name in BLOCK_FIELDS]
-        sections = (frame.section_tension_N, frame.section_tension_star, frame.tower_load_N)
+        sections = [getattr(frame, name) for name in OPTIONAL_FIELDS]
         sections = [None if x is None else np.asarray(x, dtype=float)[None] for x in sections]
         self.write_batch(FrameBatch(*arrays, frame.scalars[None], *sections))
 
@@ -310,8 +309,8 @@ class McapSink(Sink):
             towers = [loads[..., j].tolist() for j in range(3)]
         ground = frame_clearance_m(batch.slice(0, good), self.info.geometry.ground_z).tolist() if good else []
         pairs = None
-        if good and self.info.geometry.conductors:
-            dist = pair_clearance(batch.cable_xyz[:good], self.info.geometry)[0]
+        if good and batch.clearance_m is not None:
+            dist = batch.clearance_m[:good]
             pairs, lows = dist.tolist(), dist.min(axis=1).tolist()
         cable, pivots, ends = batch.cable_xyz, batch.string_pivot_xyz, batch.string_end_xyz
         for i, row in enumerate(rows):

@@ -18,11 +18,11 @@ from typing import IO
 
 import numpy as np
 
-from gallop_viz.sinks.clearance import pair_clearance, pair_names
 from solver import Frame, RunInfo, RunStats
 from solver.errors import GallopError, InputError
-from solver.run.batch import FrameBatch
-from solver.run.frames import BLOCK_FIELDS, SCALARS, LineGeometry, section_key
+from solver.run.batch import OPTIONAL_FIELDS, FrameBatch
+from solver.run.clearance import pair_names
+from solver.run.frames import BLOCK_FIELDS, SCALARS, section_key
 
 
 class OutputError(GallopError):
@@ -180,15 +180,15 @@ def batch_lines(
     first: Frame | None = None,
     towers: np.ndarray | None = None,
     ground_z: float = math.nan,
-    geometry: LineGeometry | None = None,
+    pairs: int = 0,
 ) -> list[str]:
-    """The CSV rows (CSV_COLUMNS, then each section's tension, then on a line of several conductors (`geometry`)
-    the smallest distance of any pair and of each pair (`clearance.pair_clearance`), then the loads of `towers`
-    (`csv_towers`), three a tower) of the frames of a batch: the numbers of all its frames taken at once from its
-    arrays, one formatting per row. energy_balance_J = E - E0 - W_in + D_loss (the work of the wind and the damping loss
-    since the run's `first` frame, default the batch's first: the balance's residual, i.e. the scheme's error).
-    A batch without tower loads (None) writes nan in their columns; ground_clearance_min_m is the lowest point's
-    height above the ground at `ground_z` (nan when not given)."""
+    """The CSV rows (CSV_COLUMNS, then each section's tension, then on a line of several conductors (`pairs` of
+    them) the smallest distance of any pair and of each pair (`FrameBatch.clearance_m`; nan if none), then the loads
+    of `towers` (`csv_towers`), three a tower) of the frames of a batch: the numbers of all its frames taken at once
+    from its arrays, one formatting per row. energy_balance_J = E - E0 - W_in + D_loss (the work of the wind and the
+    damping loss since the run's `first` frame, default the batch's first: the balance's residual, i.e. the scheme's
+    error). A batch without tower loads (None) writes nan in their columns; ground_clearance_min_m is the lowest
+    point's height above the ground at `ground_z` (nan when not given)."""
     b = len(batch)
     if not b:
         return []
@@ -220,8 +220,10 @@ def batch_lines(
     parts = [np.stack(cols, axis=1)]
     if batch.section_tension_N is not None:
         parts.append(np.asarray(batch.section_tension_N, dtype=float))
-    if geometry is not None and geometry.conductors:
-        dist = pair_clearance(batch.cable_xyz, geometry)[0]
+    if pairs:
+        dist = batch.clearance_m
+        if dist is None:
+            dist = np.full((b, pairs), math.nan)
         parts.append(np.concatenate([dist.min(axis=1, keepdims=True), dist], axis=1))
     if towers is not None and len(towers):
         loads = batch.tower_load_N
@@ -286,7 +288,7 @@ class CsvSink(Sink):
         self._lines: list[str] = []
         self._towers = np.zeros(0, dtype=np.int64)
         self._ground_z = math.nan
-        self._geometry: LineGeometry | None = None
+        self._pairs = 0
         self.rows_written = 0
 
     def begin(self, info: RunInfo) -> None:
@@ -295,10 +297,11 @@ class CsvSink(Sink):
         self.rows_written = 0
         self._towers = csv_towers(info)
         self._ground_z = float(info.geometry.ground_z) if info.geometry is not None else math.nan
-        self._geometry = info.geometry
         extra = [f"{section_key(sec, k)}_tension_N" for k, sec in enumerate(getattr(info, "sections", ()))]
-        if info.geometry is not None and info.geometry.conductors:
-            extra += ["clearance_min_m"] + [f"clearance_{p}_m" for p in pair_names(info.geometry)]
+        names = pair_names(info.geometry) if info.geometry is not None else []
+        self._pairs = len(names)
+        if names:
+            extra += ["clearance_min_m"] + [f"clearance_{p}_m" for p in names]
         extra += tower_columns(self._towers)
         try:
             self._fh = open(self.path, "w", newline="")
@@ -327,7 +330,7 @@ class CsvSink(Sink):
             return
         if self._first is None:
             self._first = batch.frame(0)
-        self._lines += batch_lines(batch, self._first, self._towers, self._ground_z, self._geometry)
+        self._lines += batch_lines(batch, self._first, self._towers, self._ground_z, self._pairs)
         if len(self._lines) >= self.flush_every:
             self._write_rows()
 
@@ -420,13 +423,10 @@ class _OneFrame(FrameBatch):
     @staticmethod
     def of(f: Frame) -> _OneFrame:
         arrays = [np.asarray(getattr(f, n))[None] for n in BLOCK_FIELDS]
-        sec = [None if getattr(f, n) is None else np.asarray(getattr(f, n))[None] for n in _SECTIONS]
+        sec = [None if getattr(f, n) is None else np.asarray(getattr(f, n))[None] for n in OPTIONAL_FIELDS]
         return _OneFrame(*arrays, f.scalars[None], *sec, source=f)
 
     def frame(self, i: int) -> Frame:
         if i not in (0, -1):
             raise IndexError(i)
         return self.source
-
-
-_SECTIONS = ("section_tension_N", "section_tension_star", "tower_load_N")  # the batch's optional arrays

@@ -59,10 +59,12 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
     slack_time_s: total time with T <= 0; energy_balance_J: E_end - E_0 - W_in + D_loss (MODEL.md
     section 3, the scheme's error), energy_balance_rel: the same over |E_0|; solver_s: time in the
     solver's steps; wall_s: the whole case (parse, statics, run, measures). A line of several tension
-    sections adds section_k_peak_tension_N per section; static_tension_N is then the largest section's.
+    sections adds section_k_peak_tension_N per section (a line of several conductors <name>_peak_tension_N, and
+    min_clearance_m with min_clearance_<A>_<B>_m per pair); static_tension_N is then the largest section's.
     """
 
     from solver import simulate  # the numerics: not for `gallop sweep --help`
+    from solver.run.frames import section_key
 
     start = time.perf_counter()
     row: dict[str, Any] = {"status": "error", "error": ""}
@@ -81,6 +83,13 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
         row |= measures(sim, sink)
         row |= dict(zip(TOWER_METRICS, towers.peaks.largest(), strict=True))
         row["min_ground_clearance_m"] = towers.ground.clearance_m
+        lows = towers.clearance.lows  # a line of several conductors: each pair's closest approach
+        if lows:
+            row["min_clearance_m"] = min(low.clearance_m for low in lows)
+            names = towers.clearance.names
+            row |= {f"min_clearance_{name}_m": low.clearance_m for name, low in zip(names, lows, strict=True)}
+        keys = [section_key(sec, k) for k, sec in enumerate(info.sections)]
+        row |= {f"{key}_peak_tension_N": peak for key, peak in zip(keys, sim.stats.section_tension_max_N, strict=True)}
         row["status"] = "ok"
     except KeyboardInterrupt:
         raise
@@ -116,7 +125,7 @@ def measures(sim: Simulation, sink: GallopingSink) -> dict[str, Any]:
         "energy_balance_rel": balance / abs(first.energy_J) if first.energy_J else math.nan,
         "frames": sink.frames,
         "solver_s": stats.solver_wall_s,
-    } | {f"section_{k + 1}_peak_tension_N": peak for k, peak in enumerate(stats.section_tension_max_N)}
+    }
 
 
 def _one_line(text: str) -> str:

@@ -16,6 +16,8 @@ import numpy as np
 from solver.run.frames import BLOCK_FIELDS, SCALARS, Frame
 
 _COL = {name: i for i, name in enumerate(SCALARS)}
+#: The optional per-frame arrays of a batch (None when its source has none), in field order.
+OPTIONAL_FIELDS = ("section_tension_N", "section_tension_star", "tower_load_N", "clearance_m")
 
 
 @dataclass(frozen=True, eq=False)
@@ -23,7 +25,8 @@ class FrameBatch:
     """cable_xyz (K, N, P, 3); string_pivot_xyz, string_end_xyz (K, S, 3); string_swing_deg,
     support_pull_N (K, S); scalars (K, len(SCALARS)); on a line of several tension sections
     section_tension_N and section_tension_star (K, sections), else None; tower_load_N (K, towers, 3) the loads
-    on the towers (`Frame.tower_load_N`; None from a source that has none, such as an older recording)."""
+    on the towers (`Frame.tower_load_N`; None from a source that has none, such as an older recording);
+    clearance_m (K, pairs) the distances between the conductors of a line of several (`Frame.clearance_m`)."""
 
     cable_xyz: np.ndarray
     string_pivot_xyz: np.ndarray
@@ -34,6 +37,7 @@ class FrameBatch:
     section_tension_N: np.ndarray | None = None
     section_tension_star: np.ndarray | None = None
     tower_load_N: np.ndarray | None = None
+    clearance_m: np.ndarray | None = None
 
     @staticmethod
     def empty(frames: int, n_spans: int, n_points: int, n_strings: int, pivots: np.ndarray) -> FrameBatch:
@@ -79,10 +83,11 @@ class FrameBatch:
         sec_N = None if self.section_tension_N is None else self.section_tension_N[i]
         sec_T = None if self.section_tension_star is None else self.section_tension_star[i]
         towers = None if self.tower_load_N is None else self.tower_load_N[i]
+        gaps = None if self.clearance_m is None else self.clearance_m[i]
         return Frame(
             int(step), t_s, t_star, T_N, T, E_J, E, slack != 0.0,
             self.cable_xyz[i], self.string_pivot_xyz[i], self.string_end_xyz[i],
-            self.string_swing_deg[i], self.support_pull_N[i], drift, work_J, loss_J, sec_N, sec_T, towers,
+            self.string_swing_deg[i], self.support_pull_N[i], drift, work_J, loss_J, sec_N, sec_T, towers, gaps,
         )  # fmt: skip
 
     def frames(self) -> Iterator[Frame]:
@@ -91,7 +96,7 @@ class FrameBatch:
 
     def slice(self, start: int, stop: int) -> FrameBatch:
         """Rows start..stop-1 as a batch of views."""
-        opt = (self.section_tension_N, self.section_tension_star, self.tower_load_N)
+        opt = (self.section_tension_N, self.section_tension_star, self.tower_load_N, self.clearance_m)
         return FrameBatch(
             *(getattr(self, n)[start:stop] for n in (*BLOCK_FIELDS, "scalars")),
             *(None if a is None else a[start:stop] for a in opt),
@@ -106,7 +111,7 @@ class FrameBatch:
         scalars = np.array([[float(getattr(f, n)) for n in SCALARS] for f in frames], dtype=float)
         opt = [
             None if getattr(frames[0], n) is None else np.stack([getattr(f, n) for f in frames])
-            for n in ("section_tension_N", "section_tension_star", "tower_load_N")
+            for n in OPTIONAL_FIELDS
         ]
         return FrameBatch(*arrays, scalars, *opt)
 

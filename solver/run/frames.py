@@ -202,6 +202,9 @@ class Frame:
     #: (towers, 3) the cable's load on each tower [N]: vertical (down +), longitudinal (+x), transverse (+y,
     #: downwind) (`solver.model.cable.tower_loads_N`); on a line of several sections a strain tower carries both.
     tower_load_N: np.ndarray | None = None
+    #: A line of several conductors: each pair's smallest distance [m] (`solver.run.clearance.pair_clearance`,
+    #: pairs in `pairs` order); None for one conductor.
+    clearance_m: np.ndarray | None = None
 
     @property
     def scalars(self) -> np.ndarray:

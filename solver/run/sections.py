@@ -17,6 +17,7 @@ from dataclasses import replace
 import numpy as np
 
 from solver.run.batch import FrameBatch, batched
+from solver.run.clearance import pair_clearance
 from solver.run.frames import ConductorInfo, ConductorPlace, Frame, LineGeometry, RunInfo, SectionInfo
 from solver.run.simulation import DEFAULT_EVERY_S, RunStats, Simulation
 from solver.scenario import Scenario
@@ -182,10 +183,19 @@ class LineSimulation:
         return total
 
     def batches(self, size: int = 256) -> Iterator[FrameBatch]:
-        """The joined frames in batches of at most `size` (`solver.run.batch`)."""
-        return batched(self.frames(), size)
+        """The joined frames in batches of at most `size` (`solver.run.batch`); on a line of several conductors
+        with the distance of every pair of them (`clearance_m`, taken a batch at once)."""
+        for batch in batched(self._frames(), size):
+            if self.geometry.conductors:
+                batch = replace(batch, clearance_m=pair_clearance(batch.cable_xyz, self.geometry)[0])
+            yield batch
 
     def frames(self) -> Iterator[Frame]:
+        """The frames of `batches`."""
+        for batch in self.batches():
+            yield from batch.frames()
+
+    def _frames(self) -> Iterator[Frame]:
         """The joined frames of every section; `stats` is merged when the run ends (also by an error or
         an early close), as the sections' own stats are complete then."""
         gens = [s.frames() for s in self.sims]

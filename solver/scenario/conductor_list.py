@@ -60,7 +60,7 @@ def conductor_document(data: dict, e: dict, z: float) -> dict:
         own = {k: v for k, v in own.items() if k not in ("sag_m", "tension_N")}
     line.update(own)
     height = line.get("attachment_height_m", ATTACHMENT_HEIGHT_M)
-    if isinstance(height, int | float) and not isinstance(height, bool):
+    if isinstance(height, int | float) and not isinstance(height, bool) and ("attachment_height_m" in line or z):
         line["attachment_height_m"] = float(height) + z
     wind = {k: e[k] for k in CONDUCTOR_WIND_KEYS if k in e}
     if wind:
