@@ -7,7 +7,7 @@ Several conductors, each under its own entity (its name escaped as an entity pat
     world/A/span_01/cable ...    LineStrips3D of conductor A's span 1 (earth wires thinner, in their own colour)
     world/A/span_01/ellipse ...  the trail of that span's worst point
     world/A/strings              conductor A's suspension strings
-    world/A/name                 Points3D labelled with the conductor's name, at its first attachment (static)
+    world/A/name                 Points3D labelled with the conductor's name, beyond both end towers (static)
     world/clearance              LineStrips3D: the segment joining the closest pair of conductors at each frame,
                                  labelled "A-B 1.92 m" (its true length, the drawing's scale aside)
     clearance/A_B ...            Scalars [m], each pair's smallest distance (`sinks.clearance.pair_clearance`)
@@ -29,7 +29,7 @@ from solver import LineGeometry
 # Negative radii are UI points in Rerun: a line 600 m away stays visible at any zoom.
 CABLE_RADIUS = -2.0
 STRING_RADIUS = -2.5
-CLEARANCE_RADIUS = -1.5
+CLEARANCE_RADIUS = -4.0
 
 
 def packed(rgb: tuple[int, int, int]) -> int:
@@ -91,10 +91,9 @@ class Layout:
                 rec.log(path, strings, static=True)
         if not self.several:
             return
-        top = g.tower_top[0]
         for c, (place, path) in enumerate(zip(g.conductors, self.strings, strict=True)):
-            at = [top[0] - 6.0, place.attach_y_m, place.attach_z_m]  # beside the first tower's attachment
-            label = rr.Points3D([at], labels=[place.name], colors=[[*drawing.conductor_rgb(g, c), 255]],
+            at = [[x, place.attach_y_m, place.attach_z_m] for x in (-15.0, g.length_m + 15.0)]  # beyond the end towers
+            label = rr.Points3D(at, labels=[place.name] * 2, colors=[[*drawing.conductor_rgb(g, c), 255]],
                                 radii=-3.0, show_labels=True)  # fmt: skip
             rec.log(path.rsplit("/", 1)[0] + "/name", label, static=True)
         color = [*drawing.CLEARANCE_RGB, 255]
@@ -102,6 +101,11 @@ class Layout:
         rec.log("clearance/min", rr.SeriesLines(names="closest pair [m]", colors=color, widths=2.0), static=True)
         for label, path in zip(self.pair_labels(), self.pair_paths(), strict=True):
             rec.log(path, rr.SeriesLines(names=f"{label} [m]", widths=1.0), static=True)
+
+    def section_rgba(self, conductor: str) -> list[int] | None:
+        """The colour of a tension section's series: its conductor's (None on a line of one: Rerun's own)."""
+        names = [c.name for c in self.geometry.conductors]
+        return [*drawing.conductor_rgb(self.geometry, names.index(conductor)), 255] if conductor in names else None
 
     def pair_paths(self) -> list[str]:
         """Each pair's clearance series."""

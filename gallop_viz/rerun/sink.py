@@ -153,7 +153,9 @@ class RerunSink(Sink):
                                for k, sec in enumerate(info.sections)]  # fmt: skip
         for k, sec in enumerate(info.sections):  # several tension sections or conductors: one series each
             name = f"{section_label(sec, k)} (spans {sec.first_span + 1}-{sec.first_span + sec.n_spans}) [N]"
-            rec.log(self._section_paths[k], rr.SeriesLines(names=name, widths=1.5), static=True)
+            colour = self.layout.section_rgba(sec.conductor)
+            style = rr.SeriesLines(names=name, widths=1.5, colors=colour)
+            rec.log(self._section_paths[k], style, static=True)
         self.trails = Trails(info)
         self._trails_on = False
         arrow = drawing.wind_arrow(info)
