@@ -8,9 +8,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gallop_viz.analysis.ellipse_check import check_text, pair_checks
 from gallop_viz.sinks.clearance import pair_clearance, pair_names, pairs, static_spacing_m
 from solver.run.batch import FrameBatch
 from solver.run.frames import RunInfo
+
+#: Frames of pair distances a ClearanceLow with history keeps at most (then every other one).
+HISTORY_MAX = 20000
 
 
 @dataclass
@@ -27,8 +31,11 @@ class PairLow:
 class ClearanceLow:
     """Folds batches into each pair's minimum over the run (`lows`, in `pairs` order)."""
 
-    def __init__(self, info: RunInfo) -> None:
+    def __init__(self, info: RunInfo, history: bool = False) -> None:
         self.geometry = info.geometry
+        #: with `history`: (t_s, pair distances) of the frames, thinned by two beyond HISTORY_MAX frames
+        self.history: list[tuple[float, np.ndarray]] = []
+        self._keep, self._every, self._seen = history, 1, 0
         self.names = pair_names(info.geometry)
         self.lows = [PairLow(name.replace("_", "-")) for name in self.names]
         self.static_m = static_spacing_m(info) if self.names else np.zeros(0)
@@ -40,6 +47,13 @@ class ClearanceLow:
         dist = batch.clearance_m
         if dist is None:
             dist = pair_clearance(batch.cable_xyz, self.geometry)[0]
+        if self._keep:
+            for t, row in zip(batch.t_s.tolist(), dist, strict=True):
+                if self._seen % self._every == 0:
+                    self.history.append((t, row.copy()))
+                self._seen += 1
+            if len(self.history) > HISTORY_MAX:
+                self.history, self._every = self.history[::2], 2 * self._every
         pp = pairs(self.geometry)
         for k, low in enumerate(self.lows):
             f = int(np.argmin(dist[:, k]))
@@ -51,16 +65,22 @@ class ClearanceLow:
                 low.clearance_m, low.t_s, low.span, low.x_m = float(dist[f, k]), float(batch.t_s[f]), span, x
         return dist
 
-    def lines(self) -> list[str]:
-        """The summary's clearance lines: each pair that came within twice the smallest minimum of any pair."""
+    def lines(self, info: RunInfo | None = None) -> list[str]:
+        """The summary's clearance lines: each pair that came within twice the smallest minimum of any pair, and
+        with `info` below each the ellipse check of the pair (`ellipse_check`)."""
         if not self.lows or not math.isfinite(self.lows[0].clearance_m):
             return []
         worst = min(low.clearance_m for low in self.lows)
+        checks = pair_checks(info) if info is not None else None
         out = []
-        for low, rest in sorted(zip(self.lows, self.static_m, strict=True), key=lambda p: p[0].clearance_m):
-            if low.clearance_m <= 2.0 * worst:
-                out.append(
-                    f"clearance    {low.name}: {low.clearance_m:.3f} m at t = {low.t_s:.3f} s, span {low.span + 1} at "
-                    f"{low.x_m:.1f} m (at rest {rest:.3f} m, {100 * (1 - low.clearance_m / rest):.0f} % closer)"
-                )
+        for k in sorted(range(len(self.lows)), key=lambda k: self.lows[k].clearance_m):
+            low, rest = self.lows[k], self.static_m[k]
+            if low.clearance_m > 2.0 * worst:
+                continue
+            out.append(
+                f"clearance    {low.name}: {low.clearance_m:.3f} m at t = {low.t_s:.3f} s, span {low.span + 1} at "
+                f"{low.x_m:.1f} m (at rest {rest:.3f} m, {100 * (1 - low.clearance_m / rest):.0f} % closer)"
+            )
+            if checks:
+                out.append(f"ellipses     {low.name}: {check_text(checks[k])}")
         return out

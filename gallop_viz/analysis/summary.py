@@ -161,7 +161,7 @@ class SummarySink(FoldingSink):
         rel_txt = f"E0 = {self.first.energy_J:.6g} J" if math.isnan(rel) else f"{rel:+.3e} of |E0| = {e0:.6g} J"
         out.append(f"energy       drift {d:+.4g} J ({rel_txt}{motion_txt}){balance}")
         out += self._ground_lines()
-        out += self.clearance.lines()
+        out += self.clearance.lines(info)
         out += self._rise_lines()
         out += self._step_lines()
         after_tension = 2 + len(self._tension_lines())  # the galloping lines follow every tension line

@@ -14,6 +14,7 @@ import argparse
 import math
 from pathlib import Path
 
+from gallop_viz.analysis.clearance import ClearanceLow
 from gallop_viz.analysis.galloping import GallopingSink
 from gallop_viz.cli.argtypes import finite_float
 from gallop_viz.sinks.base import Sink
@@ -26,7 +27,8 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
         "--ellipse-png",
         metavar="PATH",
         help="save a PNG of each span's galloping ellipse (the (y, z) trajectory of its point of "
-        "largest peak-to-peak amplitude) and of that point's motion against time",
+        "largest peak-to-peak amplitude) and of that point's motion against time; on a line of several "
+        "conductors each conductor's orbit with its REA, Toye and CIGRE ellipses and the closest pair's distance",
     )
 
 
@@ -41,9 +43,24 @@ class EllipsePngSink(GallopingSink):
             raise InputError(f"--ellipse-png {self.path}: folder {self.path.parent} does not exist")
         self.saved: Path | None = None
 
+    def begin(self, info: RunInfo) -> None:
+        super().begin(info)
+        self.clearance = ClearanceLow(info, history=True) if info.conductors else None
+
+    def _take(self, batch) -> None:
+        super()._take(batch)
+        if self.clearance is not None:
+            self.clearance.add(batch)
+
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         super().end(stats, error)
-        if self.frames:
+        if self.frames and self.clearance is not None:
+            from gallop_viz.analysis.phases_plot import save_phases_png
+
+            save_phases_png(self, self.path, self.clearance)
+            self.saved = self.path
+            print(f"ellipse      {self.path} (each conductor's orbit at its worst point with its galloping ellipses)")
+        elif self.frames:
             from gallop_viz.analysis.galloping_plot import save_ellipse_png
 
             save_ellipse_png(self, self.path)

@@ -295,6 +295,9 @@ class ConductorInfo:
     first_section: int
     n_sections: int
     conductor: str = ""
+    #: Swing of the conductor's sag plane under the mean wind [deg] from vertical, downwind + (0 in still air):
+    #: atan(transverse / vertical) of its static load on the first tower.
+    swing_deg: float = 0.0
 
 
 @dataclass(frozen=True)

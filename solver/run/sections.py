@@ -108,6 +108,7 @@ class LineSimulation:
                 static_tension_N=max(i.static_tension_N for i in infos[j * S : (j + 1) * S]),
                 static_tension_wind_N=max(i.static_tension_wind_N for i in infos[j * S : (j + 1) * S]),
                 first_section=j * S, n_sections=S, conductor=c.scenario.section.conductor,
+                swing_deg=_swing_deg(infos[j * S]),
             )
             for j, c in enumerate(self.scenario.conductors)
         )  # fmt: skip
@@ -238,6 +239,15 @@ class LineSimulation:
                      "unloaded_events", "step_changes", "solver_wall_s", "section_tension_max_N",
                      "section_tension_min_N"):  # fmt: skip
             setattr(self.stats, name, getattr(out, name))  # in place: sinks hold this object
+
+
+def _swing_deg(info: RunInfo) -> float:
+    """The sag plane's swing under the mean wind [deg]: atan(transverse / vertical) of the static load on the first
+    tower (0 without wind)."""
+    if not info.static_tower_load_wind_N:
+        return 0.0
+    vertical, _, transverse = info.static_tower_load_wind_N[0]
+    return math.degrees(math.atan2(transverse, vertical))
 
 
 def _union(intervals: list[list[float]]) -> list[list[float]]:

@@ -131,7 +131,8 @@ def test_conductors_with_tension_sections_run_each_section_of_each():
     info = sim.info()
     n_sec = len(sc.sections)
     assert len(info.sections) == 2 * n_sec
-    assert [s.label for s in info.sections][: n_sec + 1] == [f"A section {k + 1}" for k in range(n_sec)] + ["B section 1"]
+    labels = [s.label for s in info.sections]
+    assert labels[: n_sec + 1] == [f"A section {k + 1}" for k in range(n_sec)] + ["B section 1"]
     f = next(iter(sim.frames()))
     assert f.cable_xyz.shape[0] == 2 * sc.n_spans_total
     one = next(iter(simulate(sc.with_overrides(t_end_s=1.0)).frames()))

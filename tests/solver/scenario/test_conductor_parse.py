@@ -43,11 +43,13 @@ def test_each_conductor_takes_the_lines_keys_and_its_own():
     )
     a, b, ew = (c.scenario for c in sc.conductors)
     drake, hawk = table.get("drake"), table.get("hawk")
-    assert (a.line.m, a.line.sag, a.section.diameter_m, a.wind.aero) == (drake.mass_kg_per_m, 8.0, drake.diameter_m, sc.wind.aero)
+    assert (a.line.m, a.line.sag, a.section.diameter_m) == (drake.mass_kg_per_m, 8.0, drake.diameter_m)
+    assert a.wind.aero == sc.wind.aero
     assert a.initial[0].perturb_z_m == 0.1 and a.attachment_height_m == sc.attachment_height_m
     _, iced_m = table.iced(hawk.diameter_m, hawk.mass_kg_per_m, 0.01)
     assert b.line.m == pytest.approx(iced_m) and b.line.EA == hawk.EA_N and b.section.ice_thickness_m == 0.01
-    assert (b.line.sag, b.initial[0].perturb_z_m, b.wind.aero, b.wind.alpha0_deg) == (9.0, -0.2, "den-hartog-cubic", 30.0)
+    assert (b.line.sag, b.initial[0].perturb_z_m) == (9.0, -0.2)
+    assert (b.wind.aero, b.wind.alpha0_deg) == ("den-hartog-cubic", 30.0)
     assert b.attachment_height_m == sc.attachment_height_m + 4.0
     assert ew.line.m == 0.5 and ew.line.EA == drake.EA_N and sc.conductors[2].earth_wire
     assert all(c.scenario.line.span_lengths_m.tolist() == [300.0] * 3 for c in sc.conductors)
@@ -89,7 +91,7 @@ def test_overrides_of_the_numerics_reach_every_conductor():
         ('[[conductor]]\nname = "A"\nsag_m = -3.0\n', "conductor A: "),
         ('[[conductor]]\nname = "A"\nconductor = "nope"\n', "conductor A: unknown conductor 'nope'"),
         ('[[conductor]]\nname = "A"\naero = "nope"\n', "conductor A: "),
-        ('[[conductor]]\nname = "A"\nattach_z_m = -25.0\n', "conductor A: line.attachment_height_m = 5 m: the cable at rest"),
+        ('[[conductor]]\nname = "A"\nattach_z_m = -25.0\n', "conductor A: line.attachment_height_m = 5 m: the cable"),
         ("conductor = 3\n", "[[conductor]] must be one or more tables"),
     ],
 )
