@@ -131,15 +131,25 @@ def trapezoid_total(dens: np.ndarray, ds: float | np.ndarray) -> float:
 
 
 def energy_star(
-    v: np.ndarray, Y: np.ndarray, T: float, mu: float, t_star: float, ds, Lambda: float | None = None
+    v: np.ndarray,
+    Y: np.ndarray,
+    T: float,
+    mu: float,
+    t_star: float,
+    ds,
+    Lambda: float | None = None,
+    rho: np.ndarray | None = None,
 ) -> float:
     """E = sum_n integral ((1/2) Y*_t^2 + 8 mu Y*) ds + (N/2) T+^2 (MODEL.md section 3); with spans of
-    different lengths ds per row (a column) and N -> Lambda (docs/sections.md).
+    different lengths ds per row (a column) and N -> Lambda (docs/sections.md); with a mass ratio rho per row
+    the kinetic and potential energy of row n carry rho_n (docs/ice_shedding.md section 4).
 
     Conserved by the continuous model; Y*_t = v - 8 mu t. Trapezoid rule on the nodes.
     """
     Yt = v - 8.0 * mu * t_star
     dens = 0.5 * Yt * Yt + 8.0 * mu * Y
+    if rho is not None:
+        dens = np.asarray(rho, dtype=float)[:, None] * dens
     integral = trapezoid_total(dens, ds)
     Tp = max(T, 0.0)
     n = v.shape[0] if Lambda is None else Lambda
@@ -228,7 +238,13 @@ def tower_loads_N(
 
 
 def tension_bound_star(
-    E: float, T0: float, n_spans: int, mu: float, S0: float, lengths: np.ndarray | None = None
+    E: float,
+    T0: float,
+    n_spans: int,
+    mu: float,
+    S0: float,
+    lengths: np.ndarray | None = None,
+    rho: np.ndarray | None = None,
 ) -> float:
     """Largest tension the energy E allows the exact dynamics to reach from a state of tension T0.
 
@@ -238,14 +254,19 @@ def tension_bound_star(
     where equality holds (the state's own T0 satisfies the inequality, so a root lies above it).
     Used to choose a time step that stays stable for the whole run. Spans of lengths lambda_n
     (docs/sections.md): |int Y_n| <= lambda_n^(3/2) ||w_n|| / pi, so N -> Lambda = sum lambda and
-    the square root gains the factor sum lambda^3 / Lambda.
+    the square root gains the factor sum lambda^3 / Lambda; with mass ratios rho_n (E then the energy with
+    rho), sum rho^2 lambda^3 / Lambda (docs/ice_shedding.md section 4).
 
     Solved in closed form: with T = S0 + u^2 / 2 (u >= 0) equality is the quartic
     u^4 / 8 + S0 u^2 / 2 - k u + S0^2 / 2 - e = 0 (k = 8 mu / pi, e = E / N), whose largest real root
     (polished by Newton's method) is the largest T >= S0; below S0 (only where S0 > 0) the root is
     sqrt(2 e).
     """
-    if lengths is None:
+    if rho is not None:  # a mass ratio per span (docs/ice_shedding.md section 4): sum lambda^3 -> sum rho^2 lambda^3
+        lam = np.ones(n_spans) if lengths is None else np.asarray(lengths, dtype=float)
+        r2 = np.asarray(rho, dtype=float) ** 2
+        e, k = E / np.sum(lam), 8.0 * mu / math.pi * math.sqrt(np.sum(r2 * lam**3) / np.sum(lam))
+    elif lengths is None:
         e, k = E / n_spans, 8.0 * mu / math.pi
     else:
         lam = np.asarray(lengths, dtype=float)

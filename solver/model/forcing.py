@@ -163,28 +163,31 @@ class Forcing:
 
     def kick(self, scheme, t_star: float, tau: float) -> tuple[float, float]:
         """Advance the velocities at the scheme's source points by the source ODE over tau (RK4).
-        The clock is t_star (v = Y*_t + b t*). Returns (work of the dynamic aerodynamic force,
-        damping loss) over tau, scaled, summed over the spans. With the scheme's numba kernels the
-        ODE runs compiled (`solver.model.forcing_nb`, same arithmetic)."""
+        The clock is t_star (v = Y*_t + b t*). A span of mass ratio rho (`scheme.rho`, docs/ice_shedding.md)
+        takes the accelerations over rho; the work and loss are the forces' (no rho). Returns (work of the
+        dynamic aerodynamic force, damping loss) over tau, scaled, summed over the spans. With the scheme's
+        numba kernels the ODE runs compiled (`solver.model.forcing_nb`, same arithmetic)."""
         v, wq = scheme.source_points()
         N = self.n_spans
+        rho = np.asarray(getattr(scheme, "rho", np.ones(N)), dtype=float)[:N]  # mass ratios (docs/ice_shedding.md)
         if scheme.kernels == "numba":
             from solver.model import forcing_nb
 
             v = np.ascontiguousarray(v)
             dv, ks = np.empty_like(v), np.empty((12, N, v.shape[1]))
             wp = np.ascontiguousarray(wq[:N])
-            work, loss = forcing_nb.kick(v, wp, self.vb_rate * t_star, N, tau, *self._nb_args, dv, ks)
+            work, loss = forcing_nb.kick_rho(v, wp, self.vb_rate * t_star, N, tau, *self._nb_args, dv, ks, 1.0 / rho)
             scheme.add_at_points(dv)
             return work, loss
         b = self.vb_rate[:, None] * t_star
         zt0, yt0 = v[:N] - b[:N], v[N:] - b[N:]
+        ir = (1.0 / rho)[:, None]
 
         def rhs(yt: np.ndarray, zt: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
             ay, az, dy, dz = self.accelerations(yt, zt)
             power = float(np.sum((ay * yt + az * zt) * wq[:N]))
             loss = float(np.sum(-(dy * yt + dz * zt) * wq[:N]))
-            return ay + dy, az + dz, power, loss
+            return (ay + dy) * ir, (az + dz) * ir, power, loss
 
         k1 = rhs(yt0, zt0)
         k2 = rhs(yt0 + 0.5 * tau * k1[0], zt0 + 0.5 * tau * k1[1])
@@ -225,11 +228,21 @@ class Forcing:
 
 
 def energy_star_3d(
-    Yt: np.ndarray, Zt: np.ndarray, Y: np.ndarray, T: float, mu: float, ds, Lambda: float | None = None
+    Yt: np.ndarray,
+    Zt: np.ndarray,
+    Y: np.ndarray,
+    T: float,
+    mu: float,
+    ds,
+    Lambda: float | None = None,
+    rho: np.ndarray | None = None,
 ) -> float:
     """E = sum_n int ((1/2)(Y*_t^2 + Z*_t^2) + 8 mu Y*) ds + (N/2) T+^2, trapezoid rule on the nodes
-    (ds per row and N -> Lambda for spans of different lengths, docs/sections.md)."""
+    (ds per row and N -> Lambda for spans of different lengths, docs/sections.md; rho per span: its kinetic and
+    potential energy times rho_n, docs/ice_shedding.md)."""
     dens = 0.5 * (Yt * Yt + Zt * Zt) + 8.0 * mu * Y
+    if rho is not None:
+        dens = np.asarray(rho, dtype=float)[:, None] * dens
     integral = trapezoid_total(dens, ds)
     Tp = max(T, 0.0)
     n = Y.shape[0] if Lambda is None else Lambda

@@ -14,7 +14,14 @@ from solver.model.physics_nb import forces, source
 def kick(vp, wp, b, N, tau, aero, prm, dv, ks):  # pragma: no cover - compiled
     """RK4 of the source ODE over tau at the source points: vp (rows, P) v there, wp (N, P) the weights
     of the spans' integrals, b (rows,) vb_rate t*. Writes the increments of v into dv (rows, P) and
-    returns (work, loss) as `Forcing.kick` does; ks: scratch (12, N, P)."""
+    returns (work, loss) as `Forcing.kick` does; ks: scratch (12, N, P). Every span of the reference mass."""
+    return kick_rho(vp, wp, b, N, tau, aero, prm, dv, ks, np.ones(N))
+
+
+@njit(cache=True)
+def kick_rho(vp, wp, b, N, tau, aero, prm, dv, ks, ir):  # pragma: no cover - compiled
+    """`kick` with ir = 1 / rho per span (docs/ice_shedding.md): the accelerations are the forces per length
+    over rho, the work and loss densities the forces times the velocities."""
     P = vp.shape[1]
     c_star = prm[5]
     yt0, zt0, ys, zs = ks[0], ks[1], ks[2], ks[3]
@@ -50,7 +57,7 @@ def kick(vp, wp, b, N, tau, aero, prm, dv, ks):  # pragma: no cover - compiled
                 sy, sz, pw_, ls_ = source(y, z, fy, fz, c_star)
                 p_ += pw_ * wp[i, j]
                 l_ += ls_ * wp[i, j]
-                ky[i, j], kz[i, j] = sy, sz
+                ky[i, j], kz[i, j] = sy * ir[i], sz * ir[i]
             power += p_
             loss += l_
         pw[st], ls[st] = power, loss

@@ -126,3 +126,25 @@ def jump(t_star: float, b_old: np.ndarray, b_new: np.ndarray, rho_old, rho_new, 
     d_rho = np.asarray(rho_old, float) - np.asarray(rho_new, float)
     dv = (np.asarray(b_new, float) - np.asarray(b_old, float)) * t_star
     return Jump(dv[:, None], float(np.sum(d_rho * np.asarray(kinetic_potential, float))))
+
+
+def static_loads(mu: float, rho, fz0: float = 0.0, fy0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The static loads per length (Q_z, Q_y) of spans of mass ratios rho under the constant aerodynamic force
+    (f_z0, f_y0) per length (scaled, `Forcing`): Q_z = mu rho - f_z0 / 8, Q_y = -f_y0 / 8 (docs/ice_shedding.md
+    section 5; each span hangs in Y0* = (4 Q_z / T0*) x* (x* - lambda), Z0* the same with Q_y, T0* from
+    `static_tension_star` with |Q|^2). The force is the span's own (its diameter changes with its ice)."""
+    rho = np.asarray(rho, float)
+    return mu * rho - fz0 / 8.0, np.full(rho.shape, -fy0 / 8.0)
+
+
+def row_rates(forcing, rho) -> np.ndarray:
+    """The boundary rates b (v = Y*_t + b t*) of a 3-D run's 2 N rows when span n carries rho_n: the static
+    acceleration 8 mu - f_z0 / rho_n (vertical rows), -f_y0 / rho_n (across rows). rho = 1 everywhere gives
+    `forcing.vb_rate` itself (the same array: the compiled loops key on it). A shedding in wind changes b, and
+    v by (b' - b) t_s (`jump`)."""
+    rho = np.asarray(rho, float)
+    if np.all(rho == 1.0):
+        return forcing.vb_rate
+    out = np.concatenate([8.0 * forcing.mu - forcing.fz0 / rho, -forcing.fy0 / rho])
+    out.flags.writeable = False
+    return out

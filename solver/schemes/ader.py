@@ -34,6 +34,10 @@ class Ader(CableScheme):
     shift: int | None = 1
     cfl_limit = 1.0
     supports_forcing = True
+    #: A mass per span (`set_rho`): the numpy step and the general compiled kernel `ader_nb` carry it; the fast
+    #: linear-map kernels (`ader3_nb`, `ader_lin_nb`) do not, so a scheme with rho != 1 steps by `ader_nb`.
+    #: Forced runs (the source predictor and splitting) refuse rho != 1.
+    supports_rho = True
     #: Forced runs: sources in the space-time predictor (`ader_source`, order m); "strang" for the
     #: splitting of `solver.model.forcing` (second order in time), kept for comparison.
     source_method = "predictor"
@@ -130,6 +134,23 @@ class Ader(CableScheme):
         self.v += dv.reshape(dv.shape[0], self.cells, self.order) @ wq
         self._coef = None
 
+    def _rho_changed(self) -> None:
+        if self.kernels == "numba":
+            self._tabs_dt = None  # the compiled step's tables carry 1 / rho
+
+    @property
+    def rho_one(self) -> bool:
+        return bool(np.all(self.rho == 1.0))
+
+    @property
+    def _fast_now(self) -> bool:
+        """The linear-map kernels, which know no rho: only while every row has the reference mass."""
+        return self.fast and self.rho_one
+
+    def _refuse_forced_rho(self) -> None:
+        if not self.rho_one:
+            raise InputError(f"scheme {self.name} does not carry a mass per span (ice shedding) with wind or damping")
+
     # -- the step -------------------------------------------------------------------------------
     def _tension_rate(self, W: list[np.ndarray], k: int) -> float:
         """T^(k) = (1/(2N)) sum_n int sum_a C(k, a) w^(a) w^(k-a) ds (Leibniz rule on the tension law)."""
@@ -143,7 +164,7 @@ class Ader(CableScheme):
         return total / (2.0 * self.tension_spans)
 
     def step(self, T: float, t_star: float, dt_star: float) -> None:
-        if self.fast and (self.order, self.shift) != (3, 1):
+        if self._fast_now and (self.order, self.shift) != (3, 1):
             from solver.schemes import ader_lin_nb
 
             ader_lin_nb.step(self.v, self.w, T, t_star, dt_star, self.ds_rows, self._rates(), self.tension_law,
@@ -151,7 +172,7 @@ class Ader(CableScheme):
             self.t_star = t_star + dt_star
             self._coef = None
             return
-        if self.fast:
+        if self._fast_now:
             from solver.schemes import ader3_nb
 
             ader3_nb.step(self.v, self.w, T, t_star, dt_star, self.ds_rows, self._rates(), self.tension_law,
@@ -176,13 +197,15 @@ class Ader(CableScheme):
             return vb0 + rate * taus
 
         trate = self._tension_rate if self.tension_law else None
-        ader_core.step(self.v, self.w, cv, cw, T, dt_star, self.ds_rows, False, vb, trate)
+        rho = None if self.rho_one else self.rho
+        ader_core.step(self.v, self.w, cv, cw, T, dt_star, self.ds_rows, False, vb, trate, rho=rho)
         self.t_star = t_star + dt_star
         self._coef = None
 
     def step_forced(self, T: float, t_star: float, dt_star: float, forcing) -> tuple[float, float]:
         """One step with the wind and damping sources in the predictor (`ader_source`). Runs the numpy
         step also with numba kernels (the reconstruction and the tension integral stay compiled)."""
+        self._refuse_forced_rho()
         cv, cw = self._coefficients()
         rate = np.asarray(self.vb_rate, dtype=float)
         vb0 = rate * t_star
@@ -226,7 +249,9 @@ class Ader(CableScheme):
         fact = np.array([float(factorial(j)) for j in range(m)])
         tpow = taus[None, :] ** k[:, None] / np.array([factorial(int(j)) for j in k])[:, None]
         pR, pL = np.asarray(0.5) ** np.arange(m), np.asarray(-0.5) ** np.arange(m)
-        tabs = (combs, PQ, wq.copy(), taus, tpk, fact, tpow, wq.copy(), pR, pL)
+        rows = self.v.shape[0]  # 1 / rho and 1 / sqrt(rho) per row (`ader_nb.flux_update`)
+        ir, rs = np.broadcast_to(1.0 / self.rho, (rows,)).copy(), np.broadcast_to(self.rho_rs, (rows,)).copy()
+        tabs = (combs, PQ, wq.copy(), taus, tpk, fact, tpow, wq.copy(), pR, pL, ir, rs)
         self._tabs_dt = (dt, tabs)
         return tabs
 
@@ -277,6 +302,7 @@ class Ader(CableScheme):
         from solver.schemes import ader3_nb, ader3_source_nb, ader_lin_nb, ader_source_nb
 
         m, r, nb = self.order, self.shift, self._nb
+        fast = self._fast_now
         tabs, rates, lam, ds = self._tabs(dt_star), self._rates(), float(self.tension_spans), self.ds_rows
         starts, eno = self._stencil()
         C = stencil_matrices(m)
@@ -287,11 +313,11 @@ class Ader(CableScheme):
         if forcing is None:
             if not self._own(Ader, "step"):
                 return None
-            if self.fast and (m, r) == (3, 1):
+            if fast and (m, r) == (3, 1):
                 sc = ader3_nb.scratch(*v.shape)
                 ader3_nb.sums(v, w, C, sc[7], sc[0])
                 return ader3_nb.run_step, nb.run_nodes, (v, w, cv, cw, *sc), prm
-            if self.fast:
+            if fast:
                 state, (du, di) = ader_lin_nb.run_state(v, w, ds, m, r)
                 return (
                     ader_lin_nb.run_step,
@@ -301,6 +327,7 @@ class Ader(CableScheme):
                 )
             state = (v, w, cv, cw, *nb.scratch(v.shape[0], v.shape[1], m), np.empty(v.shape[0]))
             return nb.run_step, nb.run_nodes, state, prm
+        self._refuse_forced_rho()
         predictor = self.source_method == "predictor"
         needs = ("step", "step_forced") if predictor else ("step", "source_points", "add_at_points")
         if self.source_method not in ("predictor", "strang") or not self._own(Ader, *needs):

@@ -66,18 +66,24 @@ def predictor(
     ds: float | np.ndarray,
     tension_rate: Callable[[list[np.ndarray], int], float] | None,
     source_k: list[np.ndarray] | None = None,
+    ir: np.ndarray | None = None,
 ) -> tuple[list[np.ndarray], list[np.ndarray], list[float]]:
     """Cauchy-Kovalevskaya time derivatives (k = 0..m-1) of v and w as polynomial coefficients, and
     T^(k). `tension_rate(W, k)` returns T^(k) from the w-derivatives W[0..k]; None: constant T.
     `source_k[k]`: the k-th time derivative of a source of the v equation, v_t = T w_s + S, as
-    polynomial coefficients (`ader_source`); None: no source."""
+    polynomial coefficients (`ader_source`); None: no source. `ir`: 1 / rho per row (docs/ice_shedding.md:
+    v_t = (T / rho) w_s, so every T^(j) of a row is divided by its rho); None: rho = 1."""
     m = coef_v.shape[-1]
     Tp = max(T, 0.0)
     V, W, Tk = [coef_v], [coef_w], [Tp]
     for k in range(m - 1):
         if k >= 1:
             Tk.append(tension_rate(W, k) if (tension_rate is not None and T > 0.0) else 0.0)
-        dv = sum(comb(k, j) * Tk[j] * derivative(W[k - j], ds) for j in range(k + 1) if Tk[j] != 0.0)
+        if ir is None:
+            dv = sum(comb(k, j) * Tk[j] * derivative(W[k - j], ds) for j in range(k + 1) if Tk[j] != 0.0)
+        else:
+            col = ir.reshape((-1,) + (1,) * (coef_v.ndim - 1))
+            dv = sum((comb(k, j) * Tk[j] * col) * derivative(W[k - j], ds) for j in range(k + 1) if Tk[j] != 0.0)
         if source_k is not None:
             dv = dv + source_k[k]
         V.append(dv if isinstance(dv, np.ndarray) else np.zeros_like(coef_v))
@@ -107,21 +113,29 @@ def step(
     vb: Callable[[np.ndarray], np.ndarray] | None = None,
     tension_rate: Callable[[list[np.ndarray], int], float] | None = None,
     source_predictor: Callable | None = None,
+    rho: np.ndarray | None = None,
 ) -> None:
     """Advance cell averages v, w (rows x cells, in place) by one ADER step of order m (the number
     of polynomial coefficients). `vb(tau)` is the end value of v at times t^n + tau (bounded grids).
     `source_predictor(coef_v, coef_w, T, ds, dt, tension_rate)`: a predictor with a source of the v
-    equation, returning (V, W, T^(k), space-time average of the source per cell) (`ader_source`)."""
+    equation, returning (V, W, T^(k), space-time average of the source per cell) (`ader_source`).
+    `rho` (rows,): the rows' mass ratios (docs/ice_shedding.md): T / rho and c = sqrt(T+ / rho) per row in the
+    predictor, the fluxes and the span ends; None: rho = 1 (no source predictor with rho)."""
     m = coef_v.shape[-1]
     S_bar = None
+    ir = None if rho is None else 1.0 / rho
     if source_predictor is None:
-        V, W, Tk = predictor(coef_v, coef_w, T, ds, tension_rate)
+        V, W, Tk = predictor(coef_v, coef_w, T, ds, tension_rate, ir=ir)
     else:
         V, W, Tk, S_bar = source_predictor(coef_v, coef_w, T, ds, dt, tension_rate)
     taus, wt = gauss(m)
     taus = taus * dt
     Tg = np.maximum(sum(Tk[k] * taus**k / factorial(k) for k in range(len(Tk))), 0.0)  # (g,)
     cg = np.sqrt(Tg)
+    Tge, cge = Tg, cg  # at the span ends: (g,), or (rows, g) with rho
+    if rho is not None:
+        Tge, cge = Tg[None, :] * ir[:, None], cg[None, :] / np.sqrt(rho)[:, None]
+        Tg, cg = Tge[:, None, :], cge[:, None, :]  # (rows, 1, g) against the faces' (rows, n - 1, g)
     vR_face, wR_face = face_series(V, 0.5, taus), face_series(W, 0.5, taus)  # right faces of cells
     vL_face, wL_face = face_series(V, -0.5, taus), face_series(W, -0.5, taus)  # left faces
     if periodic:
@@ -142,8 +156,8 @@ def step(
     b = vb(taus)  # (g,)
     vr0, wr0 = vL_face[..., 0, :], wL_face[..., 0, :]  # interior trace at s = 0
     vl1, wl1 = vR_face[..., -1, :], wR_face[..., -1, :]  # interior trace at s = 1
-    Fv0 = end_flux_left(vr0, wr0, b, Tg, cg) @ wt
-    Fv1 = end_flux_right(vl1, wl1, b, Tg, cg) @ wt
+    Fv0 = end_flux_left(vr0, wr0, b, Tge, cge) @ wt
+    Fv1 = end_flux_right(vl1, wl1, b, Tge, cge) @ wt
     Fwb = np.broadcast_to(np.reshape(-(b @ wt), np.shape(b)[:-1] + (1,)), Fv0.shape + (1,))  # b: (g,) or (rows, g)
     Fv_all = np.concatenate([Fv0[..., None], Fv, Fv1[..., None]], axis=-1)
     Fw_all = np.concatenate([Fwb, Fw, Fwb], axis=-1)

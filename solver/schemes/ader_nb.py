@@ -135,7 +135,9 @@ def step(v, w, cv, cw, T, t_star, dt, ds, rate, law, n_tension, tabs):  # pragma
 
 @njit(cache=True)
 def step_into(v, w, cv, cw, T, t_star, dt, ds, rate, law, n_tension, tabs, V, W, Wq, tr):  # pragma: no cover
-    combs, PQ, wq, taus, tpk, fact, tpow, wt, pR, pL = tabs
+    """The predictor with T^(j) / rho of each row (tabs[10] = 1 / rho, docs/ice_shedding.md), then `flux_update`."""
+    combs, PQ, wq, taus, tpk, fact, tpow, wt, pR, pL = tabs[:10]
+    ir = tabs[10]
     rows, n, m = cv.shape
     Tk = np.zeros(m)
     dd = np.empty((rows, m))  # (d + 1) / ds, the derivative's factors (reconstruct.derivative), divided once
@@ -158,7 +160,7 @@ def step_into(v, w, cv, cw, T, t_star, dt, ds, rate, law, n_tension, tabs, V, W,
                     acc = 0.0
                     for j in range(k + 1):
                         if Tk[j] != 0.0:
-                            acc += combs[k, j] * Tk[j] * (W[k - j, i, c, d + 1] * dd[i, d])
+                            acc += combs[k, j] * Tk[j] * ir[i] * (W[k - j, i, c, d + 1] * dd[i, d])
                     V[k + 1, i, c, d] = acc
                     W[k + 1, i, c, d] = V[k, i, c, d + 1] * dd[i, d]
                 V[k + 1, i, c, m - 1] = 0.0
@@ -170,8 +172,10 @@ def step_into(v, w, cv, cw, T, t_star, dt, ds, rate, law, n_tension, tabs, V, W,
 def flux_update(v, w, V, W, Tk, t_star, dt, ds, rate, tabs, tr, src, S, rule):  # pragma: no cover - compiled
     """The corrector of an ADER step in place: T(tau) at the Gauss times from T^(k), the predictor's face
     traces, Godunov fluxes, characteristic span ends with v = rate t, the finite-volume update; with
-    src, plus dt times the space-time average of the source values S (rows, n, m, m) (rule: weights)."""
-    combs, PQ, wq, taus, tpk, fact, tpow, wt, pR, pL = tabs
+    src, plus dt times the space-time average of the source values S (rows, n, m, m) (rule: weights). Row i
+    takes T / rho_i and c / sqrt(rho_i) (tabs[10], tabs[11]: 1 / rho and 1 / sqrt(rho) per row)."""
+    combs, PQ, wq, taus, tpk, fact, tpow, wt, pR, pL = tabs[:10]
+    ir, rs = tabs[10], tabs[11]
     rows, n = v.shape
     m = V.shape[3]
     ng = taus.shape[0]
@@ -183,8 +187,13 @@ def flux_update(v, w, V, W, Tk, t_star, dt, ds, rate, tabs, tr, src, S, rule):  
     Fv = np.empty(n + 1)
     Fw = np.empty(n + 1)
     b = np.empty(ng)
+    Ti = np.empty(ng)
+    ci = np.empty(ng)
     for i in range(rows):
         lam = dt / ds[i]
+        for g in range(ng):
+            Ti[g] = Tg[g] * ir[i]
+            ci[g] = cg[g] * rs[i]
         for c in range(n):
             for k in range(m):  # the four face values of d^k u / dt^k
                 x0 = x1 = x2 = x3 = 0.0
@@ -212,15 +221,15 @@ def flux_update(v, w, V, W, Tk, t_star, dt, ds, rate, tabs, tr, src, S, rule):  
             av = 0.0
             aw = 0.0
             for g in range(ng):
-                fv, fw = flux(tr[0, f - 1, g], tr[1, f - 1, g], tr[2, f, g], tr[3, f, g], Tg[g], cg[g])
+                fv, fw = flux(tr[0, f - 1, g], tr[1, f - 1, g], tr[2, f, g], tr[3, f, g], Ti[g], ci[g])
                 av += fv * wt[g]
                 aw += fw * wt[g]
             Fv[f], Fw[f] = av, aw
         a0 = 0.0
         a1 = 0.0
         for g in range(ng):
-            a0 += end_flux_left(tr[2, 0, g], tr[3, 0, g], b[g], Tg[g], cg[g]) * wt[g]
-            a1 += end_flux_right(tr[0, n - 1, g], tr[1, n - 1, g], b[g], Tg[g], cg[g]) * wt[g]
+            a0 += end_flux_left(tr[2, 0, g], tr[3, 0, g], b[g], Ti[g], ci[g]) * wt[g]
+            a1 += end_flux_right(tr[0, n - 1, g], tr[1, n - 1, g], b[g], Ti[g], ci[g]) * wt[g]
         Fv[0], Fv[n], Fw[0], Fw[n] = a0, a1, -fwb, -fwb
         for c in range(n):
             if src:

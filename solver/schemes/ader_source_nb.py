@@ -149,7 +149,7 @@ def scratch(rows, n, m):  # pragma: no cover - compiled
 def step_into(v, w, cv, cw, T, t_star, dt, ds, rate, law, n_tension, tabs, stabs, src, N, aero, prm, sc):  # noqa: E501  # pragma: no cover  # fmt: skip
     """One ADER step in place (`ader_core.step`); src: with the sources in the predictor
     (`ader_source.SourcePredictor`, m Picard passes). Returns (work, loss) of the step (0 without src)."""
-    combs, PQ, wq, taus, tpk, fact, tpow, wt, pR, pL = tabs
+    combs, PQ, wq, taus, tpk, fact, tpow, wt, pR, pL = tabs[:10]
     fit_x, fit_t, dtp, rule = stabs
     V, W, Wq, Sk, S, tr = sc
     rows, n, m = cv.shape

@@ -12,6 +12,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from solver.errors import InputError
 from solver.model.cable import end_slopes as model_end_slopes
 
 
@@ -31,6 +32,9 @@ class CableScheme(ABC):
     #: True: the scheme can carry the wind's and damping's sources (`source_points`/`add_at_points`)
     #: and rows with their own boundary data (`vb_rate`, `tension_spans`).
     supports_forcing: bool = False
+    #: True: the scheme carries a mass per length per row, rho times the reference mass (`set_rho`,
+    #: docs/ice_shedding.md); the others refuse rho != 1.
+    supports_rho: bool = False
     #: How a forced run applies the sources: "strang" (operator splitting, `solver.model.forcing.kick`;
     #: second order in time) or "predictor" (inside the scheme's step, `step_forced`).
     source_method: str = "strang"
@@ -52,6 +56,28 @@ class CableScheme(ABC):
         #: section 8) solves every span in the reference coordinate x* in [0, length].
         self.lengths = np.ones(n_spans)
         self.ds_rows = self.lengths / cells
+        #: Mass per length of every row's span over the reference mass (docs/ice_shedding.md): the row's wave
+        #: speed is sqrt(T*/rho), its sources are divided by rho; `set_rho` changes it, at any step.
+        self.rho = np.ones(n_spans)
+        #: 1 / sqrt(rho) per row: the factor of the row's wave speed.
+        self.rho_rs = np.ones(n_spans)
+
+    def set_rho(self, rho) -> None:
+        """Mass ratios per row (shape (rows,); a 3-D run's across rows repeat the vertical ones), before
+        `init_state` or between two steps (a shedding: the state (v, w) carries over, docs/ice_shedding.md
+        section 7). A compiled run takes them when its step is built (`compiled`): call it again after this."""
+        rho = np.array(rho, dtype=float)
+        if rho.shape != (self.n_spans,) or not np.all(np.isfinite(rho)) or not np.all(rho > 0.0):
+            raise InputError(f"rho must be {self.n_spans} finite numbers > 0, got {rho!r}")
+        if not self.supports_rho and np.any(rho != 1.0):
+            raise InputError(f"scheme {self.name} does not carry a mass per span (ice shedding); use upwind or modal")
+        self.rho = rho
+        self.rho_rs = 1.0 / np.sqrt(rho)
+        self._rho_changed()
+
+    def _rho_changed(self) -> None:
+        """What a scheme caches from rho (its compiled tables)."""
+        return None
 
     def set_lengths(self, lengths: np.ndarray) -> None:
         """Span lengths per row in reference units (shape (rows,)); call before `init_state`."""
@@ -68,8 +94,9 @@ class CableScheme(ABC):
 
     @property
     def ds_min(self) -> float:
-        """The smallest cell size: the one that limits the time step."""
-        return float(self.ds_rows.min())
+        """The smallest cell size over the wave speed's factor, ds sqrt(rho): the one that limits the time step
+        (c dt / ds_min with c = sqrt(T*) is the largest Courant number of the rows)."""
+        return float((self.ds_rows * np.sqrt(self.rho)).min())
 
     def _rates(self) -> np.ndarray:
         """vb_rate as one float per row, cached while vb_rate is the same object (assign a new value or

@@ -35,6 +35,7 @@ class Modal(CableScheme):
     name = "modal"
     cfl_limit = 0.9
     summary = "sine-series Galerkin per span (K = cells modes, exact in space), RK4 in time"
+    supports_rho = True
 
     def __init__(self, n_spans: int, cells: int, mu: float) -> None:
         super().__init__(n_spans, cells, mu)
@@ -52,6 +53,8 @@ class Modal(CableScheme):
         self._g = np.tile(sys_.g, n_spans)
         self._g8 = 8.0 * self._g
         self._w2_static = n_spans * 16.0 / 3.0
+        #: 1 / rho per coefficient (span-major, `set_rho`): span n's modes feel T+ / rho_n.
+        self._ir = np.ones(n_spans * cells)
         self._nodes: tuple[np.ndarray, np.ndarray] | None = None
         self.kernels = kernels.choice()
         if self.kernels == "numba":
@@ -88,11 +91,15 @@ class Modal(CableScheme):
     def w2_per_span(self) -> np.ndarray:
         return self.system.w2_per_span(self.z)
 
+    def _rho_changed(self) -> None:
+        self._ir = np.repeat(1.0 / self.rho, self.cells)
+
     def _accel(self, z: np.ndarray) -> np.ndarray:
-        """z'' of the flat coefficients: tension law, then the modal equations with T+."""
+        """z'' of the flat coefficients: tension law, then the modal equations with T+ (T+ / rho_n on span n,
+        docs/ice_shedding.md: rho_n Y*_tt = T* Y*_ss - 8 mu rho_n)."""
         w2 = self._w2_static - 8.0 * float(np.dot(z, self._g)) + 0.5 * float(np.dot(z * z, self._k2))
         T = tension_law(self.system.S0, w2, self.n_spans)
-        Tp = T if T > 0.0 else 0.0
+        Tp = (T if T > 0.0 else 0.0) * self._ir
         return (Tp - self.mu) * self._g8 - Tp * self._k2 * z
 
     def step(self, T: float, t_star: float, dt_star: float) -> None:
@@ -100,7 +107,8 @@ class Modal(CableScheme):
         if self.kernels == "numba":
             self.z, self.zt = np.ascontiguousarray(self.z), np.ascontiguousarray(self.zt)
             z, zt = self.z.ravel(), self.zt.ravel()  # views: the kernel updates the state in place
-            self._nb.step(z, zt, h, self._k2, self._g, self._g8, self._w2_static, self.system.S0, self.n_spans, self.mu)
+            self._nb.step(z, zt, h, self._k2, self._g, self._g8, self._w2_static, self.system.S0, self.n_spans, self.mu,
+                          self._ir)  # fmt: skip
             self.t_star = t_star + h
             self._nodes = None
             return
@@ -182,6 +190,6 @@ class Modal(CableScheme):
         else:  # the numpy nodes use DST/DCT here; the compiled ones sum the tables
             sin, kcos = np.sin(np.outer(kp, s)), kp[:, None] * np.cos(np.outer(kp, s))
         prm = (self._k2, self._g, self._g8, self._w2_static, self.system.S0, self.n_spans, self.mu, sin, kcos,
-               *self._end_weights(), s)  # fmt: skip
+               *self._end_weights(), s, self._ir.copy())  # fmt: skip
         nb = self._nb
         return nb.run_step, nb.run_nodes, (self.z.ravel(), self.zt.ravel()), prm

@@ -14,7 +14,8 @@ from solver.model.physics_nb import tension as tension_law
 
 
 @njit(cache=True)
-def _accel(z, k2, g, g8, w2_static, S0, n_spans, mu, out):  # pragma: no cover - compiled
+def _accel(z, k2, g, g8, w2_static, S0, n_spans, mu, ir, out):  # pragma: no cover - compiled
+    """z'' (`Modal._accel`); ir: 1 / rho per coefficient (span n's modes feel T+ / rho_n)."""
     dg = 0.0
     dk = 0.0
     for i in range(z.size):
@@ -22,30 +23,31 @@ def _accel(z, k2, g, g8, w2_static, S0, n_spans, mu, out):  # pragma: no cover -
         dk += z[i] * z[i] * k2[i]
     w2 = w2_static - 8.0 * dg + 0.5 * dk
     T = tension_law(S0, w2, n_spans)
-    Tp = T if T > 0.0 else 0.0
+    Tp_all = T if T > 0.0 else 0.0
     for i in range(z.size):
+        Tp = Tp_all * ir[i]
         out[i] = (Tp - mu) * g8[i] - Tp * k2[i] * z[i]
 
 
 @njit(cache=True)
-def step(z, zt, h, k2, g, g8, w2_static, S0, n_spans, mu):  # pragma: no cover - compiled
+def step(z, zt, h, k2, g, g8, w2_static, S0, n_spans, mu, ir):  # pragma: no cover - compiled
     """One classical RK4 step of (z, z') in place (flat arrays)."""
     n = z.size
     a1, a2, a3, a4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     v2, v3, v4, y = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    _accel(z, k2, g, g8, w2_static, S0, n_spans, mu, a1)
+    _accel(z, k2, g, g8, w2_static, S0, n_spans, mu, ir, a1)
     for i in range(n):
         v2[i] = zt[i] + 0.5 * h * a1[i]
         y[i] = z[i] + 0.5 * h * zt[i]
-    _accel(y, k2, g, g8, w2_static, S0, n_spans, mu, a2)
+    _accel(y, k2, g, g8, w2_static, S0, n_spans, mu, ir, a2)
     for i in range(n):
         v3[i] = zt[i] + 0.5 * h * a2[i]
         y[i] = z[i] + 0.5 * h * v2[i]
-    _accel(y, k2, g, g8, w2_static, S0, n_spans, mu, a3)
+    _accel(y, k2, g, g8, w2_static, S0, n_spans, mu, ir, a3)
     for i in range(n):
         v4[i] = zt[i] + h * a3[i]
         y[i] = z[i] + h * v3[i]
-    _accel(y, k2, g, g8, w2_static, S0, n_spans, mu, a4)
+    _accel(y, k2, g, g8, w2_static, S0, n_spans, mu, ir, a4)
     for i in range(n):
         z[i] = z[i] + (h / 6.0) * (zt[i] + 2.0 * (v2[i] + v3[i]) + v4[i])
         zt[i] = zt[i] + (h / 6.0) * (a1[i] + 2.0 * (a2[i] + a3[i]) + a4[i])
@@ -68,14 +70,14 @@ def tension(z, g_modes, k2_modes, S0, n_spans):  # pragma: no cover - compiled
 
 
 # -- the run driver's functions (`solver.run.compiled_loop.run`): state (z, zt) flat, prm (k2, g, g8, w2_static,
-# S0, n_spans, mu, sin, kcos, kc0, kc1, s) with the node tables sin[k, j] = sin(k pi s_j), kcos = k pi cos(..) --
+# S0, n_spans, mu, sin, kcos, kc0, kc1, s, ir) with the node tables sin[k, j] = sin(k pi s_j), kcos = k pi cos(..) --
 @njit(cache=True)
 def run_step(state, prm, T, t, dt, w0, w1):  # pragma: no cover - compiled
     """One RK4 step and the modes' tension: (T*, 0, 0)."""
     z, zt = state
     k2, g, g8, w2_static, S0, n_spans, mu = prm[:7]
     K = prm[9].size
-    step(z, zt, dt, k2, g, g8, w2_static, S0, n_spans, mu)
+    step(z, zt, dt, k2, g, g8, w2_static, S0, n_spans, mu, prm[12])
     run_ends(state, prm, w0, w1)
     return tension(z, g[:K], k2[:K], S0, n_spans), 0.0, 0.0
 

@@ -21,7 +21,9 @@ for T* >= 2% of the static tension at ds = 0.01, and never as ds -> 0), vanishes
 free fall, w_t = v_s) and is continuous in between. In the same blend the end value of v that the step's
 w update sees goes from b^n (taut) to b^{n+1/2} (slack: the free fall is then exact in time; with b^n the
 ends lagged by dt/2 and made energy, 2.1 % of the motion's energy on thesis-6m at CFL 0.9, 0.27 % now:
-bench/slack_energy.py). Stable for c dt / ds <= 1 (eq 4.11).
+bench/slack_energy.py). Stable for c dt / ds <= 1 (eq 4.11). A row of mass ratio rho (`set_rho`,
+docs/ice_shedding.md) takes c = sqrt(T*+ / rho) in all of the above (the interior's c nu is then (T*/rho) dt/ds);
+c_reg is unchanged.
 
 The step takes the tension at mid-step, T*^n + dt/2 dT*/dt with dT*/dt = sum int w v_s / Lambda (MODEL.md
 section 5; `tension_rate`), where the thesis takes T*^n: a tension that lags by dt/2 does work on the cable
@@ -49,6 +51,7 @@ class Upwind(CableScheme):
     cfl_limit = 1.0
     summary = "thesis first-order upwind on nodes (eqs 4.9/4.10), characteristic span ends"
     supports_forcing = True
+    supports_rho = True
 
     def __init__(self, n_spans: int, cells: int, mu: float) -> None:
         super().__init__(n_spans, cells, mu)
@@ -90,7 +93,8 @@ class Upwind(CableScheme):
         cur = np.zeros(1, dtype=np.int64)  # which pair holds the state (`upwind_nb.run_step`)
         state = (self.v, self.w, np.empty_like(self.v), np.empty_like(self.w), self._w2, cur) if nb else ()
         self._run_state = state
-        prm = (self.ds_rows, self._rates(), self.c_reg, S0, float(self.tension_spans)) if nb else ()
+        prm = (self.ds_rows, self._rates(), self.c_reg, S0, float(self.tension_spans), self.rho_rs.copy(),
+               1.0 / self.rho) if nb else ()  # fmt: skip
         if forcing is None:
             return (nb.run_step, nb.run_nodes, state, prm) if self._own(Upwind, "step") else None
         if self.source_method != "strang" or not self._own(Upwind, "step", "source_points", "add_at_points"):
@@ -124,24 +128,25 @@ class Upwind(CableScheme):
     def step(self, T: float, t_star: float, dt_star: float) -> None:
         if self.kernels == "numba":
             rates, lam = self._rates(), float(self.tension_spans)
-            self._nb.step(self.v, self.w, T, t_star, dt_star, self.ds_rows, rates, self.c_reg, lam)
+            self._nb.step_rho(self.v, self.w, T, t_star, dt_star, self.ds_rows, rates, self.c_reg, lam, self.rho_rs)
             return
         v, w, ds, dt = self.v, self.w, self.ds_col, dt_star
         T = T + 0.5 * dt * tension_rate(v, w, self.tension_spans)  # the tension at mid-step
-        c = wave_speed(T)
+        c_row = wave_speed(T) * self.rho_rs  # each row's sqrt(T+ / rho) (docs/ice_shedding.md)
+        c = c_row[:, None]
         nu = c * dt / ds
         r = dt / ds
         vn, wn = v.copy(), w.copy()
         vb_old = self.vb_rate * t_star
         vb_new = self.vb_rate * (t_star + dt)
-        vn[:, 0] = vn[:, -1] = end_value(vb_old, vb_new, c, self.c_reg)  # b^n taut, b^{n+1/2} slack
+        vn[:, 0] = vn[:, -1] = end_value(vb_old, vb_new, c_row, self.c_reg)  # b^n taut, b^{n+1/2} slack
         # interior nodes (eq 4.10)
         dv2 = vn[:, 2:] - 2.0 * vn[:, 1:-1] + vn[:, :-2]
         dw2 = wn[:, 2:] - 2.0 * wn[:, 1:-1] + wn[:, :-2]
         v[:, 1:-1] += 0.5 * nu * dv2 + 0.5 * c * nu * (wn[:, 2:] - wn[:, :-2])
         w[:, 1:-1] += 0.5 * r * (vn[:, 2:] - vn[:, :-2]) + 0.5 * nu * dw2
         # span ends (eqs 4.46-4.51, regularised 1/c)
-        inv_c = c / np.maximum(c, self.c_reg) ** 2
+        inv_c = c_row / np.maximum(c_row, self.c_reg) ** 2
         jump = (vb_new - vb_old) * inv_c
         nu, r = nu[:, 0], r[:, 0]
         w[:, 0] = upwind_end(wn[:, 0], wn[:, 1], vn[:, 0], vn[:, 1], nu, r, jump)

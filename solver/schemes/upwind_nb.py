@@ -12,16 +12,22 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from solver.model.forcing_nb import kick
+from solver.model.forcing_nb import kick_rho
 from solver.model.physics_nb import end_slope, end_value, tension, upwind_end, wave_speed
 
 
 @njit(cache=True)
 def step(v, w, T, t_star, dt, ds, rate, c_reg, Lam):  # pragma: no cover - compiled
     """One step in place (`step_into` and a copy back); ds, rate, c_reg: cell size, boundary rate of v and
-    regularising speed per row; Lam: the tension law's Lambda."""
+    regularising speed per row; Lam: the tension law's Lambda. Every row of the reference mass (rho = 1)."""
+    step_rho(v, w, T, t_star, dt, ds, rate, c_reg, Lam, np.ones(v.shape[0]))
+
+
+@njit(cache=True)
+def step_rho(v, w, T, t_star, dt, ds, rate, c_reg, Lam, rs):  # pragma: no cover - compiled
+    """`step` with rs = 1 / sqrt(rho) per row (docs/ice_shedding.md)."""
     vo, wo = np.empty_like(v), np.empty_like(w)
-    step_into(v, w, vo, wo, T, t_star, dt, ds, rate, c_reg, Lam)
+    step_into(v, w, vo, wo, T, t_star, dt, ds, rate, c_reg, Lam, rs)
     v[:] = vo
     w[:] = wo
 
@@ -76,14 +82,16 @@ def tension_rate(v, w, Lam):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def step_into(v, w, vo, wo, T, t_star, dt, ds, rate, c_reg, Lam):  # pragma: no cover - compiled
+def step_into(v, w, vo, wo, T, t_star, dt, ds, rate, c_reg, Lam, rs):  # pragma: no cover - compiled
     """One step (eqs 4.10, 4.46-4.51) from (v, w) into (vo, wo) with the tension at mid-step, T* + dt/2 dT*/dt
-    (`upwind.Upwind.step`); ds, rate, c_reg: cell size, boundary rate of v and regularising speed per row.
-    Reading only old values lets the node loop vectorise."""
+    (`upwind.Upwind.step`); ds, rate, c_reg, rs: cell size, boundary rate of v, regularising speed and
+    1 / sqrt(rho) per row (the row's wave speed is sqrt(T*+) rs). Reading only old values lets the node loop
+    vectorise."""
     T = T + 0.5 * dt * tension_rate(v, w, Lam)
-    c = wave_speed(T)
+    c_all = wave_speed(T)
     rows, n1 = v.shape
     for i in range(rows):
+        c = c_all * rs[i]
         nu = c * dt / ds[i]
         r = dt / ds[i]
         cm = max(c, c_reg[i])
@@ -104,7 +112,7 @@ def step_into(v, w, vo, wo, T, t_star, dt, ds, rate, c_reg, Lam):  # pragma: no 
         voi[n1 - 1] = vb_new
 
 
-# -- the run driver's functions: state (v, w, vo, wo, buf, cur), prm (ds, rate, c_reg, S0, Lambda) --------------
+# -- the run driver's functions: state (v, w, vo, wo, buf, cur), prm (ds, rate, c_reg, S0, Lambda, rs, ir) ------
 # The steps alternate between (v, w) and (vo, wo) (no copy a step); cur[0] says which pair holds the state
 # (0: v, w), and `Upwind.after_run` moves it back into (v, w).
 @njit(cache=True, inline="always")
@@ -118,9 +126,9 @@ def _pair(state):  # pragma: no cover - compiled
 @njit(cache=True)
 def run_step(state, prm, T, t, dt, w0, w1):  # pragma: no cover - compiled
     """One step, the new state's end slopes into w0, w1, and its tension: (T*, 0, 0)."""
-    ds, rate, c_reg, S0, Lam = prm[:5]
+    ds, rate, c_reg, S0, Lam, rs = prm[:6]
     v, w, vo, wo = _pair(state)
-    step_into(v, w, vo, wo, T, t, dt, ds, rate, c_reg, Lam)
+    step_into(v, w, vo, wo, T, t, dt, ds, rate, c_reg, Lam, rs)
     state[5][0] = 1 - state[5][0]
     run_ends(state, prm, w0, w1)
     return tension(S0, w2_per_span(wo, ds, state[4]).sum(), Lam), 0.0, 0.0
@@ -132,7 +140,7 @@ def run_step_forced(state, prm, T, t, dt, w0, w1):  # pragma: no cover - compile
     `Forcing.kick`; the span ends keep v = vb); state + (dv, wp, ks, b), prm + (N, aero, aprm).
     Returns (T*, work, loss) of the step."""
     dv, wp, ks, b = state[6:]
-    rate, N, aero, aprm = prm[1], prm[5], prm[6], prm[7]
+    rate, ir, N, aero, aprm = prm[1], prm[6], prm[7], prm[8], prm[9]
     rows, n1 = dv.shape
     work = 0.0
     loss = 0.0
@@ -143,7 +151,7 @@ def run_step_forced(state, prm, T, t, dt, w0, w1):  # pragma: no cover - compile
         v = _pair(state)[0]
         for r in range(rows):
             b[r] = rate[r] * (t + half * dt)
-        wk, ls = kick(v, wp, b, N, 0.5 * dt, aero, aprm, dv, ks)
+        wk, ls = kick_rho(v, wp, b, N, 0.5 * dt, aero, aprm, dv, ks, ir)
         work += wk
         loss += ls
         for r in range(rows):

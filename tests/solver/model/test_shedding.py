@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-from solver.model.shedding import jump, shed_static_state, static_tension_star
+from solver.model.shedding import jump, row_rates, shed_static_state, static_loads, static_tension_star
 from solver.model.statics import LineParams, solve_statics
 
 
@@ -56,3 +56,39 @@ def test_jump_in_still_air_keeps_v_and_the_ice_takes_its_energy():
     fz0 = 0.3
     j = jump(12.5, 8.0 * mu - fz0 / rho0, 8.0 * mu - fz0 / rho1, rho0, rho1, kp)
     assert j.dv[:, 0] == pytest.approx([-fz0 * 12.5, 0.0], abs=1e-14)
+
+
+def test_row_rates_are_the_static_accelerations_per_unit_mass():
+    from types import SimpleNamespace
+
+    mu, fz0, fy0 = 0.8, 0.4, -1.2
+    f = SimpleNamespace(mu=mu, fz0=fz0, fy0=fy0, vb_rate=np.repeat([8.0 * mu - fz0, -fy0], 2))
+    assert row_rates(f, np.ones(2)) is f.vb_rate
+    b = row_rates(f, np.array([0.5, 2.0]))
+    assert b == pytest.approx([8.0 * mu - 2.0 * fz0, 8.0 * mu - 0.5 * fz0, -2.0 * fy0, -0.5 * fy0], rel=1e-15)
+    # the static state: rho T0 Y0'' = rho 8 mu - f_z0, i.e. Y0'' = b / T0 for the row
+    qz, qy = static_loads(mu, np.array([0.5, 2.0]), fz0, fy0)
+    assert 8.0 * qz / np.array([0.5, 2.0]) == pytest.approx(b[:2], rel=1e-15)
+    assert 8.0 * qy / np.array([0.5, 2.0]) == pytest.approx(b[2:], rel=1e-15)
+
+
+def test_energy_and_tension_bound_take_the_masses():
+    from solver.model.cable import energy_star, tension_bound_star
+
+    st = solve_statics(LineParams())
+    s = np.linspace(0.0, 1.0, 41)
+    Y = np.vstack([4.0 * s * (s - 1.0), 2.0 * s * (s - 1.0)])
+    v = np.vstack([np.sin(np.pi * s), 0.5 * np.sin(2 * np.pi * s)])
+    rho = np.array([0.5, 3.0])
+    E1 = energy_star(v, Y, 0.9, st.mu, 0.0, 1.0 / 40)
+    assert energy_star(v, Y, 0.9, st.mu, 0.0, 1.0 / 40, rho=np.ones(2)) == E1
+    per_row = [energy_star(v[i : i + 1], Y[i : i + 1], 0.0, st.mu, 0.0, 1.0 / 40, Lambda=1.0) for i in range(2)]
+    Er = energy_star(v, Y, 0.9, st.mu, 0.0, 1.0 / 40, rho=rho)
+    assert Er == pytest.approx(rho @ per_row + 0.81, rel=1e-14)  # (Lambda / 2) T^2 = 0.81 has no rho
+    E, T0 = -3.0, st.mu
+    same = tension_bound_star(E, T0, 2, st.mu, st.S0, rho=np.ones(2))
+    assert same == pytest.approx(tension_bound_star(E, T0, 2, st.mu, st.S0), rel=1e-13)
+    # the bound's root: E / Lambda = T^2 / 2 - (8 mu / pi) sqrt(sum rho^2 / 2) sqrt(2 (T - S0))
+    Tb = tension_bound_star(E, T0, 2, st.mu, st.S0, rho=rho)
+    k = 8.0 * st.mu / np.pi * np.sqrt(np.sum(rho**2) / 2.0)
+    assert 0.5 * Tb**2 - k * np.sqrt(2.0 * (Tb - st.S0)) == pytest.approx(E / 2.0, abs=1e-12)

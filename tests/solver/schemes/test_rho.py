@@ -1,0 +1,191 @@
+"""A mass per length per span in the schemes (`CableScheme.set_rho`, docs/ice_shedding.md): the wave speed
+sqrt(T*/rho), numpy and numba alike, and the refusal of the schemes that do not carry it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from solver.errors import InputError
+from solver.model.cable import energy_star, reconstruct_Y, tension_star
+from solver.model.shedding import static_tension_star
+from solver.model.statics import LineParams, solve_statics
+from solver.schemes import get, kernels, names
+
+ST = solve_statics(LineParams())
+MU, S0 = ST.mu, ST.S0
+RHO = np.array([1.0, 4.0])
+CARRY = ("upwind", "modal", "ader3")
+
+
+def _run(name, monkeypatch, kernel, rho=RHO, cells=64, t_end=24.0, amp=0.02):
+    """Two spans of mass ratios rho from their static state (one tension, docs/ice_shedding.md section 5) with
+    a small two-loop mode added (it leaves the tension unchanged to first order); Y* at the quarter points."""
+    monkeypatch.setenv(kernels.ENV, kernel)
+    sch = get(name)(2, cells, MU)
+    sch.set_rho(rho)
+    T0 = static_tension_star(S0, (MU * rho) ** 2, np.ones(2))
+    s = np.linspace(0.0, 1.0, cells + 1)
+    Y0 = (4.0 * MU * rho / T0)[:, None] * s * (s - 1.0) + amp * np.sin(2.0 * np.pi * s)
+    sch.init_state(Y0, np.zeros_like(Y0))
+    dt = 0.5 * sch.ds_min / np.sqrt(T0)
+    n = int(t_end / dt)
+    T = tension_star(S0, sch.w2_per_span())
+    Ts, quarter = [T], []
+    for k in range(n):
+        sch.step(T, k * dt, dt)
+        T = tension_star(S0, sch.w2_per_span())
+        Ts.append(T)
+        w = sch.nodes()[1]
+        quarter.append(reconstruct_Y(np.asarray(w), 1.0 / cells)[0][:, cells // 4])
+    return np.array(Ts), np.array(quarter), dt, T0
+
+
+def _frequency(x, dt):
+    """The peak of the Hann-windowed, 16x zero-padded spectrum of x minus its mean, parabola-refined [1/t*]."""
+    x = (x - x.mean()) * np.hanning(x.size)
+    n = 16 * x.size
+    a = np.abs(np.fft.rfft(x, n))
+    k = int(np.argmax(a[1:])) + 1
+    y0, y1, y2 = np.log(a[k - 1 : k + 2])
+    return (k + 0.5 * (y0 - y2) / (y0 - 2.0 * y1 + y2)) / (n * dt)
+
+
+@pytest.mark.parametrize("name", CARRY)
+def test_four_times_the_mass_rings_at_half_the_frequency(name, monkeypatch):
+    """Both spans hang at one tension T0*: the two-loop mode of span n has the frequency sqrt(T0* / rho_n)
+    (one wavelength a span, c = sqrt(T*/rho)); rho = (1, 4) halves it."""
+    Ts, q, dt, T0 = _run(name, monkeypatch, kernels.choice())
+    f1, f2 = _frequency(q[:, 0], dt), _frequency(q[:, 1], dt)
+    assert f2 / f1 == pytest.approx(0.5, rel=2e-3)
+    assert f1 == pytest.approx(np.sqrt(T0), rel=5e-3)
+    # the static tension of the unequal masses holds, less the mode's own int w^2: (2 pi amp)^2 / 4 = 0.2 %
+    assert np.max(np.abs(Ts - T0)) < 4e-3 * T0
+
+
+@pytest.mark.parametrize("name", names())
+def test_numba_equals_numpy_with_rho(name, monkeypatch):
+    if not kernels.numba_available():
+        pytest.skip("numba not installed")
+    Ta = _run(name, monkeypatch, "numpy", t_end=2.0)[0]
+    Tb = _run(name, monkeypatch, "numba", t_end=2.0)[0]
+    assert np.max(np.abs(Ta - Tb)) <= 1e-12 * np.max(np.abs(Ta))
+
+
+@pytest.mark.parametrize("name", CARRY)
+def test_rho_one_changes_nothing(name, monkeypatch):
+    a = _run(name, monkeypatch, kernels.choice(), rho=np.ones(2), t_end=1.0)[0]
+    monkeypatch.setenv(kernels.ENV, kernels.choice())
+    sch = get(name)(2, 64, MU)
+    s = np.linspace(0.0, 1.0, 65)
+    Y0 = 4.0 * s * (s - 1.0) + 0.02 * np.sin(2.0 * np.pi * s) + np.zeros((2, 1))
+    sch.init_state(Y0, np.zeros_like(Y0))
+    dt = 0.5 * sch.ds_min / np.sqrt(MU)
+    T, Ts = tension_star(S0, sch.w2_per_span()), []
+    for k in range(a.size - 1):
+        Ts.append(T)
+        sch.step(T, k * dt, dt)
+        T = tension_star(S0, sch.w2_per_span())
+    assert np.array_equal(np.array(Ts + [T]), a)
+
+
+def test_the_time_step_sees_the_lightest_span():
+    sch = get("upwind")(3, 50, MU)
+    sch.set_rho([1.0, 0.25, 4.0])
+    assert sch.ds_min == pytest.approx(0.5 / 50, rel=1e-15)
+
+
+def _energy(sch, T, t, rho):
+    v, w = sch.nodes()
+    ds = 1.0 / sch.cells
+    return energy_star(np.asarray(v), reconstruct_Y(np.asarray(w), ds)[0], T, MU, t, ds, rho=rho)
+
+
+def _drift(name, monkeypatch, cells, rho, t_end=4.0):
+    """The largest |E - E0| over a run of two spans of mass ratios rho released from their static state with a
+    smooth bump (sin^2 of the span: no kink at the supports), over the motion's energy E0 - E(static state)."""
+    monkeypatch.setenv(kernels.ENV, kernels.choice())
+    sch = get(name)(2, cells, MU)
+    sch.set_rho(rho)
+    T0 = static_tension_star(S0, (MU * rho) ** 2, np.ones(2))
+    s = np.linspace(0.0, 1.0, cells + 1)
+    Ys = (4.0 * MU * rho / T0)[:, None] * s * (s - 1.0)
+    sch.init_state(Ys, np.zeros_like(Ys))
+    E_static = _energy(sch, tension_star(S0, sch.w2_per_span()), 0.0, rho)
+    Y0 = Ys + np.array([[0.3], [-0.2]]) * np.sin(np.pi * s) ** 2
+    sch.init_state(Y0, np.zeros_like(Y0))
+    T = tension_star(S0, sch.w2_per_span())
+    E0 = _energy(sch, T, 0.0, rho)
+    dt = 0.9 * sch.ds_min / np.sqrt(1.2 * T0)
+    worst = 0.0
+    for k in range(int(t_end / dt)):
+        sch.step(T, k * dt, dt)
+        T = tension_star(S0, sch.w2_per_span())
+        worst = max(worst, abs(_energy(sch, T, (k + 1) * dt, rho) - E0))
+    return worst / (E0 - E_static)
+
+
+@pytest.mark.parametrize("name", ["ader3", "ader5"])
+def test_ader_conserves_the_energy_with_rho(name, monkeypatch):
+    """E = sum rho_n int ((1/2) Y*_t^2 + 8 mu Y*) + (Lambda / 2) T+^2 (docs/ice_shedding.md section 4): its
+    drift falls with the grid (at second order: the energy's quadrature on the nodes is the trapezoid rule) as it
+    does with equal masses. Measured (20 / 40 / 80 cells, % of the motion's energy): ader3 7.3 / 1.6 / 0.37 against
+    3.4 / 0.63 / 0.12 with rho = 1; ader5 4.6 / 1.1 / 0.26 against 1.8 / 0.37 / 0.09; upwind (first order,
+    dissipative) 74 / 53 / 34."""
+    rho = np.array([1.0, 4.0])
+    d = [_drift(name, monkeypatch, n, rho) for n in (20, 40)]
+    ref = _drift(name, monkeypatch, 40, np.ones(2))
+    assert d[1] < 0.3 * d[0]
+    assert d[1] < 0.02 and d[1] < 4.0 * ref
+
+
+def test_forced_ader_refuses_rho():
+    sch = get("ader3")(4, 20, MU)
+    sch.set_rho([1.0, 0.5, 1.0, 0.5])
+    with pytest.raises(InputError, match="scheme ader3 does not carry a mass per span .* with wind or damping"):
+        sch.step_forced(MU, 0.0, 1e-3, None)
+
+
+@pytest.mark.parametrize("bad", [[1.0], [1.0, 0.0], [1.0, -2.0], [1.0, np.nan], [1.0, np.inf]])
+def test_bad_rho_is_one_line(bad):
+    with pytest.raises(InputError, match="rho must be 2 finite numbers > 0"):
+        get("upwind")(2, 20, MU).set_rho(bad)
+
+
+class _Points:
+    """A scheme's source points and nothing else (`Forcing.kick` takes these)."""
+
+    def __init__(self, kernel, rho):
+        self.kernels, self.rho = kernel, np.tile(rho, 2)
+        # rows: vertical spans 1, 2 (v = Y*_t + 8 mu t at t* = 2), across spans 1, 2 (b = 0); two points each
+        self.v = np.array([[16.0 * MU + 0.3, 16.0 * MU - 0.1]] * 2 + [[0.3, 0.2]] * 2)
+        self.wq = np.full((4, 2), 0.5)
+        self.dv = None
+
+    def source_points(self):
+        return self.v.copy(), self.wq
+
+    def add_at_points(self, dv):
+        self.dv = dv
+
+
+@pytest.mark.parametrize("kernel", ["numpy", "numba"])
+def test_damping_kick_divides_by_the_mass_and_the_loss_is_the_kinetic_energy_lost(kernel):
+    """A Strang kick of damping alone on spans of mass ratio rho: Y*_t' = -(c* / rho) Y*_t, so the velocity
+    falls by the RK4 factor of x = c* tau / rho and the loss is the kinetic energy rho Y*_t^2 / 2 it took."""
+    if kernel == "numba" and not kernels.numba_available():
+        pytest.skip("numba not installed")
+    from solver.model.forcing import Forcing
+
+    rho = np.array([1.0, 4.0])
+    f = Forcing(2, MU, S0, None, 0.0, 1.225, 0.03, 0.0, 0.5, 1.0, 1.0, 0.0, 0.0)
+    pts = _Points(kernel, rho)
+    t, tau = 2.0, 0.2
+    yt = pts.v - f.vb_rate[:, None] * t  # velocities: z rows, then y rows
+    work, loss = f.kick(pts, t, tau)
+    x = np.tile(0.5 * tau / rho, 2)[:, None]
+    factor = 1.0 - x + x**2 / 2.0 - x**3 / 6.0 + x**4 / 24.0
+    assert pts.dv == pytest.approx((factor - 1.0) * yt, rel=1e-13)
+    assert work == 0.0
+    lost = np.sum(np.tile(rho, 2)[:, None] * 0.5 * yt**2 * (1.0 - np.exp(-2.0 * x)) * pts.wq)
+    assert loss == pytest.approx(lost, rel=1e-4)
