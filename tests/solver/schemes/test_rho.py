@@ -189,3 +189,38 @@ def test_damping_kick_divides_by_the_mass_and_the_loss_is_the_kinetic_energy_los
     assert work == 0.0
     lost = np.sum(np.tile(rho, 2)[:, None] * 0.5 * yt**2 * (1.0 - np.exp(-2.0 * x)) * pts.wq)
     assert loss == pytest.approx(lost, rel=1e-4)
+
+
+def _shed_at_rest(name, cells, t_end):
+    """The thesis line at rest, half of span 1's mass shed at t* = 0 (`set_rho` after `init_state`): the tension
+    history and the spans' mid-span Y*."""
+    sch = get(name)(2, cells, MU)
+    s = np.linspace(0.0, 1.0, cells + 1)
+    Y0 = 4.0 * s * (s - 1.0) + np.zeros((2, 1))
+    sch.init_state(Y0, np.zeros_like(Y0))
+    sch.set_rho([0.5, 1.0])
+    T = tension_star(S0, sch.w2_per_span())
+    dt = 0.9 * sch.ds_min / np.sqrt(1.5 * MU)
+    n = int(t_end / dt)
+    Ts, mids = np.empty(n), np.empty((n, 2))
+    for k in range(n):
+        sch.step(T, k * dt, dt)
+        T = tension_star(S0, sch.w2_per_span())
+        Ts[k] = T
+        mids[k] = reconstruct_Y(np.asarray(sch.nodes()[1]), 1.0 / cells)[0][:, cells // 2]
+    return Ts, mids
+
+
+def test_a_shed_line_settles_on_the_static_state_of_its_new_masses():
+    """Upwind's own dissipation damps the jump: the late state is the closed form of docs/ice_shedding.md
+    section 5 (11 382 N, sags 5.527 m and 11.053 m; the discrete static state is exact for it); on the way span 1
+    overshoots: its middle rises above where it hung by more than the 3.47 m between its two static states."""
+    from solver.model.shedding import shed_static_state
+
+    Ts, mids = _shed_at_rest("upwind", 40, 300.0)
+    new = shed_static_state(ST, np.array([0.5, 1.0]))
+    late = slice(int(0.8 * Ts.size), None)
+    assert Ts[late] == pytest.approx(new.T_uniform, rel=1e-6)
+    assert -mids[late].mean(axis=0) * ST.y_scale_m == pytest.approx(new.sag_m, rel=1e-6)
+    rise = (mids[:, 0].max() + 1.0) * ST.y_scale_m  # above the old rest position, Y* = -1 at mid-span
+    assert 1.5 * (9.0 - new.sag_m[0]) < rise < 2.2 * (9.0 - new.sag_m[0])
