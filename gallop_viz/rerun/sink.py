@@ -342,14 +342,15 @@ class RerunSink(Sink):
         """The closest pair of conductors joined by a segment labelled with its distance, and every pair's
         distance as a series, for the frames of `b` (`sinks.clearance.pair_clearance`)."""
         rec, layout = self.rec, self.layout
-        dist, _, ends = pair_clearance(b.cable_xyz, self.info.geometry)
-        best, seg = drawing.closest_pair(dist, ends)
+        dist = b.clearance_m
+        best, closest, _, seg = drawing.closest_pair(b.cable_xyz, self.info.geometry, dist)
+        if dist is None:  # frames without their distances (a recording of before): the closest pair's only
+            dist = pair_clearance(b.cable_xyz, self.info.geometry)[0]
         names = layout.pair_labels()
-        closest = dist[np.arange(len(best)), best]
         labels = [f"{names[p]} {d:.2f} m" for p, d in zip(best.tolist(), closest.tolist(), strict=True)]
         cols = rr.LineStrips3D.columns(strips=_strips(seg), labels=labels)
         rec.send_columns("world/clearance", indexes=idx, columns=cols)
-        rec.send_columns("clearance/min", indexes=idx, columns=rr.Scalars.columns(scalars=dist.min(axis=1)))
+        rec.send_columns("clearance/min", indexes=idx, columns=rr.Scalars.columns(scalars=closest))
         for path, series in zip(layout.pair_paths(), dist.T, strict=True):
             rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=series))
 

@@ -7,6 +7,8 @@ Only `LineGeometry` and `Frame` are read, so a replayed recording draws exactly 
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from solver import Frame, LineGeometry
@@ -141,11 +143,32 @@ def row_names(g: LineGeometry) -> list[tuple[str, str]]:
     return [(names[c], f"span_{k + 1:02d}") for c, k in zip(g.row_conductor, g.row_span, strict=True)]
 
 
-def closest_pair(distance_m: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Of `clearance.pair_clearance`'s distances (B, pairs) and closest points (B, pairs, 2, 3): per frame the
-    closest pair's index (B,) and its two points (B, 2, 3) [m]."""
+def closest_pair(
+    cable: np.ndarray, g: LineGeometry, distance_m: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The closest pair of conductors in frames' cables (B, R, P, 3): per frame its index in `clearance.pairs`
+    (B,), its distance (B,) [m], where it is (B, 2) as (span, segment) on the pair's first conductor, and its
+    two closest points (B, 2, 3) [m] (`solver.run.clearance.pair_clearance`). Given the frames' distances of
+    every pair `distance_m` (B, pairs) (`FrameBatch.clearance_m`), the closest points are computed for the
+    closest pair alone (a tenth of the work on a line of five conductors)."""
+    from solver.run.clearance import pair_clearance, pairs
+
+    if distance_m is None:
+        dist, where, ends = pair_clearance(cable, g)
+        best = np.argmin(dist, axis=1)
+        f = np.arange(len(best))
+        return best, dist[f, best], where[f, best], ends[f, best]
+    distance_m = np.asarray(distance_m, dtype=float)
     best = np.argmin(distance_m, axis=1)
-    return best, ends[np.arange(len(best)), best]
+    n, pp = g.n_spans, pairs(g)
+    dist, where, ends = np.empty(len(best)), np.zeros((len(best), 2), dtype=np.int64), np.empty((len(best), 2, 3))
+    for p in np.unique(best).tolist():
+        i, j = pp[p]
+        frames = np.flatnonzero(best == p)
+        two = np.concatenate([cable[frames, i * n : (i + 1) * n], cable[frames, j * n : (j + 1) * n]], axis=1)
+        d, w, e = pair_clearance(two, replace(g, conductors=(g.conductors[i], g.conductors[j])))
+        dist[frames], where[frames], ends[frames] = d[:, 0], w[:, 0], e[:, 0]
+    return best, dist, where, ends
 
 
 TRAIL_RGB = (235, 120, 20)  # the galloping-ellipse trail of each span's worst point

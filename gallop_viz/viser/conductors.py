@@ -18,7 +18,7 @@ import numpy as np
 import viser
 
 from gallop_viz.sinks import drawing
-from gallop_viz.sinks.clearance import pair_clearance, pairs
+from gallop_viz.sinks.clearance import pairs
 from solver import Frame, LineGeometry
 
 #: Line widths on screen [px] of a phase's cable (earth wires: drawing.EARTH_WIRE_WIDTH of it) and of the clearance.
@@ -129,14 +129,14 @@ class Clearance:
         self.distance_m = float("nan")
 
     def draw(self, f: Frame, rows: Rows, along: float, across: float) -> None:
-        dist, where, ends = pair_clearance(f.cable_xyz[None], self.g)
-        best, seg = drawing.closest_pair(dist, ends)
+        known = None if f.clearance_m is None else np.asarray(f.clearance_m)[None]
+        best, dist, where, seg = drawing.closest_pair(f.cable_xyz[None], self.g, known)
         p = int(best[0])
-        self.distance_m = float(dist[0, p])
+        self.distance_m = float(dist[0])
         self.text = f"{self.names[p]} {self.distance_m:.2f} m"
         pts = seg[0].copy()  # (2, 3) on conductors i and j
         n = self.g.n_spans
-        span, idx = where[0, p]
+        span, idx = where[0]
         for e, c in enumerate(self.pairs[p]):  # drawn as their conductors are: about the chord and y0 of that row
             row = c * n + int(span)
             x_ref = rows.x_ref[row, int(idx)]  # the chord's x at the first conductor's closest point

@@ -144,3 +144,21 @@ def test_one_conductor_batches_keep_their_entities(tmp_path):
     assert world == {"/world", "/world/ground", "/world/towers", "/world/cross_arms", "/world/span_01",
                      "/world/span_02", "/world/span_01/cable", "/world/span_02/cable", "/world/strings",
                      "/world/exaggeration"}  # fmt: skip
+
+
+def test_closest_pair_from_the_frames_distances_is_the_full_computation(vertical):
+    """The viewers take the closest pair from the frames' distances (`clearance_m`) and compute its closest points
+    alone: the same pair, distance, place and points as `pair_clearance` over every pair."""
+    keep, _, _ = vertical
+    g, frames = keep.info.geometry, keep.frames
+    cable = np.stack([f.cable_xyz for f in frames])
+    known = np.stack([f.clearance_m for f in frames])
+    dist, where, ends = pair_clearance(cable, g)
+    assert np.array_equal(known, dist)  # the solver's distances are pair_clearance's
+    fast, full = drawing.closest_pair(cable, g, known), drawing.closest_pair(cable, g)
+    for a, b in zip(fast, full, strict=True):
+        assert np.array_equal(a, b)
+    best = np.argmin(dist, axis=1)
+    f = np.arange(len(best))
+    assert np.array_equal(full[1], dist[f, best]) and np.array_equal(full[3], ends[f, best])
+    assert np.array_equal(full[2], where[f, best])
