@@ -15,9 +15,15 @@ from solver.model import cable as model
 from solver.run import step_choice
 from solver.run.frames import Frame
 
+#: What a coupled loop yields after each step (`frames(sim, coupled=True)`): the caller may change the state
+#: (the spacers' kicks, `solver.run.spacers`) before the loop goes on.
+STEPPED = None
 
-def frames(sim) -> Iterator[Frame]:
-    """Step sim to its end time, yielding a frame at step 0, every `every_steps` steps and at the last step."""
+
+def frames(sim, coupled: bool = False) -> Iterator[Frame | None]:
+    """Step sim to its end time, yielding a frame at step 0, every `every_steps` steps and at the last step; with
+    `coupled`, also STEPPED after each step (before the frame of its end), and a step that would be cut (slack,
+    a tension that outran it: `step_choice`) raises SimulationError: coupled runs keep one step sequence."""
     st, stats, scheme = sim.statics, sim.stats, sim.scheme
     S0, dt, limit = st.S0, sim.dt_star, scheme.cfl_limit
     start = time.perf_counter()
@@ -47,6 +53,7 @@ def frames(sim) -> Iterator[Frame]:
         if n == sim.n_steps:
             break
         while model.wave_speed(T) * dt / scheme.ds_min > limit * (1.0 + 1e-12):  # the tension outran the step
+            _no_cut(coupled, sim, n, "the tension outran the time step")
             n, dt = step_choice.on_outran(sim, n, T), sim.dt_star
         if sim.forcing is None:
             scheme.step(T, t, dt)
@@ -72,8 +79,20 @@ def frames(sim) -> Iterator[Frame]:
                 stats.unloaded_events.append((t + dt, int(k) + 1))
             unloaded |= new
         n += 1
+        if coupled:
+            yield STEPPED
         if T <= 0.0 and step_choice.slack_factor(sim) > 1:
+            _no_cut(coupled, sim, n, "the cable went slack")
             n, dt = step_choice.on_slack(sim, n), sim.dt_star
     if slack_since is not None:
         stats.slack_intervals_star.append([slack_since, sim.n_steps * dt])
     stats.solver_wall_s = solver_wall + (time.perf_counter() - start)
+
+
+def _no_cut(coupled: bool, sim, n: int, why: str) -> None:
+    if coupled:
+        t = sim.statics.seconds(n * sim.dt_star)
+        raise SimulationError(
+            f"{why} at t = {t:.4g} s, and a run of conductors joined by spacers keeps one time step: give a "
+            "smaller cfl or dt_s"
+        )
