@@ -67,6 +67,7 @@ import rerun as rr
 
 from gallop_viz.analysis.trails import Trails
 from gallop_viz.rerun.layout import CABLE_RADIUS, Layout
+from gallop_viz.rerun.orbit import Orbit
 from gallop_viz.rerun.view import View, choose_view, make_blueprint
 from gallop_viz.sinks import drawing
 from gallop_viz.sinks.base import Sink
@@ -143,6 +144,9 @@ class RerunSink(Sink):
         rec.log("world/cross_arms", arms, static=True)
         self.layout = Layout.of(g)
         self.layout.log_static(rec)
+        self.orbit = Orbit(info) if self.layout.several else None
+        if self.orbit is not None:
+            self.orbit.log_static(rec)
         if info.n_spans > 1:
             who = [f"{c.name} " for c in g.conductors] or [""]
             names = [f"{c}string {k}" for c in who for k in g.string_towers]  # numbered by tower
@@ -185,10 +189,11 @@ class RerunSink(Sink):
         """At the end: the drawing chosen from the run's largest displacement, logged again if it differs
         (without frames: the blueprint of the whole line)."""
         if self.view is None:
-            self.rec.send_blueprint(make_blueprint(self.info), make_active=True, make_default=True)
+            self.rec.send_blueprint(make_blueprint(self.info, sections=self._sections()), make_active=True,
+                                    make_default=True)  # fmt: skip
             return
         final = choose_view(self.info, self._peak_m, self.exaggerate, start=False)
-        if (final.factor, final.span) != (self.view.factor, self.view.span):
+        if (final.factor, final.span) != (self.view.factor, self.view.span) or self.orbit is not None:
             self._show(final)
         else:
             self.view = final  # the same drawing; its note names the run's whole motion
@@ -208,7 +213,12 @@ class RerunSink(Sink):
         text = "\n".join(f"- **{k}**: {v}" for k, v in rows)
         text = f"### {info.scenario_name}\n\n{info.description}\n\n{text}\n"
         rec.log("scenario", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True)
-        rec.send_blueprint(make_blueprint(info, view.camera, view.label), make_active=True, make_default=True)
+        blueprint = make_blueprint(info, view.camera, view.label, self._sections())
+        rec.send_blueprint(blueprint, make_active=True, make_default=True)
+
+    def _sections(self) -> list:
+        """The orbit views of a line of several conductors (none for one)."""
+        return self.orbit.views(self.info) if self.orbit is not None else []
 
     def wait(self) -> None:
         """Say once how the Rerun view is drawn (after the run: the factor and span it ended with)."""
@@ -317,6 +327,7 @@ class RerunSink(Sink):
             rec.send_columns("strings/swing_deg", indexes=idx, columns=rr.Scalars.columns(scalars=b.string_swing_deg))
         if layout.several:
             self._log_clearance(b, idx)
+            self.orbit.log(rec, b.cable_xyz, idx)
         rec.send_columns("tension/horizontal", indexes=idx, columns=rr.Scalars.columns(scalars=b.tension_N))
         if self.info.sections:
             for path, series in zip(self._section_paths, b.section_tension_N.T, strict=True):

@@ -12,10 +12,11 @@ from gallop_viz.sinks import drawing
 from solver import RunInfo
 
 
-def make_blueprint(info: RunInfo, camera: tuple | None = None, drawn: str = "") -> rrb.Blueprint:
+def make_blueprint(info: RunInfo, camera: tuple | None = None, drawn: str = "", sections=()) -> rrb.Blueprint:
     """3-D view of the line beside the tension plot; energy, string swing and the scenario's
     numbers below; the time panel pinned to `sim_time`. `camera`: (eye, target) [m], default a
-    view of the whole line; `drawn`: the drawing's exaggeration, named in the view's title."""
+    view of the whole line; `drawn`: the drawing's exaggeration, named in the view's title; `sections`:
+    views of the spans' cross-sections (`orbit.Orbit.views`), below the 3-D view."""
     eye, target = camera if camera is not None else drawing.home_camera(info.geometry)
     below = [rrb.TimeSeriesView(origin="/energy", name="energy [J]")]
     if info.n_spans > 1:
@@ -26,14 +27,17 @@ def make_blueprint(info: RunInfo, camera: tuple | None = None, drawn: str = "") 
     right = [rrb.TimeSeriesView(origin="/tension", name="horizontal tension [N]"), rrb.Tabs(*below)]
     if info.geometry is not None and info.geometry.conductors:  # several conductors: their clearance
         right.insert(1, rrb.TimeSeriesView(origin="/clearance", name="clearance between conductors [m]"))
+    line = rrb.Spatial3DView(
+        origin="/world",
+        name="line (m, z up)" + (f" - {drawn}" if drawn else ""),
+        eye_controls=rrb.EyeControls3D(position=eye, look_target=target, eye_up=(0.0, 0.0, 1.0)),
+        line_grid=rrb.LineGrid3D(visible=False),
+    )
+    if sections:
+        line = rrb.Vertical(line, rrb.Horizontal(*sections), row_shares=[1, 1])
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(
-                origin="/world",
-                name="line (m, z up)" + (f" - {drawn}" if drawn else ""),
-                eye_controls=rrb.EyeControls3D(position=eye, look_target=target, eye_up=(0.0, 0.0, 1.0)),
-                line_grid=rrb.LineGrid3D(visible=False),
-            ),
+            line,
             rrb.Vertical(*right, row_shares=[3, 2, 2][: len(right) - 1] + [2]),
             column_shares=[3, 2],
         ),

@@ -141,6 +141,7 @@ def test_one_conductor_batches_keep_their_entities(tmp_path):
     for _ in run_batches_to_sinks(info, iter([FrameBatch.of_frames(frames)]), [RerunSink(rec)]):
         pass
     world = {e for e in read_columns(path) if e.startswith("/world")}
+    assert not any(e.startswith("/orbit") or e.startswith("/clearance") for e in read_columns(path))
     assert world == {"/world", "/world/ground", "/world/towers", "/world/cross_arms", "/world/span_01",
                      "/world/span_02", "/world/span_01/cable", "/world/span_02/cable", "/world/strings",
                      "/world/exaggeration"}  # fmt: skip
@@ -162,3 +163,30 @@ def test_closest_pair_from_the_frames_distances_is_the_full_computation(vertical
     f = np.arange(len(best))
     assert np.array_equal(full[1], dist[f, best]) and np.array_equal(full[3], ends[f, best])
     assert np.array_equal(full[2], where[f, best])
+
+
+def test_orbit_view_holds_each_conductor_at_its_span_s_worst_point(vertical):
+    """orbit/span_k/<name>: at every frame, the conductor's (y, z) at the point of span k where some conductor's
+    vertical peak-to-peak so far is largest (recomputed here from the frames), in the section's plane x = 0."""
+    keep, sink, cols = vertical
+    g, frames = keep.info.geometry, keep.frames
+    cable = np.stack([f.cable_xyz for f in frames])  # (F, R, P, 3)
+    z = cable[..., 2]
+    spread = np.maximum.accumulate(z, axis=0) - np.minimum.accumulate(z, axis=0)  # (F, R, P) so far
+    for k in range(g.n_spans):
+        rows = np.flatnonzero(g.row_span == k)
+        worst = np.argmax(spread[:, rows].max(axis=1), axis=1)  # (F,)
+        for c, row in enumerate(rows):
+            entity = f"/orbit/span_{k + 1:02d}/{g.conductors[c].name}"
+            got = np.array([p[0] for p in cols[entity]["Points3D:positions"]])
+            want = np.concatenate([np.zeros((len(frames), 1)), cable[np.arange(len(frames)), row, worst, 1:]], axis=1)
+            assert np.array_equal(got, want.astype(np.float32))
+        # the rest markers sit at the conductors' rest positions at the last worst point, named with its place
+        rest = np.array(cols[f"/orbit/span_{k + 1:02d}/rest"]["static:Points3D:positions"][-1])
+        y0, z0 = drawing.rest_shape_m(keep.info, cable.shape[2])
+        assert np.allclose(rest[:, 1:], np.stack([y0[rows, 0], z0[rows, worst[-1]]], axis=1), atol=1e-5)
+        at = worst[-1] / (cable.shape[2] - 1) * g.span_lengths_m[k]
+        assert cols[f"/orbit/span_{k + 1:02d}/names"]["static:Points3D:labels"][-1][0] == f"A at {at:.0f} m"
+    assert sink.orbit.point.tolist() == [
+        int(np.argmax(spread[-1][g.row_span == k].max(axis=0))) for k in range(g.n_spans)
+    ]
