@@ -101,11 +101,15 @@ def choose_view(info: RunInfo, displacement_m: np.ndarray, exaggerate: float | s
     span = float(g.span_lengths_m[k]) if g.span_lengths_m is not None else info.span_m
     auto = exaggerate == "auto"
     factor = drawing.auto_exaggeration(span, depth, amplitude) if auto else float(exaggerate)
-    if auto and g is not None and g.conductors:
-        ys = [0.0] + [c.attach_y_m for c in g.conductors]
+    elevation = drawing.ACROSS_ELEVATION_DEG
+    if g is not None and g.conductors:
+        ys, zs = [0.0] + [c.attach_y_m for c in g.conductors], [c.attach_z_m for c in g.conductors]
         across = max(ys) - min(ys) + 2.0 * amplitude
-        factor = min(factor, drawing.nice_floor(drawing.AUTO_SAG_FRACTION * span / across))
-    camera = drawing.span_camera(g, k, depth, amplitude, drawing.scene_scale(factor, factor))
+        if auto:
+            factor = min(factor, drawing.nice_floor(drawing.AUTO_SAG_FRACTION * span / across))
+        if max(ys) - min(ys) > max(zs) - min(zs):  # side by side: seen from above, not one behind the other
+            elevation = drawing.ABOVE_ELEVATION_DEG
+    camera = drawing.span_camera(g, k, depth, amplitude, drawing.scene_scale(factor, factor), elevation)
     return View(factor, k, camera, amplitude, source, auto, g.row_label(row) if g is not None else "")
 
 

@@ -241,6 +241,9 @@ VIEW_FOV_DEG = 45.0
 FRAME_MARGIN = 1.15
 #: Elevation of the camera that looks across the line (above the horizontal) [deg].
 ACROSS_ELEVATION_DEG = 8.0
+#: ... and over conductors side by side (spread wider across the line than up), which it would see one behind
+#: the other from that low.
+ABOVE_ELEVATION_DEG = 30.0
 
 
 def exaggerate_scene(xyz: np.ndarray, vertical: float, out_of_plane: float) -> np.ndarray:
@@ -317,11 +320,16 @@ def auto_exaggeration(span_m: float, sag_m: float, amplitude_m: float) -> float:
 
 
 def span_camera(
-    g: LineGeometry, k: int, sag_m: float, amplitude_m: float, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    g: LineGeometry,
+    k: int,
+    sag_m: float,
+    amplitude_m: float,
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0),
+    elevation_deg: float = ACROSS_ELEVATION_DEG,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(eye, look-at) [m, drawn frame] framing span k (from 0) whole, looking across the line (from
-    -y, upwind, a little above): the span's chord and the drawn band from `amplitude_m` above the
-    attachments to `amplitude_m` below its sag fill a VIEW_FOV_DEG view (square, FRAME_MARGIN around)."""
+    -y, upwind, `elevation_deg` above the horizontal): the span's chord and the drawn band from `amplitude_m`
+    above the attachments to `amplitude_m` below its sag fill a VIEW_FOV_DEG view (square, FRAME_MARGIN around)."""
     sx, _, sz = scale
     a, b = g.tower_top[k], g.tower_top[k + 1]
     top = sz * (max(a[2], b[2]) + amplitude_m)
@@ -329,5 +337,5 @@ def span_camera(
     target = np.array([0.5 * sx * (a[0] + b[0]), 0.0, 0.5 * (top + bottom)])
     half = 0.5 * max(sx * abs(b[0] - a[0]), top - bottom)
     distance = FRAME_MARGIN * half / np.tan(np.radians(0.5 * VIEW_FOV_DEG))
-    e = np.radians(ACROSS_ELEVATION_DEG)
+    e = np.radians(elevation_deg)
     return target + distance * np.array([0.0, -np.cos(e), np.sin(e)]), target
