@@ -43,10 +43,13 @@ class Orbit:
         n_points = info.cells_per_span + 1
         self.y0, self.z0 = drawing.rest_shape_m(info, n_points)  # (R, 1), (R, P)
         self.s = np.linspace(0.0, 1.0, n_points)
-        self._zmin: np.ndarray | None = None  # (R, P) each point's lowest and highest z so far
-        self._zmax: np.ndarray | None = None
-        self.point = np.full(g.n_spans, (n_points - 1) // 2)  # each span's section, mid-span until it moves
+        self.sections = drawing.WorstSections(g, n_points)
         self._logged_point = np.full(g.n_spans, -1)
+
+    @property
+    def point(self) -> np.ndarray:
+        """(N,) each span's section (a point index), mid-span until it moves."""
+        return self.sections.point
 
     def path(self, k: int) -> str:
         return f"orbit/span_{k + 1:02d}"
@@ -80,19 +83,10 @@ class Orbit:
 
     def log(self, rec: rr.RecordingStream, xyz: np.ndarray, idx: list) -> None:
         """The conductors' positions in each span's section for frames' cables (B, R, P, 3) logged at `idx`."""
-        g, z = self.g, xyz[..., 2]
-        lo = np.minimum.accumulate(z, axis=0)
-        hi = np.maximum.accumulate(z, axis=0)
-        if self._zmin is not None:
-            np.minimum(lo, self._zmin, out=lo)
-            np.maximum(hi, self._zmax, out=hi)
-        self._zmin, self._zmax = lo[-1].copy(), hi[-1].copy()
-        spread = hi - lo  # (B, R, P) each point's vertical peak-to-peak so far
-        b = len(xyz)
+        g, b = self.g, len(xyz)
+        worst = self.sections.update(xyz)  # (B, N) each span's worst point after each frame
         for k in range(self.n_spans):
-            rows = np.flatnonzero(g.row_span == k)
-            p = np.argmax(spread[:, rows].max(axis=1), axis=1)  # (B,) the span's worst point after each frame
-            self.point[k] = p[-1]
+            rows, p = np.flatnonzero(g.row_span == k), worst[:, k]
             for c, row in enumerate(rows):
                 yz = xyz[np.arange(b), row, p, 1:]
                 pos = np.concatenate([np.zeros((b, 1)), yz], axis=1)
@@ -113,11 +107,12 @@ class Orbit:
             rows = np.flatnonzero(g.row_span == k)
             p = int(self.point[k])
             y, z = self.y0[rows, 0], self.z0[rows, p]
-            if self._zmin is None:
+            lo, hi = self.sections.zmin, self.sections.zmax
+            if lo is None:
                 y, z, margin = y, z, max(amplitude, 1.0)
             else:  # the names upwind, each conductor's vertical motion, 1 m around
                 y, z, margin = np.concatenate([y - NAME_OFFSET_M - 1.0, y]), np.concatenate(
-                    [self._zmin[rows, p], self._zmax[rows, p]]), 1.0  # fmt: skip
+                    [lo[rows, p], hi[rows, p]]), 1.0  # fmt: skip
             centre = np.array([0.0, 0.5 * (y.min() + y.max()), 0.5 * (z.min() + z.max())])
             half = 0.5 * max(np.ptp(y), np.ptp(z)) + margin
             distance = drawing.FRAME_MARGIN * half / np.tan(np.radians(0.5 * drawing.VIEW_FOV_DEG))

@@ -339,3 +339,29 @@ def span_camera(
     distance = FRAME_MARGIN * half / np.tan(np.radians(0.5 * VIEW_FOV_DEG))
     e = np.radians(elevation_deg)
     return target + distance * np.array([0.0, -np.cos(e), np.sin(e)]), target
+
+
+class WorstSections:
+    """The cross-section each span is watched at on a line of several conductors (the viewers' orbit views): the
+    point of the span where some conductor's vertical peak-to-peak so far is largest (mid-span until then).
+    `update(xyz)` with frames' cables (B, R, P, 3) returns that point after each frame (B, N); `point` (N,)."""
+
+    def __init__(self, g: LineGeometry, n_points: int) -> None:
+        self.g = g
+        self.zmin: np.ndarray | None = None  # (R, P) each point's lowest and highest z so far
+        self.zmax: np.ndarray | None = None
+        self.point = np.full(g.n_spans, (n_points - 1) // 2)
+
+    def update(self, xyz: np.ndarray) -> np.ndarray:
+        z = xyz[..., 2]
+        lo, hi = np.minimum.accumulate(z, axis=0), np.maximum.accumulate(z, axis=0)
+        if self.zmin is not None:
+            np.minimum(lo, self.zmin, out=lo)
+            np.maximum(hi, self.zmax, out=hi)
+        self.zmin, self.zmax = lo[-1].copy(), hi[-1].copy()
+        spread = hi - lo  # (B, R, P)
+        out = np.empty((len(xyz), self.g.n_spans), dtype=np.int64)
+        for k in range(self.g.n_spans):
+            out[:, k] = np.argmax(spread[:, self.g.row_span == k].max(axis=1), axis=1)
+        self.point = out[-1].copy()
+        return out

@@ -190,3 +190,14 @@ def test_orbit_view_holds_each_conductor_at_its_span_s_worst_point(vertical):
     assert sink.orbit.point.tolist() == [
         int(np.argmax(spread[-1][g.row_span == k].max(axis=0))) for k in range(g.n_spans)
     ]
+
+
+@pytest.mark.parametrize(("name", "elevation"), [("phase-vertical", 8.0), ("phase-horizontal", 30.0)])
+def test_conductors_side_by_side_are_seen_from_above(name, elevation):
+    """Stacked phases are seen across the line from 8 deg up; phases side by side (7 m apart across, all at one
+    height) from 30 deg, or the near one would hide the others."""
+    info = simulate(load_scenario(name).with_overrides(t_end_s=0.2)).info()
+    eye, target = choose_view(info, np.zeros(info.geometry.n_rows), "auto", start=True).camera
+    d = eye - target
+    assert d[0] == pytest.approx(0.0) and d[1] < 0  # from upwind, square to the line
+    assert np.degrees(np.arctan2(d[2], -d[1])) == pytest.approx(elevation)
