@@ -34,9 +34,9 @@ class Ader(CableScheme):
     shift: int | None = 1
     cfl_limit = 1.0
     supports_forcing = True
-    #: A mass per span (`set_rho`): the numpy step and the general compiled kernel `ader_nb` carry it; the fast
-    #: linear-map kernels (`ader3_nb`, `ader_lin_nb`) do not, so a scheme with rho != 1 steps by `ader_nb`.
-    #: Forced runs (the source predictor and splitting) refuse rho != 1.
+    #: A mass per span (`set_rho`): the numpy step and the general compiled kernels `ader_nb`, `ader_source_nb`
+    #: carry it; the fast linear-map kernels (`ader3_nb`, `ader_lin_nb`, `ader3_source_nb`) do not, so a scheme
+    #: with rho != 1 steps by the general ones.
     supports_rho = True
     #: Forced runs: sources in the space-time predictor (`ader_source`, order m); "strang" for the
     #: splitting of `solver.model.forcing` (second order in time), kept for comparison.
@@ -147,10 +147,6 @@ class Ader(CableScheme):
         """The linear-map kernels, which know no rho: only while every row has the reference mass."""
         return self.fast and self.rho_one
 
-    def _refuse_forced_rho(self) -> None:
-        if not self.rho_one:
-            raise InputError(f"scheme {self.name} does not carry a mass per span (ice shedding) with wind or damping")
-
     # -- the step -------------------------------------------------------------------------------
     def _tension_rate(self, W: list[np.ndarray], k: int) -> float:
         """T^(k) = (1/(2N)) sum_n int sum_a C(k, a) w^(a) w^(k-a) ds (Leibniz rule on the tension law)."""
@@ -205,7 +201,6 @@ class Ader(CableScheme):
     def step_forced(self, T: float, t_star: float, dt_star: float, forcing) -> tuple[float, float]:
         """One step with the wind and damping sources in the predictor (`ader_source`). Runs the numpy
         step also with numba kernels (the reconstruction and the tension integral stay compiled)."""
-        self._refuse_forced_rho()
         cv, cw = self._coefficients()
         rate = np.asarray(self.vb_rate, dtype=float)
         vb0 = rate * t_star
@@ -213,9 +208,10 @@ class Ader(CableScheme):
         def vb(taus: np.ndarray) -> np.ndarray:
             return vb0[:, None] + rate[:, None] * taus[None, :]
 
-        src = ader_source.SourcePredictor(forcing.point_source(t_star))
+        rho = None if self.rho_one else self.rho
+        src = ader_source.SourcePredictor(forcing.point_source(t_star), None if rho is None else 1.0 / rho)
         trate = self._tension_rate if self.tension_law else None
-        ader_core.step(self.v, self.w, cv, cw, T, dt_star, self.ds_rows, False, vb, trate, src)
+        ader_core.step(self.v, self.w, cv, cw, T, dt_star, self.ds_rows, False, vb, trate, src, rho=rho)
         self.t_star = t_star + dt_star
         self._coef = None
         return src.work, src.loss
@@ -327,7 +323,6 @@ class Ader(CableScheme):
                 )
             state = (v, w, cv, cw, *nb.scratch(v.shape[0], v.shape[1], m), np.empty(v.shape[0]))
             return nb.run_step, nb.run_nodes, state, prm
-        self._refuse_forced_rho()
         predictor = self.source_method == "predictor"
         needs = ("step", "step_forced") if predictor else ("step", "source_points", "add_at_points")
         if self.source_method not in ("predictor", "strang") or not self._own(Ader, *needs):
@@ -335,7 +330,7 @@ class Ader(CableScheme):
         N, (aero, aprm) = forcing.n_spans, forcing._nb_args
         if v.shape[0] != 2 * N:
             raise ValueError(f"a forced run needs 2 N rows, got {v.shape[0]} for N = {N}")
-        if self.fast and predictor and (m, r) == (3, 1):
+        if fast and predictor and (m, r) == (3, 1):
             sc = ader3_source_nb.step_scratch(*v.shape)
             ader3_nb.sums(v, w, C, sc[7], sc[0])
             extra = (ader3_source_nb.tables(dt_star), N, aero, aprm)

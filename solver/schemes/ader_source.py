@@ -51,8 +51,10 @@ class SourcePredictor:
     """The predictor of steps 1-4 and the average of step 5, for `ader_core.step(source_predictor=...)`.
     After the call, `work` and `loss` hold the step's integrals of the power densities (scaled)."""
 
-    def __init__(self, source: PointSource) -> None:
+    def __init__(self, source: PointSource, ir: np.ndarray | None = None) -> None:
         self.source = source
+        #: 1 / rho per row (docs/ice_shedding.md): T^(j) and the sources over rho; None: rho = 1.
+        self.ir = ir
         self.work = 0.0
         self.loss = 0.0
 
@@ -65,9 +67,11 @@ class SourcePredictor:
         fit_x, fit_t = _fits(m)
         Sk = None
         for p in range(m):
-            V, W, Tk = ader_core.predictor(coef_v, coef_w, T, ds, tension_rate, Sk)
+            V, W, Tk = ader_core.predictor(coef_v, coef_w, T, ds, tension_rate, Sk, ir=self.ir)
             vals = np.stack([evaluate(Vk, xq - 0.5) for Vk in V], axis=-1)  # (rows, cells, q, k)
             S, power, loss = self.source(vals @ tpow, taus)  # at (rows, cells, q, j)
+            if self.ir is not None:  # the accelerations: forces per length over rho (the power stays the forces')
+                S = S * self.ir.reshape((-1,) + (1,) * (S.ndim - 1))
             if p < m - 1:
                 C = np.einsum("dq,...qj,kj->...dk", fit_x, S, fit_t)  # S = sum C[d, k] x^d (tau/dt)^k / k!
                 Sk = [C[..., j] / dt**j for j in range(m)]

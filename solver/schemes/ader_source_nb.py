@@ -11,7 +11,8 @@ The step returns the tension law's T* = S0 + (1/(2 Lambda)) sum int w^2 of the n
 damping loss of the step. Cell sizes come per row (`ds`, shape (rows,)) and Lambda (`n_tension`) as a float.
 The arithmetic follows the numpy code operation by operation (no fastmath); only the order of some sums
 differs, so results agree with the per-step loop to round-off (tests/solver/run/test_forced_compiled.py).
-The force: `solver.model.physics_nb.forces`; the RK4 source step: `solver.model.forcing_nb.kick`.
+The force: `solver.model.physics_nb.forces`; the RK4 source step: `solver.model.forcing_nb.kick_rho`. A mass ratio
+per row (tabs[10] = 1 / rho, docs/ice_shedding.md) divides T^(j) in the predictor and the sources.
 Arrays: ADER averages (rows, n), coefficients (rows, n, m), predictor terms (m, rows, n, m) with the
 time-derivative order first, source values (rows, n, q, j) at space point q and time point j.
 """
@@ -23,16 +24,17 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
-from solver.model.forcing_nb import kick
+from solver.model.forcing_nb import kick_rho
 from solver.model.physics_nb import forces, source, tension
 from solver.schemes.ader_nb import _at_gauss, coefficients, flux_update, run_ends, tension_derivative, w2_per_span
 
 
 # -- the ADER step, with or without the sources in the predictor --------------------------------------
 @njit(cache=True)
-def _predictor(cv, cw, T, ds, law, n_tension, combs, PQ, wq, V, W, Wq, Sk, use_src, Tk):  # pragma: no cover
+def _predictor(cv, cw, T, ds, law, n_tension, combs, PQ, wq, V, W, Wq, Sk, use_src, Tk, ir):  # pragma: no cover
     """ader_core.predictor: V[k], W[k] (k = 0..m-1) and T^(k) into Tk; with use_src the source's
-    time derivatives Sk[k] (coefficients in x, all m slots) join d^{k+1}v/dt^{k+1}."""
+    time derivatives Sk[k] (coefficients in x, all m slots) join d^{k+1}v/dt^{k+1}. ir: 1 / rho per row
+    (row i's v equation takes T^(j) / rho_i, docs/ice_shedding.md)."""
     rows, n, m = cv.shape
     for k in range(m):
         Tk[k] = 0.0
@@ -54,7 +56,7 @@ def _predictor(cv, cw, T, ds, law, n_tension, combs, PQ, wq, V, W, Wq, Sk, use_s
                     acc = 0.0
                     for j in range(k + 1):
                         if Tk[j] != 0.0:
-                            acc += combs[k, j] * Tk[j] * (W[k - j, i, c, d + 1] * dd)
+                            acc += combs[k, j] * Tk[j] * ir[i] * (W[k - j, i, c, d + 1] * dd)
                     if use_src:
                         acc = acc + Sk[k, i, c, d]
                     V[k + 1, i, c, d] = acc
@@ -65,10 +67,11 @@ def _predictor(cv, cw, T, ds, law, n_tension, combs, PQ, wq, V, W, Wq, Sk, use_s
 
 
 @njit(cache=True)
-def _source(V, PQ, tpow, t_star, taus, rate, N, aero, prm, S, buf, rule, ds, with_work):  # pragma: no cover
-    """The source S (rows, n, q, j) at the space-time Gauss points of the predicted v (`Forcing.point_source`);
-    with_work: also (work, loss), the sums over spans of ds times the Gauss sums (rule[q, j]) of the
-    dynamic force's power and of the damping loss (`SourcePredictor`), else (0, 0). buf: (6, N n q j)."""
+def _source(V, PQ, tpow, t_star, taus, rate, N, aero, prm, S, buf, rule, ds, with_work, ir):  # pragma: no cover
+    """The source S (rows, n, q, j) at the space-time Gauss points of the predicted v (`Forcing.point_source`),
+    the forces per length over rho (ir = 1 / rho per row); with_work: also (work, loss), the sums over spans of
+    ds times the Gauss sums (rule[q, j]) of the dynamic force's power and of the damping loss
+    (`SourcePredictor`; the forces', no rho), else (0, 0). buf: (6, N n q j)."""
     m, rows, n, _ = V.shape
     mq, mt = PQ.shape[0], taus.shape[0]
     c_star = prm[5]
@@ -105,8 +108,8 @@ def _source(V, PQ, tpow, t_star, taus, rate, N, aero, prm, S, buf, rule, ds, wit
                     y, z, fy, fz = Y[p], Z[p], FY[p], FZ[p]
                     p += 1
                     sy, sz, pw_, ls_ = source(y, z, fy, fz, c_star)
-                    S[i, c, q, j] = sz
-                    S[N + i, c, q, j] = sy
+                    S[i, c, q, j] = sz * ir[i]
+                    S[N + i, c, q, j] = sy * ir[N + i]
                     if with_work:
                         pw += pw_ * rule[q, j]
                         ls += ls_ * rule[q, j]
@@ -150,6 +153,7 @@ def step_into(v, w, cv, cw, T, t_star, dt, ds, rate, law, n_tension, tabs, stabs
     """One ADER step in place (`ader_core.step`); src: with the sources in the predictor
     (`ader_source.SourcePredictor`, m Picard passes). Returns (work, loss) of the step (0 without src)."""
     combs, PQ, wq, taus, tpk, fact, tpow, wt, pR, pL = tabs[:10]
+    ir = tabs[10]
     fit_x, fit_t, dtp, rule = stabs
     V, W, Wq, Sk, S, tr = sc
     rows, n, m = cv.shape
@@ -159,14 +163,14 @@ def step_into(v, w, cv, cw, T, t_star, dt, ds, rate, law, n_tension, tabs, stabs
     if src:
         buf = np.empty((6, N * n * m * m))
         for p in range(m):
-            _predictor(cv, cw, T, ds, law, n_tension, combs, PQ, wq, V, W, Wq, Sk, p > 0, Tk)
-            work, loss = _source(V, PQ, tpow, t_star, taus, rate, N, aero, prm, S, buf, rule, ds, p == m - 1)
+            _predictor(cv, cw, T, ds, law, n_tension, combs, PQ, wq, V, W, Wq, Sk, p > 0, Tk, ir)
+            work, loss = _source(V, PQ, tpow, t_star, taus, rate, N, aero, prm, S, buf, rule, ds, p == m - 1, ir)
             if p < m - 1:
                 _fit(S, fit_x, fit_t, dtp, Sk)
         work *= dt
         loss *= dt
     else:
-        _predictor(cv, cw, T, ds, law, n_tension, combs, PQ, wq, V, W, Wq, Sk, False, Tk)
+        _predictor(cv, cw, T, ds, law, n_tension, combs, PQ, wq, V, W, Wq, Sk, False, Tk, ir)
     flux_update(v, w, V, W, Tk, t_star, dt, ds, rate, tabs, tr, src, S, rule)
     return work, loss
 
@@ -176,9 +180,10 @@ PREDICTOR, STRANG = 0, 1
 
 
 @njit(cache=True)
-def _ader_kick(v, cv, PQ, wq, ds, b, N, tau, aero, prm, vp, wp, dv, ks):  # pragma: no cover - compiled
+def _ader_kick(v, cv, PQ, wq, ds, b, N, tau, aero, prm, vp, wp, dv, ks, ir):  # pragma: no cover - compiled
     """`Forcing.kick` on an ADER state: v at the m Gauss points of every cell (`Ader.source_points`),
-    RK4, the increments' Gauss averages added to the cell averages (`Ader.add_at_points`)."""
+    RK4 (the accelerations over rho, ir = 1 / rho per row), the increments' Gauss averages added to the cell
+    averages (`Ader.add_at_points`)."""
     rows, n, m = cv.shape
     for i in range(rows):
         for c in range(n):
@@ -191,7 +196,7 @@ def _ader_kick(v, cv, PQ, wq, ds, b, N, tau, aero, prm, vp, wp, dv, ks):  # prag
         for c in range(n):
             for g in range(m):
                 wp[i, c * m + g] = ds[i] * wq[g]
-    work, loss = kick(vp, wp, b, N, tau, aero, prm, dv, ks)
+    work, loss = kick_rho(vp, wp, b, N, tau, aero, prm, dv, ks, ir)
     for i in range(rows):
         for c in range(n):
             acc = 0.0
@@ -224,7 +229,7 @@ def run_step(state, prm, T, t, dt, w0, w1):  # pragma: no cover - compiled
                 coefficients(v, starts, eno, C, cv)
             for r in range(rows):
                 b[r] = rate[r] * (t + half * dt)
-            wk, ls = _ader_kick(v, cv, PQ, wq, ds, b, N, 0.5 * dt, aero, aprm, vp, wp, dv, ks)
+            wk, ls = _ader_kick(v, cv, PQ, wq, ds, b, N, 0.5 * dt, aero, aprm, vp, wp, dv, ks, tabs[10])
             work += wk
             loss += ls
             coefficients(v, starts, eno, C, cv)

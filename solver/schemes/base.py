@@ -70,7 +70,7 @@ class CableScheme(ABC):
         if rho.shape != (self.n_spans,) or not np.all(np.isfinite(rho)) or not np.all(rho > 0.0):
             raise InputError(f"rho must be {self.n_spans} finite numbers > 0, got {rho!r}")
         if not self.supports_rho and np.any(rho != 1.0):
-            raise InputError(f"scheme {self.name} does not carry a mass per span (ice shedding); use upwind or modal")
+            raise InputError(f"scheme {self.name} does not carry a mass per span (ice shedding)")
         self.rho = rho
         self.rho_rs = 1.0 / np.sqrt(rho)
         self._rho_changed()

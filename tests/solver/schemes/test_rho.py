@@ -139,11 +139,39 @@ def test_ader_conserves_the_energy_with_rho(name, monkeypatch):
     assert d[1] < 0.02 and d[1] < 4.0 * ref
 
 
-def test_forced_ader_refuses_rho():
-    sch = get("ader3")(4, 20, MU)
-    sch.set_rho([1.0, 0.5, 1.0, 0.5])
-    with pytest.raises(InputError, match="scheme ader3 does not carry a mass per span .* with wind or damping"):
-        sch.step_forced(MU, 0.0, 1e-3, None)
+def _forced(kernel, scheme, monkeypatch, rho=(0.7, 1.0)):
+    """gallop-thesis-10ms (wind and damping) with span 1 at 0.7 of the mass for 6 s: T* after every frame."""
+    from solver import Simulation, load_scenario
+
+    monkeypatch.setenv(kernels.ENV, kernel)
+    sc = load_scenario("gallop-thesis-10ms").with_overrides(scheme=scheme, cells_per_span=16, t_end_s=6.0, cfl=0.5)
+    sim = Simulation(sc)
+    sim.scheme.set_rho(np.tile(rho, 2))
+    return np.array([f.tension_star for f in sim.frames()])
+
+
+@pytest.mark.parametrize("scheme", ["upwind", "ader3", "ader2-eno"])
+def test_forced_runs_with_rho_numba_equals_numpy(scheme, monkeypatch):
+    """The sources over rho in the Strang kick (upwind) and in the ADER source predictor, compiled and numpy;
+    and the mass does change the run."""
+    if not kernels.numba_available():
+        pytest.skip("numba not installed")
+    a, b = _forced("numpy", scheme, monkeypatch), _forced("numba", scheme, monkeypatch)
+    assert np.max(np.abs(a - b)) <= 1e-11 * np.max(np.abs(a))
+    assert np.max(np.abs(a - _forced("numba", scheme, monkeypatch, (1.0, 1.0)))) > 1e-3
+
+
+def test_a_scheme_without_rho_refuses_it():
+    from solver.schemes.upwind import Upwind
+
+    class Plain(Upwind):
+        name = "plain"
+        supports_rho = False
+
+    sch = Plain(2, 20, MU)
+    sch.set_rho([1.0, 1.0])  # the reference mass is every scheme's
+    with pytest.raises(InputError, match="^scheme plain does not carry a mass per span \\(ice shedding\\)$"):
+        sch.set_rho([1.0, 0.5])
 
 
 @pytest.mark.parametrize("bad", [[1.0], [1.0, 0.0], [1.0, -2.0], [1.0, np.nan], [1.0, np.inf]])
