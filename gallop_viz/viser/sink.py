@@ -41,6 +41,7 @@ from gallop_viz.sinks import drawing
 from gallop_viz.sinks.base import Sink
 from gallop_viz.sinks.pacing import Pacer, speed_label
 from gallop_viz.viser.conductors import Rows, exaggerate_y_about, polyline_segments
+from gallop_viz.viser.sections import SectionPanels
 from solver import Frame, RunInfo, RunStats
 
 #: Speeds offered in the GUI (None = as fast as possible).
@@ -166,6 +167,7 @@ class ViserSink(Sink):
             )
             for k in range(g.n_rows)
         ]
+        self._sections = SectionPanels(scene, info) if g.conductors else None
         self._build_gui(info)
         if self.record_path is not None:
             self._serializer = server.get_scene_serializer()
@@ -223,6 +225,13 @@ class ViserSink(Sink):
             self._yscale = gui.add_slider(
                 "Out-of-plane x", 1.0, 20.0, 0.5, 1.0, hint="exaggerate the motion across the line (y)"
             )
+        if self._sections is not None:
+            with gui.add_folder("Sections"):
+                gui.add_markdown("Each span's cross-section at its worst point, beside the line (x < 0).")
+                look = gui.add_button("Look at the sections")
+                back = gui.add_button("Back to the line")
+            look.on_click(lambda event: self._look(event.client, *self._sections.camera()))
+            back.on_click(lambda event: self._look(event.client, *drawing.home_camera(info.geometry, distance=0.6)))
         with gui.add_folder("Scenario", expand_by_default=False):
             rows = "\n".join(f"| {k} | {v} |" for k, v in drawing.scenario_lines(info))
             gui.add_markdown(f"{info.description}\n\n| | |\n|---|---|\n{rows}")
@@ -234,6 +243,12 @@ class ViserSink(Sink):
         self._scrub.on_update(lambda _: self._scrub_to(self._scrub.value))
 
     # -- GUI callbacks (viser's threads) ----------------------------------------------------------
+    @staticmethod
+    def _look(client, eye, target) -> None:
+        if client is not None:  # the position first: setting it moves the look-at point along
+            client.camera.position = tuple(eye)
+            client.camera.look_at = tuple(target)
+
     def _toggle_pause(self) -> None:
         if self.pacer is None or self.finished:
             return
@@ -276,6 +291,8 @@ class ViserSink(Sink):
                 self._strings.points = rows.strings_drawn(f, h, y)
             if self._closest is not None:
                 self._closest.value = rows.clearance.text
+            if self._sections is not None:
+                self._sections.draw()
             if self.trails.moving:
                 for k, (handle, pts) in enumerate(zip(self._trail_lines, self.trails.points(), strict=True)):
                     if len(pts) > 1:
@@ -302,6 +319,8 @@ class ViserSink(Sink):
         now = time.monotonic()
         with self._lock:
             self.trails.update(frame)
+            if self._sections is not None:
+                self._sections.update(frame)
             self._latest = frame
             if self._serializer is not None:
                 self._draw(frame)

@@ -69,3 +69,31 @@ def test_out_of_plane_exaggeration_keeps_each_conductor_on_its_arm(server):  # n
     # on a line of one conductor, about y = 0: what exaggerate_y did
     xyz = np.array([[[1.0, 0.2, -3.0]]])
     assert np.array_equal(exaggerate_y_about(xyz, 7.0, 0.0), drawing.exaggerate_y(xyz, 7.0))
+
+
+def test_section_panels_hold_each_conductor_s_trajectory_at_the_span_s_worst_point(server):  # noqa: F811
+    """Beside the line, a panel per span: each conductor's last positions at the span's worst point so far (the
+    vertical peak-to-peak recomputed from the frames), drawn PANEL_SCALE x about the panel's centre, facing -y."""
+    from gallop_viz.viser.sections import PANEL_SCALE
+
+    sim, frames, sink = run_into(server, scenario="phase-vertical", t_end_s=2.0)
+    g, panels = sim.geometry, sink._sections
+    cable = np.stack([f.cable_xyz for f in frames])
+    z = cable[..., 2]
+    spread = np.maximum.accumulate(z, axis=0) - np.minimum.accumulate(z, axis=0)
+    for k in range(g.n_spans):
+        rows = np.flatnonzero(g.row_span == k)
+        worst = np.argmax(spread[:, rows].max(axis=1), axis=1)  # (F,) after each frame
+        assert panels.tracker.point[k] == worst[-1]
+        for handle, row in zip(panels.trails[k], rows, strict=True):
+            pts = np.asarray(handle.points)  # (T - 1, 2, 3) segments, oldest first
+            yz = cable[np.arange(len(frames)), row, worst, 1:][-len(pts) - 1 :]
+            want = PANEL_SCALE * (yz - panels.centre)
+            assert np.allclose(pts[:, 0, 1:], want[:-1], atol=1e-4) and np.allclose(pts[-1, 1, 1:], want[-1], atol=1e-4)
+            assert np.all(pts[..., 0] == 0.0)  # in the panel's plane
+        assert panels.frames[k].position[0] < 0.0  # before the line's first tower
+    # the panel's local y (across the line) is the scene's +x: seen from -y, downwind is to the right
+    w, x, y, zq = panels.frames[0].wxyz
+    assert np.allclose([w, x, y, zq], [np.sqrt(0.5), 0.0, 0.0, -np.sqrt(0.5)])
+    eye, target = panels.camera()
+    assert eye[1] < 0 and eye[0] == target[0] and eye[2] == target[2]
