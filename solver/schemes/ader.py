@@ -134,6 +134,10 @@ class Ader(CableScheme):
         self.v += dv.reshape(dv.shape[0], self.cells, self.order) @ wq
         self._coef = None
 
+    def _add_to_v(self, dv: np.ndarray) -> None:
+        self.v += dv[:, None]
+        self._coef = None
+
     def _rho_changed(self) -> None:
         if self.kernels == "numba":
             self._tabs_dt = None  # the compiled step's tables carry 1 / rho

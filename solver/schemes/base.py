@@ -75,6 +75,19 @@ class CableScheme(ABC):
         self.rho_rs = 1.0 / np.sqrt(rho)
         self._rho_changed()
 
+    def shift_v(self, dv) -> None:
+        """Add dv[row] to v on every row (`shedding.jump(...).dv`: a shedding in wind changes a row's boundary
+        rate b, and v = Y*_t + b t* must move with it so that the velocity Y*_t carries over); between steps."""
+        dv = np.asarray(dv, dtype=float).reshape(-1)
+        if dv.shape != (self.n_spans,):
+            raise InputError(f"dv must be {self.n_spans} numbers, got {dv.shape[0]}")
+        if np.any(dv != 0.0):
+            self._add_to_v(dv)
+
+    def _add_to_v(self, dv: np.ndarray) -> None:
+        """v += dv per row in the scheme's own representation (node values or cell averages: the same shift)."""
+        self.v += dv[:, None]
+
     def _rho_changed(self) -> None:
         """What a scheme caches from rho (its compiled tables)."""
         return None

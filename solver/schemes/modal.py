@@ -91,6 +91,9 @@ class Modal(CableScheme):
     def w2_per_span(self) -> np.ndarray:
         return self.system.w2_per_span(self.z)
 
+    def _add_to_v(self, dv: np.ndarray) -> None:
+        raise InputError("scheme modal carries no wind: its v needs no shift")
+
     def _rho_changed(self) -> None:
         self._ir = np.repeat(1.0 / self.rho, self.cells)
 

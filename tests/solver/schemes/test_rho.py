@@ -252,3 +252,33 @@ def test_a_shed_line_settles_on_the_static_state_of_its_new_masses():
     assert -mids[late].mean(axis=0) * ST.y_scale_m == pytest.approx(new.sag_m, rel=1e-6)
     rise = (mids[:, 0].max() + 1.0) * ST.y_scale_m  # above the old rest position, Y* = -1 at mid-span
     assert 1.5 * (9.0 - new.sag_m[0]) < rise < 2.2 * (9.0 - new.sag_m[0])
+
+
+@pytest.mark.parametrize("name", ["upwind", "ader3"])
+def test_a_shedding_in_wind_keeps_the_velocity(name, monkeypatch):
+    """v = Y*_t + b t*: when b changes at t_s (b' = 8 mu - f_z0 / rho'), `shift_v(jump(...).dv)` moves v so that
+    Y*_t = v - b t* is the same before and after, at every node, the span ends (Y*_t = 0) included."""
+    from types import SimpleNamespace
+
+    from solver.model.shedding import jump, row_rates
+
+    monkeypatch.setenv(kernels.ENV, kernels.choice())
+    sch = get(name)(4, 20, MU)
+    s = np.linspace(0.0, 1.0, 21)
+    Y0 = 4.0 * s * (s - 1.0) + np.zeros((4, 1))
+    sch.init_state(Y0, np.zeros_like(Y0))
+    f = SimpleNamespace(mu=MU, fz0=0.3, fy0=-0.8, vb_rate=np.repeat([8.0 * MU - 0.3, 0.8], 2))
+    sch.vb_rate = f.vb_rate
+    t_s = 3.0
+    sch.shift_v(f.vb_rate * t_s)  # the state at t_s: v = b t_s everywhere (at rest)
+    sch.t_star = t_s
+    before = np.asarray(sch.nodes()[0]) - f.vb_rate[:, None] * t_s
+    rho = np.array([0.5, 1.0])
+    b_new = row_rates(f, rho)
+    sch.set_rho(np.tile(rho, 2))
+    sch.shift_v(jump(t_s, f.vb_rate, b_new, np.ones(2), rho, np.zeros(2)).dv)
+    sch.vb_rate = b_new
+    after = np.asarray(sch.nodes()[0]) - b_new[:, None] * t_s
+    assert after == pytest.approx(before, abs=1e-12)
+    with pytest.raises(InputError, match="dv must be 4 numbers"):
+        sch.shift_v(np.zeros(2))
