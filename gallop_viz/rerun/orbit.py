@@ -10,6 +10,12 @@ Entities (true metres, never exaggerated; x is 0, the section's plane):
     orbit/span_01/rest        Points3D, the conductors' positions at rest in still air at that point, and
     orbit/span_01/names       their names and the point's place along the span ("A at 80 m"), upwind of them
                               (static; logged again when the worst point moves)
+    orbit/span_01/ellipses/rea, .../toye, .../cigre
+                              LineStrips3D, every conductor's empirical galloping ellipse of that method, hung
+                              from its wire at rest under the mean wind where the method puts it (mid-span or a
+                              quarter span: `analysis.ellipse_check`; static). The view shows the method of
+                              the section's place (Toye nearer a quarter span, REA nearer mid-span); the
+                              others are hidden in the blueprint (shown from the blueprint panel)
 
 The section's point is chosen per frame from the frames seen so far, so it settles once the galloping has grown;
 its place along the span is named in the rest label ("A at 80 m").
@@ -39,6 +45,7 @@ class Orbit:
 
     def __init__(self, info: RunInfo) -> None:
         g = self.g = info.geometry
+        self.ellipses = [drawing.span_ellipses(info, k) for k in range(min(g.n_spans, MAX_SPANS))]
         self.n_spans = min(g.n_spans, MAX_SPANS)
         n_points = info.cells_per_span + 1
         self.y0, self.z0 = drawing.rest_shape_m(info, n_points)  # (R, 1), (R, P)
@@ -60,6 +67,11 @@ class Orbit:
             for c, place in enumerate(self.g.conductors):
                 style = rr.Points3D.from_fields(radii=[POINT_RADIUS], colors=[[*drawing.conductor_rgb(self.g, c), 255]])
                 rec.log(f"{self.path(k)}/{rr.escape_entity_path_part(place.name)}", style, static=True)
+            for method, outlines in self.ellipses[k].items():
+                strips = [np.concatenate([np.zeros((len(o), 1)), o], axis=1) for o in outlines]
+                colour = [*drawing.ELLIPSE_RGB[method], 255]
+                rec.log(f"{self.path(k)}/ellipses/{method}", rr.LineStrips3D(strips, colors=colour, radii=-1.0),
+                        static=True)  # fmt: skip
         self._log_rest(rec)
 
     def _log_rest(self, rec: rr.RecordingStream) -> None:
@@ -113,13 +125,23 @@ class Orbit:
             else:  # the names upwind, each conductor's vertical motion, 1 m around
                 y, z, margin = np.concatenate([y - NAME_OFFSET_M - 1.0, y]), np.concatenate(
                     [lo[rows, p], hi[rows, p]]), 1.0  # fmt: skip
+            s = self.s[p]
+            shown = "toye" if min(abs(s - 0.25), abs(s - 0.75)) < abs(s - 0.5) else "rea"
+            shown = shown if shown in self.ellipses[k] else None
+            shapes = list(self.ellipses[k].get(shown, []))
+            if shapes:  # the ellipses in view too
+                y, z = np.concatenate([y, *(o[:, 0] for o in shapes)]), np.concatenate([z, *(o[:, 1] for o in shapes)])
+                margin = 1.0
             centre = np.array([0.0, 0.5 * (y.min() + y.max()), 0.5 * (z.min() + z.max())])
             half = 0.5 * max(np.ptp(y), np.ptp(z)) + margin
             distance = drawing.FRAME_MARGIN * half / np.tan(np.radians(0.5 * drawing.VIEW_FOV_DEG))
             eye = rrb.EyeControls3D(position=centre + [distance, 0.0, 0.0], look_target=centre, eye_up=(0.0, 0.0, 1.0))
-            name = f"span {k + 1} section (y-z, m, true size)"
+            label = {"rea": "REA", "toye": "Toye", "cigre": "CIGRE"}
+            name = f"span {k + 1} section (y-z, m, true size)" + (f", {label[shown]} ellipses" if shown else "")
+            hidden = {f"/{self.path(k)}/ellipses/{m}": rrb.EntityBehavior(visible=False) for m in self.ellipses[k]
+                      if m != shown}  # fmt: skip
             grid = rrb.LineGrid3D(visible=True, spacing=1.0, plane=rr.components.Plane3D.YZ)  # a metre a square
             view = rrb.Spatial3DView(origin=f"/{self.path(k)}", name=name, eye_controls=eye, time_ranges=window,
-                                     line_grid=grid)  # fmt: skip
+                                     line_grid=grid, overrides=hidden)  # fmt: skip
             out.append(view)
         return out

@@ -201,3 +201,23 @@ def test_conductors_side_by_side_are_seen_from_above(name, elevation):
     d = eye - target
     assert d[0] == pytest.approx(0.0) and d[1] < 0  # from upwind, square to the line
     assert np.degrees(np.arctan2(d[2], -d[1])) == pytest.approx(elevation)
+
+
+def test_orbit_view_draws_each_conductor_s_ellipses_where_the_design_check_hangs_them(vertical):
+    """orbit/span_k/ellipses/<method>: one outline per conductor, each the ellipse of analysis.ellipse_check hung
+    from its wire at rest (the same boundary, in the section's plane), the upper end of Toye's above that wire."""
+    from gallop_viz.analysis.ellipse_check import conductor_ellipses
+
+    keep, _, cols = vertical
+    info = keep.info
+    for method in ("rea", "toye", "cigre"):
+        strips = cols[f"/orbit/span_02/ellipses/{method}"]["static:LineStrips3D:strips"][-1]
+        assert len(strips) == len(info.conductors)
+        for c, strip in zip(info.conductors, strips, strict=True):
+            hung = conductor_ellipses(info, c)[method]
+            want = hung.ellipse.outline(*hung.rest_m, n=len(strip))
+            got = np.array(strip)
+            assert np.all(got[:, 0] == 0.0) and np.allclose(got[:, 1:], want, atol=1e-5)
+            top = got[:, 2].max()
+            up = hung.ellipse.major_m - hung.ellipse.lower_end_below_rest_m  # above the wire along the major axis
+            assert top == pytest.approx(hung.rest_m[1] + up * np.cos(np.radians(hung.ellipse.tilt_deg)), abs=0.05)
