@@ -6,6 +6,9 @@ trajectory there over the last TRAIL_S seconds, its position at rest in still ai
     /sections/span_01                a frame facing the default camera (its points drawn PANEL_SCALE x true size)
     /sections/span_01/frame, /title  the panel's outline and "span 1 at 80 m (y-z, x4)"
     /sections/span_01/A ...          conductor A's trajectory (line segments), /A/rest its rest position
+    /sections/span_01/ellipses/toye  every conductor's empirical galloping ellipse of a method (rea, toye, cigre),
+                                     hung where the design check hangs it (`drawing.span_ellipses`); one method
+                                     shown at a time (`show_ellipses`, the GUI's "Ellipses")
 
 Viser has one 3-D view, so the panels stand in the scene (at the attachment level, upwind of nothing: x < 0); the
 GUI's "Look at the sections" button turns the camera to them.
@@ -26,6 +29,8 @@ from solver import Frame, RunInfo
 PANEL_SCALE = 4.0
 PANEL_GAP_M = 20.0
 MAX_SPANS = 6
+#: The ellipses shown first: Toye's double loop (the phases of the shipped cases gallop in two loops a span).
+DEFAULT_ELLIPSES = "toye"
 #: The vertical field of view the "Look at the sections" camera frames the panels in [deg] (a 16:9 page).
 VIEW_FOV_DEG = 50.0
 #: A quarter turn about z: the panel's local y (across the line) is the scene's +x, seen from -y.
@@ -53,6 +58,7 @@ class SectionPanels:
         self.half = np.array([0.5 * np.ptp(y) + 2.0, 0.5 * np.ptp(z)]) + max(0.5 * amplitude, 1.0)
         width = 2.0 * self.half[0] * PANEL_SCALE
         self.frames, self.trails, self.rest, self.titles = [], [], [], []
+        self.ellipses: dict[str, list] = {}  # method -> a handle per span
         self._shown_point = np.full(g.n_spans, -1)
         for k in range(self.n_spans):
             x = -PANEL_GAP_M - (self.n_spans - k - 0.5) * (width + PANEL_GAP_M)
@@ -73,7 +79,19 @@ class SectionPanels:
                 rest.append(scene.add_label(f"{node}/{name}/rest", name, anchor="center-right"))
             self.trails.append(trails)
             self.rest.append(rest)
+            for method, outlines in drawing.span_ellipses(info, k).items():
+                segs = np.concatenate([np.stack([o[:-1], o[1:]], axis=1) for o in map(self.local, outlines)])
+                handle = scene.add_line_segments(f"{node}/ellipses/{method}", segs, drawing.ELLIPSE_RGB[method],
+                                                 thickness=1.5, thickness_units="screen", visible=False)  # fmt: skip
+                self.ellipses.setdefault(method, []).append(handle)
         self._place_rest()
+        self.show_ellipses(DEFAULT_ELLIPSES)
+
+    def show_ellipses(self, method: str | None) -> None:
+        """Show the ellipses of `method` ("rea", "toye", "cigre"; None: none) in every panel."""
+        for m, handles in self.ellipses.items():
+            for handle in handles:
+                handle.visible = m == method
 
     def local(self, yz: np.ndarray) -> np.ndarray:
         """(..., 2) section points (y, z) [m] -> the panel's local (0, y, z) about its centre, drawn PANEL_SCALE x."""

@@ -228,6 +228,10 @@ class ViserSink(Sink):
         if self._sections is not None:
             with gui.add_folder("Sections"):
                 gui.add_markdown("Each span's cross-section at its worst point, beside the line (x < 0).")
+                choices = {"none": None, "REA": "rea", "Toye": "toye", "CIGRE": "cigre"}
+                shown = gui.add_dropdown("Ellipses", list(choices), initial_value="Toye",
+                                         hint="the empirical galloping ellipses in the sections")  # fmt: skip
+                shown.on_update(lambda _: self._sections.show_ellipses(choices[shown.value]))
                 look = gui.add_button("Look at the sections")
                 back = gui.add_button("Back to the line")
             look.on_click(lambda event: self._look(event.client, *self._sections.camera()))

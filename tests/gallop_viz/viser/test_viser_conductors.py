@@ -97,3 +97,22 @@ def test_section_panels_hold_each_conductor_s_trajectory_at_the_span_s_worst_poi
     assert np.allclose([w, x, y, zq], [np.sqrt(0.5), 0.0, 0.0, -np.sqrt(0.5)])
     eye, target = panels.camera()
     assert eye[1] < 0 and eye[0] == target[0] and eye[2] == target[2]
+
+
+def test_section_panels_draw_one_method_s_ellipses_at_a_time(server):  # noqa: F811
+    from gallop_viz.analysis.ellipse_check import conductor_ellipses
+
+    sim, frames, sink = run_into(server, scenario="phase-vertical", t_end_s=0.3)
+    panels, info = sink._sections, sink.info
+    assert set(panels.ellipses) == {"rea", "toye", "cigre"}
+    assert [h.visible for h in panels.ellipses["toye"]] == [True, True]  # Toye first, in every span's panel
+    assert not any(h.visible for m in ("rea", "cigre") for h in panels.ellipses[m])
+    segs = np.asarray(panels.ellipses["rea"][0].points).reshape(len(info.conductors), -1, 2, 3)
+    for c, own in zip(info.conductors, segs, strict=True):
+        hung = conductor_ellipses(info, c)["rea"]
+        want = panels.local(hung.ellipse.outline(*hung.rest_m, n=own.shape[0] + 1))
+        assert np.allclose(own[:, 0], want[:-1], atol=1e-4)
+    panels.show_ellipses("cigre")
+    assert all(h.visible for h in panels.ellipses["cigre"]) and not any(h.visible for h in panels.ellipses["toye"])
+    panels.show_ellipses(None)
+    assert not any(h.visible for hs in panels.ellipses.values() for h in hs)
