@@ -18,12 +18,14 @@ Several conductors, each under its own entity (its name escaped as an entity pat
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 
 from gallop_viz.sinks import drawing
-from gallop_viz.sinks.clearance import pair_names, pairs
+from gallop_viz.sinks.clearance import pair_clearance, pair_names, pairs
 from solver import LineGeometry
 
 # Negative radii are UI points in Rerun: a line 600 m away stays visible at any zoom.
@@ -102,6 +104,21 @@ class Layout:
         for label, path in zip(self.pair_labels(), self.pair_paths(), strict=True):
             rec.log(path, rr.SeriesLines(names=f"{label} [m]", widths=1.0), static=True)
 
+    def log_clearance(self, rec: rr.RecordingStream, b, idx: list) -> None:
+        """The closest pair of conductors joined by a segment labelled with its distance, and every pair's
+        distance as a series, for the frames of `b` (`sinks.clearance.pair_clearance`)."""
+        g, dist = self.geometry, b.clearance_m
+        if dist is None:  # frames without their distances (recordings made before the solver gave them)
+            dist = pair_clearance(b.cable_xyz, g)[0]
+        best, closest, _, seg = drawing.closest_pair(b.cable_xyz, g, dist)  # the closest pair's points alone
+        names = self.pair_labels()
+        labels = [f"{names[p]} {d:.2f} m" for p, d in zip(best.tolist(), closest.tolist(), strict=True)]
+        cols = rr.LineStrips3D.columns(strips=strips(seg), labels=labels)
+        rec.send_columns("world/clearance", indexes=idx, columns=cols)
+        rec.send_columns("clearance/min", indexes=idx, columns=rr.Scalars.columns(scalars=closest))
+        for path, series in zip(self.pair_paths(), dist.T, strict=True):
+            rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=series))
+
     def section_rgba(self, conductor: str) -> list[int] | None:
         """The colour of a tension section's series: its conductor's (None on a line of one: Rerun's own)."""
         names = [c.name for c in self.geometry.conductors]
@@ -114,3 +131,40 @@ class Layout:
     def pair_labels(self) -> list[str]:
         g = self.geometry
         return [f"{g.conductors[i].name}-{g.conductors[j].name}" for i, j in pairs(g)]
+
+
+def strips(xyz):
+    """Line strips [m] - an (S, P, 3) array, or a list of (P_s, 3) arrays - in the Arrow type
+    `LineStrips3D` takes as it is (every strip the sink logs goes through this). Rerun's own conversion loops
+    over the strips in Python and wraps numpy's memory, which its threads then free under the GIL: here the
+    float32 points are written once into memory of Arrow's own."""
+    if not len(xyz) or not np.size(xyz[0]):
+        return xyz  # no strips, or empty ones: Rerun's own conversion
+    if isinstance(xyz, np.ndarray):
+        offsets = _offsets(*xyz.shape[:2])
+    else:
+        lengths = [len(a) for a in xyz]
+        offsets = _owned(np.cumsum([0, *lengths]), np.int32)
+        xyz = np.concatenate(xyz)
+    points = pa.FixedSizeListArray.from_arrays(_owned(xyz, np.float32), type=_POINT)
+    return pa.ListArray.from_arrays(offsets, points, type=_STRIP)
+
+
+def _owned(values: np.ndarray, dtype) -> pa.Array:
+    """The values, flat, converted to `dtype` in one pass into memory of Arrow's own (a strided view
+    read in place: `reshape(-1)` would copy it first)."""
+    dtype = np.dtype(dtype)
+    buf = pa.allocate_buffer(values.size * dtype.itemsize)
+    np.frombuffer(buf, dtype=dtype).reshape(values.shape)[...] = values
+    return pa.Array.from_buffers(pa.from_numpy_dtype(dtype), values.size, [None, buf])
+
+
+@functools.lru_cache(maxsize=64)
+def _offsets(n: int, step: int) -> pa.Array:
+    """int32 offsets 0, step, ..., n step of n strips of `step` points (immutable, so shared)."""
+    return _owned(np.arange(n + 1) * step, np.int32)
+
+
+#: The Arrow types of line strips and of their points, as Rerun's own conversion gives them.
+_STRIP = rr.components.LineStrip3DBatch(np.zeros((1, 2, 3))).as_arrow_array().type
+_POINT = _STRIP.value_type

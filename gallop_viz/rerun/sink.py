@@ -28,7 +28,9 @@ A line of several conductors (issue 20, part 7; `gallop_viz.rerun.layout`): each
 entity, world/A/span_01/cable ..., world/A/strings, world/A/span_01/ellipse, galloping/A/span_01 (earth wires
 thinner and dark grey), the tension of each conductor's sections as tension/<section_key> ("tension/A",
 "tension/A_section_2"), the closest pair joined by world/clearance (labelled with its distance) and every
-pair's distance as clearance/A_B; the scale transform then goes on world/A ... and world/clearance.
+pair's distance as clearance/A_B; the scale transform then goes on world/A ... and world/clearance. Below
+the 3-D view, the orbit view (`gallop_viz.rerun.orbit`): each span's cross-section at its worst point, every
+conductor's last TRAIL_S seconds there and its empirical galloping ellipses (orbit/span_01/...).
 
 Exaggeration (`exaggerate`, `gallop run --exaggerate auto|K`): the drawn line is scaled by K in
 height and across the line - Viser's "Vertical x" and "Out-of-plane x" at K, `drawing.exaggerate_scene`
@@ -62,16 +64,15 @@ import time
 from contextlib import ExitStack
 
 import numpy as np
-import pyarrow as pa
 import rerun as rr
 
 from gallop_viz.analysis.trails import Trails
 from gallop_viz.rerun.layout import CABLE_RADIUS, Layout
+from gallop_viz.rerun.layout import strips as _strips
 from gallop_viz.rerun.orbit import Orbit
 from gallop_viz.rerun.view import View, choose_view, make_blueprint
 from gallop_viz.sinks import drawing
 from gallop_viz.sinks.base import Sink
-from gallop_viz.sinks.clearance import pair_clearance
 from solver import Frame, RunInfo, RunStats
 from solver.run.batch import FrameBatch
 from solver.run.frames import section_key, section_label
@@ -326,7 +327,7 @@ class RerunSink(Sink):
                 rec.send_columns(path, indexes=idx, columns=cols)
             rec.send_columns("strings/swing_deg", indexes=idx, columns=rr.Scalars.columns(scalars=b.string_swing_deg))
         if layout.several:
-            self._log_clearance(b, idx)
+            layout.log_clearance(rec, b, idx)
             self.orbit.log(rec, b.cable_xyz, idx)
         rec.send_columns("tension/horizontal", indexes=idx, columns=rr.Scalars.columns(scalars=b.tension_N))
         if self.info.sections:
@@ -348,22 +349,6 @@ class RerunSink(Sink):
                 rec.send_columns(layout.galloping[k], indexes=marks, columns=cols)
         self.logged += n
         self._last_t = float(t[-1])
-
-    def _log_clearance(self, b: FrameBatch, idx: list) -> None:
-        """The closest pair of conductors joined by a segment labelled with its distance, and every pair's
-        distance as a series, for the frames of `b` (`sinks.clearance.pair_clearance`)."""
-        rec, layout = self.rec, self.layout
-        dist = b.clearance_m
-        best, closest, _, seg = drawing.closest_pair(b.cable_xyz, self.info.geometry, dist)
-        if dist is None:  # frames without their distances (a recording of before): the closest pair's only
-            dist = pair_clearance(b.cable_xyz, self.info.geometry)[0]
-        names = layout.pair_labels()
-        labels = [f"{names[p]} {d:.2f} m" for p, d in zip(best.tolist(), closest.tolist(), strict=True)]
-        cols = rr.LineStrips3D.columns(strips=_strips(seg), labels=labels)
-        rec.send_columns("world/clearance", indexes=idx, columns=cols)
-        rec.send_columns("clearance/min", indexes=idx, columns=rr.Scalars.columns(scalars=closest))
-        for path, series in zip(layout.pair_paths(), dist.T, strict=True):
-            rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=series))
 
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         try:
@@ -387,43 +372,6 @@ def _rows(b: FrameBatch, rows: np.ndarray) -> FrameBatch:
 
 
 _FIELDS = [f.name for f in dataclasses.fields(FrameBatch)]
-
-
-def _strips(xyz):
-    """Line strips [m] - an (S, P, 3) array, or a list of (P_s, 3) arrays - in the Arrow type
-    `LineStrips3D` takes as it is. Rerun's own conversion loops over the strips in Python and wraps
-    numpy's memory, which its threads then free under the GIL: here the float32 points are written
-    once into memory of Arrow's own."""
-    if not len(xyz) or not np.size(xyz[0]):
-        return xyz  # no strips, or empty ones: Rerun's own conversion
-    if isinstance(xyz, np.ndarray):
-        offsets = _offsets(*xyz.shape[:2])
-    else:
-        lengths = [len(a) for a in xyz]
-        offsets = _owned(np.cumsum([0, *lengths]), np.int32)
-        xyz = np.concatenate(xyz)
-    points = pa.FixedSizeListArray.from_arrays(_owned(xyz, np.float32), type=_POINT)
-    return pa.ListArray.from_arrays(offsets, points, type=_STRIP)
-
-
-def _owned(values: np.ndarray, dtype) -> pa.Array:
-    """The values, flat, converted to `dtype` in one pass into memory of Arrow's own (a strided view
-    read in place: `reshape(-1)` would copy it first)."""
-    dtype = np.dtype(dtype)
-    buf = pa.allocate_buffer(values.size * dtype.itemsize)
-    np.frombuffer(buf, dtype=dtype).reshape(values.shape)[...] = values
-    return pa.Array.from_buffers(pa.from_numpy_dtype(dtype), values.size, [None, buf])
-
-
-@functools.lru_cache(maxsize=64)
-def _offsets(n: int, step: int) -> pa.Array:
-    """int32 offsets 0, step, ..., n step of n strips of `step` points (immutable, so shared)."""
-    return _owned(np.arange(n + 1) * step, np.int32)
-
-
-#: The Arrow types of line strips and of their points, as Rerun's own conversion gives them.
-_STRIP = rr.components.LineStrip3DBatch(np.zeros((1, 2, 3))).as_arrow_array().type
-_POINT = _STRIP.value_type
 
 
 @functools.cache
