@@ -12,6 +12,7 @@ import numpy as np
 from gallop_viz.analysis.clearance import ClearanceLow
 from gallop_viz.analysis.galloping import FOLD_FRAMES, GallopingSink
 from gallop_viz.analysis.ground import GroundLow
+from gallop_viz.analysis.spacers import SpacerPeaks
 from gallop_viz.analysis.towers import TowerPeaks, tower_lines
 from gallop_viz.sinks.base import FoldingSink
 from gallop_viz.sinks.drawing import rest_shape_m
@@ -59,6 +60,7 @@ class SummarySink(FoldingSink):
         self.rise_J, self.rise_t_s = 0.0, 0.0  # largest rise of E - W_in + D_loss above its start, and when
         self.ground = GroundLow(info.geometry)  # the lowest point above the ground
         self.clearance = ClearanceLow(info)  # each pair of conductors' closest approach
+        self.spacers = SpacerPeaks(info)
 
     def _take(self, batch: FrameBatch) -> None:
         z = batch.cable_xyz[..., 2]  # (B, N, P)
@@ -73,6 +75,7 @@ class SummarySink(FoldingSink):
             self.swing = max(self.swing, float(np.abs(batch.string_swing_deg).max()))
         self.ground.add(batch)
         self.clearance.add(batch)
+        self.spacers.add(batch)
         balance = batch.energy_J - batch.work_in_J + batch.damping_loss_J
         f0 = self.first
         i = int(np.argmax(balance))
@@ -162,6 +165,7 @@ class SummarySink(FoldingSink):
         out.append(f"energy       drift {d:+.4g} J ({rel_txt}{motion_txt}){balance}")
         out += self._ground_lines()
         out += self.clearance.lines(info)
+        out += self.spacers.lines()
         out += self._rise_lines()
         out += self._step_lines()
         after_tension = 2 + len(self._tension_lines())  # the galloping lines follow every tension line

@@ -40,7 +40,7 @@ import sys
 import numpy as np
 
 from solver import LineGeometry, RunInfo
-from solver.run.frames import ConductorInfo, ConductorPlace, SectionInfo
+from solver.run.frames import ConductorInfo, ConductorPlace, SectionInfo, SpacerInfo
 
 FORMAT = "gallop-mcap"
 #: Bump when a reader of the previous version would misread a file; readers refuse newer files.
@@ -113,6 +113,7 @@ def run_info_to_json(info: RunInfo) -> tuple[str, str]:
         geo[k] = None if geo[k] is None else np.asarray(geo[k]).tolist()
     fields["sections"] = [dataclasses.asdict(sec) for sec in info.sections]
     fields["conductors"] = [dataclasses.asdict(c) for c in info.conductors]
+    fields["spacers"] = [dataclasses.asdict(s) for s in info.spacers]
     geo["conductors"] = [dataclasses.asdict(c) for c in g.conductors]
     return json.dumps(fields), json.dumps(geo)
 
@@ -142,6 +143,7 @@ def run_info_from_json(info_text: str, geometry_text: str) -> RunInfo:
             raw[k] = tuple(tuple(x) for x in raw[k])
     raw["sections"] = tuple(SectionInfo(**{**sec, "spans_m": tuple(sec["spans_m"])}) for sec in raw.get("sections", ()))
     raw["conductors"] = tuple(ConductorInfo(**c) for c in raw.get("conductors", ()))
+    raw["spacers"] = tuple(SpacerInfo(**s) for s in raw.get("spacers", ()))
     fields = [f for f in dataclasses.fields(RunInfo) if f.name != "geometry"]
     missing = [f.name for f in fields if f.name not in raw and f.default is dataclasses.MISSING]
     if missing:

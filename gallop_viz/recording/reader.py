@@ -189,6 +189,8 @@ def _frame(m: dict[str, Any], geo: tuple[np.ndarray, np.ndarray, np.ndarray]) ->
         kw["tower_load_N"] = np.array([m[k] for k in mcap_scalars.TOWERS], dtype=float).T
     if mcap_scalars.CLEARANCE[0] in m:  # a line of several conductors
         kw["clearance_m"] = np.asarray(m[mcap_scalars.CLEARANCE[0]], dtype=float)
+    if mcap_scalars.SPACERS in m:  # with interphase spacers
+        kw["spacer_force_N"] = np.asarray(m[mcap_scalars.SPACERS], dtype=float)
     cable, pivots, ends = geo
     return Frame(
         step=int(m["step"]), slack=bool(m["slack"]), cable_xyz=cable, string_pivot_xyz=pivots, string_end_xyz=ends, **kw

@@ -16,13 +16,15 @@ class the protobuf runtime builds from it, which encodes and decodes the message
       double ground_clearance_min_m = 19;   // the cable's lowest point above the ground [m]
       repeated double clearance_m = 20;     // several conductors: each pair's distance [m] (`sinks.clearance`)
       double clearance_min_m = 21;          // the smallest of them [m]
+      repeated double spacer_force_N = 22;  // interphase spacers: each one's axial force [N], tension +
     }
 
 Fields 16-18 (the loads on the towers [N]: vertical down +, longitudinal +x, transverse +y downwind) came
 later in version 2: a reader before them ignores them (protobuf skips unknown fields; the file's schema
 names them), and files before them have a schema without them (their frames read tower_load_N None).
 Field 19 (the ground clearance) likewise: a file whose schema lacks it reads no `ground_clearance_min_m`; fields
-20-21 (the distances between conductors, in the order of `clearance.pairs`) likewise, empty for one conductor.
+20-21 (the distances between conductors, in the order of `clearance.pairs`) likewise, empty for one conductor;
+field 22 (the spacers' forces, in `RunInfo.spacers` order) likewise, empty without spacers.
 
 Version 1 files carry the same keys as JSON texts (schema `gallop.Scalars.v1`); `to_dict` gives a
 decoded message as the dict a version-1 message gave.
@@ -45,6 +47,8 @@ TOWERS = ("tower_vertical_N", "tower_longitudinal_N", "tower_transverse_N")
 GROUND = "ground_clearance_min_m"
 #: Each pair of conductors' distance [m] and the smallest of them (a line of several conductors).
 CLEARANCE = ("clearance_m", "clearance_min_m")
+#: Each interphase spacer's axial force [N].
+SPACERS = "spacer_force_N"
 
 _FIELDS = (
     [("step", "TYPE_INT64", False)]
@@ -56,6 +60,7 @@ _FIELDS = (
     + [(name, "TYPE_DOUBLE", True) for name in TOWERS]
     + [(GROUND, "TYPE_DOUBLE", False)]
     + [(CLEARANCE[0], "TYPE_DOUBLE", True), (CLEARANCE[1], "TYPE_DOUBLE", False)]
+    + [(SPACERS, "TYPE_DOUBLE", True)]
 )  # field numbers 1, 2, ... in this order
 
 
@@ -110,4 +115,6 @@ def to_dict(msg: Any) -> dict[str, Any]:
         out[GROUND] = getattr(msg, GROUND)
     if CLEARANCE[0] in msg.DESCRIPTOR.fields_by_name and len(msg.clearance_m):
         out[CLEARANCE[0]], out[CLEARANCE[1]] = list(msg.clearance_m), msg.clearance_min_m
+    if SPACERS in msg.DESCRIPTOR.fields_by_name and len(msg.spacer_force_N):
+        out[SPACERS] = list(msg.spacer_force_N)
     return out

@@ -308,6 +308,7 @@ class McapSink(Sink):
             loads = batch.tower_load_N[:good]
             towers = [loads[..., j].tolist() for j in range(3)]
         ground = frame_clearance_m(batch.slice(0, good), self.info.geometry.ground_z).tolist() if good else []
+        links = batch.spacer_force_N[:good].tolist() if good and batch.spacer_force_N is not None else None
         pairs = None
         if good and batch.clearance_m is not None:
             dist = batch.clearance_m[:good]
@@ -324,6 +325,8 @@ class McapSink(Sink):
             kw["ground_clearance_min_m"] = ground[i]
             if pairs is not None:
                 kw["clearance_m"], kw["clearance_min_m"] = pairs[i], lows[i]
+            if links is not None:
+                kw["spacer_force_N"] = links[i]
             self._put(kw, cable[i], pivots[i], ends[i])
         if self._last is not None:  # its arrays may be the solver's, filled again later: `end` writes them
             t_s, *arrays = self._last

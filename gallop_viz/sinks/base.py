@@ -181,9 +181,11 @@ def batch_lines(
     towers: np.ndarray | None = None,
     ground_z: float = math.nan,
     pairs: int = 0,
+    spacers: int = 0,
 ) -> list[str]:
     """The CSV rows (CSV_COLUMNS, then each section's tension, then on a line of several conductors (`pairs` of
-    them) the smallest distance of any pair and of each pair (`FrameBatch.clearance_m`; nan if none), then the loads
+    them) the smallest distance of any pair and of each pair (`FrameBatch.clearance_m`; nan if none), then each of
+    `spacers` interphase spacers' force (`FrameBatch.spacer_force_N`), then the loads
     of `towers` (`csv_towers`), three a tower) of the frames of a batch: the numbers of all its frames taken at once
     from its arrays, one formatting per row. energy_balance_J = E - E0 - W_in + D_loss (the work of the wind and the
     damping loss since the run's `first` frame, default the batch's first: the balance's residual, i.e. the scheme's
@@ -225,6 +227,9 @@ def batch_lines(
         if dist is None:
             dist = np.full((b, pairs), math.nan)
         parts.append(np.concatenate([dist.min(axis=1, keepdims=True), dist], axis=1))
+    if spacers:
+        force = batch.spacer_force_N
+        parts.append(np.full((b, spacers), math.nan) if force is None else np.asarray(force, dtype=float))
     if towers is not None and len(towers):
         loads = batch.tower_load_N
         parts.append(np.full((b, 3 * len(towers)), math.nan) if loads is None else loads[:, towers].reshape(b, -1))
@@ -288,7 +293,7 @@ class CsvSink(Sink):
         self._lines: list[str] = []
         self._towers = np.zeros(0, dtype=np.int64)
         self._ground_z = math.nan
-        self._pairs = 0
+        self._pairs = self._spacers = 0
         self.rows_written = 0
 
     def begin(self, info: RunInfo) -> None:
@@ -302,6 +307,8 @@ class CsvSink(Sink):
         self._pairs = len(names)
         if names:
             extra += ["clearance_min_m"] + [f"clearance_{p}_m" for p in names]
+        self._spacers = len(getattr(info, "spacers", ()))
+        extra += [f"spacer_{k + 1}_force_N" for k in range(self._spacers)]
         extra += tower_columns(self._towers)
         try:
             self._fh = open(self.path, "w", newline="")
@@ -330,7 +337,7 @@ class CsvSink(Sink):
             return
         if self._first is None:
             self._first = batch.frame(0)
-        self._lines += batch_lines(batch, self._first, self._towers, self._ground_z, self._pairs)
+        self._lines += batch_lines(batch, self._first, self._towers, self._ground_z, self._pairs, self._spacers)
         if len(self._lines) >= self.flush_every:
             self._write_rows()
 

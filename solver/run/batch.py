@@ -17,7 +17,7 @@ from solver.run.frames import BLOCK_FIELDS, SCALARS, Frame
 
 _COL = {name: i for i, name in enumerate(SCALARS)}
 #: The optional per-frame arrays of a batch (None when its source has none), in field order.
-OPTIONAL_FIELDS = ("section_tension_N", "section_tension_star", "tower_load_N", "clearance_m")
+OPTIONAL_FIELDS = ("section_tension_N", "section_tension_star", "tower_load_N", "clearance_m", "spacer_force_N")
 
 
 @dataclass(frozen=True, eq=False)
@@ -26,7 +26,8 @@ class FrameBatch:
     support_pull_N (K, S); scalars (K, len(SCALARS)); on a line of several tension sections
     section_tension_N and section_tension_star (K, sections), else None; tower_load_N (K, towers, 3) the loads
     on the towers (`Frame.tower_load_N`; None from a source that has none, such as an older recording);
-    clearance_m (K, pairs) the distances between the conductors of a line of several (`Frame.clearance_m`)."""
+    clearance_m (K, pairs) the distances between the conductors of a line of several (`Frame.clearance_m`);
+    spacer_force_N (K, spacers) the interphase spacers' axial forces (`Frame.spacer_force_N`)."""
 
     cable_xyz: np.ndarray
     string_pivot_xyz: np.ndarray
@@ -38,6 +39,7 @@ class FrameBatch:
     section_tension_star: np.ndarray | None = None
     tower_load_N: np.ndarray | None = None
     clearance_m: np.ndarray | None = None
+    spacer_force_N: np.ndarray | None = None
 
     @staticmethod
     def empty(frames: int, n_spans: int, n_points: int, n_strings: int, pivots: np.ndarray) -> FrameBatch:
@@ -84,10 +86,12 @@ class FrameBatch:
         sec_T = None if self.section_tension_star is None else self.section_tension_star[i]
         towers = None if self.tower_load_N is None else self.tower_load_N[i]
         gaps = None if self.clearance_m is None else self.clearance_m[i]
+        links = None if self.spacer_force_N is None else self.spacer_force_N[i]
         return Frame(
             int(step), t_s, t_star, T_N, T, E_J, E, slack != 0.0,
             self.cable_xyz[i], self.string_pivot_xyz[i], self.string_end_xyz[i],
             self.string_swing_deg[i], self.support_pull_N[i], drift, work_J, loss_J, sec_N, sec_T, towers, gaps,
+            links,
         )  # fmt: skip
 
     def frames(self) -> Iterator[Frame]:
@@ -96,7 +100,7 @@ class FrameBatch:
 
     def slice(self, start: int, stop: int) -> FrameBatch:
         """Rows start..stop-1 as a batch of views."""
-        opt = (self.section_tension_N, self.section_tension_star, self.tower_load_N, self.clearance_m)
+        opt = [getattr(self, name) for name in OPTIONAL_FIELDS]
         return FrameBatch(
             *(getattr(self, n)[start:stop] for n in (*BLOCK_FIELDS, "scalars")),
             *(None if a is None else a[start:stop] for a in opt),

@@ -205,6 +205,8 @@ class Frame:
     #: A line of several conductors: each pair's smallest distance [m] (`solver.run.clearance.pair_clearance`,
     #: pairs in `pairs` order); None for one conductor.
     clearance_m: np.ndarray | None = None
+    #: Interphase spacers (`RunInfo.spacers`): each one's axial force [N] (tension +); None without spacers.
+    spacer_force_N: np.ndarray | None = None
 
     @property
     def scalars(self) -> np.ndarray:
@@ -301,6 +303,22 @@ class ConductorInfo:
 
 
 @dataclass(frozen=True)
+class SpacerInfo:
+    """An interphase spacer of the run (`solver.run.spacers`): between conductors a and b, in span `span` (from 1)
+    at `position_m` from its first tower; the length it holds [m] (the distance there at the start)."""
+
+    a: str
+    b: str
+    span: int
+    position_m: float
+    length_m: float
+
+    @property
+    def label(self) -> str:
+        return f"{self.a}-{self.b} span {self.span} at {self.position_m:g} m"
+
+
+@dataclass(frozen=True)
 class RunInfo:
     """The header of a run: what a sink needs to know before the first frame (and what a
     recording stores to describe and re-run it). Numbers in SI, scaled ones with `_star`."""
@@ -367,3 +385,5 @@ class RunInfo:
     #: section, conductor by conductor, span_sags_m one per row of a frame, static tower loads are summed over
     #: the conductors and the scalar fields above describe the first conductor); empty for one conductor.
     conductors: tuple[ConductorInfo, ...] = ()
+    #: Interphase spacers between the conductors (empty: none).
+    spacers: tuple[SpacerInfo, ...] = ()

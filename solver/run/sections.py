@@ -16,10 +16,13 @@ from dataclasses import replace
 
 import numpy as np
 
+from solver.errors import SimulationError
+from solver.run import step_loop
 from solver.run.batch import FrameBatch, batched
 from solver.run.clearance import pair_clearance
-from solver.run.frames import ConductorInfo, ConductorPlace, Frame, LineGeometry, RunInfo, SectionInfo
+from solver.run.frames import ConductorInfo, ConductorPlace, Frame, LineGeometry, RunInfo, SectionInfo, SpacerInfo
 from solver.run.simulation import DEFAULT_EVERY_S, RunStats, Simulation
+from solver.run.spacers import SpacerLinks
 from solver.scenario import Scenario
 
 
@@ -71,6 +74,17 @@ class LineSimulation:
         #: each simulation's shift from its own frame (x from its first tower, z from its attachments) to the line's
         self.shift = [np.array([x, y, z]) for y, z in offsets for x in x0]
         self.stats = RunStats()
+        self.links = None
+        if scenario.spacers:
+            self.links = SpacerLinks(scenario, self.sims, self.n_sections, self.first_span)
+
+    def _spacer_infos(self) -> tuple[SpacerInfo, ...]:
+        if self.links is None:
+            return ()
+        return tuple(
+            SpacerInfo(sp.a, sp.b, sp.span, sp.position_m, length)
+            for sp, length in zip(self.scenario.spacers, self.links.L0, strict=True)
+        )
 
     def _conductor_name(self, i: int) -> str:
         return self.scenario.conductors[i // self.n_sections].name if self.scenario.conductors else ""
@@ -131,6 +145,7 @@ class LineSimulation:
             geometry=self.geometry,
             sections=sections,
             conductors=conductors,
+            spacers=self._spacer_infos(),
             **{
                 key: tuple(map(tuple, self._towers([np.array(getattr(i, key)) for i in infos]).tolist()))
                 for key in ("static_tower_load_N", "static_tower_load_wind_N")
@@ -149,6 +164,10 @@ class LineSimulation:
         pivots = np.concatenate([f.string_pivot_xyz + d for f, d in zip(parts, shift, strict=True)])
         ends = np.concatenate([f.string_end_xyz + d for f, d in zip(parts, shift, strict=True)])
         energy = sum(f.energy_J for f in parts)
+        loss, links = sum(f.damping_loss_J for f in parts), None
+        if self.links is not None:  # the energy the links took out of the motion joins the damping loss
+            loss += self.links.loss_J
+            links = self.links.force_N.copy()
         return Frame(
             step=head.step,
             t_s=head.t_s,
@@ -165,10 +184,11 @@ class LineSimulation:
             support_pull_N=np.concatenate([f.support_pull_N for f in parts]),
             y_drift_star=max(f.y_drift_star for f in parts),
             work_in_J=sum(f.work_in_J for f in parts),
-            damping_loss_J=sum(f.damping_loss_J for f in parts),
+            damping_loss_J=loss,
             section_tension_N=T_N,
             section_tension_star=T_star,
             tower_load_N=self._towers([f.tower_load_N for f in parts]),
+            spacer_force_N=links,
         )
 
     def _towers(self, parts: list[np.ndarray]) -> np.ndarray:
@@ -199,12 +219,28 @@ class LineSimulation:
     def _frames(self) -> Iterator[Frame]:
         """The joined frames of every section; `stats` is merged when the run ends (also by an error or
         an early close), as the sections' own stats are complete then."""
-        gens = [s.frames() for s in self.sims]
         try:
-            for parts in zip(*gens, strict=True):  # the same steps everywhere: a mismatch is a bug
-                yield self._join(list(parts))
+            if self.links is None:
+                for parts in zip(*[s.frames() for s in self.sims], strict=True):  # the same steps: else a bug
+                    yield self._join(list(parts))
+            else:
+                yield from self._coupled_frames()
         finally:
             self._merge_stats()
+
+    def _coupled_frames(self) -> Iterator[Frame]:
+        """The frames of conductors joined by spacers: every simulation's per-step loop in lockstep, the spacers'
+        impulses after each step (`solver.run.spacers`)."""
+        gens = [step_loop.frames(s, coupled=True) for s in self.sims]
+        steps = 0
+        for items in zip(*gens, strict=True):
+            if all(x is step_loop.STEPPED for x in items):
+                steps += 1
+                self.links.act(self.dt_s, steps * self.dt_s)
+                continue
+            if any(x is step_loop.STEPPED for x in items):
+                raise SimulationError("the conductors joined by spacers went out of step (a bug)")
+            yield self._join(list(items))
 
     def _merge_stats(self) -> None:
         """stats of the whole line in the first section's units: tensions as T / T_ref of section 1,

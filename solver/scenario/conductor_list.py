@@ -23,8 +23,10 @@ from solver.scenario.schema import (
     CONDUCTOR_WIND_KEYS,
     MAX_CONDUCTORS,
     PERTURB_KEYS,
+    SPACER_KEYS,
     Conductor,
     Scenario,
+    Spacer,
 )
 
 #: A conductor's name goes into column names (clearance_<A>_<B>_m): letters, digits and hyphens.
@@ -42,7 +44,7 @@ def _coordinate(e: dict, key: str, where: str) -> float:
 
 def conductor_document(data: dict, e: dict, z: float) -> dict:
     """The TOML document of one conductor alone: the line's with the entry's keys in place of its own."""
-    doc = copy.deepcopy({k: v for k, v in data.items() if k != "conductor"})
+    doc = copy.deepcopy({k: v for k, v in data.items() if k not in ("conductor", "spacer")})
     line = doc.setdefault("line", {})
     if not isinstance(line, dict):
         raise InputError("[line] must be a table")
@@ -127,4 +129,43 @@ def conductor_tables(sc: Scenario) -> list[dict[str, Any]]:
         if c.earth_wire:
             t["earth_wire"] = True
         out.append(t | dict(c.keys))
+    return out
+
+
+def parse_spacers(data: dict, sc: Scenario) -> tuple[Spacer, ...]:
+    """The [[spacer]] entries of a document whose conductors are `sc.conductors`; () when there are none."""
+    entries = data.get("spacer")
+    if entries is None:
+        return ()
+    if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
+        raise InputError("[[spacer]] must be one or more tables (one per interphase spacer)")
+    names = [c.name for c in sc.conductors]
+    if len(names) < 2:
+        raise InputError("[[spacer]] joins two conductors: give the line's [[conductor]] entries")
+    spans = [float(x) for p in sc.sections for x in p.span_lengths_m]
+    out = []
+    for i, e in enumerate(entries):
+        where = f"spacer[{i + 1}]"
+        for k in e:
+            if k not in SPACER_KEYS:
+                raise InputError(f"unknown key {k!r} in [[spacer]] {i + 1} (allowed: {', '.join(SPACER_KEYS)})")
+        pair = e.get("between")
+        if not (isinstance(pair, list) and len(pair) == 2 and all(x in names for x in pair) and pair[0] != pair[1]):
+            raise InputError(f"{where}.between must name two different conductors of {', '.join(names)}, got {pair!r}")
+        span = e.get("span")
+        if isinstance(span, bool) or not isinstance(span, int) or not 1 <= span <= len(spans):
+            raise InputError(f"{where}.span must be a span number 1..{len(spans)}, got {span!r}")
+        x = e.get("position_m")
+        length = spans[span - 1]
+        if isinstance(x, bool) or not isinstance(x, int | float) or not 0.0 < x < length:
+            raise InputError(f"{where}.position_m must be inside span {span} (0 < x < {length:g} m), got {x!r}")
+        out.append(Spacer(pair[0], pair[1], span, float(x)))
+    return tuple(out)
+
+
+def spacer_tables(sc: Scenario) -> list[dict[str, Any]]:
+    """The [[spacer]] tables that `parse_spacers` turns back into `sc.spacers`."""
+    out = []
+    for s in sc.spacers:
+        out.append({"between": [s.a, s.b], "span": s.span, "position_m": s.position_m})
     return out

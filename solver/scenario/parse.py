@@ -16,7 +16,7 @@ from typing import Any
 
 from solver.errors import InputError
 from solver.model.statics import MAX_SAG_RATIO, LineParams, sag_for_tension
-from solver.scenario.conductor_list import parse_conductors
+from solver.scenario.conductor_list import parse_conductors, parse_spacers
 from solver.scenario.schema import (
     ATTACHMENT_HEIGHT_M,
     DAMPING_KEYS,
@@ -126,7 +126,7 @@ def _base_shape(table: dict, section: str, span: float) -> InitialShape:
 def parse_scenario(data: dict, name: str, source: str = "") -> Scenario:
     """Validate a parsed TOML document and build a Scenario."""
     where = source or name
-    top = ("name", "description", "line", "initial", "numerics", "run", "wind", "damping", "conductor")
+    top = ("name", "description", "line", "initial", "numerics", "run", "wind", "damping", "conductor", "spacer")
     _unknown(data, top, "top level")
     line_t = _table(data, "line", where)
     _unknown(line_t, (*LINE_KEYS, *SECTION_KEYS, *SPAN_KEYS, "section", "attachment_height_m"), "line")
@@ -192,7 +192,8 @@ def parse_scenario(data: dict, name: str, source: str = "") -> Scenario:
     sc = Scenario(str(data.get("name", name)), str(desc), line, shapes, numerics, output, source)
     sc = replace(sc, section=section, wind=wind, damping=damping, more_sections=sections[1:])
     sc = replace(sc, attachment_height_m=height)
-    return replace(sc, conductors=parse_conductors(data, sc, parse_scenario))
+    sc = replace(sc, conductors=parse_conductors(data, sc, parse_scenario))
+    return replace(sc, spacers=parse_spacers(data, sc))
 
 
 def _attachment_height(line_t: dict, sections: tuple[LineParams, ...]) -> float:

@@ -37,6 +37,8 @@ CONDUCTOR_LINE_KEYS = (
     "rated_strength_N", "string_length_m",
 )  # fmt: skip
 CONDUCTOR_WIND_KEYS = ("aero", "alpha0_deg")
+#: [[spacer]] keys: an interphase spacer between two conductors at a point of a span.
+SPACER_KEYS = ("between", "span", "position_m")
 #: At most this many conductors on one line (pairs grow as n^2: 12 give 66 clearance columns).
 MAX_CONDUCTORS = 12
 #: Height of the conductor's attachment points above the ground [m] ([line] attachment_height_m): where the
@@ -165,6 +167,18 @@ class Conductor:
 
 
 @dataclass(frozen=True)
+class Spacer:
+    """An interphase spacer ([[spacer]]): a link between conductors `a` and `b` (names) in span `span` (from 1) at
+    `position_m` from the span's first tower, holding their distance there at its length at the start (a rigid
+    link, `solver.run.spacers`)."""
+
+    a: str
+    b: str
+    span: int
+    position_m: float
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     description: str
@@ -182,6 +196,8 @@ class Scenario:
     attachment_height_m: float = ATTACHMENT_HEIGHT_M
     #: Several conductors on the same towers ([[conductor]]); empty: the line's one conductor is the scenario.
     conductors: tuple[Conductor, ...] = ()
+    #: Interphase spacers between conductors ([[spacer]]).
+    spacers: tuple[Spacer, ...] = ()
 
     @property
     def conductor_scenarios(self) -> tuple[Scenario, ...]:

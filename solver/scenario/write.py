@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from solver.model.statics import LineParams
-from solver.scenario.conductor_list import conductor_tables
+from solver.scenario.conductor_list import conductor_tables, spacer_tables
 from solver.scenario.schema import ATTACHMENT_HEIGHT_M, LINE_KEYS, PERTURB_KEYS, InitialShape, Scenario
 
 
@@ -67,6 +67,8 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
         doc["damping"] = {k: v for k, v in vars(sc.damping).items() if v is not None}
     if sc.conductors:
         doc["conductor"] = conductor_tables(sc)
+    if sc.spacers:
+        doc["spacer"] = spacer_tables(sc)
     return doc
 
 
@@ -111,4 +113,6 @@ def scenario_to_toml(sc: Scenario) -> str:
             table(f"[{key}]", d[key])
     for t in d.get("conductor", ()):
         table("[[conductor]]", t)
+    for t in d.get("spacer", ()):
+        table("[[spacer]]", t)
     return "\n".join(out)
