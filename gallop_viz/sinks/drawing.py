@@ -351,6 +351,7 @@ class WorstSections:
         self.zmin: np.ndarray | None = None  # (R, P) each point's lowest and highest z so far
         self.zmax: np.ndarray | None = None
         self.point = np.full(g.n_spans, (n_points - 1) // 2)
+        self.rows = [np.flatnonzero(g.row_span == k) for k in range(g.n_spans)]  # each span's rows
 
     def update(self, xyz: np.ndarray) -> np.ndarray:
         z = xyz[..., 2]
@@ -361,8 +362,8 @@ class WorstSections:
         self.zmin, self.zmax = lo[-1].copy(), hi[-1].copy()
         spread = hi - lo  # (B, R, P)
         out = np.empty((len(xyz), self.g.n_spans), dtype=np.int64)
-        for k in range(self.g.n_spans):
-            out[:, k] = np.argmax(spread[:, self.g.row_span == k].max(axis=1), axis=1)
+        for k, rows in enumerate(self.rows):
+            out[:, k] = np.argmax(spread[:, rows].max(axis=1), axis=1)
         self.point = out[-1].copy()
         return out
 

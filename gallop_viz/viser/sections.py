@@ -44,6 +44,7 @@ class SectionPanels:
         self.scene = scene
         self.n_spans = min(g.n_spans, MAX_SPANS)
         self.tracker = drawing.WorstSections(g, n_points)
+        self._all_rows, self._row_span = np.arange(g.n_rows), g.row_span
         self.y0, self.z0 = drawing.rest_shape_m(info, n_points)
         self.s = np.linspace(0.0, 1.0, n_points)
         dt = max(info.dt_s * info.every_steps, 1e-9)
@@ -117,9 +118,7 @@ class SectionPanels:
         """Track a frame (every frame, drawn or not)."""
         xyz = np.asarray(f.cable_xyz, dtype=float)
         worst = self.tracker.update(xyz[None])[0]  # (N,)
-        g = self.g
-        rows = np.arange(g.n_rows)
-        self.ring[self.n % self.capacity] = xyz[rows, worst[g.row_span], 1:]
+        self.ring[self.n % self.capacity] = xyz[self._all_rows, worst[self._row_span], 1:]
         self.n += 1
 
     def draw(self) -> None:
