@@ -262,7 +262,10 @@ class LineSimulation:
             out.unloaded_events += [(t * scale, first + j) for t, j in st.unloaded_events]
             label = self._section_label(k)
             out.step_changes += [(t * scale, dt * scale, f"{label}: {why}") for t, dt, why in st.step_changes]
-            out.solver_wall_s += st.solver_wall_s
+            # coupled loops interleave, so each one's clock runs through the others' steps: their longest is the run's
+            out.solver_wall_s = (
+                max(out.solver_wall_s, st.solver_wall_s) if self.links else out.solver_wall_s + st.solver_wall_s
+            )
         if peaks:
             out.tension_max_star = max(peaks) / st0.T_ref
             out.tension_min_star = min(lows) / st0.T_ref
