@@ -71,17 +71,26 @@ class Rows:
                     thickness_units="screen",
                 )  # fmt: skip
             )
+        self.names = []  # (label, its position at true size)
         for place in g.conductors:
-            at = (g.tower_top[0, 0] - 6.0, place.attach_y_m, place.attach_z_m)
-            scene.add_label(f"/line/{place.name}/name", place.name, position=at, anchor="center-right")
+            at = np.array([g.tower_top[0, 0] - 6.0, place.attach_y_m, place.attach_z_m])
+            label = scene.add_label(f"/line/{place.name}/name", place.name, position=tuple(at), anchor="center-right")
+            self.names.append((label, at))
         self.clearance = Clearance(scene, g) if len(g.conductors) > 1 else None
 
-    def drawn(self, cable: np.ndarray, along: float, across: float) -> np.ndarray:
-        """A frame's cable (R, P, 3) as drawn: along-line motion about the chords, across about each row's y0."""
-        return exaggerate_y_about(drawing.exaggerate_cable(cable, self.x_ref, along), across, self.y0)
+    def drawn(self, cable: np.ndarray, along: float, across: float, vertical: float = 1.0) -> np.ndarray:
+        """A frame's cable (R, P, 3) as drawn: along-line motion about the chords, across about each row's y0,
+        heights x `vertical` (about z = 0, the attachment level, as the whole scene)."""
+        out = exaggerate_y_about(drawing.exaggerate_cable(cable, self.x_ref, along), across, self.y0)
+        return drawing.exaggerate_scene(out, vertical, 1.0)
 
-    def draw(self, f: Frame, along: float, across: float) -> None:
-        cable = self.drawn(f.cable_xyz, along, across)
+    def set_vertical(self, vertical: float) -> None:
+        """The names' places for heights drawn x `vertical`."""
+        for label, at in self.names:
+            label.position = tuple(drawing.exaggerate_scene(at, vertical, 1.0))
+
+    def draw(self, f: Frame, along: float, across: float, vertical: float = 1.0) -> None:
+        cable = self.drawn(f.cable_xyz, along, across, vertical)
         recolor = f.slack != self._slack_drawn
         slack = np.array(drawing.SLACK_RGB, dtype=np.uint8)
         for row, handle in enumerate(self.handles):
@@ -90,7 +99,7 @@ class Rows:
                 handle.colors = slack if f.slack else self.rgb[row]
         self._slack_drawn = f.slack
         if self.clearance is not None:
-            self.clearance.draw(f, self, along, across)
+            self.clearance.draw(f, self, along, across, vertical)
 
     def strings_initial(self) -> np.ndarray | None:
         """The strings at rest (C x K, 2, 3), pivot to clamp, conductor by conductor (None on a one-span line)."""
@@ -128,7 +137,7 @@ class Clearance:
         self.text = ""  # the label's text at the frame drawn
         self.distance_m = float("nan")
 
-    def draw(self, f: Frame, rows: Rows, along: float, across: float) -> None:
+    def draw(self, f: Frame, rows: Rows, along: float, across: float, vertical: float = 1.0) -> None:
         known = None if f.clearance_m is None else np.asarray(f.clearance_m)[None]
         best, dist, where, seg = drawing.closest_pair(f.cable_xyz[None], self.g, known)
         p = int(best[0])
@@ -142,6 +151,7 @@ class Clearance:
             x_ref = rows.x_ref[row, int(idx)]  # the chord's x at the first conductor's closest point
             pts[e, 0] = x_ref + along * (pts[e, 0] - x_ref)
             pts[e, 1] = rows.y0[row, 0] + across * (pts[e, 1] - rows.y0[row, 0])
+        pts[:, 2] *= vertical
         self.segment.points = pts[None]
         self.label.text = self.text
         self.label.position = tuple(0.5 * (pts[0] + pts[1]))

@@ -1,7 +1,7 @@
 """Viser sink: the line as a live 3-D scene in the browser, with playback and plot controls.
 
-Scene (metres, z up, MODEL.md section 7), under one frame `/line` whose z-scale is the GUI's
-vertical exaggeration:
+Scene (metres, z up, MODEL.md section 7), under one frame `/line`; the GUI's vertical exaggeration
+scales the heights of its points (about z = 0, the attachment level: `drawing.exaggerate_scene`):
 
     /line/ground                     the ground, 30 m below the attachment level
     /line/towers, /line/cross_arms   static line segments
@@ -114,7 +114,7 @@ class ViserSink(Sink):
         root = scene.add_frame("/line", show_axes=False)
         self._root = root
         length = g.length_m
-        scene.add_grid(
+        self._ground = scene.add_grid(
             "/line/ground",
             width=length + 80.0,
             height=80.0,
@@ -129,12 +129,15 @@ class ViserSink(Sink):
             fade_distance=4.0 * length,
             shadow_opacity=0.0,
         )
-        scene.add_line_segments(
-            "/line/towers", drawing.tower_segments(g), drawing.TOWER_RGB, thickness=1.5, thickness_units="screen"
-        )
-        scene.add_line_segments(
-            "/line/cross_arms", drawing.arm_segments(g), drawing.ARM_RGB, thickness=3.0, thickness_units="screen"
-        )
+        self._static = [  # (handle, its segments at true size): redrawn when the vertical scale changes
+            (scene.add_line_segments("/line/towers", segs, drawing.TOWER_RGB, thickness=1.5, thickness_units="screen"),
+             segs)
+            for segs in [drawing.tower_segments(g)]
+        ] + [
+            (scene.add_line_segments("/line/cross_arms", segs, drawing.ARM_RGB, thickness=3.0,
+                                     thickness_units="screen"), segs)
+            for segs in [drawing.arm_segments(g)]
+        ]  # fmt: skip
         self._rows = Rows(scene, g, n_pts)
         self._cables = self._rows.handles
         self._strings = None
@@ -268,7 +271,16 @@ class ViserSink(Sink):
             self.pacer.set_speed(self._speed_by_label.get(self._speed.value, 1.0))
 
     def _set_vscale(self) -> None:
-        self._root.scale = (1.0, 1.0, float(self._vscale.value))
+        """Heights drawn x "Vertical x": the static scene at once, the moving parts at the next draw (viser's
+        frame scale does not reach a frame's children in the page, so the points themselves are scaled)."""
+        v = float(self._vscale.value)
+        with self.server.atomic():
+            for handle, segs in self._static:
+                handle.points = drawing.exaggerate_scene(segs, v, 1.0)
+            x, y, _ = self._ground.position
+            self._ground.position = (x, y, v * self.info.geometry.ground_z)
+            self._rows.set_vertical(v)
+        self._redraw()
 
     def _redraw(self) -> None:
         with self._lock:
@@ -288,11 +300,12 @@ class ViserSink(Sink):
     def _draw(self, f: Frame) -> None:
         h = float(self._hscale.value)
         y = float(self._yscale.value)
+        v = float(self._vscale.value)
         rows = self._rows
         with self.server.atomic():
-            rows.draw(f, h, y)
+            rows.draw(f, h, y, v)
             if self._strings is not None:
-                self._strings.points = rows.strings_drawn(f, h, y)
+                self._strings.points = drawing.exaggerate_scene(rows.strings_drawn(f, h, y), v, 1.0)
             if self._closest is not None:
                 self._closest.value = rows.clearance.text
             if self._sections is not None:
@@ -300,7 +313,8 @@ class ViserSink(Sink):
             if self.trails.moving:
                 for k, (handle, pts) in enumerate(zip(self._trail_lines, self.trails.points(), strict=True)):
                     if len(pts) > 1:
-                        handle.points = polyline_segments(exaggerate_y_about(pts, y, rows.y0[k]))
+                        pts = drawing.exaggerate_scene(exaggerate_y_about(pts, y, rows.y0[k]), v, 1.0)
+                        handle.points = polyline_segments(pts)
                         if not handle.visible:
                             handle.visible = True
             self._time.value = f"{f.t_s:.3f} s of {self.info.t_end_s:.2f} s"

@@ -200,9 +200,15 @@ def test_exaggeration_scales_motion_about_the_chord():
 
 def test_gui_controls_move_the_scene(server):
     sim, frames, sink = run_into(server, t_end_s=0.5)
+    # "Vertical x" scales the heights of the drawn points (viser's frame scale does not reach the page's children)
     sink._vscale.value = 5.0
     sink._set_vscale()
-    assert tuple(sink._root.scale) == (1.0, 1.0, 5.0)
+    towers = np.asarray(sink._static[0][0].points)
+    assert np.allclose(towers, drawing.tower_segments(sim.geometry) * [1.0, 1.0, 5.0], atol=1e-3)
+    assert sink._ground.position[2] == pytest.approx(5.0 * sim.geometry.ground_z)
+    assert np.allclose(sink._cables[0].points, polyline_segments(frames[-1].cable_xyz[0] * [1.0, 1.0, 5.0]), atol=1e-3)
+    sink._vscale.value = 1.0
+    sink._set_vscale()
     sink._hscale.value = 20.0
     sink._redraw()
     x_ref = drawing.chord_x(sim.geometry, frames[-1].cable_xyz.shape[1])
