@@ -57,7 +57,8 @@ def _run(sc):
 
 def _distance_at_spacer(batches) -> np.ndarray:
     """A to B at the spacer (span 1, point 20 of 40: mid-span) in the y-z plane [m]."""
-    return np.concatenate([np.linalg.norm((b.cable_xyz[:, 2, 20] - b.cable_xyz[:, 0, 20])[:, 1:], axis=1) for b in batches])
+    gaps = [(b.cable_xyz[:, 2, 20] - b.cable_xyz[:, 0, 20])[:, 1:] for b in batches]
+    return np.concatenate([np.linalg.norm(g, axis=1) for g in gaps])
 
 
 def test_conductors_that_move_alike_feel_no_force_and_run_as_without_it():

@@ -84,7 +84,7 @@ def test_overrides_of_the_numerics_reach_every_conductor():
         ('[[conductor]]\nname = "A"\n[[conductor]]\nname = "A"\nattach_y_m = 3.0\n', "two conductors are named 'A'"),
         ('[[conductor]]\nname = "A"\n[[conductor]]\nname = "B"\n', "conductors A and B are attached at the same point"),
         ('[[conductor]]\nname = "A_1"\n', "conductor[1].name must be 1-16 letters"),
-        ('[[conductor]]\nattach_y_m = 1.0\n', "conductor[1].name must be"),
+        ("[[conductor]]\nattach_y_m = 1.0\n", "conductor[1].name must be"),
         ('[[conductor]]\nname = "A"\nattach_z_m = -40.0\n', "conductor A: attach_z_m = -40 m puts its attachments"),
         ('[[conductor]]\nname = "A"\nattach_y_m = "left"\n', "conductor[1].attach_y_m must be a finite number"),
         ('[[conductor]]\nname = "A"\nearth_wire = 1\n', "conductor[1].earth_wire must be true or false"),
