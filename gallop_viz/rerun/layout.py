@@ -12,6 +12,8 @@ Several conductors, each under its own entity (its name escaped as an entity pat
                                  labelled "A-B 1.92 m" (its true length, the drawing's scale aside)
     clearance/A_B ...            Scalars [m], each pair's smallest distance (`sinks.clearance.pair_clearance`)
     clearance/min                Scalars [m], the smallest of them
+    world/spacers                LineStrips3D, the interphase spacers (`RunInfo.spacers`), one strip each
+    spacers/A-B_span_1_at_80_m   Scalars [N], each spacer's axial force (tension +)
     galloping/A/span_01 ...      Scalars [m], the span's largest peak-to-peak amplitude so far
 """
 
@@ -61,7 +63,7 @@ class Layout:
         galloping = tuple(f"galloping/{p}" for p in parts)
         strings = tuple(f"world/{n}/strings" for n in names) or ("world/strings",)
         if names:
-            scaled = tuple(f"world/{n}" for n in names) + ("world/clearance",)
+            scaled = tuple(f"world/{n}" for n in names) + ("world/clearance", "world/spacers")
         else:
             scaled = rows + (("world/strings",) if g.n_spans > 1 else ())
         rgb = np.array([drawing.conductor_rgb(g, c) for c in g.row_conductor], dtype=np.int64)
@@ -118,6 +120,20 @@ class Layout:
         rec.send_columns("clearance/min", indexes=idx, columns=rr.Scalars.columns(scalars=closest))
         for path, series in zip(self.pair_paths(), dist.T, strict=True):
             rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=series))
+
+    def log_spacers(self, rec: rr.RecordingStream, info, b, idx: list) -> None:
+        """The spacers between the conductors at the frames of `b`, and their forces (when the frames have them)."""
+        n_spacers = len(info.spacers)
+        segs = drawing.spacer_segments(info, b.cable_xyz).reshape(-1, 2, 3)
+        cols = rr.LineStrips3D.columns(strips=strips(segs)).partition(np.full(len(b), n_spacers))
+        rec.send_columns("world/spacers", indexes=idx, columns=cols)
+        if b.spacer_force_N is not None:
+            for path, series in zip(self.spacer_paths(info), np.asarray(b.spacer_force_N).T, strict=True):
+                rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=series))
+
+    @staticmethod
+    def spacer_paths(info) -> list[str]:
+        return [f"spacers/{rr.escape_entity_path_part(sp.label.replace(' ', '_'))}" for sp in info.spacers]
 
     def section_rgba(self, conductor: str) -> list[int] | None:
         """The colour of a tension section's series: its conductor's (None on a line of one: Rerun's own)."""

@@ -146,6 +146,11 @@ class RerunSink(Sink):
         self.layout = Layout.of(g)
         self.layout.log_static(rec)
         self.orbit = Orbit(info) if self.layout.several else None
+        if getattr(info, "spacers", ()):
+            look = rr.LineStrips3D.from_fields(radii=[-2.5], colors=[*drawing.SPACER_RGB, 255])
+            rec.log("world/spacers", look, static=True)
+            for sp, path in zip(info.spacers, self.layout.spacer_paths(info), strict=True):
+                rec.log(path, rr.SeriesLines(names=f"{sp.label} [N]"), static=True)
         if self.orbit is not None:
             self.orbit.log_static(rec)
         if info.n_spans > 1:
@@ -328,6 +333,8 @@ class RerunSink(Sink):
             rec.send_columns("strings/swing_deg", indexes=idx, columns=rr.Scalars.columns(scalars=b.string_swing_deg))
         if layout.several:
             layout.log_clearance(rec, b, idx)
+            if self.info.spacers:
+                layout.log_spacers(rec, self.info, b, idx)
             self.orbit.log(rec, b.cable_xyz, idx)
         rec.send_columns("tension/horizontal", indexes=idx, columns=rr.Scalars.columns(scalars=b.tension_N))
         if self.info.sections:

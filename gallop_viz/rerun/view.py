@@ -23,6 +23,8 @@ def make_blueprint(info: RunInfo, camera: tuple | None = None, drawn: str = "", 
         below.append(rrb.TimeSeriesView(origin="/strings", name="string swing [deg]"))
     if drawing.wind_arrow(info) is not None:
         below.insert(0, rrb.TimeSeriesView(origin="/galloping", name="galloping amplitude [m p-p]"))
+    if getattr(info, "spacers", ()):
+        below.insert(0, rrb.TimeSeriesView(origin="/spacers", name="spacer forces [N]"))
     below.append(rrb.TextDocumentView(origin="/scenario", name="scenario"))
     right = [rrb.TimeSeriesView(origin="/tension", name="horizontal tension [N]"), rrb.Tabs(*below)]
     if info.geometry is not None and info.geometry.conductors:  # several conductors: their clearance

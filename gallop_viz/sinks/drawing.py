@@ -387,3 +387,25 @@ def span_ellipses(info, k: int, n: int = 73) -> dict[str, list[np.ndarray]]:
         for method, hung in conductor_ellipses(info, _replace(c, first_section=c.first_section + s)).items():
             out.setdefault(method, []).append(hung.ellipse.outline(*hung.rest_m, n=n))
     return out
+
+
+SPACER_RGB = (235, 235, 235)  # interphase spacers
+
+
+def spacer_segments(info, cable: np.ndarray) -> np.ndarray:
+    """The interphase spacers (`RunInfo.spacers`) as segments (..., S, 2, 3) [m] of cables (..., R, P, 3): each end
+    on its conductor's row of the spacer's span, at its position along the span (linear between the points)."""
+    g, spacers = info.geometry, getattr(info, "spacers", ())
+    cable = np.asarray(cable, dtype=float)
+    out = np.empty((*cable.shape[:-3], len(spacers), 2, 3))
+    names = [c.name for c in g.conductors]
+    lengths = g.row_lengths_m
+    last = cable.shape[-2] - 1
+    for k, sp in enumerate(spacers):
+        for e, name in enumerate((sp.a, sp.b)):
+            row = names.index(name) * g.n_spans + sp.span - 1
+            u = min(max(sp.position_m / lengths[row], 0.0), 1.0) * last
+            i = min(int(u), last - 1)
+            w = u - i
+            out[..., k, e, :] = (1.0 - w) * cable[..., row, i, :] + w * cable[..., row, i + 1, :]
+    return out

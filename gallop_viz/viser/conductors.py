@@ -7,6 +7,7 @@ joining the closest pair, labelled with its distance.
     /line/A/name                     its name, beside the first tower's attachment
     /line/clearance                  the segment joining the closest pair at the frame shown
     /line/clearance_label            "A-B 1.92 m": the pair and its true distance (the exaggeration aside)
+    /line/spacers                    the interphase spacers (`RunInfo.spacers`), drawn as their conductors are
 
 The out-of-plane exaggeration scales each row's motion across the line about its own attachment (`y0`), so the
 conductors stay on their arms; on a line of one conductor that is about y = 0, as before.
@@ -50,8 +51,8 @@ def row_path(g: LineGeometry, row: int) -> str:
 class Rows:
     """The cables of a line's rows in a Viser scene; `draw(cable, slack)` moves them (inside `server.atomic()`)."""
 
-    def __init__(self, scene: viser.SceneApi, g: LineGeometry, n_points: int) -> None:
-        self.g = g
+    def __init__(self, scene: viser.SceneApi, g: LineGeometry, n_points: int, info=None) -> None:
+        self.g, self.info = g, info
         self.x_ref = np.tile(drawing.chord_x(g, n_points), (g.n_conductors, 1))  # (R, P)
         off = g.row_offset_m
         self.y0 = off[:, 1:2]  # (R, 1) each row's attachment across the line
@@ -77,6 +78,11 @@ class Rows:
             label = scene.add_label(f"/line/{place.name}/name", place.name, position=tuple(at), anchor="center-right")
             self.names.append((label, at))
         self.clearance = Clearance(scene, g) if len(g.conductors) > 1 else None
+        self.spacers = None
+        if info is not None and getattr(info, "spacers", ()):
+            zero = np.zeros((len(info.spacers), 2, 3))
+            self.spacers = scene.add_line_segments("/line/spacers", zero, drawing.SPACER_RGB, thickness=3.0,
+                                                   thickness_units="screen")  # fmt: skip
 
     def drawn(self, cable: np.ndarray, along: float, across: float, vertical: float = 1.0) -> np.ndarray:
         """A frame's cable (R, P, 3) as drawn: along-line motion about the chords, across about each row's y0,
@@ -98,6 +104,8 @@ class Rows:
             if recolor:  # one RGB for the whole polyline (viser takes (3,) or (N, 2, 3))
                 handle.colors = slack if f.slack else self.rgb[row]
         self._slack_drawn = f.slack
+        if self.spacers is not None:
+            self.spacers.points = drawing.spacer_segments(self.info, cable)
         if self.clearance is not None:
             self.clearance.draw(f, self, along, across, vertical)
 

@@ -138,7 +138,7 @@ class ViserSink(Sink):
                                      thickness_units="screen"), segs)
             for segs in [drawing.arm_segments(g)]
         ]  # fmt: skip
-        self._rows = Rows(scene, g, n_pts)
+        self._rows = Rows(scene, g, n_pts, info)
         self._cables = self._rows.handles
         self._strings = None
         segs = self._rows.strings_initial()

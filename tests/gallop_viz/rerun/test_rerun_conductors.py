@@ -221,3 +221,37 @@ def test_orbit_view_draws_each_conductor_s_ellipses_where_the_design_check_hangs
             top = got[:, 2].max()
             up = hung.ellipse.major_m - hung.ellipse.lower_end_below_rest_m  # above the wire along the major axis
             assert top == pytest.approx(hung.rest_m[1] + up * np.cos(np.radians(hung.ellipse.tilt_deg)), abs=0.05)
+
+
+def test_spacers_are_drawn_between_their_conductors_with_their_forces(tmp_path):
+    """phase-vertical-spacers: world/spacers holds a segment per spacer, its ends on the two conductors' rows of
+    its span at its position (between the frame's points), as long as the spacer holds (its length at the start);
+    spacers/<label> is each spacer's force, as the frames give it."""
+    sim = simulate(load_scenario("phase-vertical-spacers").with_overrides(t_end_s=2.0))
+    info = sim.info()
+    path = tmp_path / "sp.rrd"
+    rec = rr.RecordingStream("gallop-test", recording_id="sp")
+    rec.set_sinks(rr.FileSink(str(path)))
+    keep = Keep()
+    for _ in run_batches_to_sinks(info, sim.batches(size=9), [keep, RerunSink(rec)], sim.stats):
+        pass
+    cols, frames, g = read_columns(path), keep.frames, info.geometry
+    assert len(info.spacers) == 8
+    segs = np.array(cols["/world/spacers"]["LineStrips3D:strips"])  # (F, S, 2, 3)
+    assert segs.shape == (len(frames), 8, 2, 3)
+    names = [c.name for c in g.conductors]
+    p = frames[0].cable_xyz.shape[1]
+    for k, sp in enumerate(info.spacers):
+        u = sp.position_m / g.span_lengths_m[sp.span - 1] * (p - 1)
+        i, w = int(u), u - int(u)
+        for e, name in enumerate((sp.a, sp.b)):
+            row = names.index(name) * g.n_spans + sp.span - 1
+            want = [(1 - w) * f.cable_xyz[row, i] + w * f.cable_xyz[row, min(i + 1, p - 1)] for f in frames]
+            assert np.allclose(segs[:, k, e], np.array(want), atol=1e-4)
+        length = np.linalg.norm(segs[:, k, 1] - segs[:, k, 0], axis=1)
+        # held at its length (the static one; the start's perturbation is taken back over the first second)
+        late = np.array([f.t_s >= 1.0 for f in frames])
+        assert length[late] == pytest.approx(sp.length_m, rel=0.02)  # the solver holds its cell, we draw between points
+        force = cols[f"/spacers/{sp.label.replace(' ', '_')}"]["Scalars:scalars"]
+        assert [v[0] for v in force] == [float(f.spacer_force_N[k]) for f in frames]
+    assert cols["/world/spacers"]["static:LineStrips3D:radii"][0][0] < 0  # UI points: visible at any zoom

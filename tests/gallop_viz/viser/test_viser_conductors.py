@@ -116,3 +116,17 @@ def test_section_panels_draw_one_method_s_ellipses_at_a_time(server):  # noqa: F
     assert all(h.visible for h in panels.ellipses["cigre"]) and not any(h.visible for h in panels.ellipses["toye"])
     panels.show_ellipses(None)
     assert not any(h.visible for hs in panels.ellipses.values() for h in hs)
+
+
+def test_spacers_are_drawn_where_their_conductors_are(server):  # noqa: F811
+    sim, frames, sink = run_into(server, scenario="phase-vertical-spacers", t_end_s=0.5)
+    info, last = sink.info, frames[-1]
+    got = np.asarray(sink._rows.spacers.points).reshape(-1, 2, 3)
+    assert got.shape == (len(info.spacers), 2, 3) == (8, 2, 3)
+    assert np.allclose(got, drawing.spacer_segments(info, last.cable_xyz), atol=1e-4)
+    g, names = info.geometry, [c.name for c in info.geometry.conductors]
+    for seg, sp in zip(got, info.spacers, strict=True):  # each end on its conductor, in its span
+        for end, name in zip(seg, (sp.a, sp.b), strict=True):
+            row = last.cable_xyz[names.index(name) * g.n_spans + sp.span - 1]
+            assert np.min(np.linalg.norm(row - end, axis=1)) < 0.5 * g.span_lengths_m[0] / (row.shape[0] - 1) + 1e-6
+        assert g.tower_top[sp.span - 1, 0] < seg[0, 0] < g.tower_top[sp.span, 0]
