@@ -207,9 +207,18 @@ class ViserSink(Sink):
             self._static_kN = max([sec.static_tension_N for sec in sections] or [info.static_tension_N]) / 1e3
             self._tension = gui.add_number(label, 0.0, disabled=True, step=0.1)
             self._state = gui.add_text("Cable", "-", disabled=True)
-            self._closest = None
+            self._closest = self._gap_plot = None
             if self._rows.clearance is not None:
                 self._closest = gui.add_text("Closest pair", "-", disabled=True, hint="true distance [m]")
+                self._gap_plot = gui.add_uplot(
+                    (np.zeros(1), np.zeros(1)),
+                    (viser.uplot.Series(label="t [s]"),
+                     viser.uplot.Series(label="closest [m]", stroke="#e60082", width=2)),
+                    scales={"x": viser.uplot.Scale(time=False, auto=True), "y": viser.uplot.Scale(auto=True)},
+                    axes=(viser.uplot.Axis(label="t [s]"), viser.uplot.Axis(size=50)),
+                    title="closest pair of conductors [m]",
+                    aspect=1.6,
+                )  # fmt: skip
             self._uplot = gui.add_uplot(
                 (np.zeros(1), np.zeros(1), np.full(1, self._static_kN)),
                 (
@@ -328,12 +337,17 @@ class ViserSink(Sink):
         t = np.array([p[0] for p in pts])
         tension_kN = np.array([p[1] for p in pts]) / 1e3
         self._uplot.data = (t, tension_kN, np.full(len(pts), self._static_kN))
+        if self._gap_plot is not None:
+            gaps = [p for p in pts if p[2] is not None]
+            if gaps:
+                self._gap_plot.data = (np.array([p[0] for p in gaps]), np.array([p[2] for p in gaps]))
         self._progress.value = 100.0 * min(1.0, t[-1] / max(self.info.t_end_s, 1e-12))
 
     # -- frames -------------------------------------------------------------------------------------
     def write(self, frame: Frame) -> None:
         self._history.append(frame)
-        self._plot.append((frame.t_s, frame.tension_N))
+        gap = None if frame.clearance_m is None or not np.size(frame.clearance_m) else float(np.min(frame.clearance_m))
+        self._plot.append((frame.t_s, frame.tension_N, gap))
         now = time.monotonic()
         with self._lock:
             self.trails.update(frame)

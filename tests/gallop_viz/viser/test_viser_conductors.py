@@ -130,3 +130,10 @@ def test_spacers_are_drawn_where_their_conductors_are(server):  # noqa: F811
             row = last.cable_xyz[names.index(name) * g.n_spans + sp.span - 1]
             assert np.min(np.linalg.norm(row - end, axis=1)) < 0.5 * g.span_lengths_m[0] / (row.shape[0] - 1) + 1e-6
         assert g.tower_top[sp.span - 1, 0] < seg[0, 0] < g.tower_top[sp.span, 0]
+
+
+def test_closest_pair_plot_is_the_frames_smallest_distance(server):  # noqa: F811
+    sim, frames, sink = run_into(server, scenario="phase-vertical", t_end_s=1.0)
+    t, gap = sink._gap_plot.data
+    want = [(f.t_s, float(np.min(f.clearance_m))) for f in frames]
+    assert np.allclose(t, [w[0] for w in want]) and np.allclose(gap, [w[1] for w in want])
