@@ -12,6 +12,7 @@ import numpy as np
 from gallop_viz.analysis.clearance import ClearanceLow
 from gallop_viz.analysis.galloping import FOLD_FRAMES, GallopingSink
 from gallop_viz.analysis.ground import GroundLow
+from gallop_viz.analysis.shedding import SheddingJumps
 from gallop_viz.analysis.spacers import SpacerPeaks
 from gallop_viz.analysis.towers import TowerPeaks, tower_lines
 from gallop_viz.sinks.base import FoldingSink
@@ -61,6 +62,7 @@ class SummarySink(FoldingSink):
         self.ground = GroundLow(info.geometry)  # the lowest point above the ground
         self.clearance = ClearanceLow(info)  # each pair of conductors' closest approach
         self.spacers = SpacerPeaks(info)
+        self.sheddings = SheddingJumps(info)  # each [[ice_shedding]]'s jump
 
     def _take(self, batch: FrameBatch) -> None:
         z = batch.cable_xyz[..., 2]  # (B, N, P)
@@ -76,6 +78,7 @@ class SummarySink(FoldingSink):
         self.ground.add(batch)
         self.clearance.add(batch)
         self.spacers.add(batch)
+        self.sheddings.add(batch)
         balance = batch.energy_J - batch.work_in_J + batch.damping_loss_J
         f0 = self.first
         i = int(np.argmax(balance))
@@ -166,6 +169,7 @@ class SummarySink(FoldingSink):
         out += self._ground_lines()
         out += self.clearance.lines(info)
         out += self.spacers.lines()
+        out += self.sheddings.lines(st)
         out += self._rise_lines()
         out += self._step_lines()
         after_tension = 2 + len(self._tension_lines())  # the galloping lines follow every tension line

@@ -41,6 +41,7 @@ import numpy as np
 
 from solver import LineGeometry, RunInfo
 from solver.run.frames import ConductorInfo, ConductorPlace, SectionInfo, SpacerInfo
+from solver.run.shedding_run import SheddingInfo
 
 FORMAT = "gallop-mcap"
 #: Bump when a reader of the previous version would misread a file; readers refuse newer files.
@@ -114,6 +115,7 @@ def run_info_to_json(info: RunInfo) -> tuple[str, str]:
     fields["sections"] = [dataclasses.asdict(sec) for sec in info.sections]
     fields["conductors"] = [dataclasses.asdict(c) for c in info.conductors]
     fields["spacers"] = [dataclasses.asdict(s) for s in info.spacers]
+    fields["sheddings"] = [dataclasses.asdict(s) for s in info.sheddings]
     geo["conductors"] = [dataclasses.asdict(c) for c in g.conductors]
     return json.dumps(fields), json.dumps(geo)
 
@@ -144,6 +146,8 @@ def run_info_from_json(info_text: str, geometry_text: str) -> RunInfo:
     raw["sections"] = tuple(SectionInfo(**{**sec, "spans_m": tuple(sec["spans_m"])}) for sec in raw.get("sections", ()))
     raw["conductors"] = tuple(ConductorInfo(**c) for c in raw.get("conductors", ()))
     raw["spacers"] = tuple(SpacerInfo(**s) for s in raw.get("spacers", ()))
+    raw["sheddings"] = tuple(SheddingInfo(**{k: tuple(v) if isinstance(v, list) else v for k, v in s.items()})
+                             for s in raw.get("sheddings", ()))  # fmt: skip
     fields = [f for f in dataclasses.fields(RunInfo) if f.name != "geometry"]
     missing = [f.name for f in fields if f.name not in raw and f.default is dataclasses.MISSING]
     if missing:

@@ -248,15 +248,15 @@ def batches(sim, kernel, size: int) -> Iterator[FrameBatch]:
     while ks:
         dt = sim.dt_star  # `step_choice` may cut it between calls
         stop_slack = step_choice.slack_factor(sim) > 1
-        ghost = ks[0] > budget
+        ks = sim.sheddings.cut([-budget] if ks[0] > budget else _within(ks, budget), n)  # stop at a shedding
+        n_frames = sum(k >= 0 for k in ks)
+        ghost = n_frames == 0
         if ghost:
-            ks = [-budget]
             if ghost_rows is None:  # no frame is built into it
                 ghost_rows = FrameBatch.empty(0, n_spans, n_points, n_spans - 1, pivots)
             batch = ghost_rows
         else:
-            ks = _within(ks, budget)
-            batch = FrameBatch.empty(len(ks), n_spans, n_points, n_spans - 1, pivots)
+            batch = FrameBatch.empty(n_frames, n_spans, n_points, n_spans - 1, pivots)
         Ts = np.empty(sum(map(abs, ks)))
         first = np.full(max(n_spans - 1, 0), -1, dtype=np.int64)
         acc = np.array([sim.work_star, sim.loss_star])
@@ -284,7 +284,7 @@ def batches(sim, kernel, size: int) -> Iterator[FrameBatch]:
             stats.solver_wall_s = solver_wall
             if slack_since is not None:  # report the open interval up to now
                 stats.slack_intervals_star.append([slack_since, n * dt])
-            yield batch if f_done == len(ks) else batch.slice(0, f_done)
+            yield batch if f_done >= n_frames else batch.slice(0, f_done)
             if slack_since is not None:
                 stats.slack_intervals_star.pop()
         T = T_end
@@ -295,6 +295,10 @@ def batches(sim, kernel, size: int) -> Iterator[FrameBatch]:
             kernel = sim.scheme.compiled(sim.forcing, sim.dt_star, sim.statics.S0)
         elif status != OK:
             stop(sim, n)
+        if sim.sheddings.due(n):  # ice falls off between two steps (`solver.run.shedding_run`)
+            n = sim.sheddings.apply(n, T)
+            kernel = sim.scheme.compiled(sim.forcing, sim.dt_star, sim.statics.S0)
+            head, tail, units = sim._frame_constants()
         cap = max(1, MAX_CELL_STEPS // cells // sim.every_steps)
         ks = schedule(n, sim.every_steps, sim.n_steps, min(size, cap), start=due)
     if slack_since is not None:

@@ -34,14 +34,15 @@ def frame_arrays(v, w, T, t_star, work0, loss, step, head, tail, units, cable, e
     v, w: node values (N rows, or 2N when forced: vertical then across); T, t_star: the frame's T* and t*;
     work0, loss: the dynamic aerodynamic work and the damping loss since t = 0 (scaled); step: the
     frame's step. head = (N, forced, ds per row (N,), sigma, lengths, s, L, x scale, y scale, string
-    length a, tower x, rate per row (v = rate t*), mu), tail = (Y0, Z0, fz0, fy0) of a forced run,
+    length a, tower x, rate per row (v = rate t*), mu), tail = (Y0, Z0, fz0, fy0) of a forced run and the mass
+    ratio per span rho (N,) (the kinetic and potential energy carry it, docs/ice_shedding.md section 4),
     units = (T_ref [N], omega_ref [1/s], Lambda, energy scale [J], pull scale T_ref eps [N]: the physical
     slope is dz/dx = eps w, MODEL.md section 2a) (`Simulation._frame_constants`). The support pull takes the end
     slopes over the strips next to the supports (`physics_nb.end_slope`, `cable.end_slopes`), as the flag does.
     Returns (energy integral, largest |drift|, static work of the mean wind since t = 0 (forced), all
     scaled)."""
     N, forced, ds, sigma, lengths, s, L, xs, ys, a, tower_x, rate, mu = head
-    Y0, Z0, fz0, fy0 = tail
+    Y0, Z0, fz0, fy0, rho = tail
     T_ref, omega_ref, Lambda, e_scale, pull_scale = units[0], units[1], units[2], units[3], units[4]
     rows, n1 = w.shape
     Y = np.empty((rows, n1))
@@ -116,7 +117,7 @@ def frame_arrays(v, w, T, t_star, work0, loss, step, head, tail, units, cable, e
             if forced:
                 zt = v[N + n, j] - rate[N + n] * t_star
                 e = 0.5 * (yt * yt + zt * zt)
-            dens[n, j] = e + 8.0 * mu * Y[n, j]
+            dens[n, j] = rho[n] * (e + 8.0 * mu * Y[n, j])  # a mass ratio per span (docs/ice_shedding.md)
         energy += _trapezoid(dens, n, ds[n])
         if forced:
             for j in range(n1):
@@ -135,5 +136,5 @@ def frame_arrays(v, w, T, t_star, work0, loss, step, head, tail, units, cable, e
     scal[7] = E
     scal[8] = drift_max
     scal[9] = work * e_scale if forced else 0.0
-    scal[10] = loss * e_scale if forced else 0.0
+    scal[10] = loss * e_scale  # unforced: 0, or the energy the shed ice took (`solver.run.shedding_run`)
     return energy, drift_max, work

@@ -387,3 +387,5 @@ class RunInfo:
     conductors: tuple[ConductorInfo, ...] = ()
     #: Interphase spacers between the conductors (empty: none).
     spacers: tuple[SpacerInfo, ...] = ()
+    #: Ice sheddings (`solver.run.shedding_run.SheddingInfo`, one per [[ice_shedding]]; empty: none).
+    sheddings: tuple = ()

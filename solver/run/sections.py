@@ -17,7 +17,7 @@ from dataclasses import replace
 import numpy as np
 
 from solver.errors import SimulationError
-from solver.run import step_loop
+from solver.run import shedding_run, step_loop
 from solver.run.batch import FrameBatch, batched
 from solver.run.clearance import pair_clearance
 from solver.run.frames import ConductorInfo, ConductorPlace, Frame, LineGeometry, RunInfo, SectionInfo, SpacerInfo
@@ -146,6 +146,7 @@ class LineSimulation:
             sections=sections,
             conductors=conductors,
             spacers=self._spacer_infos(),
+            sheddings=shedding_run.line_infos(self),
             **{
                 key: tuple(map(tuple, self._towers([np.array(getattr(i, key)) for i in infos]).tolist()))
                 for key in ("static_tower_load_N", "static_tower_load_wind_N")
@@ -263,6 +264,7 @@ class LineSimulation:
             label = self._section_label(k)
             out.step_changes += [(t * scale, dt * scale, f"{label}: {why}") for t, dt, why in st.step_changes]
             # coupled loops interleave, so each one's clock runs through the others' steps: their longest is the run's
+            out.sheddings += st.sheddings
             out.solver_wall_s = (
                 max(out.solver_wall_s, st.solver_wall_s) if self.links else out.solver_wall_s + st.solver_wall_s
             )
@@ -276,7 +278,7 @@ class LineSimulation:
         out.step_changes.sort()
         for name in ("steps", "t_star", "tension_min_star", "tension_max_star", "slack_intervals_star",
                      "unloaded_events", "step_changes", "solver_wall_s", "section_tension_max_N",
-                     "section_tension_min_N"):  # fmt: skip
+                     "section_tension_min_N", "sheddings"):  # fmt: skip
             setattr(self.stats, name, getattr(out, name))  # in place: sinks hold this object
 
 

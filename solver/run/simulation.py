@@ -23,7 +23,7 @@ from solver.model import cable as model
 from solver.model.catenary import catenary_fields
 from solver.model.forcing import Forcing, energy_star_3d
 from solver.model.statics import Statics, solve_statics, static_Y
-from solver.run import compiled_loop, frame_nb, step_choice
+from solver.run import compiled_loop, frame_nb, shedding_run, step_choice
 from solver.run.batch import FrameBatch, batched
 from solver.run.frames import Frame, LineGeometry, RunInfo
 from solver.run.stats import RunStats  # noqa: F401 - re-exported (it lived here)
@@ -144,6 +144,7 @@ class Simulation:
                     f"it makes energy when the cable snaps taut (bench/slack_energy.py); use one of {ok}"
                 )
             step_choice.on_slack(self, 0)
+        self.sheddings = shedding_run.Sheddings(self)  # [[ice_shedding]] of this section (none: inert)
 
     # -- set-up ---------------------------------------------------------------------------------
     def _initial_3d(self) -> tuple[np.ndarray, np.ndarray]:
@@ -174,7 +175,7 @@ class Simulation:
             dsr = self.dsr if np.ndim(self.dsr) == 0 else np.tile(self.dsr, (2, 1))
             YZ, _ = model.reconstruct_Y(w, dsr)
         vel = v - self.forcing.vb_rate[:, None] * t_star
-        E = energy_star_3d(vel[:N], vel[N:], YZ[:N], T, self.statics.mu, self.dsr, self.Lambda)
+        E = energy_star_3d(vel[:N], vel[N:], YZ[:N], T, self.statics.mu, self.dsr, self.Lambda, self.scheme.rho[:N])
         return E, (YZ[:N], YZ[N:])
 
     def _time_step(self) -> float:
@@ -253,6 +254,7 @@ class Simulation:
             **self._wind_info(),
             **catenary_fields(p.span, p.sag, p.EA, p.m * p.g, st.static_tension_N),
             **self._static_tower_loads(),
+            sheddings=self.sheddings.infos(),
         )
 
     def static_tower_loads(self, wind: bool = False) -> np.ndarray:
@@ -329,7 +331,9 @@ class Simulation:
         pull = towers[1:-1, 0].copy()  # the support pull is an inner tower's vertical load
         extra = {}
         if self.forcing is None:
-            E = model.energy_star(v, Y, T, st.mu, t_star, self.dsr, self.Lambda)
+            E = model.energy_star(v, Y, T, st.mu, t_star, self.dsr, self.Lambda, self.scheme.rho)
+            if self.loss_star:  # the energy the shed ice took (`solver.run.shedding_run`)
+                extra = {"damping_loss_J": self.loss_star * st.energy_scale_J}
         else:
             E, (Yn, Zn) = self._energy_3d(t_star, T, v_all, YZ)
             work = self.work_star + self.forcing.static_work(Yn, Zn, *self._YZ0, self.dsr)
@@ -388,7 +392,7 @@ class Simulation:
         head = (N, forced, np.ascontiguousarray(self.scheme.ds_rows[:N]), st.sigma, self.lengths, self.s, st.L)
         head += (st.x_scale_m, st.y_scale_m, p.string_length, np.ascontiguousarray(g.tower_top[:, 0]), rate, st.mu)
         units = np.array([st.T_ref, st.omega_ref, self.Lambda, st.energy_scale_J, st.T_ref * st.eps], dtype=float)
-        return head, (Y0, Z0, fz0, fy0), units
+        return head, (Y0, Z0, fz0, fy0, np.ascontiguousarray(self.scheme.rho[:N])), units
 
     def _kick(self, t_star: float, tau: float) -> None:
         work, loss = self.forcing.kick(self.scheme, t_star, tau)

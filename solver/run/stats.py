@@ -23,6 +23,8 @@ class RunStats:
     #: Lines of several tension sections: each section's extreme tensions [N] (empty otherwise).
     section_tension_max_N: list[float] = field(default_factory=list)
     section_tension_min_N: list[float] = field(default_factory=list)
+    #: Ice sheddings applied (`solver.run.shedding_run`): (conductor, t_s asked, t_s applied, energy the ice took [J]).
+    sheddings: list[tuple[str, float, float, float]] = field(default_factory=list)
 
     @property
     def slack_time_star(self) -> float:

@@ -52,6 +52,8 @@ def frames(sim, coupled: bool = False) -> Iterator[Frame | None]:
             start = time.perf_counter()
         if n == sim.n_steps:
             break
+        if sim.sheddings.due(n):  # ice falls off between two steps (`solver.run.shedding_run`)
+            n, dt = sim.sheddings.apply(n, T, may_cut=not coupled), sim.dt_star
         while model.wave_speed(T) * dt / scheme.ds_min > limit * (1.0 + 1e-12):  # the tension outran the step
             _no_cut(coupled, sim, n, "the tension outran the time step")
             n, dt = step_choice.on_outran(sim, n, T), sim.dt_star

@@ -36,6 +36,7 @@ from solver.scenario.schema import (
     _validate_numerics,
     _validate_output,
 )  # fmt: skip
+from solver.scenario.shedding_list import parse_sheddings
 
 #: The strongest winds measured (gusts of ~110 m/s); a steady wind beyond this is not a storm but a typo.
 MAX_WIND_M_S = 100.0
@@ -126,7 +127,8 @@ def _base_shape(table: dict, section: str, span: float) -> InitialShape:
 def parse_scenario(data: dict, name: str, source: str = "") -> Scenario:
     """Validate a parsed TOML document and build a Scenario."""
     where = source or name
-    top = ("name", "description", "line", "initial", "numerics", "run", "wind", "damping", "conductor", "spacer")
+    top = ("name", "description", "line", "initial", "numerics", "run", "wind", "damping", "conductor", "spacer",
+           "ice_shedding")  # fmt: skip
     _unknown(data, top, "top level")
     line_t = _table(data, "line", where)
     _unknown(line_t, (*LINE_KEYS, *SECTION_KEYS, *SPAN_KEYS, "section", "attachment_height_m"), "line")
@@ -193,7 +195,7 @@ def parse_scenario(data: dict, name: str, source: str = "") -> Scenario:
     sc = replace(sc, section=section, wind=wind, damping=damping, more_sections=sections[1:])
     sc = replace(sc, attachment_height_m=height)
     sc = replace(sc, conductors=parse_conductors(data, sc, parse_scenario))
-    return replace(sc, spacers=parse_spacers(data, sc))
+    return parse_sheddings(data, replace(sc, spacers=parse_spacers(data, sc)))
 
 
 def _attachment_height(line_t: dict, sections: tuple[LineParams, ...]) -> float:

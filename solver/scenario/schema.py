@@ -39,6 +39,8 @@ CONDUCTOR_LINE_KEYS = (
 CONDUCTOR_WIND_KEYS = ("aero", "alpha0_deg")
 #: [[spacer]] keys: an interphase spacer between two conductors at a point of a span.
 SPACER_KEYS = ("between", "span", "position_m")
+#: [[ice_shedding]] keys (`solver.scenario.shedding_list`).
+SHEDDING_KEYS = ("conductor", "spans", "t_s", "fraction")
 #: At most this many conductors on one line (pairs grow as n^2: 12 give 66 clearance columns).
 MAX_CONDUCTORS = 12
 #: Height of the conductor's attachment points above the ground [m] ([line] attachment_height_m): where the
@@ -179,6 +181,17 @@ class Spacer:
 
 
 @dataclass(frozen=True)
+class IceShedding:
+    """An ice shedding ([[ice_shedding]], `solver.scenario.shedding_list`): at t_s [s] the spans `spans` (from 1)
+    of conductor `conductor` ("" on a line of one) lose `fraction` of their ice (docs/ice_shedding.md)."""
+
+    conductor: str
+    spans: tuple[int, ...]
+    t_s: float
+    fraction: float
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     description: str
@@ -198,6 +211,8 @@ class Scenario:
     conductors: tuple[Conductor, ...] = ()
     #: Interphase spacers between conductors ([[spacer]]).
     spacers: tuple[Spacer, ...] = ()
+    #: Ice sheddings ([[ice_shedding]]); on each conductor's own scenario its own, spans of the line.
+    ice_shedding: tuple[IceShedding, ...] = ()
 
     @property
     def conductor_scenarios(self) -> tuple[Scenario, ...]:
@@ -217,7 +232,10 @@ class Scenario:
         """The scenario of tension section k alone (its spans' initial shapes, the same everything else)."""
         first = sum(p.n_spans for p in self.sections[:k])
         p = self.sections[k]
-        return replace(self, line=p, more_sections=(), initial=self.initial[first : first + p.n_spans])
+        own = (replace(e, spans=tuple(s - first for s in e.spans if 0 < s - first <= p.n_spans))
+               for e in self.ice_shedding)  # fmt: skip
+        return replace(self, line=p, more_sections=(), initial=self.initial[first : first + p.n_spans],
+                       ice_shedding=tuple(e for e in own if e.spans))  # fmt: skip
 
     @property
     def forced(self) -> bool:
@@ -249,7 +267,9 @@ class Scenario:
             sc = replace(sc, conductors=alone)
         _validate_numerics(sc.numerics)
         _validate_output(sc.output)
-        return sc
+        from solver.scenario.shedding_list import within_run  # a shorter run drops the sheddings after its end
+
+        return within_run(sc)
 
 
 def _one_of(values: dict[str, Any], section: str, required: bool) -> None:

@@ -7,6 +7,7 @@ from typing import Any
 from solver.model.statics import LineParams
 from solver.scenario.conductor_list import conductor_tables, spacer_tables
 from solver.scenario.schema import ATTACHMENT_HEIGHT_M, LINE_KEYS, PERTURB_KEYS, InitialShape, Scenario
+from solver.scenario.shedding_list import shedding_tables
 
 
 def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
@@ -69,6 +70,8 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
         doc["conductor"] = conductor_tables(sc)
     if sc.spacers:
         doc["spacer"] = spacer_tables(sc)
+    if sc.ice_shedding:
+        doc["ice_shedding"] = shedding_tables(sc)
     return doc
 
 
@@ -115,4 +118,6 @@ def scenario_to_toml(sc: Scenario) -> str:
         table("[[conductor]]", t)
     for t in d.get("spacer", ()):
         table("[[spacer]]", t)
+    for t in d.get("ice_shedding", ()):
+        table("[[ice_shedding]]", t)
     return "\n".join(out)

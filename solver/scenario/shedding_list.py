@@ -1,0 +1,126 @@
+"""[[ice_shedding]] entries: ice falling off spans of a conductor at a time (issue 20, part 5; docs/ice_shedding.md).
+
+    [[ice_shedding]]
+    conductor = "B"        # a [[conductor]] name; omit on a line of one conductor
+    spans = [1]            # span numbers along the line, from 1
+    t_s = 2.0              # when [s], 0 <= t_s < the run's end
+    fraction = 0.5         # of the conductor's ice on those spans, in (0, 1]
+
+The shed mass per length is fraction x the ice's (`conductors.iced`: radial ice of [line] ice_thickness_m at
+ice_density_kg_m3 on the bare diameter), so the span's mass ratio to the line's (iced) mass becomes
+rho = 1 - (the fractions shed so far) x ice / m. Several sheddings of one span add up to at most all its ice.
+Each conductor's own scenario (`Conductor.scenario`) carries the sheddings of that conductor.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from solver.errors import InputError
+from solver.scenario.schema import SHEDDING_KEYS, IceShedding, Scenario
+
+
+def ice_mass_kg_per_m(sc: Scenario) -> float:
+    """The ice's mass per length on the (one-conductor) scenario's conductor [kg/m] (0 without ice)."""
+    from solver.model.conductors import iced
+
+    sec = sc.section
+    if sec.ice_thickness_m <= 0.0:
+        return 0.0
+    return iced(sec.diameter_m, sec.bare_mass_kg_per_m, sec.ice_thickness_m, sec.ice_density_kg_m3)[1] - (
+        sec.bare_mass_kg_per_m
+    )
+
+
+def mass_ratios(sc: Scenario, events) -> np.ndarray:
+    """rho per span of the (one-section, one-conductor) scenario `sc` once `events` (its own, spans of its
+    section from 1) have shed: 1 - sum of their fractions x ice / m."""
+    shed = np.zeros(sc.line.n_spans)
+    for e in events:
+        shed[np.asarray(e.spans, dtype=int) - 1] += e.fraction
+    return 1.0 - shed * ice_mass_kg_per_m(sc) / sc.line.m
+
+
+def _t_end_s(sc: Scenario) -> float:
+    if sc.output.t_end_s is not None:
+        return sc.output.t_end_s
+    from solver.model.statics import solve_statics
+
+    return solve_statics(sc.line).seconds(sc.output.t_end_star)
+
+
+def within_run(sc: Scenario) -> Scenario:
+    """sc without the sheddings at or after its run's end (a run shortened by `Scenario.with_overrides`: they do
+    not happen, and the scenario written back parses to the same)."""
+    if not sc.ice_shedding:
+        return sc
+    t_end = _t_end_s(sc)
+    if all(e.t_s < t_end for e in sc.ice_shedding):
+        return sc
+    keep = tuple(e for e in sc.ice_shedding if e.t_s < t_end)
+    alone = tuple(replace(c, scenario=_own(c.scenario, keep, c.name)) for c in sc.conductors)
+    return replace(sc, ice_shedding=keep, conductors=alone)
+
+
+def parse_sheddings(data: dict, sc: Scenario) -> Scenario:
+    """sc with the document's [[ice_shedding]] entries, on it and on each of its conductors' own scenarios."""
+    entries = data.get("ice_shedding")
+    if entries is None:
+        return sc
+    if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
+        raise InputError("[[ice_shedding]] must be one or more tables (one per shedding)")
+    names = [c.name for c in sc.conductors]
+    n_spans, t_end = sc.n_spans_total, _t_end_s(sc)
+    out: list[IceShedding] = []
+    shed: dict[tuple[str, int], float] = {}
+    for i, e in enumerate(entries):
+        where = f"ice_shedding[{i + 1}]"
+        for k in e:
+            if k not in SHEDDING_KEYS:
+                raise InputError(f"unknown key {k!r} in {where} (allowed: {', '.join(SHEDDING_KEYS)})")
+        name = e.get("conductor", "")
+        if names and name not in names:
+            raise InputError(f"{where}.conductor must name one of the conductors {', '.join(names)}, got {name!r}")
+        if not names and "conductor" in e:
+            raise InputError(f"{where}.conductor: the line has one conductor (no [[conductor]] entries): omit it")
+        spans = e.get("spans")
+        ok = isinstance(spans, list) and spans and all(isinstance(s, int) and not isinstance(s, bool) for s in spans)
+        if not ok or not all(1 <= s <= n_spans for s in spans) or len(set(spans)) != len(spans):
+            raise InputError(f"{where}.spans must be a list of different span numbers 1..{n_spans}, got {spans!r}")
+        t = e.get("t_s")
+        if isinstance(t, bool) or not isinstance(t, int | float) or not math.isfinite(t) or not 0.0 <= t < t_end:
+            raise InputError(f"{where}.t_s must be a time in the run, 0 <= t_s < {t_end:g} s, got {t!r}")
+        f = e.get("fraction")
+        if isinstance(f, bool) or not isinstance(f, int | float) or not 0.0 < f <= 1.0:
+            raise InputError(f"{where}.fraction must be a share of the ice in (0, 1], got {f!r}")
+        alone = sc.conductors[names.index(name)].scenario if names else sc
+        if alone.section.ice_thickness_m <= 0.0:
+            who = f"conductor {name}" if name else "the line"
+            raise InputError(f"{where}: {who} carries no ice (ice_thickness_m = 0): nothing to shed")
+        if alone.wind is not None:
+            raise InputError(f"{where}: ice shedding in wind is not supported yet (still air, with damping or not)")
+        for s in spans:
+            shed[(name, s)] = shed.get((name, s), 0.0) + float(f)
+            if shed[(name, s)] > 1.0 + 1e-12:
+                raise InputError(f"{where}: span {s} would shed {shed[(name, s)]:g} of its ice (more than all of it)")
+        out.append(IceShedding(name, tuple(spans), float(t), float(f)))
+    events = tuple(out)
+    alone = tuple(replace(c, scenario=_own(c.scenario, events, c.name)) for c in sc.conductors)
+    return replace(sc, ice_shedding=events, conductors=alone)
+
+
+def _own(sc: Scenario, events: tuple[IceShedding, ...], name: str) -> Scenario:
+    return replace(sc, ice_shedding=tuple(e for e in events if e.conductor == name))
+
+
+def shedding_tables(sc: Scenario) -> list[dict[str, Any]]:
+    """The [[ice_shedding]] tables that `parse_sheddings` turns back into `sc.ice_shedding`."""
+    out = []
+    for e in sc.ice_shedding:
+        t: dict[str, Any] = {"conductor": e.conductor} if e.conductor else {}
+        out.append(t | {"spans": list(e.spans), "t_s": e.t_s, "fraction": e.fraction})
+    return out
