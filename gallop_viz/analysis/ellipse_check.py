@@ -12,7 +12,9 @@ of it). The wire at rest is where that span hangs under the mean wind: the sag D
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+
+import numpy as np
 
 from solver.model.ellipses import Ellipse, EllipseClearance, ellipse_clearance, galloping_ellipse
 from solver.run.frames import ConductorInfo, RunInfo
@@ -72,3 +74,16 @@ def check_text(checks: dict[str, EllipseClearance]) -> str:
             else f"{LABELS[m]} clear ({c.distance_m:.3f} m)"
         )
     return ", ".join(parts)
+
+
+def span_ellipses(info, k: int, n: int = 73) -> dict[str, list[np.ndarray]]:
+    """The empirical galloping ellipses of every conductor in span k (from 0), by method: each conductor's outline
+    (n, 2) as (y, z) [m], hung from its wire at rest as `conductor_ellipses` hangs it, with
+    the ruling span of the tension section that holds span k."""
+    out: dict[str, list[np.ndarray]] = {}
+    for c in info.conductors:
+        own = info.sections[c.first_section : c.first_section + c.n_sections]
+        s = next((i for i, sec in enumerate(own) if sec.first_span <= k < sec.first_span + sec.n_spans), 0)
+        for method, hung in conductor_ellipses(info, replace(c, first_section=c.first_section + s)).items():
+            out.setdefault(method, []).append(hung.ellipse.outline(*hung.rest_m, n=n))
+    return out

@@ -27,6 +27,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from gallop_viz.analysis.ellipse_check import span_ellipses
 from gallop_viz.analysis.trails import TRAIL_S
 from gallop_viz.sinks import drawing
 from solver import RunInfo
@@ -45,7 +46,7 @@ class Orbit:
 
     def __init__(self, info: RunInfo) -> None:
         g = self.g = info.geometry
-        self.ellipses = [drawing.span_ellipses(info, k) for k in range(min(g.n_spans, MAX_SPANS))]
+        self.ellipses = [span_ellipses(info, k) for k in range(min(g.n_spans, MAX_SPANS))]
         self.n_spans = min(g.n_spans, MAX_SPANS)
         n_points = info.cells_per_span + 1
         self.y0, self.z0 = drawing.rest_shape_m(info, n_points)  # (R, 1), (R, P)

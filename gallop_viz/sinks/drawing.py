@@ -372,23 +372,6 @@ class WorstSections:
 ELLIPSE_RGB = {"rea": (230, 180, 40), "toye": (90, 180, 240), "cigre": (190, 110, 240)}
 
 
-def span_ellipses(info, k: int, n: int = 73) -> dict[str, list[np.ndarray]]:
-    """The empirical galloping ellipses of every conductor in span k (from 0), by method: each conductor's outline
-    (n, 2) as (y, z) [m], hung from its wire at rest as `analysis.ellipse_check.conductor_ellipses` hangs it, with
-    the ruling span of the tension section that holds span k."""
-    from dataclasses import replace as _replace
-
-    from gallop_viz.analysis.ellipse_check import conductor_ellipses
-
-    out: dict[str, list[np.ndarray]] = {}
-    for c in info.conductors:
-        own = info.sections[c.first_section : c.first_section + c.n_sections]
-        s = next((i for i, sec in enumerate(own) if sec.first_span <= k < sec.first_span + sec.n_spans), 0)
-        for method, hung in conductor_ellipses(info, _replace(c, first_section=c.first_section + s)).items():
-            out.setdefault(method, []).append(hung.ellipse.outline(*hung.rest_m, n=n))
-    return out
-
-
 SPACER_RGB = (235, 235, 235)  # interphase spacers
 
 

@@ -7,8 +7,8 @@ trajectory there over the last TRAIL_S seconds, its position at rest in still ai
     /sections/span_01/frame, /title  the panel's outline and "span 1 at 80 m (y-z, x4)"
     /sections/span_01/A ...          conductor A's trajectory (line segments), /A/rest its rest position
     /sections/span_01/ellipses/toye  every conductor's empirical galloping ellipse of a method (rea, toye, cigre),
-                                     hung where the design check hangs it (`drawing.span_ellipses`); one method
-                                     shown at a time (`show_ellipses`, the GUI's "Ellipses")
+                                     hung where the design check hangs it (`ellipse_check.span_ellipses`); one
+                                     method shown at a time (`show_ellipses`, the GUI's "Ellipses")
 
 Viser has one 3-D view, so the panels stand in the scene (at the attachment level, upwind of nothing: x < 0); the
 GUI's "Look at the sections" button turns the camera to them.
@@ -21,6 +21,7 @@ import math
 import numpy as np
 import viser
 
+from gallop_viz.analysis.ellipse_check import span_ellipses
 from gallop_viz.analysis.trails import TRAIL_S
 from gallop_viz.sinks import drawing
 from solver import Frame, RunInfo
@@ -80,7 +81,7 @@ class SectionPanels:
                 rest.append(scene.add_label(f"{node}/{name}/rest", name, anchor="center-right"))
             self.trails.append(trails)
             self.rest.append(rest)
-            for method, outlines in drawing.span_ellipses(info, k).items():
+            for method, outlines in span_ellipses(info, k).items():
                 segs = np.concatenate([np.stack([o[:-1], o[1:]], axis=1) for o in map(self.local, outlines)])
                 handle = scene.add_line_segments(f"{node}/ellipses/{method}", segs, drawing.ELLIPSE_RGB[method],
                                                  thickness=1.5, thickness_units="screen", visible=False)  # fmt: skip
