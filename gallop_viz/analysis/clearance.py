@@ -9,8 +9,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from gallop_viz.analysis.ellipse_check import check_text, pair_checks
-from gallop_viz.sinks.clearance import pair_clearance, pair_names, pairs, static_spacing_m
+from gallop_viz.sinks.clearance import static_spacing_m
 from solver.run.batch import FrameBatch
+from solver.run.clearance import pair_clearance, pair_names, pairs
 from solver.run.frames import RunInfo
 
 #: Frames of pair distances a ClearanceLow with history keeps at most (then every other one).

@@ -27,8 +27,8 @@ import pyarrow as pa
 import rerun as rr
 
 from gallop_viz.sinks import drawing
-from gallop_viz.sinks.clearance import pair_clearance, pair_names, pairs
 from solver import LineGeometry
+from solver.run.clearance import pair_clearance, pair_names, pairs
 
 # Negative radii are UI points in Rerun: a line 600 m away stays visible at any zoom.
 CABLE_RADIUS = -2.0

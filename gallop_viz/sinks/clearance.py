@@ -1,15 +1,13 @@
 """The conductors' spacing at rest (issue 20, part 2); the distances per frame are the solver's
-(`solver.run.clearance`: `pair_clearance`, `pairs`, `pair_names`, imported here for the viewers and sinks)."""
+(`solver.run.clearance`)."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from gallop_viz.sinks.drawing import chord_x, rest_shape_m
-from solver.run.clearance import pair_clearance, pair_names, pairs
+from solver.run.clearance import pair_clearance
 from solver.run.frames import RunInfo
-
-__all__ = ["pair_clearance", "pair_names", "pairs", "static_spacing_m"]
 
 
 def static_spacing_m(info: RunInfo) -> np.ndarray:

@@ -19,8 +19,8 @@ import numpy as np
 import viser
 
 from gallop_viz.sinks import drawing
-from gallop_viz.sinks.clearance import pairs
 from solver import Frame, LineGeometry
+from solver.run.clearance import pairs
 
 #: Line widths on screen [px] of a phase's cable (earth wires: drawing.EARTH_WIRE_WIDTH of it) and of the clearance.
 CABLE_PX = 3.0

@@ -14,9 +14,9 @@ from gallop_viz.rerun.sink import RerunSink
 from gallop_viz.rerun.view import choose_view
 from gallop_viz.sinks import drawing
 from gallop_viz.sinks.base import run_batches_to_sinks
-from gallop_viz.sinks.clearance import pair_clearance, pair_names, pairs
 from solver import load_scenario, simulate
 from solver.run.batch import FrameBatch
+from solver.run.clearance import pair_clearance, pair_names, pairs
 from solver.run.frames import section_key
 from tests.gallop_viz.rerun.test_rerun_sink import Keep, read_columns
 

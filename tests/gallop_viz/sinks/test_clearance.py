@@ -11,9 +11,10 @@ import pytest
 
 from gallop_viz.cli.main import main
 from gallop_viz.recording.reader import open_recording
-from gallop_viz.sinks.clearance import pair_clearance, pair_names, static_spacing_m
+from gallop_viz.sinks.clearance import static_spacing_m
 from gallop_viz.sweep.run import run_case
 from solver import load_scenario, simulate
+from solver.run.clearance import pair_clearance, pair_names
 from solver.run.frames import ConductorPlace, LineGeometry
 from solver.scenario import scenario_to_dict
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from gallop_viz.sinks import drawing
-from gallop_viz.sinks.clearance import pair_clearance, pairs
 from gallop_viz.viser.conductors import CABLE_PX, exaggerate_y_about, polyline_segments
+from solver.run.clearance import pair_clearance, pairs
 from tests.gallop_viz.viser.test_viser_sink import Client, run_into, server  # noqa: F401
 
 
