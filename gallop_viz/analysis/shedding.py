@@ -19,6 +19,7 @@ import math
 
 import numpy as np
 
+from gallop_viz.sinks.base import Sink
 from solver.run.batch import FrameBatch
 from solver.run.clearance import pair_names
 from solver.run.frames import RunInfo
@@ -113,3 +114,18 @@ class SheddingJumps:
                 text += f"; shed at t = {mine[0][2]:.4f} s, the ice took {took:.6g} J (with the damping loss)"
             out.append(text)
         return out
+
+
+class SheddingSink(Sink):
+    """`SheddingJumps` as a sink (the sweep's `shedding_jump_m` column): `jumps` once the run began."""
+
+    def begin(self, info: RunInfo) -> None:
+        self.folded = SheddingJumps(info)
+
+    def write_batch(self, batch: FrameBatch) -> None:
+        self.folded.add(batch)
+
+    def jump_m(self) -> float | None:
+        """The largest jump of any shedding [m] (None: no shedding, or none reached a frame after it)."""
+        rises = [j.rise_m for j in self.folded.jumps if math.isfinite(j.rise_m)]
+        return max(rises) if rises else None

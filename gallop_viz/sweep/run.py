@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from gallop_viz.analysis.galloping import GallopingSink
+from gallop_viz.analysis.shedding import SheddingSink
 from gallop_viz.analysis.towers import TowerLoadSink
 from gallop_viz.sinks.base import run_batches_to_sinks
 from gallop_viz.sweep.result import SweepResult
@@ -60,7 +61,8 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
     section 3, the scheme's error), energy_balance_rel: the same over |E_0|; solver_s: time in the
     solver's steps; wall_s: the whole case (parse, statics, run, measures). A line of several tension
     sections adds section_k_peak_tension_N per section (a line of several conductors <name>_peak_tension_N, and
-    min_clearance_m with min_clearance_<A>_<B>_m per pair); static_tension_N is then the largest section's.
+    min_clearance_m with min_clearance_<A>_<B>_m per pair); static_tension_N is then the largest section's. A run
+    with [[ice_shedding]] adds shedding_jump_m, the largest rise of a shed span above its place before.
     """
 
     from solver import simulate  # the numerics: not for `gallop sweep --help`
@@ -74,15 +76,17 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
         scenario = parse_scenario(data, name, source)
         sim = simulate(scenario)
         info = sim.info()
-        sink, towers = GallopingSink(), TowerLoadSink()
+        sink, towers, shed = GallopingSink(), TowerLoadSink(), SheddingSink()
         row |= {"cells_per_span": scenario.numerics.cells_per_span, "n_steps": sim.n_steps, "dt_s": sim.dt_s}
         static = [sec.static_tension_N for sec in info.sections] or [info.static_tension_N]
         row |= {"t_end_s": info.t_end_s, "static_tension_N": max(static)}
-        for _ in run_batches_to_sinks(info, sim.batches(), [sink, towers], sim.stats):
+        for _ in run_batches_to_sinks(info, sim.batches(), [sink, towers, shed], sim.stats):
             pass
         row |= measures(sim, sink)
         row |= dict(zip(TOWER_METRICS, towers.peaks.largest(), strict=True))
         row["min_ground_clearance_m"] = towers.ground.clearance_m
+        if info.sheddings:  # the largest jump of an [[ice_shedding]] (`gallop_viz.analysis.shedding`)
+            row["shedding_jump_m"] = shed.jump_m()
         lows = towers.clearance.lows  # a line of several conductors: each pair's closest approach
         if lows:
             row["min_clearance_m"] = min(low.clearance_m for low in lows)

@@ -146,14 +146,14 @@ class Forcing:
             ay, az = np.zeros_like(yt), np.zeros_like(zt)
         return ay, az, -self.c_star * yt, -self.c_star * zt
 
-    def point_source(self, t_star: float) -> Callable[[np.ndarray, np.ndarray], tuple]:
+    def point_source(self, t_star: float, rate=None) -> Callable[[np.ndarray, np.ndarray], tuple]:
         """The sources as `solver.schemes.ader_source` takes them: v at points (2N rows first, any
         trailing shape) at times t_star + tau (tau broadcast against v's last axis) -> (S of every row,
         power density of the dynamic aerodynamic force, damping loss density; N rows each)."""
         N = self.n_spans
 
         def source(v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-            b = self.vb_rate.reshape((-1,) + (1,) * (v.ndim - 1))
+            b = (self.vb_rate if rate is None else np.asarray(rate)).reshape((-1,) + (1,) * (v.ndim - 1))
             vel = v - b * (t_star + tau)
             zt, yt = vel[:N], vel[N:]
             ay, az, dy, dz = self.accelerations(yt, zt)
@@ -170,16 +170,18 @@ class Forcing:
         v, wq = scheme.source_points()
         N = self.n_spans
         rho = np.asarray(getattr(scheme, "rho", np.ones(N)), dtype=float)[:N]  # mass ratios (docs/ice_shedding.md)
+        own = getattr(scheme, "vb_rate", None)  # a shedding in wind sets the scheme's (`solver.run.shedding_run`)
+        rate = own if np.ndim(own) else self.vb_rate
         if scheme.kernels == "numba":
             from solver.model import forcing_nb
 
             v = np.ascontiguousarray(v)
             dv, ks = np.empty_like(v), np.empty((12, N, v.shape[1]))
             wp = np.ascontiguousarray(wq[:N])
-            work, loss = forcing_nb.kick_rho(v, wp, self.vb_rate * t_star, N, tau, *self._nb_args, dv, ks, 1.0 / rho)
+            work, loss = forcing_nb.kick_rho(v, wp, rate * t_star, N, tau, *self._nb_args, dv, ks, 1.0 / rho)
             scheme.add_at_points(dv)
             return work, loss
-        b = self.vb_rate[:, None] * t_star
+        b = rate[:, None] * t_star
         zt0, yt0 = v[:N] - b[:N], v[N:] - b[N:]
         ir = (1.0 / rho)[:, None]
 

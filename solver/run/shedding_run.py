@@ -6,7 +6,10 @@ two steps: the frame of step n_e (if one is due) shows the state just before. `a
 
 - sets the shed spans' mass ratios rho (`CableScheme.set_rho`; a 3-D run's across rows repeat them). In still air
   the boundary rates b = 8 mu (vertical) and 0 (across) do not depend on rho, so the state (v, w) carries over
-  untouched (`shedding.jump(...).dv` = 0); a shedding in wind is refused where it is parsed;
+  untouched; in wind b = 8 mu - f_z0 / rho (across -f_y0 / rho, `shedding.row_rates`) and v shifts by
+  (b' - b) t so that the velocity carries over (`shedding.jump(...).dv`, `CableScheme.shift_v`); the new rates
+  become the scheme's `vb_rate`, which the forcing's kick and source take from then on. The aerodynamic force
+  stays the iced section's (the shed span's smaller diameter and its own coefficients are not modelled);
 - books the energy the ice takes away (`shedding.jump(...).energy_shed`, its kinetic and potential energy) with
   the damping loss (`Simulation.loss_star`), so the frames' balance E - E0 - work in + damping loss stays
   continuous across the shedding while the frames' energy E carries rho (`frame_nb`, `Simulation.frame`);
@@ -40,7 +43,7 @@ class SheddingInfo:
     of the frames' cable_xyz that shed (from 0); `sections`: the entries of the frames' section_tension_N of the
     shed spans' tension sections (empty: the run's one tension, `Frame.tension_N`), with each one's static
     tension before and after the shedding [N] (`shedding.shed_static_state`: the uniform tension the running
-    model settles on)."""
+    model settles on; in wind the static state under the mean wind, `shedding.static_loads`)."""
 
     conductor: str
     spans: tuple[int, ...]
@@ -62,8 +65,6 @@ class Sheddings:
         self.events = sorted(sc.ice_shedding, key=lambda e: e.t_s)
         if self.events and not sim.scheme.supports_rho:
             raise InputError(f"scheme {sc.numerics.scheme} does not carry a mass per span: no [[ice_shedding]]")
-        if self.events and sim.forcing is not None and sim.forcing.U > 0.0:
-            raise InputError("ice shedding in wind is not supported yet (still air, with damping or not)")
         self.rho_after = [mass_ratios(sc, self.events[: i + 1]) for i in range(len(self.events))]
         self.done = 0
         #: (t* applied, energy the ice took [scaled]) of each shedding applied so far
@@ -110,9 +111,13 @@ class Sheddings:
         while self.due(n):
             rho_old, rho_new = scheme.rho[:N].copy(), self.rho_after[self.done]
             b = np.broadcast_to(np.asarray(scheme.vb_rate, dtype=float), (scheme.n_spans,))
-            jump = shedding.jump(t, b, b, rho_old, rho_new, self.kinetic_potential(t))
+            b_new = b if sim.forcing is None else shedding.row_rates(sim.forcing, rho_new)
+            jump = shedding.jump(t, b, b_new, rho_old, rho_new, self.kinetic_potential(t))
             sim.loss_star += jump.energy_shed  # E drops by it: the balance E - work + loss stays continuous
             scheme.set_rho(np.tile(rho_new, scheme.n_spans // N))
+            if sim.forcing is not None:  # in wind b = 8 mu - f_z0 / rho (across -f_y0 / rho): v keeps Y*_t
+                scheme.shift_v(jump.dv)
+                scheme.vb_rate = b_new
             sim.__dict__.pop("_frame_consts", None)  # the frames' rho (`Simulation._frame_constants`)
             self.applied.append((t, jump.energy_shed))
             e = self.events[self.done]
@@ -165,10 +170,15 @@ class Sheddings:
 
     def static_tension_N(self, i: int) -> float:
         """The section's static tension once events 0..i have shed (i = -1: as strung)."""
-        sim = self.sim
-        if i < 0:
-            return sim.statics.static_tension_N
-        return float(shedding.shed_static_state(sim.statics, self.rho_after[i]).tension_N[0])
+        sim, st = self.sim, self.sim.statics
+        f = sim.forcing
+        if f is None or f.U == 0.0:
+            return (
+                st.static_tension_N if i < 0 else float(shedding.shed_static_state(st, self.rho_after[i]).tension_N[0])
+            )
+        rho = np.ones(sim.scenario.line.n_spans) if i < 0 else self.rho_after[i]  # under the mean wind
+        qz, qy = shedding.static_loads(st.mu, rho, f.fz0, f.fy0)
+        return float(shedding.static_tension_star(st.S0, qz * qz + qy * qy, st.lengths) * st.T_ref)
 
 
 def line_infos(line) -> tuple[SheddingInfo, ...]:

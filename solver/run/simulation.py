@@ -174,7 +174,7 @@ class Simulation:
             v, w = self.scheme.nodes()
             dsr = self.dsr if np.ndim(self.dsr) == 0 else np.tile(self.dsr, (2, 1))
             YZ, _ = model.reconstruct_Y(w, dsr)
-        vel = v - self.forcing.vb_rate[:, None] * t_star
+        vel = v - np.asarray(self.scheme.vb_rate)[:, None] * t_star  # the forcing's (a shedding in wind: its own)
         E = energy_star_3d(vel[:N], vel[N:], YZ[:N], T, self.statics.mu, self.dsr, self.Lambda, self.scheme.rho[:N])
         return E, (YZ[:N], YZ[N:])
 
@@ -384,7 +384,7 @@ class Simulation:
         N = p.n_spans
         forced = self.forcing is not None
         if forced:
-            Y0, Z0, fz0, fy0, rate = *self._YZ0, self.forcing.fz0, self.forcing.fy0, self.forcing.vb_rate
+            Y0, Z0, fz0, fy0, rate = *self._YZ0, self.forcing.fz0, self.forcing.fy0, np.asarray(self.scheme.vb_rate)
         else:
             Y0 = Z0 = np.zeros((1, 1))
             fz0 = fy0 = 0.0

@@ -9,7 +9,8 @@
 The shed mass per length is fraction x the ice's (`conductors.iced`: radial ice of [line] ice_thickness_m at
 ice_density_kg_m3 on the bare diameter), so the span's mass ratio to the line's (iced) mass becomes
 rho = 1 - (the fractions shed so far) x ice / m. Several sheddings of one span add up to at most all its ice.
-Each conductor's own scenario (`Conductor.scenario`) carries the sheddings of that conductor.
+Each conductor's own scenario (`Conductor.scenario`) carries the sheddings of that conductor. A span holding an
+interphase spacer does not shed (the spacer's impulses take the cable's mass there from the start of the run).
 """
 
 from __future__ import annotations
@@ -101,8 +102,9 @@ def parse_sheddings(data: dict, sc: Scenario) -> Scenario:
         if alone.section.ice_thickness_m <= 0.0:
             who = f"conductor {name}" if name else "the line"
             raise InputError(f"{where}: {who} carries no ice (ice_thickness_m = 0): nothing to shed")
-        if alone.wind is not None:
-            raise InputError(f"{where}: ice shedding in wind is not supported yet (still air, with damping or not)")
+        for sp in sc.spacers:  # a spacer's impulses take the cable's mass at its ends when the run starts
+            if sp.span in spans and name in (sp.a, sp.b):
+                raise InputError(f"{where}: span {sp.span} of {name} carries a spacer; shedding there is not supported")
         for s in spans:
             shed[(name, s)] = shed.get((name, s), 0.0) + float(f)
             if shed[(name, s)] > 1.0 + 1e-12:

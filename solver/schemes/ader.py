@@ -213,7 +213,7 @@ class Ader(CableScheme):
             return vb0[:, None] + rate[:, None] * taus[None, :]
 
         rho = None if self.rho_one else self.rho
-        src = ader_source.SourcePredictor(forcing.point_source(t_star), None if rho is None else 1.0 / rho)
+        src = ader_source.SourcePredictor(forcing.point_source(t_star, rate), None if rho is None else 1.0 / rho)
         trate = self._tension_rate if self.tension_law else None
         ader_core.step(self.v, self.w, cv, cw, T, dt_star, self.ds_rows, False, vb, trate, src, rho=rho)
         self.t_star = t_star + dt_star

@@ -73,3 +73,15 @@ def test_a_replay_reads_the_sheddings_back(run):
     for b in batches:
         first.add(b)
     assert again.lines() == first.lines()
+
+
+def test_a_sweep_row_gets_the_jump(run):
+    from gallop_viz.sweep.run import run_case
+    from solver.scenario.write import scenario_to_dict
+
+    sim, sink, _ = run
+    row = run_case(scenario_to_dict(sim.scenario), "shedding-thesis")
+    assert row["status"] == "ok", row["error"]
+    assert row["shedding_jump_m"] == max(j.rise_m for j in sink.sheddings.jumps)
+    plain = run_case(scenario_to_dict(load_scenario("thesis-steady").with_overrides(t_end_s=0.5)), "plain")
+    assert plain["status"] == "ok" and "shedding_jump_m" not in plain

@@ -39,11 +39,12 @@ t_end_s = {t_end}
 every_s = 0.1
 """
 DAMPED = "[damping]\nratio = {zeta}\nfrequency_hz = 0.3\n"
+WIND = '[wind]\nspeed_m_s = 10.0\naero = "bare-circular"\n'  # drag only: a steady swing, no galloping
 SHED = "[[ice_shedding]]\nspans = [{span}]\nt_s = {t_s}\nfraction = {fraction}\n"
 
 
-def _scenario(scheme="upwind", cells=40, t_end=3.0, zeta=None, span=1, t_s=1.0, fraction=0.25, shed=True):
-    text = LINE.format(scheme=scheme, cells=cells, t_end=t_end)
+def _scenario(scheme="upwind", cells=40, t_end=3.0, zeta=None, span=1, t_s=1.0, fraction=0.25, shed=True, wind=False):
+    text = LINE.format(scheme=scheme, cells=cells, t_end=t_end) + (WIND if wind else "")
     text += DAMPED.format(zeta=zeta) if zeta else ""
     text += SHED.format(span=span, t_s=t_s, fraction=fraction) if shed else ""
     return parse_scenario(tomllib.loads(text), "shed")
@@ -79,11 +80,15 @@ def test_shed_in_still_air_with_damping_settles_on_the_full_statics():
     assert before == pytest.approx(sim.statics.static_tension_N, rel=1e-9)
 
 
-@pytest.mark.parametrize("scheme, zeta", [("upwind", None), ("upwind", 0.05), ("ader3", 0.05), ("ader3", None)])
-def test_numpy_and_compiled_loops_give_the_same_frames(scheme, zeta, monkeypatch):
+@pytest.mark.parametrize(
+    "scheme, zeta, wind",
+    [("upwind", None, False), ("upwind", 0.05, False), ("ader3", 0.05, False), ("ader3", None, False),
+     ("upwind", 0.05, True), ("ader3", 0.05, True)],
+)  # fmt: skip
+def test_numpy_and_compiled_loops_give_the_same_frames(scheme, zeta, wind, monkeypatch):
     if not kernels.numba_available():
         pytest.skip("numba not installed")
-    sc = _scenario(scheme, t_end=2.5, zeta=zeta, t_s=1.03)
+    sc = _scenario(scheme, t_end=2.5, zeta=zeta, t_s=1.03, wind=wind)
     out = {}
     for k in ("numpy", "numba"):
         monkeypatch.setenv(kernels.ENV, k)
@@ -102,7 +107,7 @@ def test_numpy_and_compiled_loops_give_the_same_frames(scheme, zeta, monkeypatch
         assert x.energy_J == pytest.approx(y.energy_J, rel=1e-9, abs=1e-6)
         assert x.damping_loss_J == pytest.approx(y.damping_loss_J, rel=1e-9, abs=1e-6)
     # the shedding changed the run: it differs from the unshed run after the event only
-    _, plain = _frames(_scenario(scheme, t_end=2.5, zeta=zeta, shed=False))
+    _, plain = _frames(_scenario(scheme, t_end=2.5, zeta=zeta, shed=False, wind=wind))
     assert all(np.array_equal(p.cable_xyz, x.cable_xyz) for p, x in zip(plain, b, strict=False) if x.t_s < 1.03)
     assert max(abs(p.tension_N - x.tension_N) for p, x in zip(plain, b, strict=False)) > 100.0
 
@@ -147,3 +152,31 @@ def test_one_conductor_sheds_the_other_runs_as_without():
             assert np.array_equal(x.cable_xyz, y.cable_xyz)
     assert np.max(np.abs(b[-1].cable_xyz[3, :, 2] - a[-1].cable_xyz[3, :, 2])) > 0.5  # B's span 2 moved
     assert np.all(np.isfinite([f.clearance_m for f in b]))
+
+
+def test_shed_in_wind_settles_on_the_static_state_under_wind_and_keeps_the_balance():
+    """In wind the boundary rate b = 8 mu - f_z0 / rho changes and v shifts with it (the velocity carries over).
+    A quarter of span 1's ice shed under a steady 10 m/s drag with 5 % damping: the late mean tension is the root
+    of T^2 (T - S0) = (8/3) sum |Q_n|^2 lambda_n^3 / Lambda with Q_n = (mu rho_n - f_z0 / 8, -f_y0 / 8) (docs
+    section 5, by hand here), both spans blown aside alike (the same drag per length), the shed one sagging less;
+    and (ader3) E - E0 - work in + damping loss carries over the shedding."""
+    sc = _scenario(t_end=60.0, zeta=0.05, wind=True)
+    sim, fr = _frames(sc)
+    st, f = sim.statics, sim.forcing
+    rho = np.array([1.0 - 0.25 * ice_mass_kg_per_m(sc) / sc.line.m, 1.0])
+    load2 = (st.mu * rho - f.fz0 / 8.0) ** 2 + (f.fy0 / 8.0) ** 2
+    r = (8.0 / 3.0) * load2.sum() / 2.0
+    roots = np.roots([1.0, -st.S0, 0.0, -r])
+    T_hand = max(x.real for x in roots if abs(x.imag) < 1e-12) * st.T_ref
+    t = np.array([x.t_s for x in fr])
+    late = t > 48.0
+    assert np.array([x.tension_N for x in fr])[late].mean() == pytest.approx(T_hand, rel=1e-5)
+    assert sim.info().sheddings[0].static_tension_N[0] == pytest.approx(T_hand, rel=1e-10)
+    mid = np.array([x.cable_xyz[:, 20] for x in fr])[late].mean(axis=0)  # (spans, xyz) at mid-span
+    assert mid[0, 1] == pytest.approx(mid[1, 1], rel=1e-3) and mid[0, 1] > 1.0  # blown aside alike
+    assert mid[0, 2] > mid[1, 2] + 0.5  # the shed span hangs higher
+    sc3 = _scenario("ader3", t_end=4.0, zeta=0.05, wind=True, fraction=1.0)
+    sim3, fr3 = _frames(sc3)
+    bal = np.array([x.energy_J - x.work_in_J + x.damping_loss_J for x in fr3])
+    took = sim3.stats.sheddings[0][3]
+    assert np.max(np.abs(bal - bal[0])) < 2e-3 * abs(took)

@@ -120,7 +120,6 @@ def test_bad_entries_one_line(entry, words):
         (TWO + '[[ice_shedding]]\nconductor = "C"\nspans = [1]\nt_s = 1.0\nfraction = 0.5\n', "conductor must name"),
         (TWO + "[[ice_shedding]]\nspans = [1]\nt_s = 1.0\nfraction = 0.5\n", "conductor must name"),
         ("[[ice_shedding]]\nspans = [1]\nt_s = 1.0\nfraction = 0.6\n" * 2, "span 1 would shed 1.2"),
-        ("[wind]\nspeed_m_s = 5.0\n[[ice_shedding]]\nspans = [1]\nt_s = 1.0\nfraction = 0.5\n", "in wind"),
         ("ice_shedding = 3\n", "[[ice_shedding]] must be"),
     ],
 )
@@ -148,3 +147,23 @@ def test_a_run_shortened_before_a_shedding_drops_it_and_round_trips():
     assert short.conductors[1].scenario.ice_shedding == () and len(short.conductors[0].scenario.ice_shedding) == 1
     assert parse_scenario(tomllib.loads(scenario_to_toml(short)), sc.name, sc.source) == short
     assert sc.with_overrides(cfl=0.5).ice_shedding == sc.ice_shedding
+
+
+def test_the_command_line_says_it_in_one_line_and_exits_2(tmp_path, capsys):
+    from gallop_viz.cli.main import main
+    from tests.solver.scenario.test_bad_input import assert_one_line_error
+
+    path = tmp_path / "bad.toml"
+    path.write_text(BASE + "[[ice_shedding]]\nspans = [9]\nt_s = 1.0\nfraction = 0.5\n")
+    code = main(["run", str(path), "--no-progress"])
+    assert code == 2
+    assert_one_line_error(code, capsys.readouterr().err, "ice_shedding[1].spans", "1..3")
+
+
+def test_no_shedding_where_a_spacer_holds_the_span():
+    text = TWO + '[[spacer]]\nbetween = ["A", "B"]\nspan = 2\nposition_m = 100.0\n'
+    ok = _parse(text + '[[ice_shedding]]\nconductor = "B"\nspans = [1]\nt_s = 1.0\nfraction = 0.5\n')
+    assert len(ok.ice_shedding) == 1
+    with pytest.raises(InputError, match=r"ice_shedding\[1\]: span 2 of B carries a spacer") as e:
+        _parse(text + '[[ice_shedding]]\nconductor = "B"\nspans = [2]\nt_s = 1.0\nfraction = 0.5\n')
+    assert "\n" not in str(e.value)
