@@ -41,7 +41,6 @@ import numpy as np
 
 from solver import LineGeometry, RunInfo
 from solver.run.frames import ConductorInfo, ConductorPlace, SectionInfo, SpacerInfo
-from solver.run.shedding_run import SheddingInfo
 
 FORMAT = "gallop-mcap"
 #: Bump when a reader of the previous version would misread a file; readers refuse newer files.
@@ -146,8 +145,13 @@ def run_info_from_json(info_text: str, geometry_text: str) -> RunInfo:
     raw["sections"] = tuple(SectionInfo(**{**sec, "spans_m": tuple(sec["spans_m"])}) for sec in raw.get("sections", ()))
     raw["conductors"] = tuple(ConductorInfo(**c) for c in raw.get("conductors", ()))
     raw["spacers"] = tuple(SpacerInfo(**s) for s in raw.get("spacers", ()))
-    raw["sheddings"] = tuple(SheddingInfo(**{k: tuple(v) if isinstance(v, list) else v for k, v in s.items()})
-                             for s in raw.get("sheddings", ()))  # fmt: skip
+    if raw.get("sheddings"):  # the solver's shedding imports scipy: only for a recording that has them
+        from solver.run.shedding_run import SheddingInfo
+
+        raw["sheddings"] = tuple(SheddingInfo(**{k: tuple(v) if isinstance(v, list) else v for k, v in s.items()})
+                                 for s in raw["sheddings"])  # fmt: skip
+    else:
+        raw["sheddings"] = ()
     fields = [f for f in dataclasses.fields(RunInfo) if f.name != "geometry"]
     missing = [f.name for f in fields if f.name not in raw and f.default is dataclasses.MISSING]
     if missing:

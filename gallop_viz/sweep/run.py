@@ -26,7 +26,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from gallop_viz.analysis.galloping import GallopingSink
-from gallop_viz.analysis.shedding import SheddingSink
 from gallop_viz.analysis.towers import TowerLoadSink
 from gallop_viz.sinks.base import run_batches_to_sinks
 from gallop_viz.sweep.result import SweepResult
@@ -65,6 +64,7 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
     with [[ice_shedding]] adds shedding_jump_m, the largest rise of a shed span above its place before.
     """
 
+    from gallop_viz.analysis.shedding import SheddingSink  # imports the solver's shedding (scipy)
     from solver import simulate  # the numerics: not for `gallop sweep --help`
     from solver.run.frames import section_key
 
