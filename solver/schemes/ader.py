@@ -90,7 +90,7 @@ class Ader(CableScheme):
         self.w[:] = np.diff(Y0, axis=1) / self.ds_col
         self.v[:] = 0.5 * (v0[:, 1:] + v0[:, :-1])
         self.t_star = 0.0
-        self._coef = None
+        self._coef = self._step_built = None
 
     def w2_per_span(self) -> np.ndarray:
         if self.kernels == "numba":
@@ -132,15 +132,24 @@ class Ader(CableScheme):
     def add_at_points(self, dv: np.ndarray) -> None:
         wq = ader_core.gauss(self.order)[1]
         self.v += dv.reshape(dv.shape[0], self.cells, self.order) @ wq
-        self._coef = None
+        self._coef = self._step_built = None
 
     def _add_to_v(self, dv: np.ndarray) -> None:
         self.v += dv[:, None]
-        self._coef = None
+        self._coef = self._step_built = None
 
     def _rho_changed(self) -> None:
+        self._step_built = None
         if self.kernels == "numba":
             self._tabs_dt = None  # the compiled step's tables carry 1 / rho
+
+    def _forced_step(self, forcing, dt_star: float) -> tuple | None:
+        """The compiled forced step for the per-step loop (`compiled`'s), kept while nothing but its own steps
+        changed the state and dt, the forcing and the boundary rates are the same."""
+        held = getattr(self, "_step_built", None)
+        if held is None or held[0] != dt_star or held[1] is not forcing or held[2] is not self.vb_rate:
+            held = self._step_built = (dt_star, forcing, self.vb_rate, self.compiled(forcing, dt_star, 0.0))
+        return held[3]
 
     @property
     def rho_one(self) -> bool:
@@ -203,8 +212,19 @@ class Ader(CableScheme):
         self._coef = None
 
     def step_forced(self, T: float, t_star: float, dt_star: float, forcing) -> tuple[float, float]:
-        """One step with the wind and damping sources in the predictor (`ader_source`). Runs the numpy
-        step also with numba kernels (the reconstruction and the tension integral stay compiled)."""
+        """One step with the wind and damping sources in the predictor (`ader_source`): with numba kernels the
+        compiled run driver's step (`compiled`, built again after anything changed the state from outside - a
+        spacer's or a source's kick, a shedding - since its state keeps sums and coefficients of (v, w)); else,
+        or where there is none, the numpy step. The per-step loop takes this path (spacers couple conductors
+        step by step): 2.7 ms a step numpy, about 0.25 ms compiled with its rebuild (thesis line, 40 cells)."""
+        built = self._forced_step(forcing, dt_star) if self.kernels == "numba" else None
+        if built is not None:
+            step, _, state, prm = built
+            ends = np.empty(self.v.shape[0]), np.empty(self.v.shape[0])
+            _, work, loss = step(state, prm, T, t_star, dt_star, *ends)
+            self.t_star = t_star + dt_star
+            self._coef = None
+            return work, loss
         cv, cw = self._coefficients()
         rate = np.asarray(self.vb_rate, dtype=float)
         vb0 = rate * t_star
@@ -263,7 +283,14 @@ class Ader(CableScheme):
     def strip_weights(self) -> tuple[np.ndarray, np.ndarray]:
         """(eR, eL) of a fixed stencil: `end_slopes` at s = 1 and s = 0 as weights on the last and the first P
         averages of a row (the compiled `ader_nb.run_ends`): the nodes 0..2K next to a support are means of the
-        cells' one-sided traces, each a fixed combination of the m averages of its stencil."""
+        cells' one-sided traces, each a fixed combination of the m averages of its stencil. Computed once (the
+        stencil is fixed): the per-step loop rebuilds the compiled step often (`_forced_step`)."""
+        held = self.__dict__.get("_strip")
+        if held is None:
+            held = self._strip = self._strip_weights()
+        return held[0].copy(), held[1].copy()
+
+    def _strip_weights(self) -> tuple[np.ndarray, np.ndarray]:
         m, n = self.order, self.cells
         starts = self._starts
         C = stencil_matrices(m)
