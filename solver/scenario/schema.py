@@ -267,9 +267,34 @@ class Scenario:
             sc = replace(sc, conductors=alone)
         _validate_numerics(sc.numerics)
         _validate_output(sc.output)
-        from solver.scenario.shedding_list import within_run  # a shorter run drops the sheddings after its end
+        return within_run(sc)  # a shorter run drops the sheddings after its end
 
-        return within_run(sc)
+
+def t_end_s(sc: Scenario) -> float:
+    """The run's end time [s] (t_end_star through the line's statics)."""
+    if sc.output.t_end_s is not None:
+        return sc.output.t_end_s
+    from solver.model.statics import solve_statics
+
+    return solve_statics(sc.line).seconds(sc.output.t_end_star)
+
+
+def own_sheddings(sc: Scenario, events: tuple[IceShedding, ...], name: str) -> Scenario:
+    """sc with the sheddings of conductor `name` among `events`."""
+    return replace(sc, ice_shedding=tuple(e for e in events if e.conductor == name))
+
+
+def within_run(sc: Scenario) -> Scenario:
+    """sc without the sheddings at or after its run's end (a run shortened by `Scenario.with_overrides`: they do
+    not happen, and the scenario written back parses to the same)."""
+    if not sc.ice_shedding:
+        return sc
+    t_end = t_end_s(sc)
+    if all(e.t_s < t_end for e in sc.ice_shedding):
+        return sc
+    keep = tuple(e for e in sc.ice_shedding if e.t_s < t_end)
+    alone = tuple(replace(c, scenario=own_sheddings(c.scenario, keep, c.name)) for c in sc.conductors)
+    return replace(sc, ice_shedding=keep, conductors=alone)
 
 
 def _one_of(values: dict[str, Any], section: str, required: bool) -> None:

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from solver.errors import InputError
-from solver.scenario.schema import SHEDDING_KEYS, IceShedding, Scenario
+from solver.scenario.schema import SHEDDING_KEYS, IceShedding, Scenario, own_sheddings, t_end_s
 
 
 def ice_mass_kg_per_m(sc: Scenario) -> float:
@@ -46,27 +46,6 @@ def mass_ratios(sc: Scenario, events) -> np.ndarray:
     return 1.0 - shed * ice_mass_kg_per_m(sc) / sc.line.m
 
 
-def _t_end_s(sc: Scenario) -> float:
-    if sc.output.t_end_s is not None:
-        return sc.output.t_end_s
-    from solver.model.statics import solve_statics
-
-    return solve_statics(sc.line).seconds(sc.output.t_end_star)
-
-
-def within_run(sc: Scenario) -> Scenario:
-    """sc without the sheddings at or after its run's end (a run shortened by `Scenario.with_overrides`: they do
-    not happen, and the scenario written back parses to the same)."""
-    if not sc.ice_shedding:
-        return sc
-    t_end = _t_end_s(sc)
-    if all(e.t_s < t_end for e in sc.ice_shedding):
-        return sc
-    keep = tuple(e for e in sc.ice_shedding if e.t_s < t_end)
-    alone = tuple(replace(c, scenario=_own(c.scenario, keep, c.name)) for c in sc.conductors)
-    return replace(sc, ice_shedding=keep, conductors=alone)
-
-
 def parse_sheddings(data: dict, sc: Scenario) -> Scenario:
     """sc with the document's [[ice_shedding]] entries, on it and on each of its conductors' own scenarios."""
     entries = data.get("ice_shedding")
@@ -75,7 +54,7 @@ def parse_sheddings(data: dict, sc: Scenario) -> Scenario:
     if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
         raise InputError("[[ice_shedding]] must be one or more tables (one per shedding)")
     names = [c.name for c in sc.conductors]
-    n_spans, t_end = sc.n_spans_total, _t_end_s(sc)
+    n_spans, t_end = sc.n_spans_total, t_end_s(sc)
     out: list[IceShedding] = []
     shed: dict[tuple[str, int], float] = {}
     for i, e in enumerate(entries):
@@ -111,12 +90,8 @@ def parse_sheddings(data: dict, sc: Scenario) -> Scenario:
                 raise InputError(f"{where}: span {s} would shed {shed[(name, s)]:g} of its ice (more than all of it)")
         out.append(IceShedding(name, tuple(spans), float(t), float(f)))
     events = tuple(out)
-    alone = tuple(replace(c, scenario=_own(c.scenario, events, c.name)) for c in sc.conductors)
+    alone = tuple(replace(c, scenario=own_sheddings(c.scenario, events, c.name)) for c in sc.conductors)
     return replace(sc, ice_shedding=events, conductors=alone)
-
-
-def _own(sc: Scenario, events: tuple[IceShedding, ...], name: str) -> Scenario:
-    return replace(sc, ice_shedding=tuple(e for e in events if e.conductor == name))
 
 
 def shedding_tables(sc: Scenario) -> list[dict[str, Any]]:
