@@ -28,7 +28,7 @@ def _line(x, y, z):
     return np.stack(np.broadcast_arrays(x, y, z), axis=-1)
 
 
-def _dense_min(u: np.ndarray, v: np.ndarray, refine: int = 200) -> float:
+def _dense_min(u: np.ndarray, v: np.ndarray, refine: int = 60) -> float:
     """Smallest distance between two polylines (P, 3), each refined into `refine` points a segment."""
     t = np.linspace(0.0, 1.0, refine, endpoint=False)[None, :, None]
 
