@@ -27,6 +27,8 @@ from solver.scenario.schema import (
     Conductor,
     Scenario,
     Spacer,
+    array_of_tables,
+    unknown_keys,
 )
 
 #: A conductor's name goes into column names (clearance_<A>_<B>_m): letters, digits and hyphens.
@@ -84,17 +86,14 @@ def parse_conductors(data: dict, base: Scenario, parse: Callable[[dict, str, str
     entries = data.get("conductor")
     if entries is None:
         return ()
-    if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
-        raise InputError("[[conductor]] must be one or more tables (one per phase or earth wire)")
+    entries = array_of_tables(entries, "conductor", "phase or earth wire")
     if len(entries) > MAX_CONDUCTORS:
         raise InputError(f"[[conductor]]: at most {MAX_CONDUCTORS} conductors on one line, got {len(entries)}")
     allowed = (*CONDUCTOR_KEYS, *CONDUCTOR_LINE_KEYS, *CONDUCTOR_WIND_KEYS, *PERTURB_KEYS)
     out: list[Conductor] = []
     for i, e in enumerate(entries):
         where = f"conductor[{i + 1}]"
-        for k in e:
-            if k not in allowed:
-                raise InputError(f"unknown key {k!r} in [[conductor]] {i + 1} (allowed: {', '.join(allowed)})")
+        unknown_keys(e, allowed, f"[[conductor]] {i + 1}")
         name = e.get("name")
         if not isinstance(name, str) or not NAME.match(name):
             raise InputError(f"{where}.name must be 1-16 letters, digits or hyphens (for CSV columns), got {name!r}")
@@ -137,8 +136,7 @@ def parse_spacers(data: dict, sc: Scenario) -> tuple[Spacer, ...]:
     entries = data.get("spacer")
     if entries is None:
         return ()
-    if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
-        raise InputError("[[spacer]] must be one or more tables (one per interphase spacer)")
+    entries = array_of_tables(entries, "spacer", "interphase spacer")
     names = [c.name for c in sc.conductors]
     if len(names) < 2:
         raise InputError("[[spacer]] joins two conductors: give the line's [[conductor]] entries")
@@ -146,9 +144,7 @@ def parse_spacers(data: dict, sc: Scenario) -> tuple[Spacer, ...]:
     out = []
     for i, e in enumerate(entries):
         where = f"spacer[{i + 1}]"
-        for k in e:
-            if k not in SPACER_KEYS:
-                raise InputError(f"unknown key {k!r} in [[spacer]] {i + 1} (allowed: {', '.join(SPACER_KEYS)})")
+        unknown_keys(e, SPACER_KEYS, f"[[spacer]] {i + 1}")
         pair = e.get("between")
         if not (isinstance(pair, list) and len(pair) == 2 and all(x in names for x in pair) and pair[0] != pair[1]):
             raise InputError(f"{where}.between must name two different conductors of {', '.join(names)}, got {pair!r}")

@@ -35,6 +35,8 @@ from solver.scenario.schema import (
     Wind,
     _validate_numerics,
     _validate_output,
+    array_of_tables,
+    unknown_keys,
 )  # fmt: skip
 from solver.scenario.shedding_list import parse_sheddings
 
@@ -55,9 +57,7 @@ def _table(data: dict, key: str, where: str) -> dict:
 
 
 def _unknown(table: dict, allowed, section: str) -> None:
-    for k in table:
-        if k not in allowed:
-            raise InputError(f"unknown key {k!r} in [{section}] (allowed: {', '.join(allowed)})")
+    unknown_keys(table, allowed, f"[{section}]")
 
 
 def _number(table: dict, key: str, section: str, positive: bool = True) -> float | None:
@@ -303,8 +303,7 @@ def _tension_sections(line_t: dict, kwargs: dict[str, Any]) -> tuple[LineParams,
     entries = line_t.get("section")
     if entries is None:
         return (_one_section(line_t, kwargs, "line"),)
-    if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
-        raise InputError("[[line.section]] must be one or more tables (one per tension section)")
+    entries = array_of_tables(entries, "line.section", "tension section")
     own = [k for k in (*SPAN_KEYS, "span_m", "sag_m", "n_spans") if k in line_t]
     if own:
         raise InputError(f"[line] with [[line.section]] entries gives {', '.join(own)} per section, not in [line]")

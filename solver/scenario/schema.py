@@ -297,6 +297,20 @@ def within_run(sc: Scenario) -> Scenario:
     return replace(sc, ice_shedding=keep, conductors=alone)
 
 
+def unknown_keys(table: dict, allowed, where: str) -> None:
+    """One line naming the first key of `table` not in `allowed` (`where`: how the table is named to a user)."""
+    for k in table:
+        if k not in allowed:
+            raise InputError(f"unknown key {k!r} in {where} (allowed: {', '.join(allowed)})")
+
+
+def array_of_tables(entries: Any, key: str, each: str) -> list[dict]:
+    """A document's [[key]] entries (a TOML array of tables), or one line saying what they must be."""
+    if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
+        raise InputError(f"[[{key}]] must be one or more tables (one per {each})")
+    return entries
+
+
 def _one_of(values: dict[str, Any], section: str, required: bool) -> None:
     given = [k for k, v in values.items() if v is not None]
     if len(given) > 1:

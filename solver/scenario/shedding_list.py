@@ -22,7 +22,15 @@ from typing import Any
 import numpy as np
 
 from solver.errors import InputError
-from solver.scenario.schema import SHEDDING_KEYS, IceShedding, Scenario, own_sheddings, t_end_s
+from solver.scenario.schema import (
+    SHEDDING_KEYS,
+    IceShedding,
+    Scenario,
+    array_of_tables,
+    own_sheddings,
+    t_end_s,
+    unknown_keys,
+)
 
 
 def ice_mass_kg_per_m(sc: Scenario) -> float:
@@ -51,17 +59,14 @@ def parse_sheddings(data: dict, sc: Scenario) -> Scenario:
     entries = data.get("ice_shedding")
     if entries is None:
         return sc
-    if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
-        raise InputError("[[ice_shedding]] must be one or more tables (one per shedding)")
+    entries = array_of_tables(entries, "ice_shedding", "shedding")
     names = [c.name for c in sc.conductors]
     n_spans, t_end = sc.n_spans_total, t_end_s(sc)
     out: list[IceShedding] = []
     shed: dict[tuple[str, int], float] = {}
     for i, e in enumerate(entries):
         where = f"ice_shedding[{i + 1}]"
-        for k in e:
-            if k not in SHEDDING_KEYS:
-                raise InputError(f"unknown key {k!r} in {where} (allowed: {', '.join(SHEDDING_KEYS)})")
+        unknown_keys(e, SHEDDING_KEYS, where)
         name = e.get("conductor", "")
         if names and name not in names:
             raise InputError(f"{where}.conductor must name one of the conductors {', '.join(names)}, got {name!r}")
