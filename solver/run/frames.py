@@ -258,10 +258,16 @@ class SectionInfo:
 
     @property
     def label(self) -> str:
-        """How the section is named to a user: "section 2", "A" (a conductor of one section), "A section 2"."""
-        if not self.conductor:
-            return f"section {self.number}" if self.number else "section"
-        return self.conductor if self.number == 0 else f"{self.conductor} section {self.number}"
+        """How the section is named to a user (`section_name`)."""
+        return section_name(self.conductor, self.number)
+
+
+def section_name(conductor: str, number: int) -> str:
+    """A tension section's name: "section 2", "A" (a conductor of one section), "A section 2" (number 0: the line's
+    only section)."""
+    if not conductor:
+        return f"section {number}" if number else "section"
+    return conductor if number == 0 else f"{conductor} section {number}"
 
 
 def section_label(sec: SectionInfo, k: int) -> str:

@@ -20,7 +20,16 @@ from solver.errors import SimulationError
 from solver.run import shedding_run, step_loop
 from solver.run.batch import FrameBatch, batched
 from solver.run.clearance import pair_clearance
-from solver.run.frames import ConductorInfo, ConductorPlace, Frame, LineGeometry, RunInfo, SectionInfo, SpacerInfo
+from solver.run.frames import (
+    ConductorInfo,
+    ConductorPlace,
+    Frame,
+    LineGeometry,
+    RunInfo,
+    SectionInfo,
+    SpacerInfo,
+    section_name,
+)
 from solver.run.simulation import DEFAULT_EVERY_S, RunStats, Simulation
 from solver.run.spacers import SpacerLinks
 from solver.scenario import Scenario
@@ -89,9 +98,9 @@ class LineSimulation:
     def _conductor_name(self, i: int) -> str:
         return self.scenario.conductors[i // self.n_sections].name if self.scenario.conductors else ""
 
-    def _section_label(self, i: int) -> str:
-        sec = SectionInfo(0, 0, (), 0, 0, 0, 0, 0, 0, conductor=self._conductor_name(i))
-        return replace(sec, number=(i % self.n_sections) + 1 if self.n_sections > 1 else 0).label
+    def _section_number(self, i: int) -> int:
+        """Simulation i's section number along its conductor (from 1; 0 on a line of one section)."""
+        return (i % self.n_sections) + 1 if self.n_sections > 1 else 0
 
     # -- header ---------------------------------------------------------------------------------
     def info(self) -> RunInfo:
@@ -110,7 +119,7 @@ class LineSimulation:
                 dt_star=i.dt_star,
                 static_tension_wind_N=i.static_tension_wind_N,
                 conductor=self._conductor_name(k),
-                number=(k % S) + 1 if S > 1 else 0,
+                number=self._section_number(k),
             )
             for k, (i, s) in enumerate(zip(infos, self.sims, strict=True))
         )
@@ -261,10 +270,10 @@ class LineSimulation:
             intervals += [[a * scale, b * scale] for a, b in st.slack_intervals_star]
             first = int(self.first_span[k % self.n_sections])
             out.unloaded_events += [(t * scale, first + j) for t, j in st.unloaded_events]
-            label = self._section_label(k)
+            label = section_name(self._conductor_name(k), self._section_number(k))
             out.step_changes += [(t * scale, dt * scale, f"{label}: {why}") for t, dt, why in st.step_changes]
-            # coupled loops interleave, so each one's clock runs through the others' steps: their longest is the run's
             out.sheddings += st.sheddings
+            # coupled loops interleave, so each one's clock runs through the others' steps: their longest is the run's
             out.solver_wall_s = (
                 max(out.solver_wall_s, st.solver_wall_s) if self.links else out.solver_wall_s + st.solver_wall_s
             )
