@@ -1,5 +1,5 @@
 """Each pair of conductors' smallest distance over a run (issue 20, part 2): `ClearanceLow` folds batches; the
-summary's `clearance` lines and the sweep's columns take it (per frame: `gallop_viz.sinks.clearance`)."""
+summary's `clearance` lines and the sweep's columns take it (per frame: `solver.run.clearance`)."""
 
 from __future__ import annotations
 
@@ -9,10 +9,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from gallop_viz.analysis.ellipse_check import check_text, pair_checks
-from gallop_viz.sinks.clearance import static_spacing_m
+from gallop_viz.sinks.drawing import chord_x, rest_shape_m
 from solver.run.batch import FrameBatch
 from solver.run.clearance import pair_clearance, pair_names, pairs
 from solver.run.frames import RunInfo
+
+
+def static_spacing_m(info: RunInfo) -> np.ndarray:
+    """(pairs,) each pair's smallest distance at rest in still air [m] (`drawing.rest_shape_m`)."""
+    g, p = info.geometry, info.cells_per_span + 1
+    y0, z0 = rest_shape_m(info, p)
+    x = np.tile(chord_x(g, p), (g.n_conductors, 1))
+    rest = np.stack([x, np.broadcast_to(y0, z0.shape), z0], axis=-1)[None]
+    return pair_clearance(rest, g)[0][0]
+
 
 #: Frames of pair distances a ClearanceLow with history keeps at most (then every other one).
 HISTORY_MAX = 20000

@@ -91,7 +91,7 @@ class Recording:
 
     @property
     def clearance_m(self) -> np.ndarray | None:
-        """(frames, pairs) each pair of conductors' distance [m], pairs in `sinks.clearance.pairs` order of the
+        """(frames, pairs) each pair of conductors' distance [m], pairs in `solver.run.clearance.pairs` order of the
         recording's geometry; None for a recording of one conductor (or made before clearances existed)."""
         key = mcap_scalars.CLEARANCE[0]
         if not self.scalars or key not in self.scalars[0]:

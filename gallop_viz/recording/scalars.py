@@ -14,7 +14,7 @@ class the protobuf runtime builds from it, which encodes and decodes the message
       repeated double tower_vertical_N = 16; repeated double tower_longitudinal_N = 17;   // one a tower
       repeated double tower_transverse_N = 18;
       double ground_clearance_min_m = 19;   // the cable's lowest point above the ground [m]
-      repeated double clearance_m = 20;     // several conductors: each pair's distance [m] (`sinks.clearance`)
+      repeated double clearance_m = 20;     // several conductors: each pair's distance [m] (`solver.run.clearance`)
       double clearance_min_m = 21;          // the smallest of them [m]
       repeated double spacer_force_N = 22;  // interphase spacers: each one's axial force [N], tension +
     }

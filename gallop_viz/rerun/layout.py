@@ -10,7 +10,7 @@ Several conductors, each under its own entity (its name escaped as an entity pat
     world/A/name                 Points3D labelled with the conductor's name, beyond both end towers (static)
     world/clearance              LineStrips3D: the segment joining the closest pair of conductors at each frame,
                                  labelled "A-B 1.92 m" (its true length, the drawing's scale aside)
-    clearance/A_B ...            Scalars [m], each pair's smallest distance (`sinks.clearance.pair_clearance`)
+    clearance/A_B ...            Scalars [m], each pair's smallest distance (`solver.run.clearance.pair_clearance`)
     clearance/min                Scalars [m], the smallest of them
     world/spacers                LineStrips3D, the interphase spacers (`RunInfo.spacers`), one strip each
     spacers/A-B_span_1_at_80_m   Scalars [N], each spacer's axial force (tension +)
@@ -108,7 +108,7 @@ class Layout:
 
     def log_clearance(self, rec: rr.RecordingStream, b, idx: list) -> None:
         """The closest pair of conductors joined by a segment labelled with its distance, and every pair's
-        distance as a series, for the frames of `b` (`sinks.clearance.pair_clearance`)."""
+        distance as a series, for the frames of `b` (`solver.run.clearance.pair_clearance`)."""
         g, dist = self.geometry, b.clearance_m
         if dist is None:  # frames without their distances (recordings made before the solver gave them)
             dist = pair_clearance(b.cable_xyz, g)[0]

@@ -9,9 +9,9 @@ import csv
 import numpy as np
 import pytest
 
+from gallop_viz.analysis.clearance import static_spacing_m
 from gallop_viz.cli.main import main
 from gallop_viz.recording.reader import open_recording
-from gallop_viz.sinks.clearance import static_spacing_m
 from gallop_viz.sweep.run import run_case
 from solver import load_scenario, simulate
 from solver.run.clearance import pair_clearance, pair_names
