@@ -15,9 +15,11 @@ Linearised for a small vertical velocity: F_z = F_z0 - (1/2) rho U d H z_dot wit
 H = dC_L/dalpha + C_D at alpha0; H < 0 feeds energy into vertical motion (galloping).
 
 Coefficient sets live in `solver/model/data/aero/NAME.toml` (or any path ending in .toml):
-- kind = "table": alpha_deg, cl, cd (cm optional, kept for torsion later), not-a-knot cubic splines;
+- kind = "table": alpha_deg, cl, cd (cm optional: the moment, docs/torsion.md), not-a-knot cubic splines;
   outside the table the end values hold (an error would stop a run at one gust).
 - kind = "polynomial": cl, cd (cm) are coefficients of powers of x = alpha - alpha_ref [rad].
+C_M is the moment about the conductor's axis, positive nose-up (the windward side rises), referred to
+(1/2) rho U_r^2 d^2 (docs/torsion.md section 1.1); a set without cm has C_M = 0.
 """
 
 from __future__ import annotations
@@ -52,7 +54,8 @@ class AeroSet:
         a = np.asarray(self.alpha_rad)
         from scipy.interpolate import CubicSpline  # here: a run without a table set needs no scipy
 
-        return {k: CubicSpline(a, np.asarray(v), bc_type="not-a-knot") for k, v in (("cl", self.cl), ("cd", self.cd))}
+        pairs = (("cl", self.cl), ("cd", self.cd), ("cm", self.cm))
+        return {k: CubicSpline(a, np.asarray(v), bc_type="not-a-knot") for k, v in pairs if v}
 
     def _curve(self, key: str, alpha: np.ndarray, der: int) -> np.ndarray:
         values = getattr(self, key)
@@ -71,6 +74,21 @@ class AeroSet:
         alpha = np.asarray(alpha, dtype=float)
         return self._curve("cl", alpha, 0), self._curve("cd", alpha, 0)
 
+    def moment_coefficient(self, alpha: np.ndarray, der: int = 0) -> np.ndarray:
+        """C_M (or its der-th derivative) at angles alpha [rad]; zeros for a set without cm."""
+        alpha = np.asarray(alpha, dtype=float)
+        if not self.cm:
+            return np.zeros_like(alpha)
+        return self._curve("cm", alpha, der)
+
+    def slopes(self, alpha0: float) -> dict[str, float]:
+        """C_L, C_D, C_M and their first derivatives per radian at alpha0 [rad] (linear stability)."""
+        a = np.asarray(alpha0, dtype=float)
+        out = {k: float(self._curve(k, a, 0)) for k in ("cl", "cd")}
+        out |= {f"{k}'": float(self._curve(k, a, 1)) for k in ("cl", "cd")}
+        out["cm"], out["cm'"] = float(self.moment_coefficient(a)), float(self.moment_coefficient(a, 1))
+        return out
+
     def den_hartog_H(self, alpha0: float) -> float:
         """H = dC_L/dalpha + C_D at alpha0 [rad]; negative means the section gallops."""
         a = np.asarray(alpha0, dtype=float)
@@ -87,6 +105,16 @@ def forces(
     cl, cd = aero.coefficients(alpha0 + np.arctan2(vrz, vry))
     q = 0.5 * rho * d * speed
     return q * (cd * vry - cl * vrz), q * (cd * vrz + cl * vry)
+
+
+def moment(
+    aero: AeroSet, U: float, rho: float, d: float, alpha0: float, ydot: np.ndarray, zdot: np.ndarray
+) -> np.ndarray:
+    """Aerodynamic moment per length M = (1/2) rho U_r^2 d^2 C_M(alpha) [N m/m], nose-up +, on sections moving at
+    (ydot, zdot) [m/s] (the relative wind and alpha of `forces`; docs/torsion.md section 1.1)."""
+    vry = U - ydot
+    vrz = -zdot
+    return 0.5 * rho * d * d * (vry * vry + vrz * vrz) * aero.moment_coefficient(alpha0 + np.arctan2(vrz, vry))
 
 
 def _floats(doc: dict, key: str, where: str, required: bool) -> tuple[float, ...]:

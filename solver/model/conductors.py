@@ -29,13 +29,17 @@ class Conductor:
     mass_kg_per_m: float
     EA_N: float
     rated_strength_N: float
+    #: typical torsional stiffness [N m^2] and polar mass moment per length [kg m] (the table's header says how)
+    GJ_N_m2: float = 0.0
+    inertia_kg_m: float = 0.0
 
 
 @cache
 def table() -> dict[str, Conductor]:
     raw = tomllib.loads((resources.files("solver.model") / "data" / "conductors.toml").read_text("utf-8"))
     return {
-        name: Conductor(name, t["description"], t["diameter_m"], t["mass_kg_per_m"], t["EA_N"], t["rated_strength_N"])
+        name: Conductor(name, t["description"], t["diameter_m"], t["mass_kg_per_m"], t["EA_N"], t["rated_strength_N"],
+                        t.get("GJ_N_m2", 0.0), t.get("inertia_kg_m", 0.0))  # fmt: skip
         for name, t in raw.items()
     }
 
@@ -45,6 +49,12 @@ def get(name: str) -> Conductor:
         return table()[name.lower()]
     except KeyError:
         raise InputError(f"unknown conductor {name!r}: one of {', '.join(sorted(table()))}") from None
+
+
+def torsion_typical(name: str) -> tuple[float, float] | None:
+    """(GJ [N m^2], I [kg m]) typical of the table's conductor `name` (bare), or None where the table has none."""
+    c = get(name)
+    return (c.GJ_N_m2, c.inertia_kg_m) if c.GJ_N_m2 > 0.0 and c.inertia_kg_m > 0.0 else None
 
 
 def iced(diameter_m: float, mass_kg_per_m: float, thickness_m: float, density: float = GLAZE_ICE_DENSITY):

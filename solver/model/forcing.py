@@ -85,7 +85,8 @@ class Forcing:
         p = st.params
         vel_scale = st.y_scale_m * st.omega_ref
         force_scale = 8.0 * st.mu / (p.m * p.g)
-        aero, U, rho, d, alpha0 = None, 0.0, 1.225, sc.section.iced_diameter_m, 0.0
+        n_sub = sc.bundle.subconductors if sc.bundle is not None else 1  # a bundle: n subconductors' drag
+        aero, U, rho, d, alpha0 = None, 0.0, 1.225, sc.section.iced_diameter_m * n_sub, 0.0
         if sc.wind is not None:
             aero, U, rho = load_aero(sc.wind.aero), sc.wind.speed_m_s, sc.wind.air_density_kg_m3
             alpha0 = math.radians(sc.wind.alpha0_deg)

@@ -284,7 +284,7 @@ class Simulation:
         out: dict = {
             "conductor": sc.section.conductor,
             "conductor_diameter_m": sc.section.iced_diameter_m,
-            "rated_strength_N": sc.section.rated_strength_N,
+            "rated_strength_N": sc.section.rated_strength_N * (sc.bundle.subconductors if sc.bundle else 1),
         }
         if sc.wind is not None:
             out |= {"wind_speed_m_s": sc.wind.speed_m_s, "air_density_kg_m3": sc.wind.air_density_kg_m3}

@@ -46,7 +46,7 @@ def _coordinate(e: dict, key: str, where: str) -> float:
 
 def conductor_document(data: dict, e: dict, z: float) -> dict:
     """The TOML document of one conductor alone: the line's with the entry's keys in place of its own."""
-    doc = copy.deepcopy({k: v for k, v in data.items() if k not in ("conductor", "spacer", "ice_shedding")})
+    doc = copy.deepcopy({k: v for k, v in data.items() if k not in ("conductor", "spacer", "ice_shedding", "pendulum")})
     line = doc.setdefault("line", {})
     if not isinstance(line, dict):
         raise InputError("[line] must be a table")

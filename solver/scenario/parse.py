@@ -39,6 +39,7 @@ from solver.scenario.schema import (
     unknown_keys,
 )  # fmt: skip
 from solver.scenario.shedding_list import parse_sheddings
+from solver.scenario.torsion_list import bundle_sections, parse_bundle, parse_pendulums, parse_torsion
 
 #: The strongest winds measured (gusts of ~110 m/s); a steady wind beyond this is not a storm but a typo.
 MAX_WIND_M_S = 100.0
@@ -86,8 +87,12 @@ def _shape(table: dict, section: str, span: float) -> InitialShape:
     pz = _number(table, "perturb_z_m", section, positive=False) or 0.0
     py = _number(table, "perturb_y_m", section, positive=False) or 0.0
     loops = _integer(table, "perturb_loops", section, 1) or 1
+    twist = _number(table, "perturb_twist_deg", section, positive=False) or 0.0
+    if abs(twist) > 30.0:
+        raise InputError(f"{section}.perturb_twist_deg = {twist:g}: the twist model is linear in the ice's offset "
+                         "(docs/torsion.md); give at most 30 deg")  # fmt: skip
     shape = _base_shape(table, section, span)
-    return replace(shape, perturb_z_m=pz, perturb_y_m=py, perturb_loops=loops)
+    return replace(shape, perturb_z_m=pz, perturb_y_m=py, perturb_loops=loops, perturb_twist_deg=twist)
 
 
 def _base_shape(table: dict, section: str, span: float) -> InitialShape:
@@ -128,16 +133,17 @@ def parse_scenario(data: dict, name: str, source: str = "") -> Scenario:
     """Validate a parsed TOML document and build a Scenario."""
     where = source or name
     top = ("name", "description", "line", "initial", "numerics", "run", "wind", "damping", "conductor", "spacer",
-           "ice_shedding")  # fmt: skip
+           "ice_shedding", "torsion", "pendulum")  # fmt: skip
     _unknown(data, top, "top level")
     line_t = _table(data, "line", where)
-    _unknown(line_t, (*LINE_KEYS, *SECTION_KEYS, *SPAN_KEYS, "section", "attachment_height_m"), "line")
+    _unknown(line_t, (*LINE_KEYS, *SECTION_KEYS, *SPAN_KEYS, "section", "attachment_height_m", "bundle"), "line")
     kwargs: dict[str, Any] = {}
     for key, attr in LINE_KEYS.items():
         if key in line_t:
             kwargs[attr] = line_t[key]
     section, kwargs = _section(line_t, kwargs)
-    sections = _tension_sections(line_t, kwargs)
+    bundle = parse_bundle(line_t)
+    sections = bundle_sections(_tension_sections(line_t, kwargs), bundle)
     line = sections[0]
     n_total = sum(p.n_spans for p in sections)
     span_lengths = [float(x) for p in sections for x in p.span_lengths_m]
@@ -188,13 +194,14 @@ def parse_scenario(data: dict, name: str, source: str = "") -> Scenario:
         every_s=_number(run_t, "every_s", "run"),
     )
     _validate_output(output)
-    _check_in_range(sections, shapes, section)
+    _check_in_range(sections, shapes, section, bundle.subconductors if bundle else 1)
     height = _attachment_height(line_t, sections)
     desc = data.get("description", "")
     sc = Scenario(str(data.get("name", name)), str(desc), line, shapes, numerics, output, source)
     sc = replace(sc, section=section, wind=wind, damping=damping, more_sections=sections[1:])
-    sc = replace(sc, attachment_height_m=height)
+    sc = parse_torsion(data, replace(sc, attachment_height_m=height, bundle=bundle))
     sc = replace(sc, conductors=parse_conductors(data, sc, parse_scenario))
+    sc = parse_pendulums(data, sc)
     return parse_sheddings(data, replace(sc, spacers=parse_spacers(data, sc)))
 
 
@@ -214,7 +221,9 @@ def _attachment_height(line_t: dict, sections: tuple[LineParams, ...]) -> float:
     return float(h)
 
 
-def _check_in_range(sections: tuple[LineParams, ...], shapes: tuple[InitialShape, ...], section: Section) -> None:
+def _check_in_range(
+    sections: tuple[LineParams, ...], shapes: tuple[InitialShape, ...], section: Section, n_sub: int = 1
+) -> None:
     """Inputs the reduced model cannot mean, each a one-line InputError with its limit: a release (or a
     perturbation) further than MAX_SAG_RATIO x span from the supports, a static strain at the supports
     beyond MAX_STATIC_STRAIN (the elastic catenary of each section's ruling span), a static tension at
@@ -262,10 +271,11 @@ def _check_in_range(sections: tuple[LineParams, ...], shapes: tuple[InitialShape
                 f"{cat.support_tension_N:.6g} N on EA = {p.EA:g} N), below {MIN_STATIC_STRAIN:g}: no conductor is "
                 f"that stiff for its weight (check EA_N, mass_kg_per_m and sag_m)"
             )
-        if section.rated_strength_N > 0.0 and cat.support_tension_N > section.rated_strength_N:
+        rated = section.rated_strength_N * n_sub  # a bundle: its subconductors' together
+        if rated > 0.0 and cat.support_tension_N > rated:
             raise InputError(
                 f"{name}: the static tension at the clamps {cat.support_tension_N:.6g} N exceeds the conductor's "
-                f"rated strength {section.rated_strength_N:.6g} N: the line would break at rest (check sag_m)"
+                f"rated strength {rated:.6g} N: the line would break at rest (check sag_m)"
             )
 
 

@@ -23,7 +23,7 @@ LINE_KEYS = {
     "string_length_m": "string_length",
 }
 SHAPE_KEYS = ("factor", "min_sag_m", "profile_x_m")
-PERTURB_KEYS = ("perturb_z_m", "perturb_y_m", "perturb_loops")
+PERTURB_KEYS = ("perturb_z_m", "perturb_y_m", "perturb_loops", "perturb_twist_deg")
 #: [line] (or [[line.section]]) keys of a section of unequal spans and of a section strung to a tension.
 SPAN_KEYS = ("spans_m", "tension_N")
 SECTION_KEYS = ("conductor", "diameter_m", "ice_thickness_m", "ice_density_kg_m3", "rated_strength_N")
@@ -41,6 +41,11 @@ CONDUCTOR_WIND_KEYS = ("aero", "alpha0_deg")
 SPACER_KEYS = ("between", "span", "position_m")
 #: [[ice_shedding]] keys (`solver.scenario.shedding_list`).
 SHEDDING_KEYS = ("conductor", "spans", "t_s", "fraction")
+#: [torsion] keys (`solver.scenario.torsion_list`, docs/torsion.md), [line] bundle's and [[pendulum]]'s.
+TORSION_KEYS = ("GJ_N_m2", "inertia_kg_m", "ice_eccentricity_m", "ice_angle_deg", "damping_ratio",
+                "characteristic_radius_m", "modes")  # fmt: skip
+BUNDLE_KEYS = ("subconductors", "spacing_m")
+PENDULUM_KEYS = ("conductor", "span", "position_m", "mass_kg", "arm_m")
 #: At most this many conductors on one line (pairs grow as n^2: 12 give 66 clearance columns).
 MAX_CONDUCTORS = 12
 #: Height of the conductor's attachment points above the ground [m] ([line] attachment_height_m): where the
@@ -69,6 +74,8 @@ class InitialShape:
     perturb_z_m: float = 0.0
     perturb_y_m: float = 0.0
     perturb_loops: int = 1
+    #: a twist of the first torsional mode of the span at the start [deg] (needs [torsion])
+    perturb_twist_deg: float = 0.0
 
     def describe(self) -> str:
         extra = ""
@@ -192,6 +199,49 @@ class IceShedding:
 
 
 @dataclass(frozen=True)
+class Torsion:
+    """The conductor's twist ([torsion], docs/torsion.md): torsional stiffness GJ [N m^2] and polar mass moment per
+    length without ice [kg m] (of one subconductor of a bundle), the ice's centre of mass at ice_eccentricity_m from
+    the axis at ice_angle_deg from the windward direction (-y), positive upward; the torsional damping ratio of the
+    first torsional mode; Nigol's characteristic radius R_t [m] (None: half the iced diameter, 0 for a bundle); the
+    twist modes per span (None: cells_per_span - 1)."""
+
+    GJ_N_m2: float
+    inertia_kg_m: float
+    ice_eccentricity_m: float = 0.0
+    ice_angle_deg: float = 0.0
+    damping_ratio: float = 0.0
+    characteristic_radius_m: float | None = None
+    modes: int | None = None
+
+
+@dataclass(frozen=True)
+class Bundle:
+    """[line] bundle: `subconductors` (2 .. 8) on a regular polygon of side `spacing_m` (docs/torsion.md section 4).
+    The [line] conductor keys are one subconductor's; the bundle's mass, EA, drag and rated strength are n times."""
+
+    subconductors: int
+    spacing_m: float
+
+    @property
+    def radius_m(self) -> float:
+        """r, the subconductors' distance from the bundle's axis: spacing / (2 sin(pi / n))."""
+        return self.spacing_m / (2.0 * math.sin(math.pi / self.subconductors))
+
+
+@dataclass(frozen=True)
+class Pendulum:
+    """A detuning pendulum ([[pendulum]]): mass_kg at arm_m below the axis, clamped at position_m from the first tower
+    of span `span` (from 1, along the line) of conductor `conductor` ("" on a line of one)."""
+
+    conductor: str
+    span: int
+    position_m: float
+    mass_kg: float
+    arm_m: float
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     description: str
@@ -213,6 +263,12 @@ class Scenario:
     spacers: tuple[Spacer, ...] = ()
     #: Ice sheddings ([[ice_shedding]]); on each conductor's own scenario its own, spans of the line.
     ice_shedding: tuple[IceShedding, ...] = ()
+    #: The twist of the conductor ([torsion]); None: no twist (GJ -> infinity).
+    torsion: Torsion | None = None
+    #: A bundle of subconductors ([line] bundle); None: one conductor.
+    bundle: Bundle | None = None
+    #: Detuning pendulums ([[pendulum]]); on each conductor's own scenario its own.
+    pendulums: tuple[Pendulum, ...] = ()
 
     @property
     def conductor_scenarios(self) -> tuple[Scenario, ...]:
@@ -234,13 +290,14 @@ class Scenario:
         p = self.sections[k]
         own = (replace(e, spans=tuple(s - first for s in e.spans if 0 < s - first <= p.n_spans))
                for e in self.ice_shedding)  # fmt: skip
+        hung = tuple(replace(q, span=q.span - first) for q in self.pendulums if 0 < q.span - first <= p.n_spans)
         return replace(self, line=p, more_sections=(), initial=self.initial[first : first + p.n_spans],
-                       ice_shedding=tuple(e for e in own if e.spans))  # fmt: skip
+                       ice_shedding=tuple(e for e in own if e.spans), pendulums=hung)  # fmt: skip
 
     @property
     def forced(self) -> bool:
-        """True when the run needs the 3-D state with sources (a [wind] or [damping] table)."""
-        return self.wind is not None or self.damping is not None
+        """True when the run needs the 3-D state with sources (a [wind], [damping] or [torsion] table)."""
+        return self.wind is not None or self.damping is not None or self.torsion is not None
 
     def with_overrides(self, **kw: Any) -> Scenario:
         """Copy with numerics/output fields replaced (None values are ignored). Setting one of the

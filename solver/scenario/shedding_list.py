@@ -34,15 +34,16 @@ from solver.scenario.schema import (
 
 
 def ice_mass_kg_per_m(sc: Scenario) -> float:
-    """The ice's mass per length on the (one-conductor) scenario's conductor [kg/m] (0 without ice)."""
+    """The ice's mass per length on the (one-conductor) scenario's conductor or bundle [kg/m] (0 without ice)."""
     from solver.model.conductors import iced
 
     sec = sc.section
     if sec.ice_thickness_m <= 0.0:
         return 0.0
-    return iced(sec.diameter_m, sec.bare_mass_kg_per_m, sec.ice_thickness_m, sec.ice_density_kg_m3)[1] - (
+    n = sc.bundle.subconductors if sc.bundle is not None else 1  # a bundle: its subconductors' ice
+    return n * (iced(sec.diameter_m, sec.bare_mass_kg_per_m, sec.ice_thickness_m, sec.ice_density_kg_m3)[1] - (
         sec.bare_mass_kg_per_m
-    )
+    ))
 
 
 def mass_ratios(sc: Scenario, events) -> np.ndarray:

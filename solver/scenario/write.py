@@ -8,11 +8,17 @@ from solver.model.statics import LineParams
 from solver.scenario.conductor_list import conductor_tables, spacer_tables
 from solver.scenario.schema import ATTACHMENT_HEIGHT_M, LINE_KEYS, PERTURB_KEYS, InitialShape, Scenario
 from solver.scenario.shedding_list import shedding_tables
+from solver.scenario.torsion_list import torsion_tables
 
 
 def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
     """The TOML document (as a dict) that `parse_scenario` turns back into an equal Scenario."""
     line = {key: getattr(sc.line, attr) for key, attr in LINE_KEYS.items()}
+    extra = torsion_tables(sc)
+    if sc.bundle is not None:  # [line]'s keys are one subconductor's
+        n = sc.bundle.subconductors
+        line["mass_kg_per_m"], line["EA_N"] = sc.line.m / n, sc.line.EA / n
+        line["bundle"] = extra.pop("bundle")
     own = ("span_m", "sag_m", "n_spans")
 
     def section_keys(p: LineParams) -> dict[str, Any]:
@@ -66,6 +72,7 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
         doc["wind"] = dict(vars(sc.wind))
     if sc.damping is not None:
         doc["damping"] = {k: v for k, v in vars(sc.damping).items() if v is not None}
+    doc |= extra  # [torsion], [[pendulum]]
     if sc.conductors:
         doc["conductor"] = conductor_tables(sc)
     if sc.spacers:
@@ -101,7 +108,10 @@ def scenario_to_toml(sc: Scenario) -> str:
         out.extend(f"{k} = {_toml_value(v)}" for k, v in t.items())
         out.append("")
 
-    table("[line]", {k: v for k, v in d["line"].items() if k != "section"})
+    table("[line]", {k: v for k, v in d["line"].items() if k not in ("section", "bundle")})
+    if "bundle" in d["line"]:
+        keys = ", ".join(f"{k} = {_toml_value(v)}" for k, v in d["line"]["bundle"].items())
+        out.insert(-1, "bundle = { " + keys + " }")
     for sec in d["line"].get("section", ()):
         table("[[line.section]]", sec)
     if "span" in d["initial"]:
@@ -111,7 +121,7 @@ def scenario_to_toml(sc: Scenario) -> str:
         table("[initial]", d["initial"])
     table("[numerics]", d["numerics"])
     table("[run]", d["run"])
-    for key in ("wind", "damping"):
+    for key in ("wind", "damping", "torsion"):
         if key in d:
             table(f"[{key}]", d[key])
     for t in d.get("conductor", ()):
@@ -120,4 +130,6 @@ def scenario_to_toml(sc: Scenario) -> str:
         table("[[spacer]]", t)
     for t in d.get("ice_shedding", ()):
         table("[[ice_shedding]]", t)
+    for t in d.get("pendulum", ()):
+        table("[[pendulum]]", t)
     return "\n".join(out)
