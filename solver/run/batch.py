@@ -17,7 +17,9 @@ from solver.run.frames import BLOCK_FIELDS, SCALARS, Frame
 
 _COL = {name: i for i, name in enumerate(SCALARS)}
 #: The optional per-frame arrays of a batch (None when its source has none), in field order.
-OPTIONAL_FIELDS = ("section_tension_N", "section_tension_star", "tower_load_N", "clearance_m", "spacer_force_N")
+OPTIONAL_FIELDS = (
+    "section_tension_N", "section_tension_star", "tower_load_N", "clearance_m", "spacer_force_N", "twist_deg"
+)  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -27,7 +29,8 @@ class FrameBatch:
     section_tension_N and section_tension_star (K, sections), else None; tower_load_N (K, towers, 3) the loads
     on the towers (`Frame.tower_load_N`; None from a source that has none, such as an older recording);
     clearance_m (K, pairs) the distances between the conductors of a line of several (`Frame.clearance_m`);
-    spacer_force_N (K, spacers) the interphase spacers' axial forces (`Frame.spacer_force_N`)."""
+    spacer_force_N (K, spacers) the interphase spacers' axial forces (`Frame.spacer_force_N`); twist_deg (K, 2) the
+    twist's (largest |twist|, twist at mid-span of span 1) [deg] (`Frame.twist_deg`) of a run with [torsion]."""
 
     cable_xyz: np.ndarray
     string_pivot_xyz: np.ndarray
@@ -40,6 +43,7 @@ class FrameBatch:
     tower_load_N: np.ndarray | None = None
     clearance_m: np.ndarray | None = None
     spacer_force_N: np.ndarray | None = None
+    twist_deg: np.ndarray | None = None
 
     @staticmethod
     def empty(frames: int, n_spans: int, n_points: int, n_strings: int, pivots: np.ndarray) -> FrameBatch:
@@ -79,6 +83,16 @@ class FrameBatch:
     work_in_J = property(lambda self: self.column("work_in_J"))
     damping_loss_J = property(lambda self: self.column("damping_loss_J"))
 
+    @property
+    def twist_max_deg(self) -> np.ndarray | None:
+        """(K,) the largest |twist| of any point [deg] ([torsion] runs; None otherwise)."""
+        return None if self.twist_deg is None else self.twist_deg[:, 0]
+
+    @property
+    def twist_mid_deg(self) -> np.ndarray | None:
+        """(K,) the twist at mid-span of span 1 [deg] ([torsion] runs; None otherwise)."""
+        return None if self.twist_deg is None else self.twist_deg[:, 1]
+
     def frame(self, i: int) -> Frame:
         """Frame i of the batch; its arrays are views of the batch's rows."""
         step, slack, t_s, t_star, T_N, T, E_J, E, drift, work_J, loss_J = self.scalars[i].tolist()
@@ -87,11 +101,12 @@ class FrameBatch:
         towers = None if self.tower_load_N is None else self.tower_load_N[i]
         gaps = None if self.clearance_m is None else self.clearance_m[i]
         links = None if self.spacer_force_N is None else self.spacer_force_N[i]
+        twist = None if self.twist_deg is None else self.twist_deg[i]
         return Frame(
             int(step), t_s, t_star, T_N, T, E_J, E, slack != 0.0,
             self.cable_xyz[i], self.string_pivot_xyz[i], self.string_end_xyz[i],
             self.string_swing_deg[i], self.support_pull_N[i], drift, work_J, loss_J, sec_N, sec_T, towers, gaps,
-            links,
+            links, twist,
         )  # fmt: skip
 
     def frames(self) -> Iterator[Frame]:

@@ -207,6 +207,18 @@ class Frame:
     clearance_m: np.ndarray | None = None
     #: Interphase spacers (`RunInfo.spacers`): each one's axial force [N] (tension +); None without spacers.
     spacer_force_N: np.ndarray | None = None
+    #: A run with the conductor's twist ([torsion], docs/torsion.md): (twist_max_deg, twist_mid_deg), the largest
+    #: |twist| of any point of any conductor and the twist at mid-span of span 1 (of the line's first conductor)
+    #: [deg], nose-up +; None without [torsion].
+    twist_deg: np.ndarray | None = None
+
+    @property
+    def twist_max_deg(self) -> float:
+        return float("nan") if self.twist_deg is None else float(self.twist_deg[0])
+
+    @property
+    def twist_mid_deg(self) -> float:
+        return float("nan") if self.twist_deg is None else float(self.twist_deg[1])
 
     @property
     def scalars(self) -> np.ndarray:

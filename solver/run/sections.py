@@ -199,6 +199,7 @@ class LineSimulation:
             section_tension_star=T_star,
             tower_load_N=self._towers([f.tower_load_N for f in parts]),
             spacer_force_N=links,
+            twist_deg=_twist(parts),
         )
 
     def _towers(self, parts: list[np.ndarray]) -> np.ndarray:
@@ -315,3 +316,11 @@ def simulate(scenario: Scenario) -> Simulation | LineSimulation:
     """The run of a scenario: a `Simulation` for one tension section, a `LineSimulation` (one Simulation
     per section, in lockstep) for several. Iterate its `batches()` or `frames()` once."""
     return LineSimulation(scenario) if scenario.more_sections or scenario.conductors else Simulation(scenario)
+
+
+def _twist(parts: list[Frame]) -> np.ndarray | None:
+    """(largest |twist| of any part, the first part's mid-span twist of its span 1) [deg]; None without twist."""
+    twists = [f.twist_deg for f in parts if f.twist_deg is not None]
+    if not twists:
+        return None
+    return np.array([max(float(t[0]) for t in twists), float(twists[0][1])])
