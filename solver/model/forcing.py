@@ -137,10 +137,20 @@ class Forcing:
         return 4.0 * qz / T * base, 4.0 * qy / T * base
 
     # -- the source ODE --------------------------------------------------------------------------
-    def accelerations(self, yt: np.ndarray, zt: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def accelerations(
+        self, yt: np.ndarray, zt: np.ndarray, twist=None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Dynamic aerodynamic (f_y - f_y0, f_z - f_z0) and damping accelerations (scaled), for the
-        scaled velocities Z*_t = yt (across) and Y*_t = zt (vertical)."""
-        if self.aero is not None and self.U > 0.0:
+        scaled velocities Z*_t = yt (across) and Y*_t = zt (vertical); with `twist` (a `solver.run.twist_run.Frozen`
+        at the same points) the forces of the twisting section (`solver.model.torsion.loads`)."""
+        if self.aero is not None and self.U > 0.0 and twist is not None:
+            from solver.model.torsion import loads
+
+            vy, vz = self.vel_scale * yt, self.vel_scale * zt
+            Fy, Fz, _ = loads(twist.section, self.aero, self.U, self.rho, self.alpha0, vy, vz, twist.theta,
+                              twist.theta_t)  # fmt: skip
+            ay, az = Fy * self.force_scale - self.fy0, Fz * self.force_scale - self.fz0
+        elif self.aero is not None and self.U > 0.0:
             Fy, Fz = forces(self.aero, self.U, self.rho, self.d, self.alpha0, self.vel_scale * yt, self.vel_scale * zt)
             ay, az = Fy * self.force_scale - self.fy0, Fz * self.force_scale - self.fz0
         else:
@@ -162,18 +172,20 @@ class Forcing:
 
         return source
 
-    def kick(self, scheme, t_star: float, tau: float) -> tuple[float, float]:
+    def kick(self, scheme, t_star: float, tau: float, twist=None) -> tuple[float, float]:
         """Advance the velocities at the scheme's source points by the source ODE over tau (RK4).
         The clock is t_star (v = Y*_t + b t*). A span of mass ratio rho (`scheme.rho`, docs/ice_shedding.md)
         takes the accelerations over rho; the work and loss are the forces' (no rho). Returns (work of the
         dynamic aerodynamic force, damping loss) over tau, scaled, summed over the spans. With the scheme's
-        numba kernels the ODE runs compiled (`solver.model.forcing_nb`, same arithmetic)."""
+        numba kernels the ODE runs compiled (`solver.model.forcing_nb`, same arithmetic). With `twist` (the twist at
+        mid-step at the source points, `solver.run.twist_run.Frozen`; numpy) the forces are the twisting section's
+        and the ice's inertial coupling -S theta_tt joins the accelerations (not the work: docs/torsion.md 2)."""
         v, wq = scheme.source_points()
         N = self.n_spans
         rho = np.asarray(getattr(scheme, "rho", np.ones(N)), dtype=float)[:N]  # mass ratios (docs/ice_shedding.md)
         own = getattr(scheme, "vb_rate", None)  # a shedding in wind sets the scheme's (`solver.run.shedding_run`)
         rate = own if np.ndim(own) else self.vb_rate
-        if scheme.kernels == "numba":
+        if scheme.kernels == "numba" and twist is None:
             from solver.model import forcing_nb
 
             v = np.ascontiguousarray(v)
@@ -185,12 +197,16 @@ class Forcing:
         b = rate[:, None] * t_star
         zt0, yt0 = v[:N] - b[:N], v[N:] - b[N:]
         ir = (1.0 / rho)[:, None]
+        iy = iz = 0.0
+        if twist is not None:  # the ice's inertial coupling, per length -S theta_tt (scaled: times 8 mu / (m g))
+            iy = -self.force_scale * twist.section.S_y * twist.theta_tt
+            iz = -self.force_scale * twist.section.S_z * twist.theta_tt
 
         def rhs(yt: np.ndarray, zt: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
-            ay, az, dy, dz = self.accelerations(yt, zt)
+            ay, az, dy, dz = self.accelerations(yt, zt, twist)
             power = float(np.sum((ay * yt + az * zt) * wq[:N]))
             loss = float(np.sum(-(dy * yt + dz * zt) * wq[:N]))
-            return (ay + dy) * ir, (az + dz) * ir, power, loss
+            return (ay + dy + iy) * ir, (az + dz + iz) * ir, power, loss
 
         k1 = rhs(yt0, zt0)
         k2 = rhs(yt0 + 0.5 * tau * k1[0], zt0 + 0.5 * tau * k1[1])

@@ -208,7 +208,9 @@ def stop(sim, n: int) -> None:
 
 def kernel(sim) -> tuple | None:
     """The scheme's compiled functions and arrays for `run` (`CableScheme.compiled`), or None where the run
-    steps in Python (numpy kernels, a subclass that changed a step)."""
+    steps in Python (numpy kernels, a subclass that changed a step, a run with the twist: `solver.run.twist_run`)."""
+    if getattr(sim, "twist", None) is not None:
+        return None
     return sim.scheme.compiled(sim.forcing, sim.dt_star, sim.statics.S0)
 
 

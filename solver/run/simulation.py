@@ -23,7 +23,7 @@ from solver.model import cable as model
 from solver.model.catenary import catenary_fields
 from solver.model.forcing import Forcing, energy_star_3d
 from solver.model.statics import Statics, solve_statics, static_Y
-from solver.run import compiled_loop, frame_nb, shedding_run, step_choice
+from solver.run import compiled_loop, frame_nb, shedding_run, step_choice, twist_run
 from solver.run.batch import FrameBatch, batched
 from solver.run.frames import Frame, LineGeometry, RunInfo
 from solver.run.stats import RunStats  # noqa: F401 - re-exported (it lived here)
@@ -145,6 +145,7 @@ class Simulation:
                 )
             step_choice.on_slack(self, 0)
         self.sheddings = shedding_run.Sheddings(self)  # [[ice_shedding]] of this section (none: inert)
+        self.twist = twist_run.build(self)  # [torsion]: the twist per span (None: none)
 
     # -- set-up ---------------------------------------------------------------------------------
     def _initial_3d(self) -> tuple[np.ndarray, np.ndarray]:
@@ -301,9 +302,12 @@ class Simulation:
 
     # -- output ---------------------------------------------------------------------------------
     def frame(self, step: int, t_star: float, T: float) -> Frame:
-        """Build the output frame of the current state (Algorithm 1 steps 6-8), in SI units."""
-        if self.scheme.kernels == "numba":
-            return self._frame_nb(step, t_star, T)
+        """Build the output frame of the current state (Algorithm 1 steps 6-8), in SI units; with the twist's
+        (`solver.run.twist_run`)."""
+        out = self._frame_nb(step, t_star, T) if self.scheme.kernels == "numba" else self._frame_np(step, t_star, T)
+        return out if self.twist is None else self.twist.dress(out)
+
+    def _frame_np(self, step: int, t_star: float, T: float) -> Frame:
         st, p, g = self.statics, self.scenario.line, self.geometry
         N = p.n_spans
         v, w = self.scheme.nodes()
@@ -394,8 +398,8 @@ class Simulation:
         units = np.array([st.T_ref, st.omega_ref, self.Lambda, st.energy_scale_J, st.T_ref * st.eps], dtype=float)
         return head, (Y0, Z0, fz0, fy0, np.ascontiguousarray(self.scheme.rho[:N])), units
 
-    def _kick(self, t_star: float, tau: float) -> None:
-        work, loss = self.forcing.kick(self.scheme, t_star, tau)
+    def _kick(self, t_star: float, tau: float, twist=None) -> None:
+        work, loss = self.forcing.kick(self.scheme, t_star, tau, twist)
         self.work_star += work
         self.loss_star += loss
 

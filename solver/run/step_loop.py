@@ -60,6 +60,9 @@ def frames(sim, coupled: bool = False) -> Iterator[Frame | None]:
         if sim.forcing is None:
             scheme.step(T, t, dt)
             T = model.tension_star(S0, scheme.w2_per_span(), sim.Lambda)
+        elif sim.twist is not None:  # twist and cable by Strang splitting (solver.run.twist_run)
+            sim.twist.step(t, dt, T)
+            T = sim._tension()
         elif scheme.source_method == "predictor":  # sources inside the step (schemes/ader_source.py)
             work, loss = scheme.step_forced(T, t, dt, sim.forcing)
             sim.work_star += work
