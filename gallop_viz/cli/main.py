@@ -54,6 +54,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "gallop_viz.cli.ellipse",
         "the empirical galloping ellipse of a span (REA/Davison, Toye, CIGRE TB 322), in metres",
     ),
+    "stability": (
+        "gallop_viz.cli.stability",
+        "linear stability about the static state in wind: each mode's frequency, growth rate and mechanism",
+    ),
 }
 COMMAND_MODULES: list[str] = [module for module, _ in COMMANDS.values()]
 RUN_HELP = "simulate a scenario and print a summary"

@@ -352,7 +352,7 @@ def section_modes(
             mode = Mode(conductor, section, int(sys.span[idx][top]) + 1, int(sys.k[idx][top]), spread, complex(lam[j]),
                         shares)  # fmt: skip
             out.append((mode, idx, int(np.argmax(shares)), cache))
-    out.sort(key=lambda t: -t[0].growth_rate)
+    out.sort(key=lambda t: (-t[0].growth_rate, t[0].frequency_hz))
     named = []
     for i, (mode, idx, dom, cache) in enumerate(out):
         if mode.unstable and (name_all or i == 0):
@@ -386,6 +386,8 @@ class Stability:
             n = sum(1 for x in self.modes if x.unstable)
             return (f"UNSTABLE: largest growth rate {m.growth_rate:+.4g} 1/s ({where}: {m.mechanism}); "
                     f"{n} growing mode(s)")  # fmt: skip
+        if m.growth_rate >= -UNSTABLE_TOL:  # no damping and nothing feeding: the undamped zero, to round-off
+            return f"stable (neutral: undamped): largest growth rate 0 1/s ({where})"
         return f"stable: largest growth rate {m.growth_rate:.4g} 1/s ({where})"
 
 
@@ -400,5 +402,5 @@ def line_stability(sc: Scenario, modes: int = DEFAULT_MODES, name_all: bool = Tr
     for name, one in zip(names, sc.conductor_scenarios, strict=True):
         for k in range(len(one.sections)):
             found += section_modes(one.section_scenario(k), modes, name, k + 1, name_all)
-    found.sort(key=lambda x: -x.growth_rate)
+    found.sort(key=lambda x: (-x.growth_rate, x.frequency_hz))
     return Stability(tuple(found))
