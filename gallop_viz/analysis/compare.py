@@ -8,7 +8,8 @@ otherwise by linear interpolation of B onto A's times - and measures:
     max |T_B - T_A| [N] (and at what time), relative to A's peak tension;
     RMS of T_B - T_A [N]; both peak tensions; the largest distance |r_B - r_A| [m] between the
     cable points of the same material coordinate s at A's geometry times (B interpolated in
-    time, and along s when the grids differ).
+    time, and along s when the grids differ); with the twist ([torsion] runs, `Series.twist`) each twist
+    column as the tension: max |diff| [deg] relative to A's largest |twist|, RMS, both largest |twist|.
 
 `failures(c, ...)` lists the tolerances exceeded; an empty list means the runs agree.
 """
@@ -35,17 +36,38 @@ class Series:
     geo_t: np.ndarray  # (k,) [s]
     cable: np.ndarray | None  # (k, N, M + 1, 3) [m]; None when the source has no geometry
     note: str = ""  # e.g. "truncated"
+    #: (n, 2) the twist [deg] at the times t (TWIST_COLUMNS: `FrameBatch.twist_deg`); None: a run without [torsion]
+    twist: np.ndarray | None = None
 
     @staticmethod
     def from_frames(name: str, frames: list[Frame], geometry_every: int = 1) -> Series:
         geo = frames[::geometry_every]
+        twist = np.stack([f.twist_deg for f in frames]) if frames and frames[0].twist_deg is not None else None
         return Series(
             name,
             np.array([f.t_s for f in frames]),
             np.array([f.tension_N for f in frames]),
             np.array([f.t_s for f in geo]),
             np.stack([f.cable_xyz for f in geo]),
+            twist=twist,
         )
+
+
+#: The twist's columns of `Series.twist`, in order (the CSV's and the recording's names).
+TWIST_COLUMNS = ("twist_max_deg", "twist_mid_deg")
+
+
+@dataclass
+class TwistDiff:
+    """One twist column of two runs compared as the tension is: B - A on the common times [deg]."""
+
+    column: str
+    max_abs_deg: float
+    t_max_abs: float
+    max_rel: float  # relative to A's largest |twist| of the column
+    rms_deg: float
+    peak_a: tuple[float, float]  # (largest |twist| [deg], t)
+    peak_b: tuple[float, float]
 
 
 @dataclass
@@ -67,6 +89,8 @@ class Comparison:
     t_disp: float
     disp_note: str
     coverage_gap_s: float  # how much of the longer run lies outside the overlap [s]
+    twist: tuple[TwistDiff, ...] = ()  # both runs with twist: each column compared
+    twist_note: str = ""  # one run only with twist: which
 
 
 def _peak(t: np.ndarray, T: np.ndarray) -> tuple[float, float]:
@@ -120,12 +144,15 @@ def compare(a: Series, b: Series) -> Comparison:
     if t1 < t0 - tol_t:
         raise InputError(f"{a.name} ({a.t[0]:.4g}..{a.t[-1]:.4g} s) and {b.name} do not overlap in time")
     same = len(a.t) == len(b.t) and np.allclose(a.t, b.t, rtol=0.0, atol=tol_t)
-    if same:
-        t, ta, tb, aligned = a.t, a.tension, b.tension, "same output times"
-    else:
-        keep = (a.t >= t0 - tol_t) & (a.t <= t1 + tol_t)
-        t, ta = a.t[keep], a.tension[keep]
-        tb, aligned = np.interp(t, b.t, b.tension), "B interpolated linearly onto A's times"
+    keep = np.ones(len(a.t), dtype=bool) if same else (a.t >= t0 - tol_t) & (a.t <= t1 + tol_t)
+    t = a.t[keep]
+
+    def on_a(series_b: np.ndarray) -> np.ndarray:
+        """B's values at the common times (A's)."""
+        return series_b if same else np.interp(t, b.t, series_b)
+
+    ta, tb = a.tension[keep], on_a(b.tension)
+    aligned = "same output times" if same else "B interpolated linearly onto A's times"
     diff = tb - ta
     k = int(np.argmax(np.abs(diff)))
     peak_a, peak_b = _peak(a.t, a.tension), _peak(b.t, b.tension)
@@ -152,7 +179,26 @@ def compare(a: Series, b: Series) -> Comparison:
         t_disp=t_disp,
         disp_note=note,
         coverage_gap_s=float(gap if gap > gap_tol else 0.0),
+        twist=_twist_diffs(a, b, t, keep, on_a),
+        twist_note=""
+        if (a.twist is None) == (b.twist is None)
+        else f"twist recorded in {'A' if b.twist is None else 'B'} only",
     )
+
+
+def _twist_diffs(a: Series, b: Series, t: np.ndarray, keep: np.ndarray, on_a) -> tuple[TwistDiff, ...]:
+    """Each twist column of A and B compared on the common times `t` (A's rows `keep`; B's values by `on_a`)."""
+    if a.twist is None or b.twist is None:
+        return ()
+    out = []
+    for j, column in enumerate(TWIST_COLUMNS):
+        diff = on_a(b.twist[:, j]) - a.twist[keep, j]
+        k = int(np.argmax(np.abs(diff)))
+        peak_a, peak_b = _peak(a.t, np.abs(a.twist[:, j])), _peak(b.t, np.abs(b.twist[:, j]))
+        max_abs = float(abs(diff[k]))
+        rel = max_abs / peak_a[0] if peak_a[0] else (0.0 if max_abs == 0.0 else math.inf)
+        out.append(TwistDiff(column, max_abs, float(t[k]), rel, float(np.sqrt(np.mean(diff**2))), peak_a, peak_b))
+    return tuple(out)
 
 
 def failures(
@@ -174,6 +220,14 @@ def failures(
     if tol_disp_m is not None and not c.disp_m <= tol_disp_m:
         what = f"{c.disp_m:.6g} m at t = {c.t_disp:.4g} s" if not math.isnan(c.disp_m) else c.disp_note
         out.append(f"cable positions differ by {what} (tolerance {tol_disp_m:g} m)")
+    for d in c.twist:
+        if tol_rel is not None and not d.max_rel <= tol_rel:
+            out.append(
+                f"{d.column} differs by {d.max_abs_deg:.6g} deg at t = {d.t_max_abs:.4g} s = {d.max_rel:.3g} of A's "
+                f"largest |twist| {d.peak_a[0]:.6g} deg (tolerance {tol_rel:g})"
+            )
+    if c.twist_note:
+        out.append(f"{c.twist_note}: the runs do not both have [torsion]")
     if c.coverage_gap_s > 0 and not allow_partial:
         out.append(
             f"time ranges differ: {c.a.name} {c.a.t[0]:.4g}..{c.a.t[-1]:.4g} s, {c.b.name} "
@@ -198,6 +252,13 @@ def report_lines(c: Comparison) -> list[str]:
         f"tension diff max {c.max_abs_N:.6g} N at t = {c.t_max_abs:.4g} s ({c.max_rel:.3g} of A's peak), "
         f"RMS {c.rms_N:.6g} N",
         f"displacement max difference {disp}",
+        *(
+            f"{d.column} largest |twist| A {d.peak_a[0]:.6g} deg at t = {d.peak_a[1]:.4g} s, B {d.peak_b[0]:.6g} "
+            f"deg at t = {d.peak_b[1]:.4g} s; diff max {d.max_abs_deg:.6g} deg at t = {d.t_max_abs:.4g} s "
+            f"({d.max_rel:.3g} of A's largest), RMS {d.rms_deg:.6g} deg"
+            for d in c.twist
+        ),
+        *([f"twist        {c.twist_note}"] if c.twist_note else []),
     ]
 
 

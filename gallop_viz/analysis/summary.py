@@ -15,6 +15,7 @@ from gallop_viz.analysis.ground import GroundLow
 from gallop_viz.analysis.shedding import SheddingJumps
 from gallop_viz.analysis.spacers import SpacerPeaks
 from gallop_viz.analysis.towers import TowerPeaks, tower_lines
+from gallop_viz.analysis.twist import TwistHistory
 from gallop_viz.sinks.base import FoldingSink
 from gallop_viz.sinks.drawing import rest_shape_m
 from solver import RunInfo, RunStats
@@ -63,6 +64,7 @@ class SummarySink(FoldingSink):
         self.clearance = ClearanceLow(info)  # each pair of conductors' closest approach
         self.spacers = SpacerPeaks(info)
         self.sheddings = SheddingJumps(info)  # each [[ice_shedding]]'s jump
+        self.twist = TwistHistory()  # the conductor's twist ([torsion] runs)
 
     def _take(self, batch: FrameBatch) -> None:
         z = batch.cable_xyz[..., 2]  # (B, N, P)
@@ -79,6 +81,7 @@ class SummarySink(FoldingSink):
         self.clearance.add(batch)
         self.spacers.add(batch)
         self.sheddings.add(batch)
+        self.twist.add(batch)
         balance = batch.energy_J - batch.work_in_J + batch.damping_loss_J
         f0 = self.first
         i = int(np.argmax(balance))
@@ -169,6 +172,7 @@ class SummarySink(FoldingSink):
         out += self._ground_lines()
         out += self.clearance.lines(info)
         out += self.spacers.lines()
+        out += self.twist.lines()
         out += self.sheddings.lines(st)
         out += self._rise_lines()
         out += self._step_lines()

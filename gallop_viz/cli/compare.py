@@ -53,13 +53,14 @@ def load_series(path: str | Path) -> Series:
     if p.suffix == ".rrd":
         from gallop_viz.rerun.rrd_series import read_rrd_series
 
-        return Series(str(p), *read_rrd_series(p))
+        t, tension, geo_t, cable, twist = read_rrd_series(p)
+        return Series(str(p), t, tension, geo_t, cable, twist=twist)
     from gallop_viz.recording.reader import open_recording
 
     rec = open_recording(p)
     geo_t, cable = rec.geometry()
     note = "" if rec.complete else rec.status
-    return Series(str(p), rec.t_s, rec.tension_N, geo_t, cable if len(geo_t) else None, note)
+    return Series(str(p), rec.t_s, rec.tension_N, geo_t, cable if len(geo_t) else None, note, twist=rec.twist_deg)
 
 
 def cmd_compare(args: argparse.Namespace) -> int:

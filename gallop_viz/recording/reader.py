@@ -99,6 +99,26 @@ class Recording:
         return np.array([m[key] for m in self.scalars], dtype=float)
 
     @property
+    def twist_deg(self) -> np.ndarray | None:
+        """(frames, 2) the conductor's twist [deg] (`FrameBatch.twist_deg`: the largest |twist| of any point, the
+        twist at mid-span of span 1); None for a recording of a run without [torsion] (or made before the twist)."""
+        if not self.scalars or mcap_scalars.TWIST[0] not in self.scalars[0]:
+            return None
+        return np.array([[m[k] for k in mcap_scalars.TWIST] for m in self.scalars], dtype=float)
+
+    @property
+    def twist_max_deg(self) -> np.ndarray | None:
+        """(frames,) the largest |twist| of any point [deg]; None without twist."""
+        twist = self.twist_deg
+        return None if twist is None else twist[:, 0]
+
+    @property
+    def twist_mid_deg(self) -> np.ndarray | None:
+        """(frames,) the twist at mid-span of span 1 [deg], nose-up +; None without twist."""
+        twist = self.twist_deg
+        return None if twist is None else twist[:, 1]
+
+    @property
     def tower_load_N(self) -> np.ndarray | None:
         """(frames, towers, 3) the loads on the towers [N] (`Frame.tower_load_N`); None for a recording made before
         tower loads existed."""
@@ -179,7 +199,8 @@ class Recording:
 # -- reading ------------------------------------------------------------------------------------
 def _frame(m: dict[str, Any], geo: tuple[np.ndarray, np.ndarray, np.ndarray]) -> Frame:
     """A Frame of a scalars message (as a dict) and the geometry it carries. Older recordings may lack
-    y_drift_star (read as NaN), work_in_J and damping_loss_J (read as 0), the tower loads (None)."""
+    y_drift_star (read as NaN), work_in_J and damping_loss_J (read as 0), the tower loads (None); a run without
+    [torsion] has no twist (None)."""
     kw = {k: float(m[k]) for k in mcap_scalars.DOUBLES[:6]}
     kw["y_drift_star"] = float(m.get("y_drift_star", math.nan))
     kw |= {k: float(m.get(k, 0.0)) for k in mcap_scalars.DOUBLES_LATE}
@@ -191,6 +212,8 @@ def _frame(m: dict[str, Any], geo: tuple[np.ndarray, np.ndarray, np.ndarray]) ->
         kw["clearance_m"] = np.asarray(m[mcap_scalars.CLEARANCE[0]], dtype=float)
     if mcap_scalars.SPACERS in m:  # with interphase spacers
         kw["spacer_force_N"] = np.asarray(m[mcap_scalars.SPACERS], dtype=float)
+    if mcap_scalars.TWIST[0] in m:  # a run with [torsion]
+        kw["twist_deg"] = np.array([m[k] for k in mcap_scalars.TWIST], dtype=float)
     cable, pivots, ends = geo
     return Frame(
         step=int(m["step"]), slack=bool(m["slack"]), cable_xyz=cable, string_pivot_xyz=pivots, string_end_xyz=ends, **kw

@@ -17,6 +17,8 @@ class the protobuf runtime builds from it, which encodes and decodes the message
       repeated double clearance_m = 20;     // several conductors: each pair's distance [m] (`solver.run.clearance`)
       double clearance_min_m = 21;          // the smallest of them [m]
       repeated double spacer_force_N = 22;  // interphase spacers: each one's axial force [N], tension +
+      optional double twist_max_deg = 23;   // [torsion]: the largest |twist| of any point [deg]
+      optional double twist_mid_deg = 24;   // [torsion]: the twist at mid-span of span 1 [deg], nose-up +
     }
 
 Fields 16-18 (the loads on the towers [N]: vertical down +, longitudinal +x, transverse +y downwind) came
@@ -24,7 +26,10 @@ later in version 2: a reader before them ignores them (protobuf skips unknown fi
 names them), and files before them have a schema without them (their frames read tower_load_N None).
 Field 19 (the ground clearance) likewise: a file whose schema lacks it reads no `ground_clearance_min_m`; fields
 20-21 (the distances between conductors, in the order of `clearance.pairs`) likewise, empty for one conductor;
-field 22 (the spacers' forces, in `RunInfo.spacers` order) likewise, empty without spacers.
+field 22 (the spacers' forces, in `RunInfo.spacers` order) likewise, empty without spacers. Fields 23-24 (the
+conductor's twist, `FrameBatch.twist_deg`, issue 21) are proto3 `optional` (explicit presence, so a twist of 0 is
+told from none): set only in a run with [torsion]; a file whose schema lacks them, or whose messages do not set
+them, reads no twist.
 
 Version 1 files carry the same keys as JSON texts (schema `gallop.Scalars.v1`); `to_dict` gives a
 decoded message as the dict a version-1 message gave.
@@ -49,6 +54,8 @@ GROUND = "ground_clearance_min_m"
 CLEARANCE = ("clearance_m", "clearance_min_m")
 #: Each interphase spacer's axial force [N].
 SPACERS = "spacer_force_N"
+#: The conductor's twist [deg] ([torsion] runs): the largest |twist| of any point, the twist at mid-span of span 1.
+TWIST = ("twist_max_deg", "twist_mid_deg")
 
 _FIELDS = (
     [("step", "TYPE_INT64", False)]
@@ -61,7 +68,10 @@ _FIELDS = (
     + [(GROUND, "TYPE_DOUBLE", False)]
     + [(CLEARANCE[0], "TYPE_DOUBLE", True), (CLEARANCE[1], "TYPE_DOUBLE", False)]
     + [(SPACERS, "TYPE_DOUBLE", True)]
+    + [(name, "TYPE_DOUBLE", False) for name in TWIST]
 )  # field numbers 1, 2, ... in this order
+#: The fields with explicit presence (proto3 `optional`: each in a synthetic oneof of its own).
+_PRESENCE = set(TWIST)
 
 
 @functools.cache
@@ -74,6 +84,10 @@ def schema_data(full_name: str) -> bytes:
     for number, (field_name, kind, repeated) in enumerate(_FIELDS, start=1):
         f = msg.field.add(name=field_name, number=number, type=getattr(descriptor_pb2.FieldDescriptorProto, kind))
         f.label = f.LABEL_REPEATED if repeated else f.LABEL_OPTIONAL
+        if field_name in _PRESENCE:
+            f.proto3_optional = True
+            f.oneof_index = len(msg.oneof_decl)
+            msg.oneof_decl.add(name=f"_{field_name}")
     return descriptor_pb2.FileDescriptorSet(file=[fd]).SerializeToString()
 
 
@@ -117,4 +131,7 @@ def to_dict(msg: Any) -> dict[str, Any]:
         out[CLEARANCE[0]], out[CLEARANCE[1]] = list(msg.clearance_m), msg.clearance_min_m
     if SPACERS in msg.DESCRIPTOR.fields_by_name and len(msg.spacer_force_N):
         out[SPACERS] = list(msg.spacer_force_N)
+    if TWIST[0] in msg.DESCRIPTOR.fields_by_name and msg.HasField(TWIST[0]):
+        for name in TWIST:
+            out[name] = getattr(msg, name)
     return out

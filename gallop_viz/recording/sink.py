@@ -309,6 +309,7 @@ class McapSink(Sink):
             towers = [loads[..., j].tolist() for j in range(3)]
         ground = frame_clearance_m(batch.slice(0, good), self.info.geometry.ground_z).tolist() if good else []
         links = batch.spacer_force_N[:good].tolist() if good and batch.spacer_force_N is not None else None
+        twist = batch.twist_deg[:good].tolist() if good and batch.twist_deg is not None else None
         pairs = None
         if good and batch.clearance_m is not None:
             dist = batch.clearance_m[:good]
@@ -327,6 +328,8 @@ class McapSink(Sink):
                 kw["clearance_m"], kw["clearance_min_m"] = pairs[i], lows[i]
             if links is not None:
                 kw["spacer_force_N"] = links[i]
+            if twist is not None:
+                kw["twist_max_deg"], kw["twist_mid_deg"] = twist[i]
             self._put(kw, cable[i], pivots[i], ends[i])
         if self._last is not None:  # its arrays may be the solver's, filled again later: `end` writes them
             t_s, *arrays = self._last

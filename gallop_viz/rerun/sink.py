@@ -21,6 +21,8 @@ solver step on `step`):
     world/span_01/ellipse ...  LineStrips3D, the last TRAIL_S seconds of the path of the span's
                                worst point (trails.Trails; with wind or out-of-plane motion)
     galloping/span_01 ...      Scalars [m], the span's largest peak-to-peak amplitude so far
+    twist/max_deg, twist/mid_deg  Scalars [deg], the conductor's twist ([torsion] runs, `gallop_viz.rerun.twist`)
+    world/span_01/twist        LineStrips3D, a marker across the conductor at mid-span of span 1 turned by the twist
     world/exaggeration         Points3D labelled with the drawing's exaggeration (static)
     scenario                   TextDocument with the scenario's key numbers (static)
 
@@ -70,6 +72,7 @@ from gallop_viz.analysis.trails import Trails
 from gallop_viz.rerun.layout import CABLE_RADIUS, Layout
 from gallop_viz.rerun.layout import strips as _strips
 from gallop_viz.rerun.orbit import Orbit
+from gallop_viz.rerun.twist import TwistLog
 from gallop_viz.rerun.view import View, choose_view, make_blueprint
 from gallop_viz.sinks import drawing
 from gallop_viz.sinks.base import Sink
@@ -146,6 +149,7 @@ class RerunSink(Sink):
         self.layout = Layout.of(g)
         self.layout.log_static(rec)
         self.orbit = Orbit(info) if self.layout.several else None
+        self.twist = TwistLog(f"{self.layout.rows[0]}/twist")  # from the first frame with the twist ([torsion])
         if getattr(info, "spacers", ()):
             look = rr.LineStrips3D.from_fields(radii=[-2.5], colors=[*drawing.SPACER_RGB, 255])
             rec.log("world/spacers", look, static=True)
@@ -195,8 +199,8 @@ class RerunSink(Sink):
         """At the end: the drawing chosen from the run's largest displacement, logged again if it differs
         (without frames: the blueprint of the whole line)."""
         if self.view is None:
-            self.rec.send_blueprint(make_blueprint(self.info, sections=self._sections()), make_active=True,
-                                    make_default=True)  # fmt: skip
+            self.rec.send_blueprint(make_blueprint(self.info, sections=self._sections(), twist=self.twist.on),
+                                    make_active=True, make_default=True)  # fmt: skip
             return
         final = choose_view(self.info, self._peak_m, self.exaggerate, start=False)
         if (final.factor, final.span) != (self.view.factor, self.view.span) or self.orbit is not None:
@@ -219,7 +223,7 @@ class RerunSink(Sink):
         text = "\n".join(f"- **{k}**: {v}" for k, v in rows)
         text = f"### {info.scenario_name}\n\n{info.description}\n\n{text}\n"
         rec.log("scenario", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True)
-        blueprint = make_blueprint(info, view.camera, view.label, self._sections())
+        blueprint = make_blueprint(info, view.camera, view.label, self._sections(), twist=self.twist.on)
         rec.send_blueprint(blueprint, make_active=True, make_default=True)
 
     def _sections(self) -> list:
@@ -310,6 +314,8 @@ class RerunSink(Sink):
         """One `send_columns` per entity for the frames of `b`, which are the rows `rows` of the
         batch the trails last saw."""
         rec, n = self.rec, len(b)
+        if b.twist_deg is not None and not self.twist.on:  # before the blueprint, which then shows its plot
+            self.twist.log_static(rec)
         if self.logged == 0:  # the static tension's first point, at the first logged frame
             self._log_static_tension(float(b.t_s[0]))
             self._start_view()
@@ -340,6 +346,7 @@ class RerunSink(Sink):
         if self.info.sections:
             for path, series in zip(self._section_paths, b.section_tension_N.T, strict=True):
                 rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=series))
+        self.twist.log(rec, b, idx)
         t_idx = [idx[0]]
         rec.send_columns("energy/total", indexes=t_idx, columns=rr.Scalars.columns(scalars=b.energy_J))
         if slack.any():

@@ -12,11 +12,14 @@ from gallop_viz.sinks import drawing
 from solver import RunInfo
 
 
-def make_blueprint(info: RunInfo, camera: tuple | None = None, drawn: str = "", sections=()) -> rrb.Blueprint:
+def make_blueprint(
+    info: RunInfo, camera: tuple | None = None, drawn: str = "", sections=(), twist: bool = False
+) -> rrb.Blueprint:
     """3-D view of the line beside the tension plot; energy, string swing and the scenario's
     numbers below; the time panel pinned to `sim_time`. `camera`: (eye, target) [m], default a
     view of the whole line; `drawn`: the drawing's exaggeration, named in the view's title; `sections`:
-    views of the spans' cross-sections (`orbit.Orbit.views`), below the 3-D view."""
+    views of the spans' cross-sections (`orbit.Orbit.views`), below the 3-D view; `twist`: the run has the
+    conductor's twist (`gallop_viz.rerun.twist`), plotted first below."""
     eye, target = camera if camera is not None else drawing.home_camera(info.geometry)
     below = [rrb.TimeSeriesView(origin="/energy", name="energy [J]")]
     if info.n_spans > 1:
@@ -25,6 +28,8 @@ def make_blueprint(info: RunInfo, camera: tuple | None = None, drawn: str = "", 
         below.insert(0, rrb.TimeSeriesView(origin="/galloping", name="galloping amplitude [m p-p]"))
     if getattr(info, "spacers", ()):
         below.insert(0, rrb.TimeSeriesView(origin="/spacers", name="spacer forces [N]"))
+    if twist:
+        below.insert(0, rrb.TimeSeriesView(origin="/twist", name="twist [deg]"))
     below.append(rrb.TextDocumentView(origin="/scenario", name="scenario"))
     right = [rrb.TimeSeriesView(origin="/tension", name="horizontal tension [N]"), rrb.Tabs(*below)]
     if info.geometry is not None and info.geometry.conductors:  # several conductors: their clearance

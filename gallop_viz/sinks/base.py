@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 import math
 import os
 from collections.abc import Iterable, Iterator
@@ -89,6 +90,10 @@ CSV_COLUMNS = (
     # added with the ground clearance ([line] attachment_height_m, default 30 m):
     "ground_clearance_min_m",
 )
+
+#: The twist columns of a run with [torsion] (`FrameBatch.twist_deg`, docs/torsion.md), last in a row: the largest
+#: |twist| of any point of any conductor and the twist at mid-span of span 1 [deg], nose-up +.
+TWIST_COLUMNS = ("twist_max_deg", "twist_mid_deg")
 
 
 #: A CSV row's formats, in CSV_COLUMNS order (filled by `batch_lines`).
@@ -182,15 +187,17 @@ def batch_lines(
     ground_z: float = math.nan,
     pairs: int = 0,
     spacers: int = 0,
+    twist: bool = False,
 ) -> list[str]:
     """The CSV rows (CSV_COLUMNS, then each section's tension, then on a line of several conductors (`pairs` of
     them) the smallest distance of any pair and of each pair (`FrameBatch.clearance_m`; nan if none), then each of
-    `spacers` interphase spacers' force (`FrameBatch.spacer_force_N`), then the loads
-    of `towers` (`csv_towers`), three a tower) of the frames of a batch: the numbers of all its frames taken at once
-    from its arrays, one formatting per row. energy_balance_J = E - E0 - W_in + D_loss (the work of the wind and the
-    damping loss since the run's `first` frame, default the batch's first: the balance's residual, i.e. the scheme's
-    error). A batch without tower loads (None) writes nan in their columns; ground_clearance_min_m is the lowest
-    point's height above the ground at `ground_z` (nan when not given)."""
+    `spacers` interphase spacers' force (`FrameBatch.spacer_force_N`), then the loads of `towers` (`csv_towers`),
+    three a tower, then with `twist` TWIST_COLUMNS (nan for a batch without them)) of the frames of a batch: the
+    numbers of all its frames taken at once from its arrays, one formatting per row. energy_balance_J =
+    E - E0 - W_in + D_loss (the work of the wind and the damping loss since the run's `first` frame, default the
+    batch's first: the balance's residual, i.e. the scheme's error). A batch without tower loads (None) writes nan
+    in their columns; ground_clearance_min_m is the lowest point's height above the ground at `ground_z` (nan when
+    not given)."""
     b = len(batch)
     if not b:
         return []
@@ -233,6 +240,8 @@ def batch_lines(
     if towers is not None and len(towers):
         loads = batch.tower_load_N
         parts.append(np.full((b, 3 * len(towers)), math.nan) if loads is None else loads[:, towers].reshape(b, -1))
+    if twist:
+        parts.append(np.full((b, 2), math.nan) if batch.twist_deg is None else np.asarray(batch.twist_deg, dtype=float))
     extra = sum(p.shape[1] for p in parts[1:])
     row = _ROW + ",%.9g" * extra
     return [row % tuple(r) for r in (np.concatenate(parts, axis=1) if extra else parts[0]).tolist()]
@@ -274,11 +283,13 @@ class FoldingSink(Sink):
 
 class CsvSink(Sink):
     """One row per frame; columns CSV_COLUMNS (energy in J, slack as 0/1), then one tension column per
-    tension section on a line of several, then three load columns per tower (`csv_towers`); lines end in
-    "\\n". Rows are written and flushed once `flush_every` are held and at the end, so an interrupted run
-    keeps what it computed (a killed one all but the rows held). The header is flushed in `begin`: a target
-    that cannot be written (a full disk, /proc/version) fails before the run. A write that fails raises
-    OutputError with the OS's reason and the number of rows on disk before it (`rows_written`)."""
+    tension section on a line of several, then three load columns per tower (`csv_towers`), then TWIST_COLUMNS
+    when the run's first frame carries the twist ([torsion]); lines end in "\\n". Rows are written and flushed once
+    `flush_every` are held and at the end, so an interrupted run keeps what it computed (a killed one all but the
+    rows held). The header is flushed in `begin` (its end - the twist columns or none - and its newline at the first
+    frame, or at the end of a run without frames): a target that cannot be written (a full disk, /proc/version)
+    fails before the run. A write that fails raises OutputError with the OS's reason and the number of rows on disk
+    before it (`rows_written`)."""
 
     def __init__(self, path: str | Path, flush_every: int = 50, option: str = "--csv") -> None:
         self.path = Path(path)
@@ -294,6 +305,8 @@ class CsvSink(Sink):
         self._towers = np.zeros(0, dtype=np.int64)
         self._ground_z = math.nan
         self._pairs = self._spacers = 0
+        self._twist = False
+        self._header_open = False  # the header's line not yet ended (the twist columns are known at the first frame)
         self.rows_written = 0
 
     def begin(self, info: RunInfo) -> None:
@@ -310,12 +323,27 @@ class CsvSink(Sink):
         self._spacers = len(getattr(info, "spacers", ()))
         extra += [f"spacer_{k + 1}_force_N" for k in range(self._spacers)]
         extra += tower_columns(self._towers)
+        self._twist = False
+        head = io.StringIO()
+        csv.writer(head, lineterminator="").writerow([*CSV_COLUMNS, *extra])
         try:
             self._fh = open(self.path, "w", newline="")
-            csv.writer(self._fh, lineterminator="\n").writerow([*CSV_COLUMNS, *extra])
+            self._fh.write(head.getvalue())
             self._fh.flush()
         except OSError as exc:
             self._fail(exc, "cannot write the file", UnwritableOutput)
+        self._header_open = True
+
+    def _end_header(self, batch: FrameBatch | None) -> None:
+        """The header's last columns (TWIST_COLUMNS when `batch`, the run's first, carries the twist) and its newline,
+        flushed."""
+        self._twist = batch is not None and batch.twist_deg is not None
+        self._header_open = False
+        try:
+            self._fh.write(("".join("," + c for c in TWIST_COLUMNS) if self._twist else "") + "\n")
+            self._fh.flush()
+        except OSError as exc:
+            self._fail(exc, "writing failed")
 
     def _fail(self, exc: OSError, what: str, kind: type[OutputError] = OutputError) -> None:
         """Close what is open (its held text dropped) and raise the one-line OutputError."""
@@ -337,7 +365,11 @@ class CsvSink(Sink):
             return
         if self._first is None:
             self._first = batch.frame(0)
-        self._lines += batch_lines(batch, self._first, self._towers, self._ground_z, self._pairs, self._spacers)
+        if self._header_open:
+            self._end_header(batch)
+        self._lines += batch_lines(
+            batch, self._first, self._towers, self._ground_z, self._pairs, self._spacers, self._twist
+        )
         if len(self._lines) >= self.flush_every:
             self._write_rows()
 
@@ -354,6 +386,8 @@ class CsvSink(Sink):
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         if self._fh is not None:
             try:
+                if self._header_open:  # a run without frames: the header's line ended
+                    self._end_header(None)
                 self._write_rows()
             finally:
                 if self._fh is not None:

@@ -14,6 +14,9 @@ scales the heights of its points (about z = 0, the attachment level: `drawing.ex
                                      (only when the run has wind)
     /line/ellipse/span_01 ...        the last TRAIL_S seconds of the path of each span's worst point
                                      (trails.Trails; hidden until there is out-of-plane motion)
+    /line/twist                      a [torsion] run's twist: a marker across span 1 at mid-span turned by the
+                                     twist, beside a "Twist" GUI folder with its readouts and plot
+                                     (`gallop_viz.viser.twist`)
 
 GUI: pause/play and simulation speed (they drive the shared `Pacer`, so pausing holds the run),
 time readout and progress, tension readout and a uPlot of tension [N] against time [s], the
@@ -42,6 +45,7 @@ from gallop_viz.sinks.base import Sink
 from gallop_viz.sinks.pacing import Pacer, speed_label
 from gallop_viz.viser.conductors import Rows, exaggerate_y_about, polyline_segments
 from gallop_viz.viser.sections import SectionPanels
+from gallop_viz.viser.twist import TwistView
 from solver import Frame, RunInfo, RunStats
 
 #: Speeds offered in the GUI (None = as fast as possible).
@@ -97,6 +101,7 @@ class ViserSink(Sink):
         self._last_rec_t: float | None = None
         self._history = _Thinned(HISTORY_MAX)
         self._plot = _Thinned(PLOT_MAX)
+        self._twist: TwistView | None = None  # made at the first frame with the twist ([torsion])
         self.finished = False
 
     # -- scene and GUI ----------------------------------------------------------------------------
@@ -319,6 +324,8 @@ class ViserSink(Sink):
                 self._closest.value = rows.clearance.text
             if self._sections is not None:
                 self._sections.draw()
+            if self._twist is not None:
+                self._twist.draw(f, h, y, v)
             if self.trails.moving:
                 for k, (handle, pts) in enumerate(zip(self._trail_lines, self.trails.points(), strict=True)):
                     if len(pts) > 1:
@@ -342,6 +349,8 @@ class ViserSink(Sink):
             if gaps:
                 self._gap_plot.data = (np.array([p[0] for p in gaps]), np.array([p[2] for p in gaps]))
         self._progress.value = 100.0 * min(1.0, t[-1] / max(self.info.t_end_s, 1e-12))
+        if self._twist is not None:
+            self._twist.update_plot()
 
     # -- frames -------------------------------------------------------------------------------------
     def write(self, frame: Frame) -> None:
@@ -350,6 +359,10 @@ class ViserSink(Sink):
         self._plot.append((frame.t_s, frame.tension_N, gap))
         now = time.monotonic()
         with self._lock:
+            if frame.twist_deg is not None:
+                if self._twist is None:
+                    self._twist = TwistView(self.server, self._rows.x_ref[0], float(self._rows.y0[0, 0]))
+                self._twist.add(frame)
             self.trails.update(frame)
             if self._sections is not None:
                 self._sections.update(frame)
