@@ -263,13 +263,17 @@ def report_lines(c: Comparison) -> list[str]:
 
 
 def plot(c: Comparison, path: str | Path) -> None:
-    """PNG: both tension histories above, their difference B - A below."""
+    """PNG: both tension histories above, their difference B - A below; with the twist in both runs a third panel of
+    both mid-span twists [deg]."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True, height_ratios=[3, 2])
+    twist = bool(c.twist)
+    fig, axes = plt.subplots(2 + twist, 1, figsize=(10, 6.5 + 2.5 * twist), sharex=True,
+                             height_ratios=[3, 2, 2][: 2 + twist])  # fmt: skip
+    top, bottom = axes[0], axes[1]
     top.plot(c.a.t, c.a.tension, label=f"A: {Path(c.a.name).name}", lw=1.4)
     top.plot(c.b.t, c.b.tension, label=f"B: {Path(c.b.name).name}", lw=1.0, ls="--")
     top.set_ylabel("horizontal tension [N]")
@@ -280,6 +284,16 @@ def plot(c: Comparison, path: str | Path) -> None:
     bottom.set_xlabel("simulated time [s]")
     bottom.set_title(f"max |diff| {c.max_abs_N:.4g} N ({c.max_rel:.3g} of A's peak), RMS {c.rms_N:.4g} N", fontsize=9)
     bottom.grid(alpha=0.3)
+    if twist:
+        mid = c.twist[1]
+        axes[1].set_xlabel("")
+        axes[2].plot(c.a.t, c.a.twist[:, 1], label="A", lw=1.4)
+        axes[2].plot(c.b.t, c.b.twist[:, 1], label="B", lw=1.0, ls="--")
+        axes[2].set_ylabel("twist at mid-span 1 [deg]")
+        axes[2].set_xlabel("simulated time [s]")
+        axes[2].set_title(f"max |diff| {mid.max_abs_deg:.4g} deg ({mid.max_rel:.3g} of A's largest)", fontsize=9)
+        axes[2].legend(loc="best")
+        axes[2].grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

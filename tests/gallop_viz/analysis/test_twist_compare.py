@@ -93,3 +93,25 @@ def test_recordings_carry_the_twist_to_compare(recordings, capsys):
     err = capsys.readouterr().err
     assert "FAIL twist_mid_deg differs by" in err and "FAIL twist_max_deg differs by" in err
     assert "tension differs" not in err  # the same run but for the twist
+
+
+def test_series_of_frames_carry_the_twist():
+    sim = simulate(load_scenario("thesis-asym").with_overrides(t_end_s=0.3, cells_per_span=20))
+    frames = [f for b in with_twist(sim.batches(size=8)) for f in b.frames()]
+    s = Series.from_frames("x", frames)
+    np.testing.assert_array_equal(s.twist, synthetic_twist(s.t))
+    plain = Series.from_frames("y", list(simulate(load_scenario("thesis-asym").with_overrides(t_end_s=0.3)).frames()))
+    assert plain.twist is None
+
+
+def test_the_plot_has_a_twist_panel_when_both_runs_twist(tmp_path):
+    import matplotlib.image
+
+    from gallop_viz.analysis.compare import plot
+
+    t = np.linspace(0.0, 10.0, 201)
+    a, b = _series(t, synthetic_twist(t)), _series(t, synthetic_twist(t, amp_deg=3.0))
+    plot(compare(a, b), tmp_path / "tw.png")
+    plot(compare(_series(t, None), _series(t, None)), tmp_path / "plain.png")
+    tall, plain = matplotlib.image.imread(tmp_path / "tw.png"), matplotlib.image.imread(tmp_path / "plain.png")
+    assert tall.shape[0] == 900 and plain.shape[0] == 650  # 9 and 6.5 inches at 100 dpi: one more panel

@@ -70,3 +70,32 @@ def test_a_line_of_several_conductors_marks_the_first_conductor(tmp_path):
 def test_a_run_without_twist_logs_none(tmp_path):
     _, sink, cols = _run(tmp_path, "thesis-asym", twist=False, t_end_s=0.5)
     assert not [p for p in cols if "twist" in p] and not sink.twist.on
+
+
+def _views(container):
+    import rerun.blueprint as rrb
+
+    for x in container.contents:
+        if isinstance(x, (rrb.Horizontal, rrb.Vertical, rrb.Tabs, rrb.Grid)):
+            yield from _views(x)
+        else:
+            yield x
+
+
+@pytest.mark.parametrize("twist", [True, False])
+def test_the_blueprint_plots_the_twist_of_a_run_that_has_it(tmp_path, monkeypatch, twist):
+    import gallop_viz.rerun.sink as rerun_sink
+
+    sent = []
+    real = rerun_sink.make_blueprint
+
+    def spy(*args, **kw):
+        sent.append(real(*args, **kw))
+        return sent[-1]
+
+    monkeypatch.setattr(rerun_sink, "make_blueprint", spy)
+    _run(tmp_path, "thesis-asym", twist=twist, t_end_s=0.5)
+    assert sent  # at the first frame (and at the end when the drawing changed)
+    for bp in sent:
+        origins = [str(v.origin) for v in _views(bp.root_container)]
+        assert ("/twist" in origins) == twist and "/tension" in origins
