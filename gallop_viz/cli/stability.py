@@ -66,11 +66,11 @@ def cmd_stability(args: argparse.Namespace) -> int:
     wind = f"{sc.wind.speed_m_s:g} m/s wind" if sc.wind is not None else "no wind"
     dofs = "y, z, theta" if twist else "y, z (no [torsion])"
     print(f"stability    {sc.name}: {wind}, {modes} sine modes per span of {dofs}")
+    tensions = iter(result.static_tension_N)
     for name, one in zip(names, sc.conductor_scenarios, strict=True):
         for k in range(len(one.sections)):
-            system = stability.section_system(one.section_scenario(k), 1)
             who = f"{name}, " if name else ""
-            print(f"static       {who}section {k + 1}: horizontal tension {system.H_N:.6g} N")
+            print(f"static       {who}section {k + 1}: horizontal tension under wind {next(tensions):.6g} N")
     if sc.spacers:
         print("note         interphase spacers are left out: each conductor alone")
     shown = [m for i, m in enumerate(result.modes) if args.all or i < LISTED or m.unstable]

@@ -1,6 +1,11 @@
 """`gallop sweep SPEC.toml [--output DIR] [--workers N | --scheduler ADDRESS] [--retry-errors]`
 (a COMMAND_MODULES plugin). The spec format is in `gallop_viz.sweep.spec`.
 
+`--stability [--modes K]`: no time run; each case is the linear stability of its scenario (the largest growth rate,
+its mode and mechanism: `gallop_viz.sweep.run.stability_case`), a few milliseconds each, written to
+OUTPUT/stability.parquet, stability.csv and stability.png (journal OUTPUT/stability_cases/). It needs --yes only
+beyond STABILITY_CONFIRM_CASES cases.
+
 Before it starts the sweep says how many cases it will run and about how long they take (the first and
 last case's steps x cells at a conservative rate, over the workers: `gallop_viz.cli.budget`). A sweep of
 more than CONFIRM_CASES cases, or estimated beyond CONFIRM_S, does not start without --yes (exit
@@ -26,6 +31,8 @@ MAX_LISTED = 10
 #: A sweep of more cases than this to run, or estimated longer than CONFIRM_S [s], needs --yes.
 CONFIRM_CASES = 10_000
 CONFIRM_S = 3600.0
+#: ... and a stability sweep of more cases than this (about 3 ms a case on one core: 100,000 are ~3 min on 2 cores).
+STABILITY_CONFIRM_CASES = 100_000
 
 
 def register(subparsers) -> None:
@@ -48,6 +55,18 @@ def register(subparsers) -> None:
         help=f"local worker processes (default: all cores, {default_workers()})",
     )
     where.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://127.0.0.1:8786")
+    p.add_argument(
+        "--stability",
+        action="store_true",
+        help="no time run: each case's linear stability (largest growth rate [1/s], its mode and mechanism), "
+        "a few ms a case; writes stability.parquet/.csv/.png",
+    )
+    p.add_argument(
+        "--modes",
+        type=int_at_least("--modes", 1),
+        metavar="K",
+        help="with --stability: sine modes per span and DOF (default 8)",
+    )
     p.add_argument("--retry-errors", action="store_true", help="run again the cases that failed before")
     p.add_argument("--no-plot", action="store_true", help="write no summary.png")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -87,14 +106,18 @@ def _sweep(args: argparse.Namespace) -> int:
     from gallop_viz.cli.budget import duration_text
     from solver.errors import InputError
 
+    if args.modes is not None and not args.stability:
+        raise InputError("--modes goes with --stability (the sine modes of the linear stability)")
     spec = load_spec(args.spec, output=args.output)
     where = executor_address(spec, args.workers, args.scheduler)
     workers = args.workers or default_workers()
-    what = f"{spec.n_cases:,} cases of {spec.base_name} over {', '.join(spec.parameters)}"
-    rule = f"more than {CONFIRM_CASES:,} cases or {CONFIRM_S / 3600:g} h needs it"
-    if not args.yes and spec.n_cases > CONFIRM_CASES:  # at once: listing a million cases takes ~40 s
+    what = f"{spec.n_cases:,} {'stability ' if args.stability else ''}cases of {spec.base_name} over "
+    what += ", ".join(spec.parameters)
+    limit = STABILITY_CONFIRM_CASES if args.stability else CONFIRM_CASES
+    rule = f"more than {limit:,} cases or {CONFIRM_S / 3600:g} h needs it"
+    if not args.yes and spec.n_cases > limit:  # at once: listing a million cases takes ~40 s
         raise InputError(f"a large sweep ({what}): give --yes to start it ({rule})")
-    seconds = estimate_s(spec, workers)
+    seconds = None if args.stability else estimate_s(spec, workers)
     guess = f", about {duration_text(seconds)} of compute on {workers} worker(s) (an estimate)" if seconds else ""
     print(f"sweep        {what}{guess}", flush=True)
     if not args.yes and (seconds or 0.0) > CONFIRM_S:
@@ -126,11 +149,14 @@ def _sweep(args: argparse.Namespace) -> int:
             on_row=on_row,
             plot=not args.no_plot,
             on_start=on_start,
+            stability=args.stability,
+            modes=args.modes,
         )
     finally:
         if bar is not None:
             bar.close()
     total = len(result.cases)
+    csv_name = "stability.csv" if args.stability else "results.csv"
     print(
         f"cases        {result.n_ok} ok, {result.n_error} failed, {total - result.n_ok - result.n_error} not run "
         f"(this run: {result.ran} ran, {result.skipped} already done) in {result.wall_s:.2f} s"
@@ -140,7 +166,7 @@ def _sweep(args: argparse.Namespace) -> int:
         values = ", ".join(f"{k} = {v}" for k, v in c.values.items())
         print(f"failed       case {c.index} ({values}): {result.rows[c.case_id]['error']}")
     if len(failed) > MAX_LISTED:
-        print(f"failed       ... and {len(failed) - MAX_LISTED} more (status and error columns of results.csv)")
+        print(f"failed       ... and {len(failed) - MAX_LISTED} more (status and error columns of {csv_name})")
     for path in result.files:
         print(f"wrote        {path}")
     if result.lost:
@@ -152,7 +178,7 @@ def _sweep(args: argparse.Namespace) -> int:
         return 130
     if failed:
         sys.stderr.write(
-            f"gallop: error: {len(failed)} of {total} cases failed (status and error columns of results.csv; "
+            f"gallop: error: {len(failed)} of {total} cases failed (status and error columns of {csv_name}; "
             "--retry-errors runs them again)\n"
         )
         return 1

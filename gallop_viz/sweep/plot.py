@@ -95,3 +95,38 @@ def save_summary_png(spec: SweepSpec, rows: list[dict[str, Any]], path: str | Pa
     title = f"sweep of {spec.base_name}: {n_ok} ok, {n_bad} failed"
     fig.suptitle(title + (f", {pending} not run" if pending else ""))
     fig.savefig(path)
+
+
+def save_stability_png(spec: SweepSpec, rows: list[dict[str, Any]], path: str | Path) -> None:
+    """A stability sweep's figure: the largest growth rate [1/s] of each case against the plot parameter (coloured by
+    a second swept parameter), zero dashed (above it the line gallops); failed cases as red crosses."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    key = plot_parameter(spec)
+    others = [k for k in spec.parameters if k != key]
+    colour_key = others[0] if others else None
+    xs, labels = _positions([r.get(key) for r in rows])
+    ok = [i for i, r in enumerate(rows) if r["status"] == "ok" and is_number(r.get("max_growth_rate_1_s"))]
+    bad = [i for i, r in enumerate(rows) if r["status"] == "error"]
+    fig = Figure(figsize=(8.0, 4.5), dpi=100, layout="constrained")
+    ax = fig.subplots()
+    kw: dict[str, Any] = {}
+    if colour_key is not None and ok and all(is_number(rows[i].get(colour_key)) for i in ok):
+        kw = {"c": [float(rows[i][colour_key]) for i in ok], "cmap": "viridis"}
+    pts = ax.scatter([xs[i] for i in ok], [rows[i]["max_growth_rate_1_s"] for i in ok], s=12, label="largest", **kw)
+    if bad:
+        ax.scatter([xs[i] for i in bad], [0.0] * len(bad), marker="x", color="#c0392b", s=40, label="failed")
+    ax.axhline(0.0, color="grey", ls="--", lw=1)
+    ax.set_ylabel("largest growth rate [1/s]")
+    ax.grid(True, alpha=0.3)
+    if kw:
+        fig.colorbar(pts, ax=ax, label=colour_key, shrink=0.8)
+    if labels is not None:
+        ax.set_xticks(range(len(labels)), labels, rotation=20)
+    ax.set_xlabel(key)
+    grow = sum(1 for i in ok if rows[i]["max_growth_rate_1_s"] > 0.0)
+    fig.suptitle(f"stability sweep of {spec.base_name}: {len(ok)} ok ({grow} growing), {len(bad)} failed")
+    fig.savefig(path)

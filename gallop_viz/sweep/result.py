@@ -29,6 +29,7 @@ METRICS = (
     "loops",
     "slack_time_s",
     "onset_s",
+    "max_growth_rate_1_s",
     "energy_balance_J",
     "energy_balance_rel",
     "cells_per_span",
@@ -37,6 +38,20 @@ METRICS = (
     "t_end_s",
     "frames",
     "solver_s",
+    "wall_s",
+)
+
+#: Result columns of a stability sweep (`gallop sweep --stability`, `run.stability_case`): no time run.
+STABILITY_METRICS = (
+    "status",
+    "error",
+    "max_growth_rate_1_s",
+    "least_stable_frequency_hz",
+    "least_stable_damping_ratio",
+    "least_stable_mode",
+    "least_stable_mechanism",
+    "unstable_modes",
+    "static_tension_N",
     "wall_s",
 )
 
@@ -52,6 +67,12 @@ class SweepResult:
     interrupted: bool = False
     wall_s: float = 0.0
     files: list[Path] = field(default_factory=list)
+    #: a stability sweep (`STABILITY_METRICS`, no time run), written to stability.* beside a time sweep's results.*
+    stability: bool = False
+
+    @property
+    def metrics(self) -> tuple[str, ...]:
+        return STABILITY_METRICS if self.stability else METRICS
 
     @property
     def n_ok(self) -> int:

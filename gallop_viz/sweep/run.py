@@ -6,6 +6,11 @@ interrupted sweep (Ctrl-C, kill) keeps every finished case and a second run skip
 (also after an interruption) the rows of the spec's cases are assembled into `results.parquet`,
 `results.csv` and `summary.png`.
 
+A stability sweep (`run_sweep(stability=True)`, `gallop sweep --stability`) runs no time run: each case is the
+linear stability of its scenario (`stability_case`, `solver.model.stability`: the largest growth rate and its mode),
+a few milliseconds, sent to the workers in chunks; its journal is `OUTPUT/stability_cases/` and its tables
+`stability.parquet`, `stability.csv` and `stability.png`, beside a time sweep's.
+
 Executors: in-process (workers = 1), a local process pool (default: one worker per core), or a Dask
 cluster (`scheduler` = its address). A case that fails (bad value, unstable step, non-finite state,
 any exception in the solver) is a row with status "error" and the message; the sweep goes on. A
@@ -14,6 +19,7 @@ case lost by the executor itself (a worker that died) is not written, so a resum
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -37,8 +43,12 @@ if TYPE_CHECKING:
     from solver import Simulation
 
 CASES_DIR = "cases"
+#: The journal of a stability sweep (its rows are not a time run's: a time sweep in the same folder runs its cases).
+STABILITY_DIR = "stability_cases"
 #: The sweep's tower-load columns (`run_case`), in `result.METRICS`.
 TOWER_METRICS = ("peak_tower_vertical_N", "peak_tower_longitudinal_N", "peak_tower_transverse_N")
+#: At most this many stability cases go to a worker in one call (a few ms each: the pool's round trip would dominate).
+STABILITY_CHUNK = 200
 #: How long to try to reach a Dask scheduler before giving up [s].
 CONNECT_TIMEOUT_S = 10.0
 
@@ -62,6 +72,8 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
     sections adds section_k_peak_tension_N per section (a line of several conductors <name>_peak_tension_N, and
     min_clearance_m with min_clearance_<A>_<B>_m per pair); static_tension_N is then the largest section's. A run
     with [[ice_shedding]] adds shedding_jump_m, the largest rise of a shed span above its place before.
+    max_growth_rate_1_s: the largest growth rate of the linearised line about its static state in wind
+    (`solver.model.stability`, 8 sine modes per span; > 0: some mode grows).
     """
 
     from gallop_viz.analysis.shedding import SheddingSink  # imports the solver's shedding (scipy)
@@ -74,6 +86,9 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
         if "__error__" in data:
             raise GallopError(data["__error__"])
         scenario = parse_scenario(data, name, source)
+        from solver.model.stability import line_stability
+
+        row["max_growth_rate_1_s"] = line_stability(scenario, names="none", top_only=True).max_growth_rate
         sim = simulate(scenario)
         info = sim.info()
         sink, towers, shed = GallopingSink(), TowerLoadSink(), SheddingSink()
@@ -103,6 +118,48 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
         row["error"] = _one_line(f"{type(exc).__name__}: {exc}")
     row["wall_s"] = time.perf_counter() - start
     return row
+
+
+def stability_case(data: dict[str, Any], name: str, source: str = "", modes: int | None = None) -> dict[str, Any]:
+    """The linear stability of one case's scenario document (`result.STABILITY_METRICS`), no time run. Never raises
+    (but for KeyboardInterrupt). max_growth_rate_1_s: the largest growth rate [1/s] of any mode of any conductor and
+    section; least_stable_*: that mode's frequency [Hz], damping ratio, "conductor section span/k" label and
+    mechanism (named only when it grows); unstable_modes: how many grow; static_tension_N: the largest static
+    horizontal tension under wind [N]; wall_s: the whole case."""
+    from solver.model.stability import DEFAULT_MODES, line_stability
+
+    start = time.perf_counter()
+    row: dict[str, Any] = {"status": "error", "error": ""}
+    try:
+        if "__error__" in data:
+            raise GallopError(data["__error__"])
+        scenario = parse_scenario(data, name, source)
+        result = line_stability(scenario, modes or DEFAULT_MODES, names="top", top_only=True)
+        top = result.least_stable
+        where = f"{top.conductor + ' ' if top.conductor else ''}section {top.section} {top.label}"
+        row |= {
+            "max_growth_rate_1_s": top.growth_rate,
+            "least_stable_frequency_hz": top.frequency_hz,
+            "least_stable_damping_ratio": top.damping_ratio,
+            "least_stable_mode": where,
+            "least_stable_mechanism": top.mechanism,
+            "unstable_modes": result.n_unstable,
+            "static_tension_N": max(result.static_tension_N),
+            "status": "ok",
+        }
+    except KeyboardInterrupt:
+        raise
+    except GallopError as exc:
+        row["error"] = _one_line(str(exc))
+    except Exception as exc:  # a bug or an unforeseen input: recorded, the sweep goes on
+        row["error"] = _one_line(f"{type(exc).__name__}: {exc}")
+    row["wall_s"] = time.perf_counter() - start
+    return row
+
+
+def run_chunk(work: Callable[..., dict[str, Any]], items: list[tuple], **kw: Any) -> list[dict[str, Any]]:
+    """`work(data, name, source, **kw)` for each item in one worker call (cheap cases: one submission for many)."""
+    return [work(*item, **kw) for item in items]
 
 
 def measures(sim: Simulation, sink: GallopingSink) -> dict[str, Any]:
@@ -139,9 +196,9 @@ def _one_line(text: str) -> str:
 # -- the journal: one small JSON file per finished case -----------------------------------------
 
 
-def write_row(folder: Path, case_id: str, row: dict[str, Any]) -> None:
+def write_row(folder: Path, case_id: str, row: dict[str, Any], journal: str = CASES_DIR) -> None:
     """Write a case's row atomically (a reader never sees half a file)."""
-    d = folder / CASES_DIR
+    d = folder / journal
     tmp = d / f".{case_id}.{os.getpid()}.tmp"
     tmp.write_text(json.dumps(row, default=_json_value, allow_nan=True))
     os.replace(tmp, d / f"{case_id}.json")
@@ -151,10 +208,10 @@ def _json_value(x: Any) -> Any:
     return float(x) if hasattr(x, "__float__") else str(x)
 
 
-def read_rows(folder: Path) -> dict[str, dict[str, Any]]:
+def read_rows(folder: Path, journal: str = CASES_DIR) -> dict[str, dict[str, Any]]:
     """Every finished case's row in a result folder, by case id (unreadable files are skipped)."""
     out = {}
-    for p in sorted((folder / CASES_DIR).glob("*.json")):
+    for p in sorted((folder / journal).glob("*.json")):
         try:
             out[p.stem] = json.loads(p.read_text())
         except (OSError, ValueError):
@@ -165,9 +222,9 @@ def read_rows(folder: Path) -> dict[str, dict[str, Any]]:
 # -- executors: each yields (case, row) as cases finish, or (case, exception) for a lost case -------
 
 
-def _serial(cases: list[Case], spec: SweepSpec) -> Iterator[tuple[Case, Any]]:
+def _serial(cases: list[Case], spec: SweepSpec, work: Callable = run_case, kw=None) -> Iterator[tuple[Case, Any]]:
     for c in cases:
-        yield c, run_case(c.data, spec.base_name, spec.base_source)
+        yield c, work(c.data, spec.base_name, spec.base_source, **(kw or {}))
 
 
 def _worker_init(parent: int) -> None:
@@ -193,7 +250,9 @@ def _worker_init(parent: int) -> None:
     threading.Thread(target=watch, name="gallop-sweep-orphan-watch", daemon=True).start()
 
 
-def _pool(cases: list[Case], spec: SweepSpec, workers: int) -> Iterator[tuple[Case, Any]]:
+def _pool(
+    cases: list[Case], spec: SweepSpec, workers: int, work: Callable = run_case, kw=None, chunk: int = 1
+) -> Iterator[tuple[Case, Any]]:
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
@@ -204,20 +263,22 @@ def _pool(cases: list[Case], spec: SweepSpec, workers: int) -> Iterator[tuple[Ca
         todo = iter(cases)
         running: dict = {}
 
-        def refill() -> None:  # keep 2 cases queued per worker: small memory, no idle worker
+        def refill() -> None:  # keep 2 chunks queued per worker: small memory, no idle worker
             while len(running) < 2 * workers:
-                c = next(todo, None)
-                if c is None:
+                part = list(itertools.islice(todo, chunk))
+                if not part:
                     return
-                running[pool.submit(run_case, c.data, spec.base_name, spec.base_source)] = c
+                items = [(c.data, spec.base_name, spec.base_source) for c in part]
+                running[pool.submit(run_chunk, work, items, **(kw or {}))] = part
 
         refill()
         while running:
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in finished:
-                c = running.pop(fut)
+                part = running.pop(fut)
                 exc = fut.exception()
-                yield c, (exc if exc is not None else fut.result())
+                got = [exc] * len(part) if exc is not None else fut.result()
+                yield from zip(part, got, strict=True)
             refill()
         done_ok = True
     finally:
@@ -227,7 +288,7 @@ def _pool(cases: list[Case], spec: SweepSpec, workers: int) -> Iterator[tuple[Ca
         pool.shutdown(wait=done_ok, cancel_futures=True)
 
 
-def _dask(cases: list[Case], spec: SweepSpec, address: str) -> Iterator[tuple[Case, Any]]:
+def _dask(cases: list[Case], spec: SweepSpec, address: str, work: Callable = run_case, kw=None) -> Iterator[tuple]:
     from distributed import Client, as_completed
 
     try:
@@ -237,7 +298,8 @@ def _dask(cases: list[Case], spec: SweepSpec, address: str) -> Iterator[tuple[Ca
     futures = {}
     try:
         for c in cases:
-            fut = client.submit(run_case, c.data, spec.base_name, spec.base_source, key=f"gallop-case-{c.case_id}")
+            fut = client.submit(work, c.data, spec.base_name, spec.base_source, key=f"gallop-case-{c.case_id}",
+                                **(kw or {}))  # fmt: skip
             futures[fut] = c
         for fut in as_completed(futures):
             c = futures[fut]
@@ -270,35 +332,41 @@ def run_sweep(
     on_row: Callable[[Case, dict[str, Any] | None], None] | None = None,
     plot: bool = True,
     on_start: Callable[[int, int], None] | None = None,
+    stability: bool = False,
+    modes: int | None = None,
 ) -> SweepResult:
     """Run the spec's cases not already in its folder, then write the tables and the plot.
     `scheduler` (or spec.scheduler when `workers` is not given): a Dask address; else `workers` local
     processes (default: one per core; 1: in-process).
     `on_start(to_run, already_done)` is called once the journal is read, `on_row(case, row)` as each
-    case finishes (row None for a lost case)."""
+    case finishes (row None for a lost case). stability: a stability sweep (module docstring) with `modes` sine
+    modes per span (None: the default)."""
     from gallop_viz.sweep.tables import write_outputs  # pyarrow: not in the workers, which import this module
 
     start = time.perf_counter()
     folder = spec.output
+    journal = STABILITY_DIR if stability else CASES_DIR
     try:
-        (folder / CASES_DIR).mkdir(parents=True, exist_ok=True)
+        (folder / journal).mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"cannot use {folder} as the sweep's output folder: {exc.strerror or exc}") from None
     cases = spec.cases()
-    rows = read_rows(folder)
+    rows = read_rows(folder, journal)
     todo = [c for c in cases if c.case_id not in rows or (retry_errors and rows[c.case_id].get("status") != "ok")]
     todo = list({c.case_id: c for c in todo}.values())  # identical cases run once
-    result = SweepResult(folder, cases, rows, skipped=len(cases) - len(todo))
+    result = SweepResult(folder, cases, rows, skipped=len(cases) - len(todo), stability=stability)
     if on_start is not None:
         on_start(len(todo), result.skipped)
     address = executor_address(spec, workers, scheduler)
     n = workers or default_workers()
+    work, kw = (stability_case, {"modes": modes}) if stability else (run_case, {})
+    chunk = max(1, min(STABILITY_CHUNK, len(todo) // (8 * n))) if stability else 1
     if address:
-        stream = _dask(todo, spec, address)
+        stream = _dask(todo, spec, address, work, kw)
     elif n <= 1 or len(todo) <= 1:
-        stream = _serial(todo, spec)
+        stream = _serial(todo, spec, work, kw)
     else:
-        stream = _pool(todo, spec, min(n, len(todo)))
+        stream = _pool(todo, spec, min(n, len(todo)), work, kw, chunk)
     try:
         for case, row in stream:
             if isinstance(row, BaseException):
@@ -306,7 +374,7 @@ def run_sweep(
                 row = None
             else:
                 row = {"case_id": case.case_id} | row
-                write_row(folder, case.case_id, row)
+                write_row(folder, case.case_id, row, journal)
                 rows[case.case_id] = row
                 result.ran += 1
             if on_row is not None:
@@ -316,7 +384,7 @@ def run_sweep(
     finally:
         stream.close()
         if result.interrupted:  # a case journaled just before the interrupt is done: the journal decides
-            rows.update(read_rows(folder))
+            rows.update(read_rows(folder, journal))
         result.wall_s = time.perf_counter() - start
         result.files = write_outputs(spec, result, plot=plot)
     return result

@@ -14,7 +14,7 @@ import pyarrow as pa
 import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
 
-from gallop_viz.sweep.result import METRICS, SweepResult
+from gallop_viz.sweep.result import SweepResult
 
 if TYPE_CHECKING:
     from gallop_viz.sweep.spec import SweepSpec
@@ -30,7 +30,7 @@ def table_rows(spec: SweepSpec, result: SweepResult) -> list[dict[str, Any]]:
         out.append(
             {"case": c.index, "case_id": c.case_id}
             | {k: c.values.get(k) for k in spec.parameters}
-            | {k: row.get(k) for k in METRICS}
+            | {k: row.get(k) for k in result.metrics}
             | {k: row.get(k) for k in extra}
         )
     return out
@@ -59,17 +59,25 @@ def build_table(rows: list[dict[str, Any]]) -> pa.Table:
 
 
 def write_outputs(spec: SweepSpec, result: SweepResult, plot: bool = True) -> list[Path]:
-    """Write results.parquet, results.csv (and summary.png) into the result folder; the paths."""
+    """Write results.parquet, results.csv (and summary.png) into the result folder; the paths. A stability sweep
+    writes stability.parquet, stability.csv and stability.png instead (beside a time sweep's files)."""
     folder = result.folder
     rows = table_rows(spec, result)
     table = build_table(rows)
-    files = [folder / "results.parquet", folder / "results.csv"]
+    stem = "stability" if result.stability else "results"
+    files = [folder / f"{stem}.parquet", folder / f"{stem}.csv"]
     tmp = [p.with_name(f".{p.name}.tmp") for p in files]
     pq.write_table(table, tmp[0])
     pa_csv.write_csv(table, tmp[1])
     for t, p in zip(tmp, files, strict=True):
         t.replace(p)
-    if plot and rows:
+    if plot and rows and result.stability:
+        from gallop_viz.sweep.plot import save_stability_png
+
+        png = folder / "stability.png"
+        save_stability_png(spec, rows, png)
+        files.append(png)
+    elif plot and rows:
         from gallop_viz.sweep.plot import save_summary_png
 
         png = folder / "summary.png"

@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 from importlib import resources
 from pathlib import Path
 
@@ -176,6 +176,12 @@ def load_aero(name_or_path: str) -> AeroSet:
         raise InputError(
             f"unknown aero set {name_or_path!r}: give a .toml path or one of {', '.join(shipped_aero_names())}"
         )
+    return _parsed(raw, name, where)
+
+
+@lru_cache(maxsize=32)
+def _parsed(raw: bytes, name: str, where: str) -> AeroSet:
+    """The set of a file's bytes, parsed once (a stability sweep loads the same set twice a case; AeroSet is frozen)."""
     try:
         doc = tomllib.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:

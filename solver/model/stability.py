@@ -10,8 +10,9 @@ phi_k = sin(k pi x / L_n), k = 1..K; with q = (y, z, theta) per mode the Galerki
 - stiffness (L_n / 2) diag(m omega_k^2, m omega_k^2, GJ(H) (k pi / L_n)^2 + k_g), omega_k = k pi sqrt(H / m) / L_n,
   plus the pendulums' k_p phi_j phi_k, plus the tension's rank-one coupling of the odd modes of all spans (below);
 - damping (L_n / 2) diag(c, c, c_th): c from [damping] (force -c (y_t, z_t) per length), c_th = 2 zeta I omega_th1
-  mass-proportional (docs 1.2) with omega_th1^2 = (GJ(H) (pi / L_max)^2 + k_g) / I the first torsional mode of the
-  section's longest span at the static tension without pendulums; the pendulums' inertia damped alike (gamma M);
+  mass-proportional (docs 1.2) with omega_th1 = (pi / L_max) sqrt(GJ(H) / I) the first torsional mode of the
+  section's longest span at the static tension without pendulums (nor k_g: the time run's definition,
+  `solver.run.twist_run`); the pendulums' inertia damped alike (gamma M);
 - the aerodynamic damping and stiffness (L_n / 2) C_a, K_a of the linearised force law F = F0 - C_a q_t - K_a q,
   taken by central differences of `solver.model.torsion.loads` (without [torsion]: `solver.model.aero.forces`) at
   the static state, so the tool and the time run share one force law (docs section 6 has them in closed form).
@@ -108,10 +109,30 @@ def eigen(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> tuple[np.ndarray, np.n
     A[n:, :n] = -Minv @ K
     A[n:, n:] = -Minv @ C
     lam, V = np.linalg.eig(A)
-    keep = lam.imag >= -1e-12 * np.maximum(np.abs(lam), 1e-300)
-    pair = np.abs(lam.imag) > 1e-12 * np.abs(lam)
-    keep &= ~(pair & (lam.imag < 0.0))
+    keep = _kept(lam)
     return lam[keep], V[:n, keep]
+
+
+def eigen_stack(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """`eigen` of a stack of systems (b, n, n) in one call of numpy's batched solvers."""
+    b, n = M.shape[0], M.shape[1]
+    Minv = np.linalg.inv(M)
+    A = np.zeros((b, 2 * n, 2 * n))
+    A[:, :n, n:] = np.eye(n)
+    A[:, n:, :n] = -Minv @ K
+    A[:, n:, n:] = -Minv @ C
+    lam, V = np.linalg.eig(A)
+    out = []
+    for i in range(b):
+        keep = _kept(lam[i])
+        out.append((lam[i][keep], V[i][:n, keep]))
+    return out
+
+
+def _kept(lam: np.ndarray) -> np.ndarray:
+    """One of each complex-conjugate pair (Im > 0) and every real eigenvalue."""
+    pair = np.abs(lam.imag) > 1e-12 * np.abs(lam)
+    return ~pair | (lam.imag > 0.0)
 
 
 def single_mode(
@@ -189,13 +210,21 @@ class SectionSystem:
 
     @cached_property
     def blocks(self) -> list[np.ndarray]:
-        """Index sets of the independent blocks (connected components of the matrices' pattern)."""
-        from scipy.sparse.csgraph import connected_components
-
+        """Index sets of the independent blocks: the connected components of the matrices' pattern (label
+        propagation: each unknown takes its neighbours' smallest label until none changes)."""
         pattern = (np.abs(self.M0) + np.abs(self.M_S) + np.abs(self.C0) + np.abs(self.C_a) + np.abs(self.K0)
                    + np.abs(self.K_a)) > 0.0  # fmt: skip
-        n, labels = connected_components(pattern, directed=False)
-        return [np.flatnonzero(labels == i) for i in range(n)]
+        pattern |= pattern.T  # the aerodynamic matrices are not symmetric: a link either way joins
+        n = pattern.shape[0]
+        labels = np.arange(n)
+        while True:
+            new = np.where(pattern, labels[None, :], n).min(axis=1)
+            new = np.minimum(new, labels)
+            new = new[new]  # jump along the chain
+            if np.array_equal(new, labels):
+                break
+            labels = new
+        return [np.flatnonzero(labels == i) for i in np.unique(labels)]
 
     def matrices(self, idx: np.ndarray, inertial: bool = True, drop_pair: tuple[int, int] | None = None):
         ix = np.ix_(idx, idx)
@@ -236,8 +265,7 @@ def section_system(sc: Scenario, modes: int = DEFAULT_MODES) -> SectionSystem:
     GJ, gamma = 0.0, 0.0
     if ts is not None:
         GJ = ts.GJ(H)
-        w1 = (GJ * (math.pi / Ls.max()) ** 2 + ts.k_g) / ts.I
-        gamma = 2.0 * ts.zeta * math.sqrt(max(w1, 0.0))  # c_th = gamma I
+        gamma = 2.0 * ts.zeta * math.pi / Ls.max() * math.sqrt(GJ / ts.I)  # c_th = gamma I (as solver.run.twist_run)
     cab = math.sqrt(H / m)
     iota = np.zeros(n)
     for s in range(N):
@@ -276,12 +304,6 @@ def section_system(sc: Scenario, modes: int = DEFAULT_MODES) -> SectionSystem:
             C0[np.ix_(idx, idx)] += gamma * J * np.outer(phi, phi)
     info = {"H_N": H, "c": c, "gamma": gamma, "GJ": GJ, "wave_speed": cab, "lengths_m": Ls, "C_a": Ca, "K_a": Ka}
     return SectionSystem(dof, span, kk, M0, M_S, C0, C_a, K0, K_a, H, info)
-
-
-def _shares(sys: SectionSystem, idx: np.ndarray, lam: complex, q: np.ndarray) -> np.ndarray:
-    """Energy per unknown of an eigenvector: (|lambda|^2 M0_ii + K0_ii) |q_i|^2 / 2."""
-    e = 0.5 * (abs(lam) ** 2 * np.diag(sys.M0)[idx] + np.abs(np.diag(sys.K0)[idx])) * np.abs(q) ** 2
-    return e / max(e.sum(), 1e-300)
 
 
 def _nearest_unstable(lam: complex, others: np.ndarray) -> bool:
@@ -333,32 +355,59 @@ def mechanism(sys: SectionSystem, idx: np.ndarray, lam: complex, dominant: int, 
     return "coupled (no single coupling)"
 
 
+#: Which growing modes get their mechanism named (each costs a few small re-solves).
+NAMING = ("all", "top", "none")
+
+
 def section_modes(
-    sc: Scenario, modes: int = DEFAULT_MODES, conductor: str = "", section: int = 1, name_all: bool = True
-) -> list[Mode]:
-    """Every eigenvalue of a one-section scenario, with DOF shares, its span and sine number, and the mechanism of
-    the growing ones (every growing one with name_all, else only the fastest)."""
+    sc: Scenario,
+    modes: int = DEFAULT_MODES,
+    conductor: str = "",
+    section: int = 1,
+    names: str = "all",
+    top_only: bool = False,
+) -> tuple[list[Mode], float, int]:
+    """Every eigenvalue of a one-section scenario (top_only: the least stable alone), with DOF shares, its span and
+    sine number, and the mechanism of the growing ones (names: "all", only the fastest "top", or "none"), the least
+    stable first; the static horizontal tension under wind [N]; how many modes grow."""
     sys = section_system(sc, modes)
-    out: list[tuple[Mode, np.ndarray, int, dict]] = []
+    by_size: dict[int, list[np.ndarray]] = {}
     for idx in sys.blocks:
-        lam, V = sys.solve(idx)
+        by_size.setdefault(idx.size, []).append(idx)
+    solved = []
+    for group in by_size.values():  # blocks of one size in one stacked eigen-solve (the even modes: many alike)
+        stack = eigen_stack(*(np.stack(x) for x in zip(*(sys.matrices(idx) for idx in group), strict=True)))
+        solved += [(idx, lam, V) for idx, (lam, V) in zip(group, stack, strict=True)]
+    n_unstable = sum(int(np.sum(lam.real > UNSTABLE_TOL)) for _, lam, _ in solved)
+    if top_only:
+        b = max(range(len(solved)), key=lambda i: float(solved[i][1].real.max()))
+        idx, lam, V = solved[b]
+        j = int(np.argmax(lam.real))
+        solved = [(idx, lam[j : j + 1], V[:, j : j + 1])]
+    m0, k0 = np.diag(sys.M0), np.abs(np.diag(sys.K0))
+    n_types = int(sys.dof.max()) + 1
+    out: list[tuple[Mode, np.ndarray, int, dict]] = []
+    for idx, lam, V in solved:
         cache: dict = {}
+        e = 0.5 * (np.abs(lam)[None, :] ** 2 * m0[idx, None] + k0[idx, None]) * np.abs(V) ** 2  # (unknowns, modes)
+        e /= np.maximum(e.sum(axis=0), 1e-300)
+        t = sys.dof[idx]
+        shares = np.stack([e[t == j].sum(axis=0) for j in range(n_types)], axis=1)
+        spans = sys.span[idx]
+        spread = np.stack([e[spans == j].sum(axis=0) for j in np.unique(spans)], axis=1)
+        spread = np.sum(spread > 0.1, axis=1)
+        top = np.argmax(e, axis=0)
         for j in range(lam.size):
-            e = _shares(sys, idx, lam[j], V[:, j])
-            shares = tuple(float(np.sum(e[sys.dof[idx] == t])) for t in range(int(sys.dof.max()) + 1))
-            per_span = np.bincount(sys.span[idx], weights=e, minlength=sc.line.n_spans)
-            top = int(np.argmax(e))
-            spread = int(np.sum(per_span > 0.1))
-            mode = Mode(conductor, section, int(sys.span[idx][top]) + 1, int(sys.k[idx][top]), spread, complex(lam[j]),
-                        shares)  # fmt: skip
-            out.append((mode, idx, int(np.argmax(shares)), cache))
+            mode = Mode(conductor, section, int(spans[top[j]]) + 1, int(sys.k[idx][top[j]]), int(spread[j]),
+                        complex(lam[j]), tuple(float(x) for x in shares[j]))  # fmt: skip
+            out.append((mode, idx, int(np.argmax(shares[j])), cache))
     out.sort(key=lambda t: (-t[0].growth_rate, t[0].frequency_hz))
     named = []
     for i, (mode, idx, dom, cache) in enumerate(out):
-        if mode.unstable and (name_all or i == 0):
+        if mode.unstable and (names == "all" or (names == "top" and i == 0)):
             mode = Mode(**{**mode.__dict__, "mechanism": mechanism(sys, idx, mode.eigenvalue, dom, cache)})
         named.append(mode)
-    return named
+    return named, sys.H_N, n_unstable
 
 
 @dataclass(frozen=True)
@@ -366,6 +415,10 @@ class Stability:
     """Every mode of every conductor and tension section of a line, the least stable first."""
 
     modes: tuple[Mode, ...]
+    #: the static horizontal tension under wind of every conductor's every section [N], in order
+    static_tension_N: tuple[float, ...] = ()
+    #: how many modes grow (all of them counted, also when `modes` holds the least stable alone)
+    n_unstable: int = 0
 
     @property
     def max_growth_rate(self) -> float:
@@ -383,24 +436,32 @@ class Stability:
         m = self.least_stable
         where = f"{m.conductor + ', ' if m.conductor else ''}section {m.section}, {m.label}, {m.frequency_hz:.4g} Hz"
         if self.unstable:
-            n = sum(1 for x in self.modes if x.unstable)
             return (f"UNSTABLE: largest growth rate {m.growth_rate:+.4g} 1/s ({where}: {m.mechanism}); "
-                    f"{n} growing mode(s)")  # fmt: skip
+                    f"{self.n_unstable} growing mode(s)")  # fmt: skip
         if m.growth_rate >= -UNSTABLE_TOL:  # no damping and nothing feeding: the undamped zero, to round-off
             return f"stable (neutral: undamped): largest growth rate 0 1/s ({where})"
         return f"stable: largest growth rate {m.growth_rate:.4g} 1/s ({where})"
 
 
-def line_stability(sc: Scenario, modes: int = DEFAULT_MODES, name_all: bool = True) -> Stability:
-    """The linear stability of every conductor and tension section of a scenario (module docstring)."""
-    if isinstance(modes, bool) or not isinstance(modes, int) or modes < 1:
-        from solver.errors import InputError
+def line_stability(sc: Scenario, modes: int = DEFAULT_MODES, names: str = "all", top_only: bool = False) -> Stability:
+    """The linear stability of every conductor and tension section of a scenario (module docstring); `names`: which
+    growing modes get a mechanism ("all", the fastest of each section "top", "none"); top_only: keep only the least
+    stable mode of each section (a sweep's columns: fewer objects; the growing ones are still counted)."""
+    from solver.errors import InputError
 
+    if isinstance(modes, bool) or not isinstance(modes, int) or modes < 1:
         raise InputError(f"modes must be an integer >= 1, got {modes!r}")
-    names = [c.name for c in sc.conductors] or [""]
+    if names not in NAMING:
+        raise InputError(f"names must be one of {', '.join(NAMING)}, got {names!r}")
+    conductors = [c.name for c in sc.conductors] or [""]
     found: list[Mode] = []
-    for name, one in zip(names, sc.conductor_scenarios, strict=True):
+    tensions: list[float] = []
+    growing = 0
+    for name, one in zip(conductors, sc.conductor_scenarios, strict=True):
         for k in range(len(one.sections)):
-            found += section_modes(one.section_scenario(k), modes, name, k + 1, name_all)
+            got, H, n = section_modes(one.section_scenario(k), modes, name, k + 1, names, top_only)
+            found += got
+            tensions.append(H)
+            growing += n
     found.sort(key=lambda x: (-x.growth_rate, x.frequency_hz))
-    return Stability(tuple(found))
+    return Stability(tuple(found), tuple(tensions), growing)

@@ -380,3 +380,13 @@ def test_verdict_and_order(tmp_path):
     calm = S.line_stability(one_span(tmp_path, [0.0], [1.0], U=0.0, damping={"ratio": 0.01, "frequency_hz": 0.3}))
     assert calm.verdict().startswith("stable: largest growth rate -")
     assert calm.max_growth_rate == pytest.approx(-0.01 * 2 * math.pi * 0.3, rel=1e-9)  # c / (2 m) on every mode
+
+
+def test_aero_sets_are_parsed_once_per_content(tmp_path):
+    """load_aero caches by the file's bytes (a stability sweep loads a set twice a case): an edited file is new."""
+    from solver.model.aero import load_aero
+
+    p = aero_file(tmp_path, [0.0, 1.0], [1.0])
+    assert load_aero(p) is load_aero(p)
+    p = aero_file(tmp_path, [0.0, 2.0], [1.0])
+    assert load_aero(p).cl == (0.0, 2.0)
