@@ -8,7 +8,8 @@ interrupted sweep (Ctrl-C, kill) keeps every finished case and a second run skip
 
 A stability sweep (`run_sweep(stability=True)`, `gallop sweep --stability`) runs no time run: each case is the
 linear stability of its scenario (`stability_case`, `solver.model.stability`: the largest growth rate and its mode),
-a few milliseconds, sent to the workers in chunks; its journal is `OUTPUT/stability_cases/` and its tables
+a few milliseconds, sent to the workers in chunks; its journal is `OUTPUT/stability_cases/` (a file per up to
+STABILITY_CHUNK rows, `write_rows`, written also on an interrupt) and its tables
 `stability.parquet`, `stability.csv` and `stability.png`, beside a time sweep's.
 
 Executors: in-process (workers = 1), a local process pool (default: one worker per core), or a Dask
@@ -208,14 +209,30 @@ def _json_value(x: Any) -> Any:
     return float(x) if hasattr(x, "__float__") else str(x)
 
 
+def write_rows(folder: Path, rows: dict[str, dict[str, Any]], journal: str) -> None:
+    """Write many cases' rows atomically in one file `FIRST_ID.rows.json` (a stability sweep's cases are too cheap for
+    a file each: 10,000 files cost the main process ~1.5 s of the workers' cores)."""
+    if not rows:
+        return
+    d = folder / journal
+    first = next(iter(rows))
+    tmp = d / f".{first}.{os.getpid()}.tmp"
+    tmp.write_text(json.dumps(rows, default=_json_value, allow_nan=True))
+    os.replace(tmp, d / f"{first}.rows.json")
+
+
 def read_rows(folder: Path, journal: str = CASES_DIR) -> dict[str, dict[str, Any]]:
     """Every finished case's row in a result folder, by case id (unreadable files are skipped)."""
     out = {}
     for p in sorted((folder / journal).glob("*.json")):
         try:
-            out[p.stem] = json.loads(p.read_text())
+            got = json.loads(p.read_text())
         except (OSError, ValueError):
             continue
+        if p.name.endswith(".rows.json"):  # `write_rows`: many rows by case id
+            out |= {k: v for k, v in got.items() if isinstance(v, dict)}
+        else:
+            out[p.stem] = got
     return out
 
 
@@ -367,6 +384,7 @@ def run_sweep(
         stream = _serial(todo, spec, work, kw)
     else:
         stream = _pool(todo, spec, min(n, len(todo)), work, kw, chunk)
+    pending: dict[str, dict[str, Any]] = {}  # a stability sweep's rows not journaled yet (`write_rows`)
     try:
         for case, row in stream:
             if isinstance(row, BaseException):
@@ -374,7 +392,13 @@ def run_sweep(
                 row = None
             else:
                 row = {"case_id": case.case_id} | row
-                write_row(folder, case.case_id, row, journal)
+                if stability:
+                    pending[case.case_id] = row
+                    if len(pending) >= STABILITY_CHUNK:
+                        write_rows(folder, pending, journal)
+                        pending = {}
+                else:
+                    write_row(folder, case.case_id, row, journal)
                 rows[case.case_id] = row
                 result.ran += 1
             if on_row is not None:
@@ -383,6 +407,7 @@ def run_sweep(
         result.interrupted = True
     finally:
         stream.close()
+        write_rows(folder, pending, journal)  # interrupted too: the finished cases are kept
         if result.interrupted:  # a case journaled just before the interrupt is done: the journal decides
             rows.update(read_rows(folder, journal))
         result.wall_s = time.perf_counter() - start

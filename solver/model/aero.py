@@ -157,9 +157,14 @@ def parse_aero(doc: dict, name: str, where: str) -> AeroSet:
     return AeroSet(name, desc, kind, tuple(math.radians(a) for a in alpha), cl, cd, cm)
 
 
-def shipped_aero_names() -> list[str]:
+@lru_cache(maxsize=1)
+def _shipped_aero_names() -> tuple[str, ...]:
     folder = resources.files("solver.model") / "data" / "aero"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return tuple(sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml")))
+
+
+def shipped_aero_names() -> list[str]:
+    return list(_shipped_aero_names())  # the package's files, listed once
 
 
 def load_aero(name_or_path: str) -> AeroSet:

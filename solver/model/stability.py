@@ -256,37 +256,26 @@ def section_system(sc: Scenario, modes: int = DEFAULT_MODES) -> SectionSystem:
     c = sc.damping.coefficient(m) if sc.damping is not None else 0.0
     Ca, Ka = aero_matrices(ts, fo.aero, fo.U, fo.rho, fo.alpha0, fo.d)
     local_M = np.diag([m, m]) if ts is None else np.array([[m, 0.0, ts.S_y], [0.0, m, ts.S_z], [ts.S_y, ts.S_z, ts.I]])
-    n = N * K * nd
     dof = np.tile(np.arange(nd), N * K)
     span = np.repeat(np.arange(N), K * nd)
     kk = np.tile(np.repeat(np.arange(1, K + 1), nd), N)
-    M0, M_S, C0, C_a, K0, K_a = (np.zeros((n, n)) for _ in range(6))
-    diag_M = np.diag(np.diag(local_M))
     GJ, gamma = 0.0, 0.0
     if ts is not None:
         GJ = ts.GJ(H)
         gamma = 2.0 * ts.zeta * math.pi / Ls.max() * math.sqrt(GJ / ts.I)  # c_th = gamma I (as solver.run.twist_run)
     cab = math.sqrt(H / m)
-    iota = np.zeros(n)
-    for s in range(N):
-        half = 0.5 * Ls[s]
-        for k in range(1, K + 1):
-            i0 = (s * K + k - 1) * nd
-            sl = slice(i0, i0 + nd)
-            M0[sl, sl] = half * diag_M
-            M_S[sl, sl] = half * (local_M - diag_M)
-            om = k * math.pi * cab / Ls[s]
-            stiff = [m * om * om, m * om * om]
-            damp = [c, c]
-            if ts is not None:
-                stiff.append(GJ * (k * math.pi / Ls[s]) ** 2 + ts.k_g)
-                damp.append(gamma * ts.I)
-            K0[sl, sl] = half * np.diag(stiff)
-            C0[sl, sl] = half * np.diag(damp)
-            C_a[sl, sl] = half * Ca
-            K_a[sl, sl] = half * Ka
-            if k % 2 == 1:
-                iota[i0 : i0 + 2] = 2.0 * Ls[s] / (k * math.pi)
+    L_of = Ls[span]  # each unknown's span length
+    half = np.diag(np.repeat(0.5 * Ls, K))  # the modal mass factor integral phi_k^2 = L_n / 2, per (span, k)
+    wave2 = (kk * math.pi / L_of) ** 2
+    stiff = np.where(dof == TH, GJ * wave2 + (ts.k_g if ts is not None else 0.0), m * cab * cab * wave2)
+    damp = np.where(dof == TH, gamma * (ts.I if ts is not None else 0.0), c)
+    diag_M = np.diag(np.diag(local_M))
+    M0 = np.diag(0.5 * L_of * np.tile(np.diag(local_M), N * K))
+    M_S = np.kron(half, local_M - diag_M)
+    K0 = np.diag(0.5 * L_of * stiff)
+    C0 = np.diag(0.5 * L_of * damp)
+    C_a, K_a = np.kron(half, Ca), np.kron(half, Ka)
+    iota = np.where((kk % 2 == 1) & (dof != TH), 2.0 * L_of / (kk * math.pi), 0.0)
     # the tension's rank-one coupling of the odd modes: v = (p_y iota on y, -p_z iota on z)
     F_y0 = fo.fy0 / fo.force_scale
     F_z0 = fo.fz0 / fo.force_scale
@@ -376,7 +365,9 @@ def section_modes(
         by_size.setdefault(idx.size, []).append(idx)
     solved = []
     for group in by_size.values():  # blocks of one size in one stacked eigen-solve (the even modes: many alike)
-        stack = eigen_stack(*(np.stack(x) for x in zip(*(sys.matrices(idx) for idx in group), strict=True)))
+        ix = np.stack(group)
+        ix = (ix[:, :, None], ix[:, None, :])
+        stack = eigen_stack(sys.M0[ix] + sys.M_S[ix], sys.C0[ix] + sys.C_a[ix], sys.K0[ix] + sys.K_a[ix])
         solved += [(idx, lam, V) for idx, (lam, V) in zip(group, stack, strict=True)]
     n_unstable = sum(int(np.sum(lam.real > UNSTABLE_TOL)) for _, lam, _ in solved)
     if top_only:
