@@ -3,6 +3,7 @@
     /line/twist          a segment across the conductor at mid-span of span 1 (of the first conductor), turned by
                          twist_mid_deg in the y-z plane (`analysis.twist.twist_marker`: the windward end rises for a
                          nose-up twist), TWIST_MARKER_M x the drawing's largest exaggeration long, its angle true
+    /line/twist_label    "twist +0.42 deg" beside it (the marker is small at true size on a 300 m span)
     GUI "Twist"          the frame's largest |twist| and mid-span twist [deg], and a uPlot of both against time
 
 Made at the first frame that carries the twist (a RunInfo does not say whether the run has [torsion]).
@@ -31,6 +32,7 @@ class TwistView:
         self.marker = server.scene.add_line_segments(
             "/line/twist", np.zeros((1, 2, 3)), TWIST_RGB, thickness=MARKER_PX, thickness_units="screen"
         )
+        self.label = server.scene.add_label("/line/twist_label", "", anchor="bottom-left")
         gui = server.gui
         with gui.add_folder("Twist"):
             self.largest = gui.add_number("Largest |twist| [deg]", 0.0, disabled=True, step=0.01)
@@ -71,7 +73,10 @@ class TwistView:
     def draw(self, f: Frame, along: float, across: float, vertical: float) -> None:
         if f.twist_deg is None:
             return
-        self.marker.points = self.marker_segment(f, along, across, vertical)
+        seg = self.marker_segment(f, along, across, vertical)
+        self.marker.points = seg
+        self.label.text = f"twist {f.twist_mid_deg:+.2f} deg"
+        self.label.position = tuple(seg[0].max(axis=0))  # above the marker's higher end
         self.largest.value = round(f.twist_max_deg, 3)
         self.mid.value = round(f.twist_mid_deg, 3)
 

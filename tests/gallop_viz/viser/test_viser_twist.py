@@ -39,6 +39,8 @@ def test_marker_readouts_and_plot_are_the_frames(server):  # noqa: F811
     got = client.points["/line/twist"].reshape(-1, 2, 3)
     np.testing.assert_array_equal(got, want.astype(np.float32))
     assert sink._twist.mid.value == round(last.twist_mid_deg, 3)
+    assert sink._twist.label.text == f"twist {last.twist_mid_deg:+.2f} deg"
+    assert "/line/twist_label" in client.nodes
     assert sink._twist.largest.value == round(last.twist_max_deg, 3)
     series = sink._twist.series  # every frame (fewer than PLOT_MAX)
     np.testing.assert_array_equal(series, [[f.t_s, f.twist_max_deg, f.twist_mid_deg] for f in frames])
