@@ -49,8 +49,13 @@ def mode_line(m, twist: bool) -> str:
 
 
 def cmd_stability(args: argparse.Namespace) -> int:
+    import os
+    import sys
     import time
 
+    if "numpy" not in sys.modules:  # small eigenproblems: BLAS threads only cost (as the stability sweep's workers)
+        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ.setdefault(var, "1")
     from solver import load_scenario
     from solver.errors import InputError
     from solver.model import stability

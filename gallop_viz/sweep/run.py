@@ -50,6 +50,9 @@ STABILITY_DIR = "stability_cases"
 TOWER_METRICS = ("peak_tower_vertical_N", "peak_tower_longitudinal_N", "peak_tower_transverse_N")
 #: At most this many stability cases go to a worker in one call (a few ms each: the pool's round trip would dominate).
 STABILITY_CHUNK = 200
+#: Environment variables of the BLAS thread pools (a stability sweep's workers run single-threaded: a 96 x 96 eigen-
+#: solve took 4.8 ms on one thread, 28 ms on two on a loaded 2-core machine).
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 #: How long to try to reach a Dask scheduler before giving up [s].
 CONNECT_TIMEOUT_S = 10.0
 
@@ -383,6 +386,9 @@ def run_sweep(
     elif n <= 1 or len(todo) <= 1:
         stream = _serial(todo, spec, work, kw)
     else:
+        if stability:  # one process per core: BLAS threads in each would oversubscribe them (small eigenproblems)
+            for var in BLAS_THREADS:
+                os.environ.setdefault(var, "1")  # read by the spawned workers' numpy, not by this process's
         stream = _pool(todo, spec, min(n, len(todo)), work, kw, chunk)
     pending: dict[str, dict[str, Any]] = {}  # a stability sweep's rows not journaled yet (`write_rows`)
     try:
