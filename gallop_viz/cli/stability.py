@@ -2,7 +2,8 @@
 of a scenario's line about its static state in wind (`solver.model.stability`, docs/torsion.md section 6).
 
 Prints, per conductor and tension section, the static tension; then one line per mode, the least stable first:
-conductor, section, the span and sine number k of its largest energy, frequency [Hz], growth rate sigma [1/s],
+conductor, section, the span (numbered along the line; "(of n)": an odd mode spread over n spans of its section,
+which the tension couples) and sine number k of its largest energy, frequency [Hz], growth rate sigma [1/s],
 damping ratio, the energy shares of y (across), z (vertical) and theta (twist), and for a growing mode the
 mechanism; then a one-line verdict. Without --all only the least stable modes are listed (every growing one).
 """
@@ -72,12 +73,15 @@ def cmd_stability(args: argparse.Namespace) -> int:
     dofs = "y, z, theta" if twist else "y, z (no [torsion])"
     print(f"stability    {sc.name}: {wind}, {modes} sine modes per span of {dofs}")
     tensions = iter(result.static_tension_N)
+    under = " under wind" if sc.wind is not None and sc.wind.speed_m_s > 0 else ""
     for name, one in zip(names, sc.conductor_scenarios, strict=True):
         for k in range(len(one.sections)):
             who = f"{name}, " if name else ""
-            print(f"static       {who}section {k + 1}: horizontal tension under wind {next(tensions):.6g} N")
+            print(f"static       {who}section {k + 1}: horizontal tension{under} {next(tensions):.6g} N")
     if sc.spacers:
         print("note         interphase spacers are left out: each conductor alone")
+    if sc.ice_shedding:
+        print("note         ice sheddings are left out: the line as it starts")
     shown = [m for i, m in enumerate(result.modes) if args.all or i < LISTED or m.unstable]
     print(f"{'conductor':8s} {'sec':>3s}  {'mode':18s} {'freq [Hz]':>10s} {'sigma [1/s]':>12s} {'damping':>9s}  "
           f"{'y %':>5s}  {'z %':>5s}  {'th %':>5s}  mechanism")  # fmt: skip

@@ -152,8 +152,9 @@ def single_mode(
 
 @dataclass(frozen=True)
 class Mode:
-    """One eigenvalue of a section: where it lives (conductor, section from 1, the span and sine number k of its
-    largest energy; `spans` > 1 for an odd mode spread over several spans), what it does, and why if it grows."""
+    """One eigenvalue of a section: where it lives (conductor, section from 1, the span (numbered along the line, from
+    1) and sine number k of its largest energy; `spans` > 1 for an odd mode spread over several spans of its section),
+    what it does, and why if it grows."""
 
     conductor: str
     section: int
@@ -355,10 +356,12 @@ def section_modes(
     section: int = 1,
     names: str = "all",
     top_only: bool = False,
+    first_span: int = 0,
 ) -> tuple[list[Mode], float, int]:
     """Every eigenvalue of a one-section scenario (top_only: the least stable alone), with DOF shares, its span and
     sine number, and the mechanism of the growing ones (names: "all", only the fastest "top", or "none"), the least
-    stable first; the static horizontal tension under wind [N]; how many modes grow."""
+    stable first; the static horizontal tension under wind [N]; how many modes grow. Spans are numbered along the
+    line: the section's first is first_span + 1."""
     sys = section_system(sc, modes)
     by_size: dict[int, list[np.ndarray]] = {}
     for idx in sys.blocks:
@@ -389,8 +392,9 @@ def section_modes(
         spread = np.sum(spread > 0.1, axis=1)
         top = np.argmax(e, axis=0)
         for j in range(lam.size):
-            mode = Mode(conductor, section, int(spans[top[j]]) + 1, int(sys.k[idx][top[j]]), int(spread[j]),
-                        complex(lam[j]), tuple(float(x) for x in shares[j]))  # fmt: skip
+            where = first_span + int(spans[top[j]]) + 1
+            mode = Mode(conductor, section, where, int(sys.k[idx][top[j]]), int(spread[j]), complex(lam[j]),
+                        tuple(float(x) for x in shares[j]))  # fmt: skip
             out.append((mode, idx, int(np.argmax(shares[j])), cache))
     out.sort(key=lambda t: (-t[0].growth_rate, t[0].frequency_hz))
     named = []
@@ -450,7 +454,8 @@ def line_stability(sc: Scenario, modes: int = DEFAULT_MODES, names: str = "all",
     growing = 0
     for name, one in zip(conductors, sc.conductor_scenarios, strict=True):
         for k in range(len(one.sections)):
-            got, H, n = section_modes(one.section_scenario(k), modes, name, k + 1, names, top_only)
+            first = sum(p.n_spans for p in one.sections[:k])
+            got, H, n = section_modes(one.section_scenario(k), modes, name, k + 1, names, top_only, first)
             found += got
             tensions.append(H)
             growing += n

@@ -390,3 +390,53 @@ def test_aero_sets_are_parsed_once_per_content(tmp_path):
     assert load_aero(p) is load_aero(p)
     p = aero_file(tmp_path, [0.0, 2.0], [1.0])
     assert load_aero(p).cl == (0.0, 2.0)
+
+
+def test_twist_damping_is_the_first_mode_of_the_longest_span_without_k_g(tmp_path):
+    """c_th = 2 zeta I omega_th1, omega_th1 = (pi / L_max) sqrt(GJ / I) at the static tension: the time run's definition
+    (docs section 1.2), with ice below the axis (k_g > 0) left out of it; in the modal rows (L_n / 2) c_th."""
+    doc = {"line": {"conductor": "drake", "ice_thickness_m": 0.0127, "spans_m": [300.0, 400.0], "sag_m": 9.0},
+           "torsion": {"GJ_N_m2": 159.0, "ice_eccentricity_m": 0.005, "ice_angle_deg": -90.0, "damping_ratio": 0.02},
+           "run": {"t_end_s": 1.0}}  # fmt: skip
+    sc = parse_scenario(doc, "d")
+    ts = TorsionSection.build(sc)
+    assert ts.k_g > 0.0
+    st = solve_statics(sc.line)
+    L = st.lengths * st.L
+    gamma = 2 * 0.02 * math.pi / L.max() * math.sqrt(ts.GJ(st.static_tension_N) / ts.I)
+    system = S.section_system(sc, 3)
+    th = np.flatnonzero(system.dof == 2)
+    np.testing.assert_allclose(np.diag(system.C0)[th], gamma * ts.I * 0.5 * L[system.span[th]], rtol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["line-sections", "phase-vertical", "bundle-coupled-pendulums", "shedding-thesis",
+                                  "thesis-asym", "gallop-thesis-subcritical"])  # fmt: skip
+def test_shipped_lines(name):
+    """Every conductor and section: one mode per unknown (all underdamped here), spans numbered along the line inside
+    their section, each section's static tension the run's (Forcing's), the least stable first."""
+    from solver.scenario import load_scenario
+
+    sc = load_scenario(name)
+    K = 4
+    res = S.line_stability(sc, K)
+    names = [c.name for c in sc.conductors] or [""]
+    expected_modes, tensions = 0, []
+    for name_, one in zip(names, sc.conductor_scenarios, strict=True):
+        first = 0
+        for k, p in enumerate(one.sections):
+            nd = 3 if one.torsion is not None else 2
+            expected_modes += p.n_spans * K * nd
+            mine = [m for m in res.modes if m.conductor == name_ and m.section == k + 1]
+            assert all(first < m.span <= first + p.n_spans for m in mine)
+            part = one.section_scenario(k)
+            st = solve_statics(part.line)
+            tensions.append(Forcing.build(part, st).equilibrium_tension() * st.T_ref)
+            first += p.n_spans
+    assert len(res.modes) == expected_modes
+    assert res.static_tension_N == pytest.approx(tensions, rel=1e-12)
+    rates = [m.growth_rate for m in res.modes]
+    assert rates == sorted(rates, reverse=True)
+    assert res.n_unstable == sum(1 for m in res.modes if m.unstable)
+    top = S.line_stability(sc, K, names="top", top_only=True)  # the sweep's: the same least stable mode and count
+    assert top.max_growth_rate == pytest.approx(res.max_growth_rate, rel=1e-12, abs=1e-15)
+    assert top.n_unstable == res.n_unstable
