@@ -58,16 +58,22 @@ class AeroSet:
         return {k: CubicSpline(a, np.asarray(v), bc_type="not-a-knot") for k, v in pairs if v}
 
     def _curve(self, key: str, alpha: np.ndarray, der: int) -> np.ndarray:
-        values = getattr(self, key)
         if self.kind == "polynomial":
-            p = np.polynomial.Polynomial(values)
-            return (p.deriv(der) if der else p)(alpha - self.alpha_ref_rad) + 0.0 * alpha
+            return _polyval(alpha - self.alpha_ref_rad, self._poly(key, der)) + 0.0 * alpha
         a = self.alpha_rad
         inside = np.clip(alpha, a[0], a[-1])
         out = self._splines[key](inside, der)
         if der:
             out = np.where(inside == alpha, out, 0.0)
         return out
+
+    def _poly(self, key: str, der: int) -> np.ndarray:
+        """A polynomial set's coefficients of `key` differentiated der times (cached)."""
+        cache = self.__dict__.setdefault("_poly_cache", {})
+        got = cache.get((key, der))
+        if got is None:
+            got = cache[(key, der)] = np.polynomial.polynomial.polyder(np.asarray(getattr(self, key), float), der)
+        return got
 
     def coefficients(self, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(C_L, C_D) at angles alpha [rad]."""
@@ -99,12 +105,7 @@ def forces(
     aero: AeroSet, U: float, rho: float, d: float, alpha0: float, ydot: np.ndarray, zdot: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Aerodynamic force per length (F_y, F_z) [N/m] on sections moving at (ydot, zdot) [m/s]."""
-    vry = U - ydot
-    vrz = -zdot
-    speed = np.hypot(vry, vrz)
-    cl, cd = aero.coefficients(alpha0 + np.arctan2(vrz, vry))
-    q = 0.5 * rho * d * speed
-    return q * (cd * vry - cl * vrz), q * (cd * vrz + cl * vry)
+    return forces_moment(aero, U, rho, d, alpha0, ydot, zdot, with_moment=False)[:2]
 
 
 def moment(
@@ -112,9 +113,38 @@ def moment(
 ) -> np.ndarray:
     """Aerodynamic moment per length M = (1/2) rho U_r^2 d^2 C_M(alpha) [N m/m], nose-up +, on sections moving at
     (ydot, zdot) [m/s] (the relative wind and alpha of `forces`; docs/torsion.md section 1.1)."""
+    return forces_moment(aero, U, rho, d, alpha0, ydot, zdot)[2]
+
+
+def forces_moment(
+    aero: AeroSet,
+    U: float,
+    rho: float,
+    d: float,
+    alpha0: float,
+    ydot: np.ndarray,
+    zdot: np.ndarray,
+    with_moment: bool = True,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """(F_y, F_z [N/m], M [N m/m] or None) on sections moving at (ydot, zdot) [m/s]: the force law of the module
+    docstring, V_r = (U - ydot, -zdot), alpha = alpha0 + atan2(-zdot, U - ydot), and M = (1/2) rho |V_r|^2 d^2
+    C_M(alpha) (nose-up +, docs/torsion.md 1.1)."""
     vry = U - ydot
     vrz = -zdot
-    return 0.5 * rho * d * d * (vry * vry + vrz * vrz) * aero.moment_coefficient(alpha0 + np.arctan2(vrz, vry))
+    alpha = alpha0 + np.arctan2(vrz, vry)
+    cl, cd = aero.coefficients(alpha)
+    speed2 = vry * vry + vrz * vrz
+    q = 0.5 * rho * d * np.sqrt(speed2)
+    M = 0.5 * rho * d * d * speed2 * aero.moment_coefficient(alpha) if with_moment else None
+    return q * (cd * vry - cl * vrz), q * (cd * vrz + cl * vry), M
+
+
+def _polyval(x: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """sum c_k x^k by Horner's rule (numpy's polyval without its argument checks: the sets' hot path)."""
+    out = np.full(np.shape(x), c[-1] if c.size else 0.0)
+    for ck in c[-2::-1]:
+        out = out * x + ck
+    return out
 
 
 def _floats(doc: dict, key: str, where: str, required: bool) -> tuple[float, ...]:

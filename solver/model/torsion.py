@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from solver.model.aero import AeroSet, forces, moment
+from solver.model.aero import AeroSet, forces_moment
 
 if TYPE_CHECKING:  # the model knows the scenario's type only
     from solver.scenario import Scenario
@@ -105,15 +105,9 @@ def loads(
     and R_t theta_dot upward) at alpha0 + theta, with the force law of `aero.forces`; M sums its moments C_M and the
     forces' moments about the axis, nose-up +. One conductor: offset 0, M = (1/2) rho U_r^2 d^2 C_M."""
     c, s = np.cos(theta), np.sin(theta)
-    Fy = np.zeros(np.broadcast(ydot, theta).shape)
-    Fz, M = np.zeros_like(Fy), np.zeros_like(Fy)
-    alpha = alpha0 + theta
-    for y0, z0 in ts.offsets:
-        yi, zi = y0 * c + z0 * s, -y0 * s + z0 * c
-        vy = ydot + thetadot * zi
-        vz = zdot - thetadot * yi + ts.R_t * thetadot
-        fy, fz = forces(aero, U, rho, ts.d, alpha, vy, vz)
-        Fy += fy
-        Fz += fz
-        M += moment(aero, U, rho, ts.d, alpha, vy, vz) + zi * fy - yi * fz
-    return Fy, Fz, M
+    o = np.asarray(ts.offsets, dtype=float).reshape((-1, 2) + (1,) * np.ndim(c))  # subconductors first
+    yi, zi = o[:, 0] * c + o[:, 1] * s, -o[:, 0] * s + o[:, 1] * c
+    vy = ydot + thetadot * zi
+    vz = zdot - thetadot * yi + ts.R_t * thetadot
+    fy, fz, mi = forces_moment(aero, U, rho, ts.d, alpha0 + theta, vy, vz)
+    return fy.sum(axis=0), fz.sum(axis=0), (mi + zi * fy - yi * fz).sum(axis=0)
