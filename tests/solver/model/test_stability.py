@@ -440,3 +440,23 @@ def test_shipped_lines(name):
     top = S.line_stability(sc, K, names="top", top_only=True)  # the sweep's: the same least stable mode and count
     assert top.max_growth_rate == pytest.approx(res.max_growth_rate, rel=1e-12, abs=1e-15)
     assert top.n_unstable == res.n_unstable
+
+
+def test_torsional_divergence(tmp_path):
+    """C_M' > 0 beyond the twist's stiffness: Q d C_M' > I omega_th1^2 turns the first twist mode's root real and
+    positive, lambda = (-c + sqrt(c^2 + 4 I (Q d C_M' - k))) / (2 I) per length (no force coefficients: the twist row
+    alone), named divergence; the second mode (4x the stiffness) stays oscillatory."""
+    I, d, zeta, cm1, U, GJ = 2e-3, 0.05, 0.01, 2.0, 10.0, 1600.0
+    sc = one_span(tmp_path, [0.0], [0.0], [0.0, cm1], U=U, d=d,
+                  torsion={"GJ_N_m2": GJ, "inertia_kg_m": I, "damping_ratio": zeta})  # fmt: skip
+    st, H, L = scales(sc)
+    Q, b = 0.5 * RHO * U * U * d, 0.5 * RHO * U * d
+    k1 = GJ * (math.pi / L) ** 2
+    assert Q * d * cm1 > k1 and Q * d * cm1 < 4 * k1
+    c = 2 * zeta * I * math.pi / L * math.sqrt(GJ / I) + b * d * cm1 * d / 2  # c_th + b d C_M' R_t, R_t = d / 2
+    expected = (-c + math.sqrt(c * c + 4 * I * (Q * d * cm1 - k1))) / (2 * I)
+    res = S.line_stability(sc, 4)
+    top = res.least_stable
+    assert top.eigenvalue.imag == 0.0 and top.growth_rate == pytest.approx(expected, rel=1e-7)
+    assert top.k == 1 and top.mechanism == "torsional (divergence: twist row alone unstable)"
+    assert mode_of(res, 2, "theta").eigenvalue.imag > 0.0
