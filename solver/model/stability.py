@@ -100,17 +100,9 @@ def aero_matrices(
 
 
 def eigen(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eigenvalues and displacement eigenvectors of M q_tt + C q_t + K q = 0: one of each complex-conjugate pair
-    (Im >= 0) and every real one, the vectors as columns."""
-    n = M.shape[0]
-    Minv = np.linalg.inv(M)
-    A = np.zeros((2 * n, 2 * n))
-    A[:n, n:] = np.eye(n)
-    A[n:, :n] = -Minv @ K
-    A[n:, n:] = -Minv @ C
-    lam, V = np.linalg.eig(A)
-    keep = _kept(lam)
-    return lam[keep], V[:n, keep]
+    """Eigenvalues and displacement eigenvectors of M q_tt + C q_t + K q = 0, the eigenvalues of
+    [[0, 1], [-M^-1 K, -M^-1 C]]: one of each complex-conjugate pair (Im > 0) and every real one, vectors as columns."""
+    return eigen_stack(M[None], C[None], K[None])[0]
 
 
 def eigen_stack(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
