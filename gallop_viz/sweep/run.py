@@ -77,10 +77,12 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
     min_clearance_m with min_clearance_<A>_<B>_m per pair); static_tension_N is then the largest section's. A run
     with [[ice_shedding]] adds shedding_jump_m, the largest rise of a shed span above its place before.
     max_growth_rate_1_s: the largest growth rate of the linearised line about its static state in wind
-    (`solver.model.stability`, 8 sine modes per span; > 0: some mode grows).
+    (`solver.model.stability`, 8 sine modes per span; > 0: some mode grows). A run with [torsion] adds
+    max_twist_deg, the largest |twist| of any point over the run (a pendulum study's measure).
     """
 
     from gallop_viz.analysis.shedding import SheddingSink  # imports the solver's shedding (scipy)
+    from gallop_viz.analysis.twist import TwistHistory
     from solver import simulate  # the numerics: not for `gallop sweep --help`
     from solver.run.frames import section_key
 
@@ -99,11 +101,14 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
         row |= {"cells_per_span": scenario.numerics.cells_per_span, "n_steps": sim.n_steps, "dt_s": sim.dt_s}
         static = [sec.static_tension_N for sec in info.sections] or [info.static_tension_N]
         row |= {"t_end_s": info.t_end_s, "static_tension_N": max(static)}
-        for _ in run_batches_to_sinks(info, sim.batches(), [sink, towers, shed], sim.stats):
-            pass
+        twist = TwistHistory()  # [torsion]: the largest twist (`gallop_viz.analysis.twist`)
+        for batch in run_batches_to_sinks(info, sim.batches(), [sink, towers, shed], sim.stats):
+            twist.add(batch)
         row |= measures(sim, sink)
         row |= dict(zip(TOWER_METRICS, towers.peaks.largest(), strict=True))
         row["min_ground_clearance_m"] = towers.ground.clearance_m
+        if twist.seen:
+            row["max_twist_deg"] = twist.peak_deg
         if info.sheddings:  # the largest jump of an [[ice_shedding]] (`gallop_viz.analysis.shedding`)
             row["shedding_jump_m"] = shed.jump_m()
         lows = towers.clearance.lows  # a line of several conductors: each pair's closest approach
