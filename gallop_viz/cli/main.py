@@ -282,6 +282,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM outside a run's loop (which says what it kept)
         sys.stderr.write("gallop: interrupted\n")
         return 130
+    except BrokenPipeError:  # the reader of stdout left (`gallop stability X | head`): stop quietly, as Unix tools do
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # Python's own flush at exit must not fail again
+        return 0
 
 
 if __name__ == "__main__":
