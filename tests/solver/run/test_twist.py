@@ -112,10 +112,11 @@ def test_halving_the_step_divides_the_twist_error_by_about_four(e):
     # the cable starts at rest in its static state under wind (no perturbation): the twist moves it through the
     # lift; ader3 on a fixed grid (docs/torsion.md section 3: A(h/2) B(h) A(h/2) is second order)
     mid = {}
-    for dt in (0.02, 0.01, 0.005, 0.00125):
+    for dt in (0.02, 0.01, 0.005, 0.0025):
         mid[dt] = run(iced("ader3", 20, e, dt=dt, t_end=2.0, perturb_z=0.0))[-1].twist_mid_deg
-    err = [abs(mid[dt] - mid[0.00125]) for dt in (0.02, 0.01, 0.005)]
-    assert err[0] / err[1] > 3.0 and err[1] / err[2] > 3.0
+    # second order against the finest: (h^2 - h_ref^2) ratios 4.2 and 5.0; first order would give 2.3 and 3.0
+    err = [abs(mid[dt] - mid[0.0025]) for dt in (0.02, 0.01, 0.005)]
+    assert err[0] / err[1] > 3.5 and err[1] / err[2] > 3.5
 
 
 def bundle_doc(**kw):
