@@ -13,7 +13,7 @@ from solver.model.stability import line_stability
 from solver.scenario import parse_scenario, scenario_to_dict
 from tests.wind_helpers import fit_growth
 
-CELLS = 20
+CELLS = 12
 
 
 def small(name: str, tmp_path, cm_zero: bool = False):
@@ -29,7 +29,7 @@ def small(name: str, tmp_path, cm_zero: bool = False):
 
 
 def antiphase_growth(sc) -> tuple[float, float]:
-    """(sigma [1/s], frequency [Hz]) of the spans' antiphase one-loop mode, fitted after 40 s."""
+    """(sigma [1/s], frequency [Hz]) of the spans' antiphase one-loop mode, fitted after 60 s."""
     s = np.linspace(0.0, 1.0, CELLS + 1)
     t, a = [], []
     for f in simulate(sc).frames():
@@ -37,8 +37,8 @@ def antiphase_growth(sc) -> tuple[float, float]:
         t.append(f.t_s)
         a.append(np.trapezoid((z[0] - z[1]) * np.sin(np.pi * s), s))
     t, a = np.array(t), np.array(a)
-    late = t > 40.0  # the faster-decaying modes near it (0.16 Hz at -0.065 1/s) gone
-    sigma, omega = fit_growth(t[late] - 40.0, a[late], 2.0 * math.pi * 0.19)
+    late = t > 60.0  # the faster-decaying modes near it (0.16-0.18 Hz at -0.065 to -0.12 1/s) gone
+    sigma, omega = fit_growth(t[late] - 60.0, a[late], 2.0 * math.pi * 0.19)
     return sigma, omega / (2.0 * math.pi)
 
 
