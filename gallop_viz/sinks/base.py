@@ -284,10 +284,9 @@ class FoldingSink(Sink):
 class CsvSink(Sink):
     """One row per frame; columns CSV_COLUMNS (energy in J, slack as 0/1), then one tension column per
     tension section on a line of several, then three load columns per tower (`csv_towers`), then TWIST_COLUMNS
-    when the run's first frame carries the twist ([torsion]); lines end in "\\n". Rows are written and flushed once
+    for a run with the twist (`RunInfo.twist`); lines end in "\\n". Rows are written and flushed once
     `flush_every` are held and at the end, so an interrupted run keeps what it computed (a killed one all but the
-    rows held). The header is flushed in `begin` (its end - the twist columns or none - and its newline at the first
-    frame, or at the end of a run without frames): a target that cannot be written (a full disk, /proc/version)
+    rows held). The header is flushed in `begin`: a target that cannot be written (a full disk, /proc/version)
     fails before the run. A write that fails raises OutputError with the OS's reason and the number of rows on disk
     before it (`rows_written`)."""
 
@@ -306,7 +305,6 @@ class CsvSink(Sink):
         self._ground_z = math.nan
         self._pairs = self._spacers = 0
         self._twist = False
-        self._header_open = False  # the header's line not yet ended (the twist columns are known at the first frame)
         self.rows_written = 0
 
     def begin(self, info: RunInfo) -> None:
@@ -323,27 +321,16 @@ class CsvSink(Sink):
         self._spacers = len(getattr(info, "spacers", ()))
         extra += [f"spacer_{k + 1}_force_N" for k in range(self._spacers)]
         extra += tower_columns(self._towers)
-        self._twist = False
+        self._twist = bool(getattr(info, "twist", False))
+        extra += list(TWIST_COLUMNS) if self._twist else []
         head = io.StringIO()
-        csv.writer(head, lineterminator="").writerow([*CSV_COLUMNS, *extra])
+        csv.writer(head, lineterminator="\n").writerow([*CSV_COLUMNS, *extra])
         try:
             self._fh = open(self.path, "w", newline="")
             self._fh.write(head.getvalue())
             self._fh.flush()
         except OSError as exc:
             self._fail(exc, "cannot write the file", UnwritableOutput)
-        self._header_open = True
-
-    def _end_header(self, batch: FrameBatch | None) -> None:
-        """The header's last columns (TWIST_COLUMNS when `batch`, the run's first, carries the twist) and its newline,
-        flushed."""
-        self._twist = batch is not None and batch.twist_deg is not None
-        self._header_open = False
-        try:
-            self._fh.write(("".join("," + c for c in TWIST_COLUMNS) if self._twist else "") + "\n")
-            self._fh.flush()
-        except OSError as exc:
-            self._fail(exc, "writing failed")
 
     def _fail(self, exc: OSError, what: str, kind: type[OutputError] = OutputError) -> None:
         """Close what is open (its held text dropped) and raise the one-line OutputError."""
@@ -365,8 +352,6 @@ class CsvSink(Sink):
             return
         if self._first is None:
             self._first = batch.frame(0)
-        if self._header_open:
-            self._end_header(batch)
         self._lines += batch_lines(
             batch, self._first, self._towers, self._ground_z, self._pairs, self._spacers, self._twist
         )
@@ -386,8 +371,6 @@ class CsvSink(Sink):
     def end(self, stats: RunStats | None, error: BaseException | None = None) -> None:
         if self._fh is not None:
             try:
-                if self._header_open:  # a run without frames: the header's line ended
-                    self._end_header(None)
                 self._write_rows()
             finally:
                 if self._fh is not None:

@@ -407,3 +407,5 @@ class RunInfo:
     spacers: tuple[SpacerInfo, ...] = ()
     #: Ice sheddings (`solver.run.shedding_run.SheddingInfo`, one per [[ice_shedding]]; empty: none).
     sheddings: tuple = ()
+    #: The run carries the conductor's twist ([torsion], docs/torsion.md): its frames have `twist_deg`.
+    twist: bool = False

@@ -156,6 +156,7 @@ class LineSimulation:
             conductors=conductors,
             spacers=self._spacer_infos(),
             sheddings=shedding_run.line_infos(self),
+            twist=any(s.twist is not None for s in self.sims),
             **{
                 key: tuple(map(tuple, self._towers([np.array(getattr(i, key)) for i in infos]).tolist()))
                 for key in ("static_tower_load_N", "static_tower_load_wind_N")

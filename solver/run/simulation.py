@@ -256,6 +256,7 @@ class Simulation:
             **catenary_fields(p.span, p.sag, p.EA, p.m * p.g, st.static_tension_N),
             **self._static_tower_loads(),
             sheddings=self.sheddings.infos(),
+            twist=self.twist is not None,
         )
 
     def static_tower_loads(self, wind: bool = False) -> np.ndarray:

@@ -7,6 +7,7 @@ Synthetic twist on a real run's frames (`with_twist`) until the solver gives its
 from __future__ import annotations
 
 import csv
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +40,7 @@ def twisted(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("twist")
     sc = load_scenario("thesis-asym").with_overrides(t_end_s=2.0, cells_per_span=20)
     sim = simulate(sc)
-    info, kept = sim.info(), []
+    info, kept = replace(sim.info(), twist=True), []  # the synthetic twist's run, flagged as a [torsion] run's
     sinks = [CsvSink(tmp / "run.csv"), McapSink(tmp / "run.mcap", scenario=sc, geometry_every=1)]
     for b in run_batches_to_sinks(info, with_twist(sim.batches(size=16)), sinks, sim.stats):
         kept.append(b)
@@ -87,14 +88,16 @@ def test_a_run_without_twist_has_no_twist_columns_nor_fields(tmp_path):
     assert all(f.twist_deg is None for f in rec.frames())
 
 
-def test_csv_header_of_a_run_without_frames_is_one_line(tmp_path):
+def test_csv_header_is_whole_in_begin_with_the_twist_columns_of_a_torsion_run(tmp_path):
     sim = simulate(load_scenario("thesis-asym").with_overrides(t_end_s=0.5, cells_per_span=20))
-    sink = CsvSink(tmp_path / "none.csv")
-    sink.begin(sim.info())
-    begun = (tmp_path / "none.csv").read_text()  # flushed in begin, its end at the first frame
-    assert begun.startswith("t_s,t_star,") and "\n" not in begun
-    sink.end(None)
-    assert (tmp_path / "none.csv").read_text() == begun + "\n"
+    for twist in (False, True):
+        sink = CsvSink(tmp_path / "none.csv")
+        sink.begin(replace(sim.info(), twist=twist))
+        begun = (tmp_path / "none.csv").read_text()  # flushed in begin: a run without frames keeps one line
+        assert begun.startswith("t_s,t_star,") and begun.count("\n") == 1 and begun.endswith("\n")
+        assert begun.rstrip("\n").endswith(",twist_max_deg,twist_mid_deg") == twist
+        sink.end(None)
+        assert (tmp_path / "none.csv").read_text() == begun
 
 
 def test_batches_with_and_without_twist_after_a_twisted_start_write_nan(tmp_path):
@@ -103,7 +106,7 @@ def test_batches_with_and_without_twist_after_a_twisted_start_write_nan(tmp_path
     batches = list(sim.batches(size=8))
     first = next(with_twist(batches[:1]))
     sink = CsvSink(tmp_path / "mix.csv")
-    sink.begin(sim.info())
+    sink.begin(replace(sim.info(), twist=True))
     sink.write_batch(first)
     sink.write_batch(FrameBatch.of_frames(list(batches[1].frames())))
     sink.end(None)
