@@ -165,3 +165,17 @@ def test_pendulum_shifts_the_span_it_hangs_on():
     frames = list(sim.frames())
     t = np.array([f.t_s for f in frames])
     assert peak_hz(t, np.array([f.twist_mid_deg for f in frames])) == pytest.approx(f_exp, rel=2e-3)
+
+
+def test_numpy_and_numba_kernels_give_the_same_twisting_run(monkeypatch):
+    from solver import load_scenario
+    from solver.schemes import kernels
+
+    out = []
+    for choice in ("numpy", "numba"):
+        monkeypatch.setenv(kernels.ENV, choice)
+        sc = load_scenario("bundle-coupled").with_overrides(t_end_s=10.0, cells_per_span=12)
+        out.append(np.array([[f.tension_N, *f.twist_deg] for f in simulate(sc).frames()]))
+    assert np.abs(out[0][:, 1]).max() > 0.5  # the twist moved
+    np.testing.assert_allclose(out[1][:, 0], out[0][:, 0], rtol=1e-12)
+    np.testing.assert_allclose(out[1][:, 1:], out[0][:, 1:], rtol=0, atol=1e-12)
