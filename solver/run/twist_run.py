@@ -26,6 +26,7 @@ from solver.errors import InputError
 from solver.model import torsion
 from solver.model.twist_modes import Pendulum, SpanModes, step_exact
 from solver.run.frames import Frame
+from solver.scenario.torsion_list import NO_SHEDDING
 
 
 @dataclass(frozen=True)
@@ -45,7 +46,7 @@ class Twist:
     def __init__(self, sim) -> None:
         sc, st, scheme, f = sim.scenario, sim.statics, sim.scheme, sim.forcing
         if sc.ice_shedding:
-            raise InputError("[[ice_shedding]] with [torsion] is not supported: the shed ice's inertia and offset")
+            raise InputError(NO_SHEDDING)  # a Scenario built in code, not parsed
         self.sim, self.ts = sim, torsion.TorsionSection.build(sc)
         ts = self.ts
         N = self.N = sc.line.n_spans

@@ -39,7 +39,7 @@ from solver.scenario.schema import (
     unknown_keys,
 )  # fmt: skip
 from solver.scenario.shedding_list import parse_sheddings
-from solver.scenario.torsion_list import bundle_sections, parse_bundle, parse_pendulums, parse_torsion
+from solver.scenario.torsion_list import NO_SHEDDING, bundle_sections, parse_bundle, parse_pendulums, parse_torsion
 
 #: The strongest winds measured (gusts of ~110 m/s); a steady wind beyond this is not a storm but a typo.
 MAX_WIND_M_S = 100.0
@@ -201,8 +201,10 @@ def parse_scenario(data: dict, name: str, source: str = "") -> Scenario:
     sc = replace(sc, section=section, wind=wind, damping=damping, more_sections=sections[1:])
     sc = parse_torsion(data, replace(sc, attachment_height_m=height, bundle=bundle))
     sc = replace(sc, conductors=parse_conductors(data, sc, parse_scenario))
-    sc = parse_pendulums(data, sc)
-    return parse_sheddings(data, replace(sc, spacers=parse_spacers(data, sc)))
+    sc = parse_sheddings(data, replace(parse_pendulums(data, sc), spacers=parse_spacers(data, sc)))
+    if sc.torsion is not None and sc.ice_shedding:
+        raise InputError(NO_SHEDDING)
+    return sc
 
 
 def _attachment_height(line_t: dict, sections: tuple[LineParams, ...]) -> float:

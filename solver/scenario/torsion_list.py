@@ -44,6 +44,8 @@ from solver.scenario.schema import (
     unknown_keys,
 )
 
+#: Why a scenario with [torsion] and [[ice_shedding]] is refused.
+NO_SHEDDING = "[[ice_shedding]] with [torsion] is not supported: the twist of a span that sheds is not modelled"
 #: The most subconductors a bundle of the equivalent section takes (8-bundles exist on UHV lines).
 MAX_SUBCONDUCTORS = 8
 

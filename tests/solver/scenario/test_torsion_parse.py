@@ -78,6 +78,7 @@ BAD = [
     ({"pendulum": [{"span": 1, "position_m": 10.0, "mass_kg": 1.0}]}, "mass_kg and arm_m"),
     ({"pendulum": [{"span": 1, "position_m": 10.0, "mass_kg": 1.0, "arm_m": 0.3, "conductor": "A"}]}, "one conductor"),
     ({"initial": {"perturb_twist_deg": 45.0}}, "at most 30 deg"),
+    ({"ice_shedding": [{"spans": [1], "t_s": 1.0, "fraction": 0.5}]}, "[[ice_shedding]] with [torsion]"),
 ]
 
 
