@@ -361,6 +361,17 @@ def unknown_keys(table: dict, allowed, where: str) -> None:
             raise InputError(f"unknown key {k!r} in {where} (allowed: {', '.join(allowed)})")
 
 
+def entry_conductor(e: dict, names: list[str], where: str) -> str:
+    """An entry's `conductor` key ("" on a line of one): one of the line's [[conductor]] names, or one line saying
+    what it must be."""
+    name = e.get("conductor", "")
+    if names and name not in names:
+        raise InputError(f"{where}.conductor must name one of the conductors {', '.join(names)}, got {name!r}")
+    if not names and "conductor" in e:
+        raise InputError(f"{where}.conductor: the line has one conductor (no [[conductor]] entries): omit it")
+    return name
+
+
 def array_of_tables(entries: Any, key: str, each: str) -> list[dict]:
     """A document's [[key]] entries (a TOML array of tables), or one line saying what they must be."""
     if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):

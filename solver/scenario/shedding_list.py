@@ -27,6 +27,7 @@ from solver.scenario.schema import (
     IceShedding,
     Scenario,
     array_of_tables,
+    entry_conductor,
     own_sheddings,
     t_end_s,
     unknown_keys,
@@ -41,9 +42,10 @@ def ice_mass_kg_per_m(sc: Scenario) -> float:
     if sec.ice_thickness_m <= 0.0:
         return 0.0
     n = sc.bundle.subconductors if sc.bundle is not None else 1  # a bundle: its subconductors' ice
-    return n * (iced(sec.diameter_m, sec.bare_mass_kg_per_m, sec.ice_thickness_m, sec.ice_density_kg_m3)[1] - (
-        sec.bare_mass_kg_per_m
-    ))
+    return n * (
+        iced(sec.diameter_m, sec.bare_mass_kg_per_m, sec.ice_thickness_m, sec.ice_density_kg_m3)[1]
+        - (sec.bare_mass_kg_per_m)
+    )
 
 
 def mass_ratios(sc: Scenario, events) -> np.ndarray:
@@ -68,11 +70,7 @@ def parse_sheddings(data: dict, sc: Scenario) -> Scenario:
     for i, e in enumerate(entries):
         where = f"ice_shedding[{i + 1}]"
         unknown_keys(e, SHEDDING_KEYS, where)
-        name = e.get("conductor", "")
-        if names and name not in names:
-            raise InputError(f"{where}.conductor must name one of the conductors {', '.join(names)}, got {name!r}")
-        if not names and "conductor" in e:
-            raise InputError(f"{where}.conductor: the line has one conductor (no [[conductor]] entries): omit it")
+        name = entry_conductor(e, names, where)
         spans = e.get("spans")
         ok = isinstance(spans, list) and spans and all(isinstance(s, int) and not isinstance(s, bool) for s in spans)
         if not ok or not all(1 <= s <= n_spans for s in spans) or len(set(spans)) != len(spans):

@@ -41,6 +41,7 @@ from solver.scenario.schema import (
     Scenario,
     Torsion,
     array_of_tables,
+    entry_conductor,
     unknown_keys,
 )
 
@@ -149,11 +150,7 @@ def parse_pendulums(data: dict, sc: Scenario) -> Scenario:
     for i, e in enumerate(entries):
         where = f"pendulum[{i + 1}]"
         unknown_keys(e, PENDULUM_KEYS, where)
-        name = e.get("conductor", "")
-        if names and name not in names:
-            raise InputError(f"{where}.conductor must name one of the conductors {', '.join(names)}, got {name!r}")
-        if not names and "conductor" in e:
-            raise InputError(f"{where}.conductor: the line has one conductor (no [[conductor]] entries): omit it")
+        name = entry_conductor(e, names, where)
         span = e.get("span")
         if isinstance(span, bool) or not isinstance(span, int) or not 1 <= span <= len(lengths):
             raise InputError(f"{where}.span must be a span number 1..{len(lengths)}, got {span!r}")
