@@ -84,16 +84,10 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
     from gallop_viz.analysis.shedding import SheddingSink  # imports the solver's shedding (scipy)
     from gallop_viz.analysis.twist import TwistHistory
     from solver import simulate  # the numerics: not for `gallop sweep --help`
+    from solver.model.stability import line_stability
     from solver.run.frames import section_key
 
-    start = time.perf_counter()
-    row: dict[str, Any] = {"status": "error", "error": ""}
-    try:
-        if "__error__" in data:
-            raise GallopError(data["__error__"])
-        scenario = parse_scenario(data, name, source)
-        from solver.model.stability import line_stability
-
+    def measure(scenario, row: dict[str, Any]) -> None:
         row["max_growth_rate_1_s"] = line_stability(scenario, names="none", top_only=True).max_growth_rate
         sim = simulate(scenario)
         info = sim.info()
@@ -118,6 +112,19 @@ def run_case(data: dict[str, Any], name: str, source: str = "") -> dict[str, Any
             row |= {f"min_clearance_{name}_m": low.clearance_m for name, low in zip(names, lows, strict=True)}
         keys = [section_key(sec, k) for k, sec in enumerate(info.sections)]
         row |= {f"{key}_peak_tension_N": peak for key, peak in zip(keys, sim.stats.section_tension_max_N, strict=True)}
+
+    return _case(data, name, source, measure)
+
+
+def _case(data: dict[str, Any], name: str, source: str, measure: Callable[[Any, dict[str, Any]], None]) -> dict:
+    """One case's row: the scenario parsed from its document and `measure(scenario, row)` filling the row; status
+    "ok", or "error" with a one-line message (never raises but for KeyboardInterrupt); wall_s the whole case."""
+    start = time.perf_counter()
+    row: dict[str, Any] = {"status": "error", "error": ""}
+    try:
+        if "__error__" in data:
+            raise GallopError(data["__error__"])
+        measure(parse_scenario(data, name, source), row)
         row["status"] = "ok"
     except KeyboardInterrupt:
         raise
@@ -137,12 +144,7 @@ def stability_case(data: dict[str, Any], name: str, source: str = "", modes: int
     horizontal tension under wind [N]; wall_s: the whole case."""
     from solver.model.stability import DEFAULT_MODES, line_stability
 
-    start = time.perf_counter()
-    row: dict[str, Any] = {"status": "error", "error": ""}
-    try:
-        if "__error__" in data:
-            raise GallopError(data["__error__"])
-        scenario = parse_scenario(data, name, source)
+    def measure(scenario, row: dict[str, Any]) -> None:
         result = line_stability(scenario, modes or DEFAULT_MODES, names="top", top_only=True)
         top = result.least_stable
         where = f"{top.conductor + ' ' if top.conductor else ''}section {top.section} {top.label}"
@@ -154,16 +156,9 @@ def stability_case(data: dict[str, Any], name: str, source: str = "", modes: int
             "least_stable_mechanism": top.mechanism,
             "unstable_modes": result.n_unstable,
             "static_tension_N": max(result.static_tension_N),
-            "status": "ok",
         }
-    except KeyboardInterrupt:
-        raise
-    except GallopError as exc:
-        row["error"] = _one_line(str(exc))
-    except Exception as exc:  # a bug or an unforeseen input: recorded, the sweep goes on
-        row["error"] = _one_line(f"{type(exc).__name__}: {exc}")
-    row["wall_s"] = time.perf_counter() - start
-    return row
+
+    return _case(data, name, source, measure)
 
 
 def run_chunk(work: Callable[..., dict[str, Any]], items: list[tuple], **kw: Any) -> list[dict[str, Any]]:
