@@ -37,13 +37,13 @@ from pathlib import Path
 
 import numpy as np
 import viser
-import viser.uplot
 
 from gallop_viz.analysis.trails import Trails
 from gallop_viz.sinks import drawing
 from gallop_viz.sinks.base import Sink
 from gallop_viz.sinks.pacing import Pacer, speed_label
 from gallop_viz.viser.conductors import Rows, exaggerate_y_about, polyline_segments
+from gallop_viz.viser.plots import time_plot
 from gallop_viz.viser.sections import SectionPanels
 from gallop_viz.viser.twist import TwistView
 from solver import Frame, RunInfo, RunStats
@@ -215,27 +215,11 @@ class ViserSink(Sink):
             self._closest = self._gap_plot = None
             if self._rows.clearance is not None:
                 self._closest = gui.add_text("Closest pair", "-", disabled=True, hint="true distance [m]")
-                self._gap_plot = gui.add_uplot(
-                    (np.zeros(1), np.zeros(1)),
-                    (viser.uplot.Series(label="t [s]"),
-                     viser.uplot.Series(label="closest [m]", stroke="#e60082", width=2)),
-                    scales={"x": viser.uplot.Scale(time=False, auto=True), "y": viser.uplot.Scale(auto=True)},
-                    axes=(viser.uplot.Axis(label="t [s]"), viser.uplot.Axis(size=50)),
-                    title="closest pair of conductors [m]",
-                    aspect=1.6,
-                )  # fmt: skip
-            self._uplot = gui.add_uplot(
-                (np.zeros(1), np.zeros(1), np.full(1, self._static_kN)),
-                (
-                    viser.uplot.Series(label="t [s]"),
-                    viser.uplot.Series(label="T [kN]", stroke="#1946aa", width=2),
-                    viser.uplot.Series(label="static", stroke="#999999", width=1),
-                ),
-                scales={"x": viser.uplot.Scale(time=False, auto=True), "y": viser.uplot.Scale(auto=True)},
-                axes=(viser.uplot.Axis(label="t [s]"), viser.uplot.Axis(size=50)),
-                title="horizontal tension [kN]",
-                aspect=1.6,
-            )
+                self._gap_plot = time_plot(gui, "closest pair of conductors [m]", (np.zeros(1), np.zeros(1)),
+                                           (("closest [m]", "#e60082", 2),))  # fmt: skip
+            start = (np.zeros(1), np.zeros(1), np.full(1, self._static_kN))
+            self._uplot = time_plot(gui, "horizontal tension [kN]", start,
+                                    (("T [kN]", "#1946aa", 2), ("static", "#999999", 1)))  # fmt: skip
         with gui.add_folder("View"):
             self._vscale = gui.add_slider("Vertical x", 1.0, 20.0, 0.5, 1.0, hint="exaggerate heights")
             self._hscale = gui.add_slider("Along-line motion x", 1.0, 200.0, 1.0, 1.0, hint="exaggerate x-motion")

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 import viser
-import viser.uplot
 
 from gallop_viz.analysis.twist import TWIST_MARKER_M, twist_marker
+from gallop_viz.viser.plots import time_plot
 from solver import Frame
 
 TWIST_RGB = (230, 120, 0)
@@ -37,18 +37,8 @@ class TwistView:
         with gui.add_folder("Twist"):
             self.largest = gui.add_number("Largest |twist| [deg]", 0.0, disabled=True, step=0.01)
             self.mid = gui.add_number("Mid-span 1 [deg]", 0.0, disabled=True, step=0.01, hint="nose-up +")
-            self.plot = gui.add_uplot(
-                (np.zeros(1), np.zeros(1), np.zeros(1)),
-                (
-                    viser.uplot.Series(label="t [s]"),
-                    viser.uplot.Series(label="largest |twist| [deg]", stroke="#e67800", width=2),
-                    viser.uplot.Series(label="mid-span 1 [deg]", stroke="#1946aa", width=1),
-                ),
-                scales={"x": viser.uplot.Scale(time=False, auto=True), "y": viser.uplot.Scale(auto=True)},
-                axes=(viser.uplot.Axis(label="t [s]"), viser.uplot.Axis(size=50)),
-                title="twist [deg]",
-                aspect=1.6,
-            )
+            series = (("largest |twist| [deg]", "#e67800", 2), ("mid-span 1 [deg]", "#1946aa", 1))
+            self.plot = time_plot(gui, "twist [deg]", (np.zeros(1), np.zeros(1), np.zeros(1)), series)
         self._rows: list[tuple[float, float, float]] = []
         self._stride, self._n = 1, 0
 
