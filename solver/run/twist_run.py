@@ -158,20 +158,18 @@ class Twist:
         self.a, self.a_t, self.a_tt = a1, at1, att
 
     # -- output -----------------------------------------------------------------------------------
-    def energy_J(self, t_star: float | None = None) -> float:
-        """The twist's kinetic and potential energy and the coupling term of the kinetic energy [J]."""
-        ts, GJ = self.ts, self.ts.GJ(self.sim.T0 * self.T_ref if t_star is None else self._H_now())
+    def energy_J(self, t_star: float, T: float) -> float:
+        """The twist's kinetic and potential energy and the coupling term of the kinetic energy [J], at t_star with
+        the tension T* (a bundle's GJ_b follows it)."""
+        ts, GJ = self.ts, self.ts.GJ(T * self.T_ref)
         E = 0.0
         for n, span in enumerate(self.spans):
-            E += 0.5 * float(self.a_t[n] @ span.M @ self.a_t[n]) + 0.5 * float(self.a[n] @ span.stiffness(GJ, ts.k_g)
-                                                                                 @ self.a[n])  # fmt: skip
-        if (ts.S_y or ts.S_z) and t_star is not None:
+            E += 0.5 * float(self.a_t[n] @ span.M @ self.a_t[n])
+            E += 0.5 * float(self.a[n] @ span.stiffness(GJ, ts.k_g) @ self.a[n])
+        if ts.S_y or ts.S_z:
             ydot, zdot = self.velocities(t_star)
             E += float(np.sum(self.weights * (ts.S_y * ydot + ts.S_z * zdot) * self._points(self.a_t)))
         return E
-
-    def _H_now(self) -> float:
-        return self.sim._tension() * self.T_ref
 
     def twist_deg(self) -> np.ndarray:
         """(largest |twist| at the nodes of any span, twist at mid-span of span 1) [deg]."""
@@ -180,7 +178,7 @@ class Twist:
 
     def dress(self, frame: Frame) -> Frame:
         """The frame with the twist's energy, work and loss added and its twist_deg."""
-        E = self.energy_J(frame.t_star)
+        E = self.energy_J(frame.t_star, frame.tension_star)
         return replace(
             frame,
             energy_J=frame.energy_J + E,
