@@ -108,14 +108,6 @@ def forces(
     return forces_moment(aero, U, rho, d, alpha0, ydot, zdot, with_moment=False)[:2]
 
 
-def moment(
-    aero: AeroSet, U: float, rho: float, d: float, alpha0: float, ydot: np.ndarray, zdot: np.ndarray
-) -> np.ndarray:
-    """Aerodynamic moment per length M = (1/2) rho U_r^2 d^2 C_M(alpha) [N m/m], nose-up +, on sections moving at
-    (ydot, zdot) [m/s] (the relative wind and alpha of `forces`; docs/torsion.md section 1.1)."""
-    return forces_moment(aero, U, rho, d, alpha0, ydot, zdot)[2]
-
-
 def forces_moment(
     aero: AeroSet,
     U: float,
